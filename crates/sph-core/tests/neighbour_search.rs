@@ -1,0 +1,101 @@
+//! The cell list returns exactly the brute-force neighbour sets, on random
+//! clouds in 1D, 2D and 3D, in open and periodic boxes.
+
+use proptest::prelude::*;
+use sph_core::{brute_force_neighbours, CellList, Domain, NeighbourList, Vector};
+
+fn cloud<const D: usize>(coords: &[f64], side: f64) -> Vec<Vector<D>> {
+    coords
+        .chunks_exact(D)
+        .map(|c| Vector::<D>::from_fn(|k, _| c[k] * side))
+        .collect()
+}
+
+fn check<const D: usize>(pos: &[Vector<D>], radius: f64, domain: &Domain<D>) {
+    let cells = CellList::build(pos, radius, domain).expect("valid input");
+    let mut nl = NeighbourList::new();
+    nl.build(pos, pos.len(), radius, domain, &cells);
+    assert_eq!(nl.rows(), pos.len());
+    for i in 0..pos.len() {
+        let mut got: Vec<usize> = nl.neighbours(i).iter().map(|&j| j as usize).collect();
+        got.sort_unstable();
+        let want = brute_force_neighbours(pos, i, radius, domain);
+        assert_eq!(got, want, "particle {i} at {:?}", pos[i].as_slice());
+    }
+    // every index appears once in the cell order
+    let mut order: Vec<u32> = cells.cell_order().to_vec();
+    order.sort_unstable();
+    assert!(order.iter().enumerate().all(|(k, &j)| k == j as usize));
+}
+
+fn periodic_box<const D: usize>(side: f64, axes: [bool; D]) -> Domain<D> {
+    Domain::periodic(Vector::<D>::zeros(), Vector::<D>::repeat(side), axes).expect("valid box")
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn open_1d(coords in prop::collection::vec(0.0f64..1.0, 1..300), r in 0.01f64..0.3) {
+        check::<1>(&cloud::<1>(&coords, 3.0), r, &Domain::open());
+    }
+
+    #[test]
+    fn open_2d(coords in prop::collection::vec(-1.0f64..1.0, 2..800), r in 0.02f64..0.5) {
+        check::<2>(&cloud::<2>(&coords, 2.0), r, &Domain::open());
+    }
+
+    #[test]
+    fn open_3d(coords in prop::collection::vec(0.0f64..1.0, 3..1200), r in 0.05f64..0.4) {
+        check::<3>(&cloud::<3>(&coords, 1.0), r, &Domain::open());
+    }
+
+    #[test]
+    fn periodic_1d(coords in prop::collection::vec(0.0f64..1.0, 1..300), r in 0.01f64..0.3) {
+        check::<1>(&cloud::<1>(&coords, 1.0), r, &periodic_box(1.0, [true]));
+    }
+
+    #[test]
+    fn periodic_2d(coords in prop::collection::vec(0.0f64..1.0, 2..800), r in 0.02f64..0.33, px in any::<bool>()) {
+        check::<2>(&cloud::<2>(&coords, 1.0), r, &periodic_box(1.0, [px, true]));
+    }
+
+    #[test]
+    fn periodic_3d(coords in prop::collection::vec(0.0f64..1.0, 3..1200), r in 0.05f64..0.33) {
+        check::<3>(&cloud::<3>(&coords, 1.0), r, &periodic_box(1.0, [true, false, true]));
+    }
+}
+
+#[test]
+fn periodic_box_too_small_is_an_error() {
+    let pos = vec![Vector::<2>::new(0.1, 0.1)];
+    let err = CellList::build(&pos, 0.4, &periodic_box(1.0, [true, true])).unwrap_err();
+    assert!(err.to_string().contains("at least 3 search radii"), "{err}");
+}
+
+#[test]
+fn non_finite_position_is_an_error() {
+    let pos = vec![Vector::<2>::new(0.1, f64::NAN)];
+    let err = CellList::build(&pos, 0.4, &Domain::open()).unwrap_err();
+    assert!(err.to_string().contains("position"), "{err}");
+}
+
+#[test]
+fn neighbour_order_is_independent_of_thread_count() {
+    let pos: Vec<Vector<2>> = (0..5000)
+        .map(|i| {
+            let t = i as f64 * 0.618_033_988_749_895;
+            Vector::<2>::new(t.fract(), (t * 0.37).fract())
+        })
+        .collect();
+    let build = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let cells = CellList::build(&pos, 0.03, &Domain::open()).unwrap();
+            let mut nl = NeighbourList::new();
+            nl.build(&pos, pos.len(), 0.03, &Domain::open(), &cells);
+            (0..pos.len()).map(|i| nl.neighbours(i).to_vec()).collect::<Vec<_>>()
+        })
+    };
+    assert_eq!(build(1), build(2));
+}
