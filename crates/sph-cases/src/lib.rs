@@ -1,1 +1,9 @@
+//! # sph-cases
+//!
+//! Case builders, outputs (CSV, JSON, SVG plots) and the `sph` command line.
 
+#![warn(missing_docs)]
+
+pub mod cases;
+pub mod output;
+pub mod plot;

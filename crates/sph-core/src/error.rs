@@ -67,7 +67,11 @@ pub enum SphError {
 
 impl SphError {
     /// Shorthand for [`SphError::InvalidParameter`].
-    pub fn invalid(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl ToString,
+        reason: impl Into<String>,
+    ) -> Self {
         SphError::InvalidParameter {
             field: field.into(),
             value: value.to_string(),

@@ -21,12 +21,14 @@ pub mod domain;
 pub mod error;
 pub mod kernel;
 pub mod neighbour;
+pub mod operators;
 pub mod particles;
 
 pub use domain::Domain;
 pub use error::{require_non_negative, require_positive, Result, SphError};
 pub use kernel::Kernel;
 pub use neighbour::{brute_force_neighbours, CellList, NeighbourList};
+pub use operators::PairGeometry;
 pub use particles::{ParticleKind, Particles};
 
 /// A `D`-dimensional column vector of `f64`.

@@ -88,7 +88,11 @@ impl<const D: usize> CellList<D> {
     /// Rebuild in place, reusing allocations.
     pub fn rebuild(&mut self, pos: &[Vector<D>], radius: f64, domain: &Domain<D>) -> Result<()> {
         if !(radius.is_finite() && radius > 0.0) {
-            return Err(SphError::invalid("search radius", radius, "must be finite and > 0"));
+            return Err(SphError::invalid(
+                "search radius",
+                radius,
+                "must be finite and > 0",
+            ));
         }
         if pos.len() >= u32::MAX as usize {
             return Err(SphError::InvalidGeometry(format!(

@@ -89,12 +89,17 @@ fn neighbour_order_is_independent_of_thread_count() {
         })
         .collect();
     let build = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let cells = CellList::build(&pos, 0.03, &Domain::open()).unwrap();
             let mut nl = NeighbourList::new();
             nl.build(&pos, pos.len(), 0.03, &Domain::open(), &cells);
-            (0..pos.len()).map(|i| nl.neighbours(i).to_vec()).collect::<Vec<_>>()
+            (0..pos.len())
+                .map(|i| nl.neighbours(i).to_vec())
+                .collect::<Vec<_>>()
         })
     };
     assert_eq!(build(1), build(2));

@@ -1,0 +1,225 @@
+//! Simple SVG line and scatter plots (plotters, SVG backend: no system
+//! fonts or libraries needed).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+use sph_core::{Result, SphError};
+
+use crate::output::write_atomic;
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Style {
+    /// A polyline.
+    Line,
+    /// Small circles.
+    Points,
+}
+
+/// One named series of (x, y) points.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// The points.
+    pub points: Vec<(f64, f64)>,
+    /// Line or points.
+    pub style: Style,
+}
+
+impl Series {
+    /// A line series.
+    pub fn line(name: &str, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            name: name.to_string(),
+            points,
+            style: Style::Line,
+        }
+    }
+    /// A point series.
+    pub fn points(name: &str, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            name: name.to_string(),
+            points,
+            style: Style::Points,
+        }
+    }
+}
+
+/// Axis scaling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scale {
+    /// Linear axis.
+    Linear,
+    /// Logarithmic axis (all values must be > 0).
+    Log,
+}
+
+/// A figure with one panel.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// Title above the panel.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// x scaling.
+    pub x_scale: Scale,
+    /// y scaling.
+    pub y_scale: Scale,
+    /// The data.
+    pub series: Vec<Series>,
+}
+
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(0, 0, 0),
+];
+
+fn range(values: impl Iterator<Item = f64>, scale: Scale) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite() && (scale == Scale::Linear || *v > 0.0)) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    match scale {
+        Scale::Linear => {
+            let pad = if hi > lo {
+                0.05 * (hi - lo)
+            } else {
+                0.5 * lo.abs().max(1.0)
+            };
+            (lo - pad, hi + pad)
+        }
+        Scale::Log => {
+            let (l, h) = if hi > lo {
+                (lo, hi)
+            } else {
+                (lo / 2.0, hi * 2.0)
+            };
+            (l / 1.3, h * 1.3)
+        }
+    }
+}
+
+impl Figure {
+    /// A linear-axes figure.
+    pub fn new(title: &str, x_label: &str, y_label: &str) -> Self {
+        Self {
+            title: title.to_string(),
+            x_label: x_label.to_string(),
+            y_label: y_label.to_string(),
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
+            series: Vec::new(),
+        }
+    }
+
+    /// Add a series.
+    pub fn with(mut self, s: Series) -> Self {
+        self.series.push(s);
+        self
+    }
+
+    /// Render to an SVG string.
+    pub fn render(&self) -> Result<String> {
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
+            self.draw(&root).map_err(|e| SphError::io("<svg>", e))?;
+            root.present().map_err(|e| SphError::io("<svg>", e))?;
+        }
+        Ok(svg)
+    }
+
+    /// Render and write atomically to `path`.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        write_atomic(path, self.render()?.as_bytes())
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> std::result::Result<(), Box<dyn std::error::Error + 'static>>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let xs = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0));
+        let ys = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1));
+        let (x0, x1) = range(xs, self.x_scale);
+        let (y0, y1) = range(ys, self.y_scale);
+        let mut builder = ChartBuilder::on(root);
+        builder
+            .caption(&self.title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(80);
+        macro_rules! body {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc(self.x_label.as_str())
+                    .y_desc(self.y_label.as_str())
+                    .draw()?;
+                for (k, s) in self.series.iter().enumerate() {
+                    let c = COLOURS[k % COLOURS.len()];
+                    let pts: Vec<(f64, f64)> = s
+                        .points
+                        .iter()
+                        .copied()
+                        .filter(|p| p.0.is_finite() && p.1.is_finite())
+                        .filter(|p| self.x_scale == Scale::Linear || p.0 > 0.0)
+                        .filter(|p| self.y_scale == Scale::Linear || p.1 > 0.0)
+                        .collect();
+                    match s.style {
+                        Style::Line => chart
+                            .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
+                            .label(s.name.as_str())
+                            .legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                            }),
+                        Style::Points => chart
+                            .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, c.filled())))?
+                            .label(s.name.as_str())
+                            .legend(move |(x, y)| Circle::new((x + 10, y), 3, c.filled())),
+                    };
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()?;
+            }};
+        }
+        match (self.x_scale, self.y_scale) {
+            (Scale::Linear, Scale::Linear) => body!(builder.build_cartesian_2d(x0..x1, y0..y1)?),
+            (Scale::Log, Scale::Log) => {
+                body!(builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?)
+            }
+            (Scale::Linear, Scale::Log) => {
+                body!(builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?)
+            }
+            (Scale::Log, Scale::Linear) => {
+                body!(builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?)
+            }
+        }
+        Ok(())
+    }
+}
