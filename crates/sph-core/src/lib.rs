@@ -17,19 +17,30 @@
 
 #![warn(missing_docs)]
 
+pub mod boundary;
 pub mod domain;
+pub mod eos;
 pub mod error;
+pub mod integrate;
 pub mod kernel;
 pub mod neighbour;
 pub mod operators;
 pub mod particles;
+pub mod solver;
 
+pub use boundary::{Boundary, BoundaryParticles, NoBoundary, NO_SOURCE};
 pub use domain::Domain;
+pub use eos::{EquationOfState, PressureContext};
 pub use error::{require_non_negative, require_positive, Result, SphError};
+pub use integrate::{DynamicalSystem, Integrator, OdeState};
 pub use kernel::Kernel;
 pub use neighbour::{brute_force_neighbours, CellList, NeighbourList};
 pub use operators::PairGeometry;
 pub use particles::{ParticleKind, Particles};
+pub use solver::{
+    DensityMode, OutputReason, Simulation, SphConfig, SphState, SphSystem, TimeStepLimits,
+    Viscosity,
+};
 
 /// A `D`-dimensional column vector of `f64`.
 pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;

@@ -118,3 +118,114 @@ pub fn gradient<K: Kernel<D>, const D: usize>(
             *o = s;
         });
 }
+
+/// Continuity pair term, seed eq. (14):
+/// `drho_i/dt = sum_j m_j v_ij . grad W_ij`.
+#[inline]
+pub fn continuity_pair<const D: usize>(m_j: f64, v_ij: &Vector<D>, grad: &Vector<D>) -> f64 {
+    m_j * v_ij.dot(grad)
+}
+
+/// Symmetric pressure acceleration pair term, seed eq. (15):
+/// `dv_i/dt = - sum_j m_j (p_i / rho_i^2 + p_j / rho_j^2) grad W_ij`.
+/// Antisymmetric in `i, j`, so total linear momentum is conserved.
+#[inline]
+pub fn pressure_pair<const D: usize>(
+    m_j: f64,
+    p_over_rho2_i: f64,
+    p_over_rho2_j: f64,
+    grad: &Vector<D>,
+) -> Vector<D> {
+    grad * (-m_j * (p_over_rho2_i + p_over_rho2_j))
+}
+
+/// Monaghan artificial viscosity `Pi_ij`, seed eqs. (17)-(18) (Monaghan
+/// 1992, Annu. Rev. Astron. Astrophys. 30:543):
+///
+/// ```text
+/// mu_ij = h v_ij . r_ij / (|r_ij|^2 + 0.01 h^2)
+/// Pi_ij = (-alpha c_ij mu_ij + beta mu_ij^2) / rho_ij   if v_ij . r_ij < 0, else 0
+/// ```
+/// with `c_ij`, `rho_ij` the pair means; the acceleration is
+/// `- sum_j m_j Pi_ij grad W_ij` (eq. 16).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn artificial_viscosity_pi<const D: usize>(
+    alpha: f64,
+    beta: f64,
+    h: f64,
+    c_mean: f64,
+    rho_mean: f64,
+    v_ij: &Vector<D>,
+    r_ij: &Vector<D>,
+    r2: f64,
+) -> f64 {
+    let vr = v_ij.dot(r_ij);
+    if vr >= 0.0 {
+        return 0.0;
+    }
+    let mu = h * vr / (r2 + 0.01 * h * h);
+    (-alpha * c_mean * mu + beta * mu * mu) / rho_mean
+}
+
+/// Laminar viscosity pair term of Morris, Fox & Zhu (1997), J. Comput. Phys.
+/// 136:214, eq. (8), with dynamic viscosities `mu = rho nu`:
+///
+/// ```text
+/// dv_i/dt = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) * (r_ij . grad W_ij) / (|r_ij|^2 + 0.01 h^2) * v_ij
+/// ```
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn laminar_viscosity_pair<const D: usize>(
+    m_j: f64,
+    nu: f64,
+    rho_i: f64,
+    rho_j: f64,
+    r_ij: &Vector<D>,
+    r2: f64,
+    h: f64,
+    grad: &Vector<D>,
+    v_ij: &Vector<D>,
+) -> Vector<D> {
+    let mu_sum = nu * (rho_i + rho_j);
+    v_ij * (m_j * mu_sum / (rho_i * rho_j) * r_ij.dot(grad) / (r2 + 0.01 * h * h))
+}
+
+/// XSPH velocity correction pair term, seed eq. (29) (Monaghan 1989,
+/// J. Comput. Phys. 82:1):
+/// `dx_i/dt = v_i - epsilon sum_j m_j / rho_ij v_ij W_ij`, `rho_ij` the pair mean.
+#[inline]
+pub fn xsph_pair<const D: usize>(
+    epsilon: f64,
+    m_j: f64,
+    rho_mean: f64,
+    v_ij: &Vector<D>,
+    w: f64,
+) -> Vector<D> {
+    v_ij * (-epsilon * m_j / rho_mean * w)
+}
+
+/// delta-SPH density diffusion pair term, Molteni & Colagrossi (2009),
+/// Comput. Phys. Commun. 180:861, eq. (9):
+///
+/// ```text
+/// drho_i/dt += delta h c0 sum_j psi_ij . grad W_ij (m_j / rho_j),
+/// psi_ij = 2 (rho_j - rho_i) r_ji / |r_ij|^2
+/// ```
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn density_diffusion_pair<const D: usize>(
+    delta: f64,
+    h: f64,
+    c0: f64,
+    m_j: f64,
+    rho_i: f64,
+    rho_j: f64,
+    r_ij: &Vector<D>,
+    r2: f64,
+    grad: &Vector<D>,
+) -> f64 {
+    // r_ji = -r_ij
+    let psi_dot_grad = -2.0 * (rho_j - rho_i) * r_ij.dot(grad) / (r2 + 0.01 * h * h);
+    delta * h * c0 * psi_dot_grad * m_j / rho_j
+}

@@ -1,1 +1,118 @@
-//! placeholder
+//! # sph-eos
+//!
+//! Equations of state: [`Tait`] (WCSPH) and [`Desbrun`] (linear), each
+//! implementing [`sph_core::EquationOfState`]; [`AnyEos`] picks one by name.
+//!
+//! ```
+//! use sph_core::EquationOfState;
+//! let tait = sph_eos::Tait::new(1000.0, 62.64).unwrap();
+//! assert!((tait.pressure(1010.0) - tait.b() * (1.01f64.powi(7) - 1.0)).abs() < 1e-6);
+//! ```
+//!
+//! Adding an EOS: a file with a struct implementing `EquationOfState`
+//! (`pressure`, `sound_speed`, `rest_density`, `name`), a variant in
+//! [`AnyEos`] and a name in [`EOS_NAMES`].
+
+#![warn(missing_docs)]
+
+mod desbrun;
+mod tait;
+
+pub use desbrun::Desbrun;
+pub use tait::Tait;
+
+use sph_core::EquationOfState;
+
+/// Names accepted in scene files.
+pub const EOS_NAMES: &[&str] = &["tait", "desbrun"];
+
+/// Any of the pointwise equations of state, chosen at run time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AnyEos {
+    /// Tait.
+    Tait(Tait),
+    /// Desbrun.
+    Desbrun(Desbrun),
+}
+
+impl EquationOfState for AnyEos {
+    fn name(&self) -> &'static str {
+        match self {
+            AnyEos::Tait(e) => e.name(),
+            AnyEos::Desbrun(e) => e.name(),
+        }
+    }
+    fn rest_density(&self) -> f64 {
+        match self {
+            AnyEos::Tait(e) => e.rest_density(),
+            AnyEos::Desbrun(e) => e.rest_density(),
+        }
+    }
+    #[inline]
+    fn pressure(&self, rho: f64) -> f64 {
+        match self {
+            AnyEos::Tait(e) => e.pressure(rho),
+            AnyEos::Desbrun(e) => e.pressure(rho),
+        }
+    }
+    #[inline]
+    fn sound_speed(&self, rho: f64) -> f64 {
+        match self {
+            AnyEos::Tait(e) => e.sound_speed(rho),
+            AnyEos::Desbrun(e) => e.sound_speed(rho),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn check_consistent(e: &dyn EquationOfState) {
+        let rho0 = e.rest_density();
+        assert_eq!(e.pressure(rho0), 0.0, "{}: p(rho0) != 0", e.name());
+        // c^2 = dp/drho by central differences
+        for f in [0.98, 1.0, 1.01, 1.03] {
+            let rho = f * rho0;
+            let d = 1e-4 * rho0;
+            let dpdrho = (e.pressure(rho + d) - e.pressure(rho - d)) / (2.0 * d);
+            assert_relative_eq!(e.sound_speed(rho).powi(2), dpdrho, max_relative = 1e-6);
+            assert!(
+                e.pressure(rho + d) > e.pressure(rho),
+                "{}: p not increasing",
+                e.name()
+            );
+        }
+    }
+
+    #[test]
+    fn tait_and_desbrun_are_consistent() {
+        check_consistent(&Tait::new(1000.0, 62.64).unwrap());
+        check_consistent(&Tait::with_gamma(1000.0, 20.0, 1.5).unwrap());
+        check_consistent(&Desbrun::new(1000.0, 400.0).unwrap());
+        check_consistent(&AnyEos::Tait(Tait::new(1.0, 1.0).unwrap()));
+    }
+
+    #[test]
+    fn tait_seed_numbers() {
+        // seed section 3.6: 1 m column, c0 = 44.3 m/s, B = 280 kPa
+        let t = Tait::new(1000.0, 10.0 * (2.0f64 * 9.81).sqrt()).unwrap();
+        assert_relative_eq!(t.b(), 280_285.7, max_relative = 1e-4);
+        assert_relative_eq!(
+            t.pressure(1010.0),
+            t.b() * (1.01f64.powi(7) - 1.0),
+            max_relative = 1e-12
+        );
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let e = Tait::new(-1.0, 10.0).unwrap_err().to_string();
+        assert!(e.contains("rho0") && e.contains("-1"), "{e}");
+        let e = Desbrun::new(1000.0, 0.0).unwrap_err().to_string();
+        assert!(e.contains("`k`"), "{e}");
+        let e = Tait::new(1000.0, f64::NAN).unwrap_err().to_string();
+        assert!(e.contains("c0") && e.contains("NaN"), "{e}");
+    }
+}

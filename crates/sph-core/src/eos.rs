@@ -1,0 +1,72 @@
+//! The equation-of-state trait: how pressure follows from the state.
+//!
+//! Tait and Desbrun are pointwise `p(rho)` closures with a sound speed. A
+//! pressure projection (ISPH) is not pointwise: it needs the neighbour graph,
+//! the time step and the velocity predicted without pressure, and solves a
+//! linear system. Both fit [`EquationOfState::update_pressure`]: its default
+//! is the pointwise loop, and the solver builds the predicted velocity only
+//! when [`EquationOfState::needs_predicted_velocity`] says so, so pointwise
+//! models pay nothing for the other kind.
+
+use rayon::prelude::*;
+
+use crate::{PairGeometry, ParticleKind, Result, Vector};
+
+/// What a non-pointwise pressure model may use (the pointwise ones read
+/// only `rho`).
+#[derive(Debug, Clone, Copy)]
+pub struct PressureContext<'a, const D: usize> {
+    /// Positions, periodicity and the neighbour lists of the rows (fluid,
+    /// then wall particles).
+    pub geom: PairGeometry<'a, D>,
+    /// Masses of all particles.
+    pub mass: &'a [f64],
+    /// Densities of all particles.
+    pub rho: &'a [f64],
+    /// Kinds of all particles.
+    pub kind: &'a [ParticleKind],
+    /// Velocity predicted without the pressure force, `u* = v + dt a*`
+    /// (all particles; boundary particles carry their own velocity). `None`
+    /// unless `needs_predicted_velocity()`.
+    pub predicted_velocity: Option<&'a [Vector<D>]>,
+    /// Current time step.
+    pub dt: f64,
+    /// Current step number.
+    pub step: u64,
+}
+
+/// An equation of state (or pressure model) for the fluid.
+pub trait EquationOfState: Send + Sync {
+    /// The name used in scene files.
+    fn name(&self) -> &'static str;
+
+    /// Rest density `rho0` (kg/m^D).
+    fn rest_density(&self) -> f64;
+
+    /// Pointwise pressure `p(rho)`.
+    fn pressure(&self, rho: f64) -> f64;
+
+    /// Speed of sound `c(rho) = sqrt(dp/drho)`; sets the acoustic time step
+    /// and the artificial viscosity.
+    fn sound_speed(&self, rho: f64) -> f64;
+
+    /// True for models that need the predicted velocity (projections).
+    fn needs_predicted_velocity(&self) -> bool {
+        false
+    }
+
+    /// Fill `p` for all particles. Default: the pointwise `p(rho)`.
+    fn update_pressure<const D: usize>(
+        &mut self,
+        ctx: &PressureContext<'_, D>,
+        p: &mut [f64],
+    ) -> Result<()>
+    where
+        Self: Sized,
+    {
+        p.par_iter_mut()
+            .zip(ctx.rho.par_iter())
+            .for_each(|(p, &rho)| *p = self.pressure(rho));
+        Ok(())
+    }
+}

@@ -1,0 +1,914 @@
+//! The generic WCSPH solver: an SPH particle system written as a
+//! [`DynamicalSystem`], and the [`Simulation`] loop that advances it with any
+//! [`Integrator`], picks the time step from the stability limits and stops a
+//! run that goes bad.
+//!
+//! One rate evaluation does, in order: boundary particles at time t (wall
+//! layers at their prescribed positions, mirror ghosts regenerated), the
+//! cell list and neighbour lists, densities (summation, seed eq. 13, or the
+//! integrated ones, eq. 14), pressures (the EOS; a projection gets the
+//! predicted velocity), then one fused pair loop over each fluid and wall
+//! particle for the terms switched on: pressure (eq. 15), artificial
+//! (eqs. 16-19) or laminar (Morris 1997) viscosity, continuity (eq. 14),
+//! delta-SPH diffusion, and XSPH (eq. 29) for the drift. A term that is off is
+//! a loop-invariant branch never taken.
+
+use rayon::prelude::*;
+
+use crate::boundary::{Boundary, BoundaryParticles, NO_SOURCE};
+use crate::eos::{EquationOfState, PressureContext};
+use crate::integrate::{DynamicalSystem, Integrator, OdeState};
+use crate::operators::{
+    artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair,
+    pressure_pair, summation_density, xsph_pair,
+};
+use crate::{
+    require_non_negative, require_positive, CellList, Domain, Kernel, NeighbourList, PairGeometry,
+    ParticleKind, Particles, Result, SphError, Vector,
+};
+
+/// How the density is obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DensityMode {
+    /// `rho_i = sum_j m_j W_ij` each evaluation (seed eq. 13).
+    Summation,
+    /// `rho` integrated from the continuity equation (seed eq. 14).
+    Continuity,
+}
+
+/// The viscosity term.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Viscosity {
+    /// Inviscid.
+    None,
+    /// Monaghan artificial viscosity (seed eqs. 16-19).
+    Artificial {
+        /// Linear coefficient.
+        alpha: f64,
+        /// Quadratic coefficient.
+        beta: f64,
+    },
+    /// Physical laminar viscosity (Morris, Fox & Zhu 1997).
+    Laminar {
+        /// Kinematic viscosity (m^2/s).
+        nu: f64,
+    },
+}
+
+/// The terms and parameters of an SPH system.
+#[derive(Debug, Clone)]
+pub struct SphConfig<const D: usize> {
+    /// Smoothing length (m).
+    pub h: f64,
+    /// Body force per unit mass (m/s^2).
+    pub gravity: Vector<D>,
+    /// Summation or continuity density.
+    pub density: DensityMode,
+    /// Viscosity model.
+    pub viscosity: Viscosity,
+    /// XSPH epsilon, or `None` for no correction.
+    pub xsph: Option<f64>,
+    /// delta-SPH coefficient (typically 0.1), or `None`.
+    pub density_diffusion: Option<f64>,
+    /// Periodicity.
+    pub domain: Domain<D>,
+    /// Fluid particles must stay inside this box (non-periodic axes only),
+    /// else the run stops. `None`: unbounded.
+    pub bounds: Option<(Vector<D>, Vector<D>)>,
+    /// The run stops when `|rho / rho0 - 1|` of a fluid particle exceeds
+    /// this.
+    pub max_density_error: f64,
+}
+
+impl<const D: usize> SphConfig<D> {
+    /// Defaults: no gravity, continuity density, no viscosity, no XSPH, no
+    /// diffusion, open space, no bounds, density limit 0.1.
+    pub fn new(h: f64) -> Self {
+        Self {
+            h,
+            gravity: Vector::<D>::zeros(),
+            density: DensityMode::Continuity,
+            viscosity: Viscosity::None,
+            xsph: None,
+            density_diffusion: None,
+            domain: Domain::open(),
+            bounds: None,
+            max_density_error: 0.1,
+        }
+    }
+
+    /// Check every parameter; the error names the field.
+    pub fn validate(&self) -> Result<()> {
+        require_positive("h", self.h)?;
+        for k in 0..D {
+            if !self.gravity[k].is_finite() {
+                return Err(SphError::invalid(
+                    format!("gravity[{k}]"),
+                    self.gravity[k],
+                    "must be finite",
+                ));
+            }
+        }
+        match self.viscosity {
+            Viscosity::None => {}
+            Viscosity::Artificial { alpha, beta } => {
+                require_non_negative("alpha", alpha)?;
+                require_non_negative("beta", beta)?;
+            }
+            Viscosity::Laminar { nu } => {
+                require_positive("nu", nu)?;
+            }
+        }
+        if let Some(e) = self.xsph {
+            require_non_negative("xsph", e)?;
+            if e > 1.0 {
+                return Err(SphError::invalid(
+                    "xsph",
+                    e,
+                    "epsilon above 1 over-corrects; use 0 to 1 (0.5 usual)",
+                ));
+            }
+        }
+        if let Some(d) = self.density_diffusion {
+            require_non_negative("density_diffusion", d)?;
+        }
+        require_positive("max_density_error", self.max_density_error)?;
+        if let Some((lo, hi)) = &self.bounds {
+            for k in 0..D {
+                if !(lo[k] < hi[k]) {
+                    return Err(SphError::invalid(
+                        format!("bounds[{k}]"),
+                        format!("{} .. {}", lo[k], hi[k]),
+                        "lower bound must be below the upper bound",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The integrated state: fluid positions and velocities, and the densities
+/// of the fluid followed by those of the wall particles.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SphState<const D: usize> {
+    /// Fluid positions (drift part).
+    pub pos: Vec<Vector<D>>,
+    /// Fluid velocities (kick part).
+    pub vel: Vec<Vector<D>>,
+    /// Fluid then wall densities (kick part).
+    pub rho: Vec<f64>,
+}
+
+impl<const D: usize> OdeState for SphState<D> {
+    fn axpy(&mut self, a: f64, r: &Self) {
+        self.drift(a, r);
+        self.kick(a, r);
+    }
+
+    fn kick(&mut self, a: f64, r: &Self) {
+        self.vel
+            .par_iter_mut()
+            .zip(r.vel.par_iter())
+            .for_each(|(v, dv)| *v += dv * a);
+        self.rho
+            .par_iter_mut()
+            .zip(r.rho.par_iter())
+            .for_each(|(x, dx)| *x += a * dx);
+    }
+
+    fn drift(&mut self, a: f64, r: &Self) {
+        self.pos
+            .par_iter_mut()
+            .zip(r.pos.par_iter())
+            .for_each(|(x, dx)| *x += dx * a);
+    }
+
+    fn zeros_like(&self) -> Self {
+        Self {
+            pos: vec![Vector::<D>::zeros(); self.pos.len()],
+            vel: vec![Vector::<D>::zeros(); self.vel.len()],
+            rho: vec![0.0; self.rho.len()],
+        }
+    }
+
+    fn assign(&mut self, other: &Self) {
+        self.pos.clone_from(&other.pos);
+        self.vel.clone_from(&other.vel);
+        self.rho.clone_from(&other.rho);
+    }
+}
+
+/// The stability limits on the time step, in seconds (`INFINITY` where a
+/// term is off).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeStepLimits {
+    /// Acoustic CFL, seed eq. (28): `0.25 h / (c_max + |v|_max)`.
+    pub acoustic: f64,
+    /// Viscous diffusion (Morris et al. 1997): `0.125 h^2 / nu`.
+    pub viscous: f64,
+    /// Body force (Monaghan 1992): `0.25 sqrt(h / |g|)`.
+    pub body_force: f64,
+}
+
+impl TimeStepLimits {
+    /// The smallest limit and its name.
+    pub fn min(&self) -> (f64, &'static str) {
+        let mut best = (self.acoustic, "acoustic CFL (0.25 h / (c + |v|))");
+        if self.viscous < best.0 {
+            best = (self.viscous, "viscous (0.125 h^2 / nu)");
+        }
+        if self.body_force < best.0 {
+            best = (self.body_force, "body-force (0.25 sqrt(h / |g|))");
+        }
+        best
+    }
+}
+
+/// Counters of the last rate evaluation (for benchmarks).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EvalStats {
+    /// Rate evaluations so far.
+    pub evaluations: u64,
+    /// Neighbour pairs (directed) in the last evaluation.
+    pub pairs: usize,
+}
+
+/// An SPH particle system: kernel + EOS + boundary + the terms of
+/// [`SphConfig`], with the fluid's masses. Implements [`DynamicalSystem`].
+pub struct SphSystem<const D: usize, K, E, B> {
+    /// The smoothing kernel.
+    pub kernel: K,
+    /// The equation of state.
+    pub eos: E,
+    /// The wall model.
+    pub boundary: B,
+    /// Terms and parameters.
+    pub config: SphConfig<D>,
+    fluid_mass: Vec<f64>,
+    /// All particles of the last evaluation: fluid, walls, ghosts.
+    all: Particles<D>,
+    bparts: BoundaryParticles<D>,
+    source: Vec<u32>,
+    cells: CellList<D>,
+    nlist: NeighbourList,
+    p_over_rho2: Vec<f64>,
+    sound: Vec<f64>,
+    predicted: Vec<Vector<D>>,
+    scratch: SphState<D>,
+    step: u64,
+    stats: EvalStats,
+}
+
+impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
+    /// A system of fluid particles with masses `fluid_mass`.
+    pub fn new(
+        kernel: K,
+        eos: E,
+        boundary: B,
+        config: SphConfig<D>,
+        fluid_mass: Vec<f64>,
+    ) -> Result<Self> {
+        config.validate()?;
+        for (i, &m) in fluid_mass.iter().enumerate() {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(SphError::invalid(
+                    format!("mass[{i}]"),
+                    m,
+                    "must be finite and > 0",
+                ));
+            }
+        }
+        require_positive("rho0", eos.rest_density())?;
+        Ok(Self {
+            kernel,
+            eos,
+            boundary,
+            config,
+            fluid_mass,
+            all: Particles::new(),
+            bparts: BoundaryParticles::default(),
+            source: Vec::new(),
+            cells: CellList::default(),
+            nlist: NeighbourList::new(),
+            p_over_rho2: Vec::new(),
+            sound: Vec::new(),
+            predicted: Vec::new(),
+            scratch: SphState::default(),
+            step: 0,
+            stats: EvalStats::default(),
+        })
+    }
+
+    /// Number of fluid particles.
+    pub fn n_fluid(&self) -> usize {
+        self.fluid_mass.len()
+    }
+
+    /// Fluid masses.
+    pub fn fluid_mass(&self) -> &[f64] {
+        &self.fluid_mass
+    }
+
+    /// The initial state: given positions and velocities, every density at
+    /// `rho0` (fluid and walls).
+    pub fn initial_state(&self, pos: Vec<Vector<D>>, vel: Vec<Vector<D>>) -> Result<SphState<D>> {
+        let n = self.n_fluid();
+        if pos.len() != n || vel.len() != n {
+            return Err(SphError::InvalidGeometry(format!(
+                "{} positions and {} velocities for {n} fluid particles",
+                pos.len(),
+                vel.len()
+            )));
+        }
+        let rho = vec![self.eos.rest_density(); n + self.boundary.n_wall_particles()];
+        Ok(SphState { pos, vel, rho })
+    }
+
+    /// All particles (fluid, walls, ghosts) with density and pressure, as
+    /// of the last rate evaluation.
+    pub fn particles(&self) -> &Particles<D> {
+        &self.all
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> EvalStats {
+        self.stats
+    }
+
+    /// The time-step limits for state `s` at time `t`.
+    pub fn time_step_limits(&self, t: f64, s: &SphState<D>) -> TimeStepLimits {
+        let h = self.config.h;
+        let rho0 = self.eos.rest_density();
+        let c_max = s.rho.iter().fold(self.eos.sound_speed(rho0), |c, &r| {
+            c.max(self.eos.sound_speed(r.max(rho0)))
+        });
+        let v_max = s
+            .vel
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.norm()))
+            .max(self.boundary.max_wall_speed(t));
+        let acoustic = if c_max + v_max > 0.0 {
+            0.25 * h / (c_max + v_max)
+        } else {
+            f64::INFINITY
+        };
+        let viscous = match self.config.viscosity {
+            Viscosity::Laminar { nu } => 0.125 * h * h / nu,
+            _ => f64::INFINITY,
+        };
+        let g = self.config.gravity.norm();
+        let body_force = if g > 0.0 {
+            0.25 * (h / g).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        TimeStepLimits {
+            acoustic,
+            viscous,
+            body_force,
+        }
+    }
+
+    /// Assemble all particles at time `t` from state `s` and build the
+    /// neighbour lists.
+    fn assemble(&mut self, t: f64, s: &SphState<D>) -> Result<()> {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        if s.pos.len() != nf || s.vel.len() != nf || s.rho.len() != nf + nw {
+            return Err(SphError::InvalidGeometry(format!(
+                "state has {} positions, {} velocities, {} densities; expected {nf}, {nf}, {}",
+                s.pos.len(),
+                s.vel.len(),
+                s.rho.len(),
+                nf + nw
+            )));
+        }
+        self.boundary
+            .particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
+        let b = &self.bparts;
+        if b.len() < nw || b.source[..nw].iter().any(|&s| s != NO_SOURCE) {
+            return Err(SphError::InvalidGeometry(format!(
+                "boundary `{}` returned {} particles, expected its {nw} wall particles first",
+                self.boundary.name(),
+                b.len()
+            )));
+        }
+        let all = &mut self.all;
+        all.clear();
+        all.pos.extend_from_slice(&s.pos);
+        all.pos.extend_from_slice(&b.pos);
+        all.vel.extend_from_slice(&s.vel);
+        all.vel.extend_from_slice(&b.vel);
+        all.mass.extend_from_slice(&self.fluid_mass);
+        all.mass.extend_from_slice(&b.mass);
+        all.kind.resize(nf, ParticleKind::Fluid);
+        all.kind.resize(nf + nw, ParticleKind::Wall);
+        all.kind.resize(nf + b.len(), ParticleKind::Ghost);
+        let n = all.pos.len();
+        all.rho.resize(n, 0.0);
+        all.p.resize(n, 0.0);
+        self.source.clear();
+        self.source.extend_from_slice(&b.source);
+        let radius = self.kernel.support(self.config.h);
+        self.cells.rebuild(&all.pos, radius, &self.config.domain)?;
+        self.nlist
+            .build(&all.pos, nf + nw, radius, &self.config.domain, &self.cells);
+        self.stats.pairs = self.nlist.n_pairs();
+        Ok(())
+    }
+
+    /// Densities and pressures of all particles.
+    fn densities_and_pressures(&mut self, s: &SphState<D>, dt: f64) -> Result<()> {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        let rho0 = self.eos.rest_density();
+        match self.config.density {
+            DensityMode::Continuity => self.all.rho[..nf + nw].copy_from_slice(&s.rho),
+            DensityMode::Summation => {
+                let geom = PairGeometry {
+                    pos: &self.all.pos,
+                    domain: &self.config.domain,
+                    neighbours: &self.nlist,
+                    h: self.config.h,
+                };
+                summation_density(&self.kernel, &geom, &self.all.mass, &mut self.all.rho);
+            }
+        }
+        // Wall particles never pull the fluid (Gotoh & Sakai; as the seed).
+        for r in &mut self.all.rho[nf..nf + nw] {
+            *r = r.max(rho0);
+        }
+        for (k, &src) in self.source.iter().enumerate().skip(nw) {
+            self.all.rho[nf + k] = self.all.rho[src as usize];
+        }
+        if self.eos.needs_predicted_velocity() {
+            self.predict_velocity(s, dt)?;
+        }
+        let geom = PairGeometry {
+            pos: &self.all.pos,
+            domain: &self.config.domain,
+            neighbours: &self.nlist,
+            h: self.config.h,
+        };
+        let ctx = PressureContext {
+            geom,
+            mass: &self.all.mass,
+            rho: &self.all.rho,
+            kind: &self.all.kind,
+            predicted_velocity: if self.eos.needs_predicted_velocity() {
+                Some(&self.predicted)
+            } else {
+                None
+            },
+            dt,
+            step: self.step,
+        };
+        self.eos.update_pressure(&ctx, &mut self.all.p)?;
+        let eos = &self.eos;
+        let n = self.all.len();
+        self.p_over_rho2.resize(n, 0.0);
+        self.p_over_rho2
+            .par_iter_mut()
+            .zip(self.all.p.par_iter().zip(self.all.rho.par_iter()))
+            .for_each(|(q, (&p, &rho))| *q = p / (rho * rho));
+        if matches!(self.config.viscosity, Viscosity::Artificial { .. }) {
+            self.sound.resize(n, 0.0);
+            self.sound
+                .par_iter_mut()
+                .zip(self.all.rho.par_iter())
+                .for_each(|(c, &rho)| *c = eos.sound_speed(rho));
+        }
+        Ok(())
+    }
+
+    /// `u* = v + dt a*` with every term but pressure (for projections).
+    fn predict_velocity(&mut self, s: &SphState<D>, dt: f64) -> Result<()> {
+        let mut r = std::mem::take(&mut self.scratch);
+        if r.vel.len() != s.vel.len() {
+            r = s.zeros_like();
+        }
+        let n = self.all.len();
+        self.p_over_rho2.clear();
+        self.p_over_rho2.resize(n, 0.0);
+        if matches!(self.config.viscosity, Viscosity::Artificial { .. }) {
+            self.sound.resize(n, 0.0);
+            let eos = &self.eos;
+            self.sound
+                .par_iter_mut()
+                .zip(self.all.rho.par_iter())
+                .for_each(|(c, &rho)| *c = eos.sound_speed(rho));
+        }
+        self.pair_loop(&mut r, false);
+        self.predicted.clear();
+        self.predicted.extend_from_slice(&self.all.vel);
+        for (u, a) in self.predicted.iter_mut().zip(&r.vel) {
+            *u += a * dt;
+        }
+        self.scratch = r;
+        Ok(())
+    }
+
+    /// The fused pair loop: accelerations, density rates and drift rates.
+    fn pair_loop(&self, r: &mut SphState<D>, with_pressure: bool) {
+        let nf = self.n_fluid();
+        let cfg = &self.config;
+        let h = cfg.h;
+        let all = &self.all;
+        let pr2 = &self.p_over_rho2;
+        let sound = &self.sound;
+        let kernel = &self.kernel;
+        let domain = &cfg.domain;
+        let periodic = domain.any_periodic();
+        let nl = &self.nlist;
+        let continuity = cfg.density == DensityMode::Continuity;
+        let c0 = self.eos.sound_speed(self.eos.rest_density());
+        let delta = cfg.density_diffusion.filter(|_| continuity);
+        let xsph = cfg.xsph;
+        let g = cfg.gravity;
+        let visc = cfg.viscosity;
+        let tiny = 1e-12 * h;
+        let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
+        r.pos
+            .par_iter_mut()
+            .zip(r.vel.par_iter_mut())
+            .zip(rho_fluid.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, ((dx, dv), drho))| {
+                let (xi, vi, rho_i) = (all.pos[i], all.vel[i], all.rho[i]);
+                let mut acc = g;
+                let mut rate = 0.0;
+                let mut corr = Vector::<D>::zeros();
+                for &j in nl.neighbours(i) {
+                    let j = j as usize;
+                    let mut d = xi - all.pos[j];
+                    if periodic {
+                        d = domain.min_image(d);
+                    }
+                    let r2 = d.norm_squared();
+                    let r = r2.sqrt();
+                    if r <= tiny {
+                        continue;
+                    }
+                    let m_j = all.mass[j];
+                    let grad = kernel.grad_w_unchecked(&d, r, h);
+                    let v_ij = vi - all.vel[j];
+                    if with_pressure {
+                        acc += pressure_pair(m_j, pr2[i], pr2[j], &grad);
+                    }
+                    match visc {
+                        Viscosity::None => {}
+                        Viscosity::Artificial { alpha, beta } => {
+                            let pi = artificial_viscosity_pi(
+                                alpha,
+                                beta,
+                                h,
+                                0.5 * (sound[i] + sound[j]),
+                                0.5 * (rho_i + all.rho[j]),
+                                &v_ij,
+                                &d,
+                                r2,
+                            );
+                            acc -= grad * (m_j * pi);
+                        }
+                        Viscosity::Laminar { nu } => {
+                            acc += laminar_viscosity_pair(
+                                m_j, nu, rho_i, all.rho[j], &d, r2, h, &grad, &v_ij,
+                            );
+                        }
+                    }
+                    if continuity {
+                        rate += continuity_pair(m_j, &v_ij, &grad);
+                        if let Some(delta) = delta {
+                            rate += density_diffusion_pair(
+                                delta, h, c0, m_j, rho_i, all.rho[j], &d, r2, &grad,
+                            );
+                        }
+                    }
+                    if let Some(eps) = xsph {
+                        if j < nf {
+                            corr += xsph_pair(
+                                eps,
+                                m_j,
+                                0.5 * (rho_i + all.rho[j]),
+                                &v_ij,
+                                kernel.w(r, h),
+                            );
+                        }
+                    }
+                }
+                *dv = acc;
+                *drho = rate;
+                *dx = vi + corr;
+            });
+        rho_wall.par_iter_mut().enumerate().for_each(|(k, drho)| {
+            let i = nf + k;
+            let mut rate = 0.0;
+            if continuity {
+                let (xi, vi) = (all.pos[i], all.vel[i]);
+                for &j in nl.neighbours(i) {
+                    let j = j as usize;
+                    let mut d = xi - all.pos[j];
+                    if periodic {
+                        d = domain.min_image(d);
+                    }
+                    let r = d.norm();
+                    if r <= tiny {
+                        continue;
+                    }
+                    let grad = kernel.grad_w_unchecked(&d, r, h);
+                    rate += continuity_pair(all.mass[j], &(vi - all.vel[j]), &grad);
+                }
+            }
+            *drho = rate;
+        });
+    }
+
+    /// Fluid densities as the guard sees them: integrated, or summed in the
+    /// last evaluation.
+    fn fluid_density(&self, s: &SphState<D>, i: usize) -> f64 {
+        match self.config.density {
+            DensityMode::Continuity => s.rho[i],
+            DensityMode::Summation => self.all.rho.get(i).copied().unwrap_or(f64::NAN),
+        }
+    }
+
+    /// Check state `s` after step `step` at time `t`: finite values, inside
+    /// the bounds, density error under the limit.
+    pub fn check(&self, t: f64, step: u64, s: &SphState<D>) -> Result<()> {
+        let rho0 = self.eos.rest_density();
+        let bad = |particle: usize, quantity: &'static str, value: String| SphError::Unstable {
+            time: t,
+            step,
+            particle,
+            quantity,
+            value,
+        };
+        for i in 0..s.pos.len() {
+            let (x, v) = (&s.pos[i], &s.vel[i]);
+            if x.iter().any(|c| !c.is_finite()) {
+                return Err(bad(i, "position", format!("{:?}", x.as_slice())));
+            }
+            if v.iter().any(|c| !c.is_finite()) {
+                return Err(bad(i, "velocity", format!("{:?}", v.as_slice())));
+            }
+            let rho = self.fluid_density(s, i);
+            if !rho.is_finite() || rho <= 0.0 {
+                return Err(bad(i, "density", format!("{rho}")));
+            }
+            let err = (rho / rho0 - 1.0).abs();
+            if err > self.config.max_density_error {
+                return Err(bad(
+                    i,
+                    "density error |rho/rho0 - 1|",
+                    format!("{err:.4} (limit {})", self.config.max_density_error),
+                ));
+            }
+            if let Some((lo, hi)) = &self.config.bounds {
+                for k in 0..D {
+                    if !self.config.domain.periodic[k] && (x[k] < lo[k] || x[k] > hi[k]) {
+                        return Err(bad(
+                            i,
+                            "position outside the domain",
+                            format!(
+                                "{:?} (bounds {:?} to {:?})",
+                                x.as_slice(),
+                                lo.as_slice(),
+                                hi.as_slice()
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        for (k, rho) in s.rho.iter().enumerate().skip(s.pos.len()) {
+            if !rho.is_finite() {
+                return Err(bad(k, "wall density", format!("{rho}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Evaluate the system at `(t, s)` without stepping, so that
+    /// [`SphSystem::particles`] holds densities and pressures of `s`.
+    pub fn refresh(&mut self, t: f64, dt: f64, s: &SphState<D>) -> Result<()> {
+        let mut r = std::mem::take(&mut self.scratch);
+        if r.vel.len() != s.vel.len() || r.rho.len() != s.rho.len() {
+            r = s.zeros_like();
+        }
+        let out = self.rate(t, dt, s, &mut r);
+        self.scratch = r;
+        out
+    }
+}
+
+impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> DynamicalSystem
+    for SphSystem<D, K, E, B>
+{
+    type State = SphState<D>;
+
+    fn rate(&mut self, t: f64, dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
+        self.assemble(t, s)?;
+        self.densities_and_pressures(s, dt)?;
+        self.pair_loop(r, true);
+        self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
+        self.stats.evaluations += 1;
+        Ok(())
+    }
+
+    fn drift_rate(
+        &mut self,
+        _t: f64,
+        _dt: f64,
+        s: &SphState<D>,
+        r: &mut SphState<D>,
+    ) -> Result<()> {
+        let nf = self.n_fluid();
+        let Some(eps) = self.config.xsph else {
+            r.pos
+                .par_iter_mut()
+                .zip(s.vel.par_iter())
+                .for_each(|(dx, v)| *dx = *v);
+            return Ok(());
+        };
+        // Positions are those of the last evaluation: reuse its neighbours,
+        // with the new (half-step) fluid velocities.
+        self.all.vel[..nf].copy_from_slice(&s.vel);
+        let all = &self.all;
+        let (kernel, h, nl, domain) = (
+            &self.kernel,
+            self.config.h,
+            &self.nlist,
+            &self.config.domain,
+        );
+        r.pos.par_iter_mut().enumerate().for_each(|(i, dx)| {
+            let vi = all.vel[i];
+            let mut corr = Vector::<D>::zeros();
+            for &j in nl.neighbours(i) {
+                let j = j as usize;
+                if j < nf {
+                    let r = domain.min_image(all.pos[i] - all.pos[j]).norm();
+                    corr += xsph_pair(
+                        eps,
+                        all.mass[j],
+                        0.5 * (all.rho[i] + all.rho[j]),
+                        &(vi - all.vel[j]),
+                        kernel.w(r, h),
+                    );
+                }
+            }
+            *dx = vi + corr;
+        });
+        Ok(())
+    }
+}
+
+/// Why the output callback of [`Simulation::run_until`] is called.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputReason {
+    /// The initial state.
+    Initial,
+    /// A scheduled output time.
+    Scheduled,
+    /// The end time was reached.
+    Final,
+    /// The run went bad: this is the last good state, the error follows.
+    LastGood,
+}
+
+/// A system, its integrator and its state, advanced with a fixed time step.
+pub struct Simulation<const D: usize, K, E, B, I> {
+    /// The particle system.
+    pub system: SphSystem<D, K, E, B>,
+    /// The time integrator.
+    pub integrator: I,
+    /// The current state.
+    pub state: SphState<D>,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Time step (s).
+    pub dt: f64,
+    last_good: SphState<D>,
+}
+
+impl<const D: usize, K, E, B, I> Simulation<D, K, E, B, I>
+where
+    K: Kernel<D>,
+    E: EquationOfState,
+    B: Boundary<D>,
+    I: Integrator<SphState<D>>,
+{
+    /// Set up a run. `dt = None` takes the smallest stability limit; a
+    /// given `dt` above it is refused with an error naming the limit.
+    pub fn new(
+        system: SphSystem<D, K, E, B>,
+        integrator: I,
+        state: SphState<D>,
+        dt: Option<f64>,
+    ) -> Result<Self> {
+        let (max, limit) = system.time_step_limits(0.0, &state).min();
+        let dt = match dt {
+            None => max,
+            Some(dt) => {
+                require_positive("dt", dt)?;
+                if dt > max {
+                    return Err(SphError::TimeStepTooLarge { dt, limit, max });
+                }
+                dt
+            }
+        };
+        if !dt.is_finite() {
+            return Err(SphError::invalid(
+                "dt",
+                dt,
+                "no stability limit applies (no sound speed, viscosity or gravity): give dt explicitly",
+            ));
+        }
+        system.check(0.0, 0, &state)?;
+        let last_good = state.clone();
+        Ok(Self {
+            system,
+            integrator,
+            state,
+            time: 0.0,
+            step: 0,
+            dt,
+            last_good,
+        })
+    }
+
+    /// One step. On a bad state the state is rolled back to the last good
+    /// one and the error returned.
+    pub fn advance(&mut self) -> Result<()> {
+        self.last_good.assign(&self.state);
+        self.system.step = self.step + 1;
+        let t = self.time;
+        let result = self
+            .integrator
+            .step(&mut self.system, t, self.dt, &mut self.state)
+            .and_then(|_| self.system.check(t + self.dt, self.step + 1, &self.state));
+        match result {
+            Ok(()) => {
+                self.step += 1;
+                self.time = t + self.dt;
+                Ok(())
+            }
+            Err(e) => {
+                self.state.assign(&self.last_good);
+                self.integrator.reset();
+                let e = match e {
+                    SphError::Unstable {
+                        particle,
+                        quantity,
+                        value,
+                        ..
+                    } => SphError::Unstable {
+                        time: t + self.dt,
+                        step: self.step + 1,
+                        particle,
+                        quantity,
+                        value,
+                    },
+                    other => other,
+                };
+                Err(e)
+            }
+        }
+    }
+
+    /// Advance to `t_end`, calling `output` at the start, every
+    /// `output_every` seconds of simulated time, and at the end. If a step
+    /// fails, `output` gets the last good state (`OutputReason::LastGood`)
+    /// and the step's error is returned.
+    pub fn run_until(
+        &mut self,
+        t_end: f64,
+        output_every: f64,
+        mut output: impl FnMut(&mut Self, OutputReason) -> Result<()>,
+    ) -> Result<()> {
+        require_positive("output_every", output_every)?;
+        output(self, OutputReason::Initial)?;
+        let mut next_output = self.time + output_every;
+        let eps = 1e-9 * self.dt;
+        while self.time < t_end - eps {
+            if let Err(e) = self.advance() {
+                output(self, OutputReason::LastGood)?;
+                return Err(e);
+            }
+            if self.time >= next_output - eps && self.time < t_end - eps {
+                output(self, OutputReason::Scheduled)?;
+                next_output += output_every;
+            }
+        }
+        output(self, OutputReason::Final)
+    }
+
+    /// Refresh densities and pressures of all particles for the current
+    /// state (for output).
+    pub fn refresh(&mut self) -> Result<&Particles<D>> {
+        self.system.refresh(self.time, self.dt, &self.state)?;
+        Ok(self.system.particles())
+    }
+}

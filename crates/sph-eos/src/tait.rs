@@ -1,0 +1,90 @@
+//! The Tait equation of state (WCSPH).
+
+use sph_core::{require_positive, EquationOfState, Result, SphError};
+
+/// Tait equation of state, Monaghan (1994), J. Comput. Phys. 110:399;
+/// seed eqs. (22)-(23) and (19):
+///
+/// ```text
+/// p(rho) = B ((rho / rho0)^gamma - 1),   B = rho0 c0^2 / gamma
+/// c(rho) = c0 (rho / rho0)^((gamma - 1) / 2)
+/// ```
+///
+/// With `gamma = 7` and `c0` about ten times the largest flow speed
+/// (`c0 = 10 sqrt(2 g H)`, seed eq. 24) density varies by about 1 %.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tait {
+    rho0: f64,
+    c0: f64,
+    gamma: f64,
+    b: f64,
+}
+
+impl Tait {
+    /// Tait with `gamma = 7`.
+    pub fn new(rho0: f64, c0: f64) -> Result<Self> {
+        Self::with_gamma(rho0, c0, 7.0)
+    }
+
+    /// Tait with a given exponent.
+    pub fn with_gamma(rho0: f64, c0: f64, gamma: f64) -> Result<Self> {
+        require_positive("rho0", rho0)?;
+        require_positive("c0", c0)?;
+        require_positive("gamma", gamma)?;
+        if gamma > 20.0 {
+            return Err(SphError::invalid(
+                "gamma",
+                gamma,
+                "exponents above 20 are not water-like",
+            ));
+        }
+        Ok(Self {
+            rho0,
+            c0,
+            gamma,
+            b: rho0 * c0 * c0 / gamma,
+        })
+    }
+
+    /// The pressure scale `B = rho0 c0^2 / gamma`.
+    pub fn b(&self) -> f64 {
+        self.b
+    }
+
+    /// The reference sound speed `c0`.
+    pub fn c0(&self) -> f64 {
+        self.c0
+    }
+}
+
+impl EquationOfState for Tait {
+    fn name(&self) -> &'static str {
+        "tait"
+    }
+
+    fn rest_density(&self) -> f64 {
+        self.rho0
+    }
+
+    #[inline]
+    fn pressure(&self, rho: f64) -> f64 {
+        let x = rho / self.rho0;
+        if self.gamma == 7.0 {
+            let x2 = x * x;
+            let x3 = x2 * x;
+            self.b * (x3 * x3 * x - 1.0)
+        } else {
+            self.b * (x.powf(self.gamma) - 1.0)
+        }
+    }
+
+    #[inline]
+    fn sound_speed(&self, rho: f64) -> f64 {
+        let x = (rho / self.rho0).max(0.0);
+        if self.gamma == 7.0 {
+            self.c0 * x * x * x
+        } else {
+            self.c0 * x.powf(0.5 * (self.gamma - 1.0))
+        }
+    }
+}

@@ -1,0 +1,39 @@
+//! Forward Euler.
+
+use sph_core::{DynamicalSystem, Integrator, OdeState, Result};
+
+/// Forward (explicit) Euler, first order: `s_{n+1} = s_n + dt f(t_n, s_n)`.
+/// Cheapest per step; energy grows without bound on oscillators.
+#[derive(Debug, Clone)]
+pub struct Euler<S> {
+    rate: Option<S>,
+}
+
+impl<S: OdeState> Integrator<S> for Euler<S> {
+    fn name(&self) -> &'static str {
+        "euler"
+    }
+
+    fn step<Sys: DynamicalSystem<State = S>>(
+        &mut self,
+        sys: &mut Sys,
+        t: f64,
+        dt: f64,
+        s: &mut S,
+    ) -> Result<()> {
+        let r = self.rate.get_or_insert_with(|| s.zeros_like());
+        sys.rate(t, dt, s, r)?;
+        s.axpy(dt, r);
+        Ok(())
+    }
+
+    fn rate_evaluations_per_step(&self) -> usize {
+        1
+    }
+}
+
+impl<S> Default for Euler<S> {
+    fn default() -> Self {
+        Self { rate: None }
+    }
+}

@@ -1,0 +1,76 @@
+//! Leapfrog in kick-drift-kick form.
+
+use sph_core::{DynamicalSystem, Integrator, OdeState, Result};
+
+/// Leapfrog / velocity Verlet in kick-drift-kick form, second order and
+/// symplectic (for forces that depend on positions only):
+///
+/// ```text
+/// v_{n+1/2} = v_n + dt/2 a(x_n, v_{n-1/2})          (kick)
+/// x_{n+1}   = x_n + dt (v_{n+1/2} + XSPH(v_{n+1/2}))  (drift, seed eq. 29)
+/// v_{n+1}   = v_{n+1/2} + dt/2 a(x_{n+1}, v_{n+1/2})  (kick)
+/// ```
+///
+/// The same split applies to integrated densities (kick components). The
+/// acceleration of the second kick is kept and reused as the first kick of
+/// the next step, so there is one force evaluation per step.
+///
+/// Unlike the seed report's code (its eqs. 25-27 as coded: after the first
+/// step `v_{n+1} = v_{n+1/2} + dt/2 a_n`, which extrapolates the full-step
+/// velocity with the *old* acceleration), the full-step velocity here uses the
+/// acceleration at the *new* positions, which is what makes the scheme
+/// time-reversible and second order. Velocity-dependent terms (viscosity)
+/// are evaluated with the half-step velocity.
+#[derive(Debug, Clone)]
+pub struct Leapfrog<S> {
+    acc: Option<S>,
+    drift: Option<S>,
+    /// Time at which `acc` was evaluated, if it is valid.
+    acc_time: Option<f64>,
+}
+
+impl<S: OdeState> Integrator<S> for Leapfrog<S> {
+    fn name(&self) -> &'static str {
+        "leapfrog"
+    }
+
+    fn step<Sys: DynamicalSystem<State = S>>(
+        &mut self,
+        sys: &mut Sys,
+        t: f64,
+        dt: f64,
+        s: &mut S,
+    ) -> Result<()> {
+        let acc = self.acc.get_or_insert_with(|| s.zeros_like());
+        let drift = self.drift.get_or_insert_with(|| s.zeros_like());
+        if self.acc_time != Some(t) {
+            sys.rate(t, dt, s, acc)?;
+        }
+        self.acc_time = None;
+        s.kick(0.5 * dt, acc);
+        sys.drift_rate(t + 0.5 * dt, dt, s, drift)?;
+        s.drift(dt, drift);
+        sys.rate(t + dt, dt, s, acc)?;
+        s.kick(0.5 * dt, acc);
+        self.acc_time = Some(t + dt);
+        Ok(())
+    }
+
+    fn rate_evaluations_per_step(&self) -> usize {
+        1
+    }
+
+    fn reset(&mut self) {
+        self.acc_time = None;
+    }
+}
+
+impl<S> Default for Leapfrog<S> {
+    fn default() -> Self {
+        Self {
+            acc: None,
+            drift: None,
+            acc_time: None,
+        }
+    }
+}

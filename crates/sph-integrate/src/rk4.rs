@@ -1,0 +1,60 @@
+//! Classic fourth-order Runge-Kutta.
+
+use sph_core::{DynamicalSystem, Integrator, OdeState, Result};
+
+/// Classic Runge-Kutta, fourth order (Kutta 1901):
+///
+/// ```text
+/// k1 = f(t, s)            k2 = f(t + dt/2, s + dt/2 k1)
+/// k3 = f(t + dt/2, s + dt/2 k2)   k4 = f(t + dt, s + dt k3)
+/// s_{n+1} = s_n + dt/6 (k1 + 2 k2 + 2 k3 + k4)
+/// ```
+///
+/// Four rate evaluations per step; not symplectic.
+#[derive(Debug, Clone)]
+pub struct Rk4<S> {
+    bufs: Option<[S; 5]>,
+}
+
+impl<S: OdeState> Integrator<S> for Rk4<S> {
+    fn name(&self) -> &'static str {
+        "rk4"
+    }
+
+    fn step<Sys: DynamicalSystem<State = S>>(
+        &mut self,
+        sys: &mut Sys,
+        t: f64,
+        dt: f64,
+        s: &mut S,
+    ) -> Result<()> {
+        let [k1, k2, k3, k4, tmp] = self
+            .bufs
+            .get_or_insert_with(|| std::array::from_fn(|_| s.zeros_like()));
+        sys.rate(t, dt, s, k1)?;
+        tmp.assign(s);
+        tmp.axpy(0.5 * dt, k1);
+        sys.rate(t + 0.5 * dt, dt, tmp, k2)?;
+        tmp.assign(s);
+        tmp.axpy(0.5 * dt, k2);
+        sys.rate(t + 0.5 * dt, dt, tmp, k3)?;
+        tmp.assign(s);
+        tmp.axpy(dt, k3);
+        sys.rate(t + dt, dt, tmp, k4)?;
+        s.axpy(dt / 6.0, k1);
+        s.axpy(dt / 3.0, k2);
+        s.axpy(dt / 3.0, k3);
+        s.axpy(dt / 6.0, k4);
+        Ok(())
+    }
+
+    fn rate_evaluations_per_step(&self) -> usize {
+        4
+    }
+}
+
+impl<S> Default for Rk4<S> {
+    fn default() -> Self {
+        Self { bufs: None }
+    }
+}
