@@ -5,8 +5,6 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cmd = std::env::args().nth(1).unwrap_or_default();
-    eprintln!(
-        "xtask: `{cmd}` is not implemented yet (validate and bench come with the validation issue)"
-    );
+    eprintln!("xtask: `{cmd}` is not implemented yet (validate and bench come with the validation issue)");
     ExitCode::from(2)
 }

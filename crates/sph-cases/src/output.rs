@@ -31,10 +31,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// The temporary name used by [`write_atomic`] for `path`.
 pub fn tmp_name(path: &Path) -> PathBuf {
-    let mut name = path
-        .file_name()
-        .map(|s| s.to_os_string())
-        .unwrap_or_default();
+    let mut name = path.file_name().map(|s| s.to_os_string()).unwrap_or_default();
     name.push(".tmp");
     path.with_file_name(name)
 }
@@ -110,12 +107,7 @@ pub struct Summary {
 impl Summary {
     /// A summary with no metrics yet.
     pub fn new(case: &str) -> Self {
-        Self {
-            case: case.to_string(),
-            metrics: BTreeMap::new(),
-            wall_time_s: 0.0,
-            files: Vec::new(),
-        }
+        Self { case: case.to_string(), metrics: BTreeMap::new(), wall_time_s: 0.0, files: Vec::new() }
     }
 
     /// Record a metric. Non-finite values are kept out of the JSON (which
@@ -130,8 +122,8 @@ impl Summary {
 
     /// Write `summary.json` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<()> {
-        let json = serde_json::to_string_pretty(self)
-            .map_err(|e| SphError::io(dir.join("summary.json"), e))?;
+        let json =
+            serde_json::to_string_pretty(self).map_err(|e| SphError::io(dir.join("summary.json"), e))?;
         write_atomic(&dir.join("summary.json"), json.as_bytes())
     }
 }

@@ -31,19 +31,11 @@ pub struct Series {
 impl Series {
     /// A line series.
     pub fn line(name: &str, points: Vec<(f64, f64)>) -> Self {
-        Self {
-            name: name.to_string(),
-            points,
-            style: Style::Line,
-        }
+        Self { name: name.to_string(), points, style: Style::Line }
     }
     /// A point series.
     pub fn points(name: &str, points: Vec<(f64, f64)>) -> Self {
-        Self {
-            name: name.to_string(),
-            points,
-            style: Style::Points,
-        }
+        Self { name: name.to_string(), points, style: Style::Points }
     }
 }
 
@@ -93,19 +85,11 @@ fn range(values: impl Iterator<Item = f64>, scale: Scale) -> (f64, f64) {
     }
     match scale {
         Scale::Linear => {
-            let pad = if hi > lo {
-                0.05 * (hi - lo)
-            } else {
-                0.5 * lo.abs().max(1.0)
-            };
+            let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1.0) };
             (lo - pad, hi + pad)
         }
         Scale::Log => {
-            let (l, h) = if hi > lo {
-                (lo, hi)
-            } else {
-                (lo / 2.0, hi * 2.0)
-            };
+            let (l, h) = if hi > lo { (lo, hi) } else { (lo / 2.0, hi * 2.0) };
             (l / 1.3, h * 1.3)
         }
     }
@@ -154,14 +138,8 @@ impl Figure {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        let xs = self
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.0));
-        let ys = self
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.1));
+        let xs = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+        let ys = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
         let (x0, x1) = range(xs, self.x_scale);
         let (y0, y1) = range(ys, self.y_scale);
         let mut builder = ChartBuilder::on(root);
@@ -173,11 +151,7 @@ impl Figure {
         macro_rules! body {
             ($chart:expr) => {{
                 let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .x_desc(self.x_label.as_str())
-                    .y_desc(self.y_label.as_str())
-                    .draw()?;
+                chart.configure_mesh().x_desc(self.x_label.as_str()).y_desc(self.y_label.as_str()).draw()?;
                 for (k, s) in self.series.iter().enumerate() {
                     let c = COLOURS[k % COLOURS.len()];
                     let pts: Vec<(f64, f64)> = s

@@ -78,12 +78,7 @@ pub trait Boundary<const D: usize>: Send + Sync {
     ) -> Result<()>;
 
     /// Add wall forces per unit mass to `acc` (Lennard-Jones); default none.
-    fn add_accelerations(
-        &mut self,
-        _t: f64,
-        _fluid_pos: &[Vector<D>],
-        _acc: &mut [Vector<D>],
-    ) -> Result<()> {
+    fn add_accelerations(&mut self, _t: f64, _fluid_pos: &[Vector<D>], _acc: &mut [Vector<D>]) -> Result<()> {
         Ok(())
     }
 
@@ -132,12 +127,7 @@ impl<const D: usize> Boundary<D> for Box<dyn Boundary<D>> {
     ) -> Result<()> {
         (**self).particles(t, fluid_pos, fluid_vel, fluid_mass, out)
     }
-    fn add_accelerations(
-        &mut self,
-        t: f64,
-        fluid_pos: &[Vector<D>],
-        acc: &mut [Vector<D>],
-    ) -> Result<()> {
+    fn add_accelerations(&mut self, t: f64, fluid_pos: &[Vector<D>], acc: &mut [Vector<D>]) -> Result<()> {
         (**self).add_accelerations(t, fluid_pos, acc)
     }
     fn max_wall_speed(&self, t: f64) -> f64 {

@@ -21,11 +21,7 @@ pub struct Domain<const D: usize> {
 impl<const D: usize> Domain<D> {
     /// Open space: no axis is periodic.
     pub fn open() -> Self {
-        Self {
-            lo: Vector::<D>::zeros(),
-            hi: Vector::<D>::zeros(),
-            periodic: [false; D],
-        }
+        Self { lo: Vector::<D>::zeros(), hi: Vector::<D>::zeros(), periodic: [false; D] }
     }
 
     /// A box `[lo, hi)` periodic along the axes flagged in `periodic`.

@@ -50,23 +50,21 @@ pub trait EquationOfState: Send + Sync {
     /// and the artificial viscosity.
     fn sound_speed(&self, rho: f64) -> f64;
 
+    /// Inverse of `p(rho)`: the density at pressure `p`, used to start a
+    /// column in hydrostatic balance.
+    fn density_from_pressure(&self, p: f64) -> f64;
+
     /// True for models that need the predicted velocity (projections).
     fn needs_predicted_velocity(&self) -> bool {
         false
     }
 
     /// Fill `p` for all particles. Default: the pointwise `p(rho)`.
-    fn update_pressure<const D: usize>(
-        &mut self,
-        ctx: &PressureContext<'_, D>,
-        p: &mut [f64],
-    ) -> Result<()>
+    fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()>
     where
         Self: Sized,
     {
-        p.par_iter_mut()
-            .zip(ctx.rho.par_iter())
-            .for_each(|(p, &rho)| *p = self.pressure(rho));
+        p.par_iter_mut().zip(ctx.rho.par_iter()).for_each(|(p, &rho)| *p = self.pressure(rho));
         Ok(())
     }
 }

@@ -30,9 +30,7 @@ pub enum SphError {
         max: f64,
     },
     /// The run became unstable; the last good state was kept.
-    #[error(
-        "unstable at t = {time:.6} s (step {step}): particle {particle} has {quantity} = {value}"
-    )]
+    #[error("unstable at t = {time:.6} s (step {step}): particle {particle} has {quantity} = {value}")]
     Unstable {
         /// Simulated time of the failing step.
         time: f64,
@@ -67,24 +65,13 @@ pub enum SphError {
 
 impl SphError {
     /// Shorthand for [`SphError::InvalidParameter`].
-    pub fn invalid(
-        field: impl Into<String>,
-        value: impl ToString,
-        reason: impl Into<String>,
-    ) -> Self {
-        SphError::InvalidParameter {
-            field: field.into(),
-            value: value.to_string(),
-            reason: reason.into(),
-        }
+    pub fn invalid(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
+        SphError::InvalidParameter { field: field.into(), value: value.to_string(), reason: reason.into() }
     }
 
     /// Shorthand for [`SphError::Io`].
     pub fn io(path: impl AsRef<std::path::Path>, err: impl std::fmt::Display) -> Self {
-        SphError::Io {
-            path: path.as_ref().display().to_string(),
-            message: err.to_string(),
-        }
+        SphError::Io { path: path.as_ref().display().to_string(), message: err.to_string() }
     }
 }
 

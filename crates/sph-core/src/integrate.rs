@@ -34,13 +34,7 @@ pub trait DynamicalSystem {
     /// Only the drift components of the rate (`dx/dt`), evaluated at a state
     /// whose drift components equal those of the last `rate` call. Default:
     /// the full rate.
-    fn drift_rate(
-        &mut self,
-        t: f64,
-        dt: f64,
-        s: &Self::State,
-        rate: &mut Self::State,
-    ) -> Result<()> {
+    fn drift_rate(&mut self, t: f64, dt: f64, s: &Self::State, rate: &mut Self::State) -> Result<()> {
         self.rate(t, dt, s, rate)
     }
 }

@@ -38,8 +38,7 @@ pub use neighbour::{brute_force_neighbours, CellList, NeighbourList};
 pub use operators::PairGeometry;
 pub use particles::{ParticleKind, Particles};
 pub use solver::{
-    DensityMode, OutputReason, Simulation, SphConfig, SphState, SphSystem, TimeStepLimits,
-    Viscosity,
+    DensityMode, OutputReason, Simulation, SphConfig, SphState, SphSystem, TimeStepLimits, Viscosity,
 };
 
 /// A `D`-dimensional column vector of `f64`.

@@ -40,12 +40,7 @@ struct Grid<const D: usize> {
 
 impl<const D: usize> Default for Grid<D> {
     fn default() -> Self {
-        Self {
-            origin: [0.0; D],
-            cell_size: [1.0; D],
-            dims: [1; D],
-            periodic: [false; D],
-        }
+        Self { origin: [0.0; D], cell_size: [1.0; D], dims: [1; D], periodic: [false; D] }
     }
 }
 
@@ -88,11 +83,7 @@ impl<const D: usize> CellList<D> {
     /// Rebuild in place, reusing allocations.
     pub fn rebuild(&mut self, pos: &[Vector<D>], radius: f64, domain: &Domain<D>) -> Result<()> {
         if !(radius.is_finite() && radius > 0.0) {
-            return Err(SphError::invalid(
-                "search radius",
-                radius,
-                "must be finite and > 0",
-            ));
+            return Err(SphError::invalid("search radius", radius, "must be finite and > 0"));
         }
         if pos.len() >= u32::MAX as usize {
             return Err(SphError::InvalidGeometry(format!(
@@ -144,11 +135,12 @@ impl<const D: usize> CellList<D> {
                 self.grid.cell_size[k] = radius;
                 self.grid.dims[k] = n;
             }
-            total = total.checked_mul(self.grid.dims[k]).filter(|&t| t < (1usize << 40)).ok_or_else(|| {
-                SphError::InvalidGeometry(format!(
-                    "the particles span too many cells of size {radius} (bounding box {lo:?} to {hi:?})"
-                ))
-            })?;
+            total =
+                total.checked_mul(self.grid.dims[k]).filter(|&t| t < (1usize << 40)).ok_or_else(|| {
+                    SphError::InvalidGeometry(format!(
+                        "the particles span too many cells of size {radius} (bounding box {lo:?} to {hi:?})"
+                    ))
+                })?;
         }
         self.cell_of.resize(pos.len(), 0);
         let grid = self.grid;
@@ -251,11 +243,8 @@ impl NeighbourList {
         self.block_bufs.resize_with(n_blocks, Vec::new);
         self.block_counts.resize_with(n_blocks, Vec::new);
         let periodic = domain.any_periodic();
-        self.block_bufs
-            .par_iter_mut()
-            .zip(self.block_counts.par_iter_mut())
-            .enumerate()
-            .for_each(|(b, (buf, counts))| {
+        self.block_bufs.par_iter_mut().zip(self.block_counts.par_iter_mut()).enumerate().for_each(
+            |(b, (buf, counts))| {
                 buf.clear();
                 counts.clear();
                 let end = ((b + 1) * BLOCK).min(rows);
@@ -275,7 +264,8 @@ impl NeighbourList {
                     });
                     counts.push((buf.len() - before) as u32);
                 }
-            });
+            },
+        );
         self.start.clear();
         self.start.reserve(rows + 1);
         self.start.push(0);
@@ -316,7 +306,5 @@ pub fn brute_force_neighbours<const D: usize>(
     domain: &Domain<D>,
 ) -> Vec<usize> {
     let r2 = radius * radius;
-    (0..pos.len())
-        .filter(|&j| j != i && domain.min_image(pos[i] - pos[j]).norm_squared() < r2)
-        .collect()
+    (0..pos.len()).filter(|&j| j != i && domain.min_image(pos[i] - pos[j]).norm_squared() < r2).collect()
 }

@@ -51,18 +51,15 @@ pub fn summation_density<K: Kernel<D>, const D: usize>(
 ) {
     let h = geom.h;
     let w0 = kernel.w(0.0, h);
-    rho[..geom.neighbours.rows()]
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(i, rho_i)| {
-            let mut s = mass[i] * w0;
-            for &j in geom.neighbours.neighbours(i) {
-                let j = j as usize;
-                let (_, r) = geom.r_ij(i, j);
-                s += mass[j] * kernel.w(r, h);
-            }
-            *rho_i = s;
-        });
+    rho[..geom.neighbours.rows()].par_iter_mut().enumerate().for_each(|(i, rho_i)| {
+        let mut s = mass[i] * w0;
+        for &j in geom.neighbours.neighbours(i) {
+            let j = j as usize;
+            let (_, r) = geom.r_ij(i, j);
+            s += mass[j] * kernel.w(r, h);
+        }
+        *rho_i = s;
+    });
 }
 
 /// SPH interpolant of a field, seed eq. (5):
@@ -77,18 +74,15 @@ pub fn interpolate<K: Kernel<D>, const D: usize>(
 ) {
     let h = geom.h;
     let w0 = kernel.w(0.0, h);
-    out[..geom.neighbours.rows()]
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(i, o)| {
-            let mut s = mass[i] / rho[i] * field[i] * w0;
-            for &j in geom.neighbours.neighbours(i) {
-                let j = j as usize;
-                let (_, r) = geom.r_ij(i, j);
-                s += mass[j] / rho[j] * field[j] * kernel.w(r, h);
-            }
-            *o = s;
-        });
+    out[..geom.neighbours.rows()].par_iter_mut().enumerate().for_each(|(i, o)| {
+        let mut s = mass[i] / rho[i] * field[i] * w0;
+        for &j in geom.neighbours.neighbours(i) {
+            let j = j as usize;
+            let (_, r) = geom.r_ij(i, j);
+            s += mass[j] / rho[j] * field[j] * kernel.w(r, h);
+        }
+        *o = s;
+    });
 }
 
 /// SPH gradient of a field in the standard form, seed eq. (6):
@@ -105,18 +99,15 @@ pub fn gradient<K: Kernel<D>, const D: usize>(
     out: &mut [Vector<D>],
 ) {
     let h = geom.h;
-    out[..geom.neighbours.rows()]
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(i, o)| {
-            let mut s = Vector::<D>::zeros();
-            for &j in geom.neighbours.neighbours(i) {
-                let j = j as usize;
-                let (d, r) = geom.r_ij(i, j);
-                s += kernel.grad_w(&d, r, h) * (mass[j] / rho[j] * field[j]);
-            }
-            *o = s;
-        });
+    out[..geom.neighbours.rows()].par_iter_mut().enumerate().for_each(|(i, o)| {
+        let mut s = Vector::<D>::zeros();
+        for &j in geom.neighbours.neighbours(i) {
+            let j = j as usize;
+            let (d, r) = geom.r_ij(i, j);
+            s += kernel.grad_w(&d, r, h) * (mass[j] / rho[j] * field[j]);
+        }
+        *o = s;
+    });
 }
 
 /// Continuity pair term, seed eq. (14):

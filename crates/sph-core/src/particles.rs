@@ -63,14 +63,7 @@ impl<const D: usize> Particles<D> {
     }
 
     /// Append one particle at rest-state pressure zero.
-    pub fn push(
-        &mut self,
-        pos: Vector<D>,
-        vel: Vector<D>,
-        mass: f64,
-        rho: f64,
-        kind: ParticleKind,
-    ) {
+    pub fn push(&mut self, pos: Vector<D>, vel: Vector<D>, mass: f64, rho: f64, kind: ParticleKind) {
         self.pos.push(pos);
         self.vel.push(vel);
         self.mass.push(mass);

@@ -19,8 +19,8 @@ use crate::boundary::{Boundary, BoundaryParticles, NO_SOURCE};
 use crate::eos::{EquationOfState, PressureContext};
 use crate::integrate::{DynamicalSystem, Integrator, OdeState};
 use crate::operators::{
-    artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair,
-    pressure_pair, summation_density, xsph_pair,
+    artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair, pressure_pair,
+    summation_density, xsph_pair,
 };
 use crate::{
     require_non_negative, require_positive, CellList, Domain, Kernel, NeighbourList, PairGeometry,
@@ -102,11 +102,7 @@ impl<const D: usize> SphConfig<D> {
         require_positive("h", self.h)?;
         for k in 0..D {
             if !self.gravity[k].is_finite() {
-                return Err(SphError::invalid(
-                    format!("gravity[{k}]"),
-                    self.gravity[k],
-                    "must be finite",
-                ));
+                return Err(SphError::invalid(format!("gravity[{k}]"), self.gravity[k], "must be finite"));
             }
         }
         match self.viscosity {
@@ -149,14 +145,15 @@ impl<const D: usize> SphConfig<D> {
 }
 
 /// The integrated state: fluid positions and velocities, and the densities
-/// of the fluid followed by those of the wall particles.
+/// of the fluid followed by those of the wall particles. Drift part:
+/// positions and densities; kick part: velocities.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SphState<const D: usize> {
     /// Fluid positions (drift part).
     pub pos: Vec<Vector<D>>,
     /// Fluid velocities (kick part).
     pub vel: Vec<Vector<D>>,
-    /// Fluid then wall densities (kick part).
+    /// Fluid then wall densities (drift part).
     pub rho: Vec<f64>,
 }
 
@@ -167,21 +164,17 @@ impl<const D: usize> OdeState for SphState<D> {
     }
 
     fn kick(&mut self, a: f64, r: &Self) {
-        self.vel
-            .par_iter_mut()
-            .zip(r.vel.par_iter())
-            .for_each(|(v, dv)| *v += dv * a);
-        self.rho
-            .par_iter_mut()
-            .zip(r.rho.par_iter())
-            .for_each(|(x, dx)| *x += a * dx);
+        self.vel.par_iter_mut().zip(r.vel.par_iter()).for_each(|(v, dv)| *v += dv * a);
     }
 
+    /// Positions and densities drift together: both rates depend on the
+    /// velocity only, so the (velocity, density) acoustic pair is integrated
+    /// like (velocity, position) and the leapfrog stays symplectic for sound
+    /// waves. (Kicking the density with the velocity makes that pair a
+    /// forward-Euler step, which is unstable.)
     fn drift(&mut self, a: f64, r: &Self) {
-        self.pos
-            .par_iter_mut()
-            .zip(r.pos.par_iter())
-            .for_each(|(x, dx)| *x += dx * a);
+        self.pos.par_iter_mut().zip(r.pos.par_iter()).for_each(|(x, dx)| *x += dx * a);
+        self.rho.par_iter_mut().zip(r.rho.par_iter()).for_each(|(x, dx)| *x += a * dx);
     }
 
     fn zeros_like(&self) -> Self {
@@ -262,21 +255,11 @@ pub struct SphSystem<const D: usize, K, E, B> {
 
 impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
     /// A system of fluid particles with masses `fluid_mass`.
-    pub fn new(
-        kernel: K,
-        eos: E,
-        boundary: B,
-        config: SphConfig<D>,
-        fluid_mass: Vec<f64>,
-    ) -> Result<Self> {
+    pub fn new(kernel: K, eos: E, boundary: B, config: SphConfig<D>, fluid_mass: Vec<f64>) -> Result<Self> {
         config.validate()?;
         for (i, &m) in fluid_mass.iter().enumerate() {
             if !(m.is_finite() && m > 0.0) {
-                return Err(SphError::invalid(
-                    format!("mass[{i}]"),
-                    m,
-                    "must be finite and > 0",
-                ));
+                return Err(SphError::invalid(format!("mass[{i}]"), m, "must be finite and > 0"));
             }
         }
         require_positive("rho0", eos.rest_density())?;
@@ -340,34 +323,17 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     pub fn time_step_limits(&self, t: f64, s: &SphState<D>) -> TimeStepLimits {
         let h = self.config.h;
         let rho0 = self.eos.rest_density();
-        let c_max = s.rho.iter().fold(self.eos.sound_speed(rho0), |c, &r| {
-            c.max(self.eos.sound_speed(r.max(rho0)))
-        });
-        let v_max = s
-            .vel
-            .iter()
-            .fold(0.0f64, |m, v| m.max(v.norm()))
-            .max(self.boundary.max_wall_speed(t));
-        let acoustic = if c_max + v_max > 0.0 {
-            0.25 * h / (c_max + v_max)
-        } else {
-            f64::INFINITY
-        };
+        let c_max =
+            s.rho.iter().fold(self.eos.sound_speed(rho0), |c, &r| c.max(self.eos.sound_speed(r.max(rho0))));
+        let v_max = s.vel.iter().fold(0.0f64, |m, v| m.max(v.norm())).max(self.boundary.max_wall_speed(t));
+        let acoustic = if c_max + v_max > 0.0 { 0.25 * h / (c_max + v_max) } else { f64::INFINITY };
         let viscous = match self.config.viscosity {
             Viscosity::Laminar { nu } => 0.125 * h * h / nu,
             _ => f64::INFINITY,
         };
         let g = self.config.gravity.norm();
-        let body_force = if g > 0.0 {
-            0.25 * (h / g).sqrt()
-        } else {
-            f64::INFINITY
-        };
-        TimeStepLimits {
-            acoustic,
-            viscous,
-            body_force,
-        }
+        let body_force = if g > 0.0 { 0.25 * (h / g).sqrt() } else { f64::INFINITY };
+        TimeStepLimits { acoustic, viscous, body_force }
     }
 
     /// Assemble all particles at time `t` from state `s` and build the
@@ -384,8 +350,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 nf + nw
             )));
         }
-        self.boundary
-            .particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
+        self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
         let b = &self.bparts;
         if b.len() < nw || b.source[..nw].iter().any(|&s| s != NO_SOURCE) {
             return Err(SphError::InvalidGeometry(format!(
@@ -412,8 +377,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.source.extend_from_slice(&b.source);
         let radius = self.kernel.support(self.config.h);
         self.cells.rebuild(&all.pos, radius, &self.config.domain)?;
-        self.nlist
-            .build(&all.pos, nf + nw, radius, &self.config.domain, &self.cells);
+        self.nlist.build(&all.pos, nf + nw, radius, &self.config.domain, &self.cells);
         self.stats.pairs = self.nlist.n_pairs();
         Ok(())
     }
@@ -499,7 +463,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 .zip(self.all.rho.par_iter())
                 .for_each(|(c, &rho)| *c = eos.sound_speed(rho));
         }
-        self.pair_loop(&mut r, false);
+        self.pair_loop(&mut r, true, false);
         self.predicted.clear();
         self.predicted.extend_from_slice(&self.all.vel);
         for (u, a) in self.predicted.iter_mut().zip(&r.vel) {
@@ -510,7 +474,10 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     }
 
     /// The fused pair loop: accelerations, density rates and drift rates.
-    fn pair_loop(&self, r: &mut SphState<D>, with_pressure: bool) {
+    /// `forces = false` computes only the drift part (continuity, delta-SPH,
+    /// XSPH), for the leapfrog drift; `with_pressure = false` leaves the
+    /// pressure term out (velocity prediction of a projection).
+    fn pair_loop(&self, r: &mut SphState<D>, forces: bool, with_pressure: bool) {
         let nf = self.n_fluid();
         let cfg = &self.config;
         let h = cfg.h;
@@ -527,14 +494,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let xsph = cfg.xsph;
         let g = cfg.gravity;
         let visc = cfg.viscosity;
+        let with_pressure = with_pressure && forces;
         let tiny = 1e-12 * h;
         let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
-        r.pos
-            .par_iter_mut()
-            .zip(r.vel.par_iter_mut())
-            .zip(rho_fluid.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, ((dx, dv), drho))| {
+        r.pos.par_iter_mut().zip(r.vel.par_iter_mut()).zip(rho_fluid.par_iter_mut()).enumerate().for_each(
+            |(i, ((dx, dv), drho))| {
                 let (xi, vi, rho_i) = (all.pos[i], all.vel[i], all.rho[i]);
                 let mut acc = g;
                 let mut rate = 0.0;
@@ -556,7 +520,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                     if with_pressure {
                         acc += pressure_pair(m_j, pr2[i], pr2[j], &grad);
                     }
-                    match visc {
+                    match if forces { visc } else { Viscosity::None } {
                         Viscosity::None => {}
                         Viscosity::Artificial { alpha, beta } => {
                             let pi = artificial_viscosity_pi(
@@ -572,35 +536,30 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                             acc -= grad * (m_j * pi);
                         }
                         Viscosity::Laminar { nu } => {
-                            acc += laminar_viscosity_pair(
-                                m_j, nu, rho_i, all.rho[j], &d, r2, h, &grad, &v_ij,
-                            );
+                            acc +=
+                                laminar_viscosity_pair(m_j, nu, rho_i, all.rho[j], &d, r2, h, &grad, &v_ij);
                         }
                     }
                     if continuity {
                         rate += continuity_pair(m_j, &v_ij, &grad);
                         if let Some(delta) = delta {
-                            rate += density_diffusion_pair(
-                                delta, h, c0, m_j, rho_i, all.rho[j], &d, r2, &grad,
-                            );
+                            rate +=
+                                density_diffusion_pair(delta, h, c0, m_j, rho_i, all.rho[j], &d, r2, &grad);
                         }
                     }
                     if let Some(eps) = xsph {
                         if j < nf {
-                            corr += xsph_pair(
-                                eps,
-                                m_j,
-                                0.5 * (rho_i + all.rho[j]),
-                                &v_ij,
-                                kernel.w(r, h),
-                            );
+                            corr += xsph_pair(eps, m_j, 0.5 * (rho_i + all.rho[j]), &v_ij, kernel.w(r, h));
                         }
                     }
                 }
-                *dv = acc;
+                if forces {
+                    *dv = acc;
+                }
                 *drho = rate;
                 *dx = vi + corr;
-            });
+            },
+        );
         rho_wall.par_iter_mut().enumerate().for_each(|(k, drho)| {
             let i = nf + k;
             let mut rate = 0.0;
@@ -670,12 +629,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                         return Err(bad(
                             i,
                             "position outside the domain",
-                            format!(
-                                "{:?} (bounds {:?} to {:?})",
-                                x.as_slice(),
-                                lo.as_slice(),
-                                hi.as_slice()
-                            ),
+                            format!("{:?} (bounds {:?} to {:?})", x.as_slice(), lo.as_slice(), hi.as_slice()),
                         ));
                     }
                 }
@@ -710,55 +664,41 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
     fn rate(&mut self, t: f64, dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
         self.assemble(t, s)?;
         self.densities_and_pressures(s, dt)?;
-        self.pair_loop(r, true);
+        self.pair_loop(r, true, true);
         self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
         self.stats.evaluations += 1;
         Ok(())
     }
 
-    fn drift_rate(
-        &mut self,
-        _t: f64,
-        _dt: f64,
-        s: &SphState<D>,
-        r: &mut SphState<D>,
-    ) -> Result<()> {
+    fn drift_rate(&mut self, t: f64, _dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
         let nf = self.n_fluid();
-        let Some(eps) = self.config.xsph else {
-            r.pos
-                .par_iter_mut()
-                .zip(s.vel.par_iter())
-                .for_each(|(dx, v)| *dx = *v);
+        if self.config.xsph.is_none() && self.config.density == DensityMode::Summation {
+            r.pos.par_iter_mut().zip(s.vel.par_iter()).for_each(|(dx, v)| *dx = *v);
+            r.rho.iter_mut().for_each(|d| *d = 0.0);
             return Ok(());
-        };
+        }
         // Positions are those of the last evaluation: reuse its neighbours,
-        // with the new (half-step) fluid velocities.
+        // with the new (half-step) fluid velocities and the densities of the
+        // state.
         self.all.vel[..nf].copy_from_slice(&s.vel);
-        let all = &self.all;
-        let (kernel, h, nl, domain) = (
-            &self.kernel,
-            self.config.h,
-            &self.nlist,
-            &self.config.domain,
-        );
-        r.pos.par_iter_mut().enumerate().for_each(|(i, dx)| {
-            let vi = all.vel[i];
-            let mut corr = Vector::<D>::zeros();
-            for &j in nl.neighbours(i) {
-                let j = j as usize;
-                if j < nf {
-                    let r = domain.min_image(all.pos[i] - all.pos[j]).norm();
-                    corr += xsph_pair(
-                        eps,
-                        all.mass[j],
-                        0.5 * (all.rho[i] + all.rho[j]),
-                        &(vi - all.vel[j]),
-                        kernel.w(r, h),
-                    );
-                }
-            }
-            *dx = vi + corr;
-        });
+        // Boundary velocities follow: mirrors of the new fluid velocities,
+        // walls at the half-step time (their positions stay those of the
+        // neighbour lists).
+        self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
+        if nf + self.bparts.len() != self.all.len() {
+            return Err(SphError::InvalidGeometry(format!(
+                "boundary `{}` changed its particle count within a step ({} then {})",
+                self.boundary.name(),
+                self.all.len() - nf,
+                self.bparts.len()
+            )));
+        }
+        self.all.vel[nf..].copy_from_slice(&self.bparts.vel);
+        if self.config.density == DensityMode::Continuity {
+            let nw = self.boundary.n_wall_particles();
+            self.all.rho[..nf + nw].copy_from_slice(&s.rho);
+        }
+        self.pair_loop(r, false, false);
         Ok(())
     }
 }
@@ -828,15 +768,7 @@ where
         }
         system.check(0.0, 0, &state)?;
         let last_good = state.clone();
-        Ok(Self {
-            system,
-            integrator,
-            state,
-            time: 0.0,
-            step: 0,
-            dt,
-            last_good,
-        })
+        Ok(Self { system, integrator, state, time: 0.0, step: 0, dt, last_good })
     }
 
     /// One step. On a bad state the state is rolled back to the last good
@@ -859,12 +791,7 @@ where
                 self.state.assign(&self.last_good);
                 self.integrator.reset();
                 let e = match e {
-                    SphError::Unstable {
-                        particle,
-                        quantity,
-                        value,
-                        ..
-                    } => SphError::Unstable {
+                    SphError::Unstable { particle, quantity, value, .. } => SphError::Unstable {
                         time: t + self.dt,
                         step: self.step + 1,
                         particle,

@@ -5,10 +5,7 @@ use proptest::prelude::*;
 use sph_core::{brute_force_neighbours, CellList, Domain, NeighbourList, Vector};
 
 fn cloud<const D: usize>(coords: &[f64], side: f64) -> Vec<Vector<D>> {
-    coords
-        .chunks_exact(D)
-        .map(|c| Vector::<D>::from_fn(|k, _| c[k] * side))
-        .collect()
+    coords.chunks_exact(D).map(|c| Vector::<D>::from_fn(|k, _| c[k] * side)).collect()
 }
 
 fn check<const D: usize>(pos: &[Vector<D>], radius: f64, domain: &Domain<D>) {
@@ -89,17 +86,12 @@ fn neighbour_order_is_independent_of_thread_count() {
         })
         .collect();
     let build = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let cells = CellList::build(&pos, 0.03, &Domain::open()).unwrap();
             let mut nl = NeighbourList::new();
             nl.build(&pos, pos.len(), 0.03, &Domain::open(), &cells);
-            (0..pos.len())
-                .map(|i| nl.neighbours(i).to_vec())
-                .collect::<Vec<_>>()
+            (0..pos.len()).map(|i| nl.neighbours(i).to_vec()).collect::<Vec<_>>()
         })
     };
     assert_eq!(build(1), build(2));

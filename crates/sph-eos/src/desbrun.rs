@@ -46,6 +46,10 @@ impl EquationOfState for Desbrun {
         self.k * (rho - self.rho0)
     }
 
+    fn density_from_pressure(&self, p: f64) -> f64 {
+        self.rho0 + p / self.k
+    }
+
     #[inline]
     fn sound_speed(&self, _rho: f64) -> f64 {
         self.k.sqrt()

@@ -55,6 +55,12 @@ impl EquationOfState for AnyEos {
             AnyEos::Desbrun(e) => e.pressure(rho),
         }
     }
+    fn density_from_pressure(&self, p: f64) -> f64 {
+        match self {
+            AnyEos::Tait(e) => e.density_from_pressure(p),
+            AnyEos::Desbrun(e) => e.density_from_pressure(p),
+        }
+    }
     #[inline]
     fn sound_speed(&self, rho: f64) -> f64 {
         match self {
@@ -78,11 +84,7 @@ mod tests {
             let d = 1e-4 * rho0;
             let dpdrho = (e.pressure(rho + d) - e.pressure(rho - d)) / (2.0 * d);
             assert_relative_eq!(e.sound_speed(rho).powi(2), dpdrho, max_relative = 1e-6);
-            assert!(
-                e.pressure(rho + d) > e.pressure(rho),
-                "{}: p not increasing",
-                e.name()
-            );
+            assert!(e.pressure(rho + d) > e.pressure(rho), "{}: p not increasing", e.name());
         }
     }
 
@@ -99,11 +101,7 @@ mod tests {
         // seed section 3.6: 1 m column, c0 = 44.3 m/s, B = 280 kPa
         let t = Tait::new(1000.0, 10.0 * (2.0f64 * 9.81).sqrt()).unwrap();
         assert_relative_eq!(t.b(), 280_285.7, max_relative = 1e-4);
-        assert_relative_eq!(
-            t.pressure(1010.0),
-            t.b() * (1.01f64.powi(7) - 1.0),
-            max_relative = 1e-12
-        );
+        assert_relative_eq!(t.pressure(1010.0), t.b() * (1.01f64.powi(7) - 1.0), max_relative = 1e-12);
     }
 
     #[test]

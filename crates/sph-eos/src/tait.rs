@@ -32,18 +32,9 @@ impl Tait {
         require_positive("c0", c0)?;
         require_positive("gamma", gamma)?;
         if gamma > 20.0 {
-            return Err(SphError::invalid(
-                "gamma",
-                gamma,
-                "exponents above 20 are not water-like",
-            ));
+            return Err(SphError::invalid("gamma", gamma, "exponents above 20 are not water-like"));
         }
-        Ok(Self {
-            rho0,
-            c0,
-            gamma,
-            b: rho0 * c0 * c0 / gamma,
-        })
+        Ok(Self { rho0, c0, gamma, b: rho0 * c0 * c0 / gamma })
     }
 
     /// The pressure scale `B = rho0 c0^2 / gamma`.
@@ -76,6 +67,10 @@ impl EquationOfState for Tait {
         } else {
             self.b * (x.powf(self.gamma) - 1.0)
         }
+    }
+
+    fn density_from_pressure(&self, p: f64) -> f64 {
+        self.rho0 * (1.0 + p / self.b).max(0.0).powf(1.0 / self.gamma)
     }
 
     #[inline]

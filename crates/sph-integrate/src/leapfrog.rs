@@ -11,9 +11,12 @@ use sph_core::{DynamicalSystem, Integrator, OdeState, Result};
 /// v_{n+1}   = v_{n+1/2} + dt/2 a(x_{n+1}, v_{n+1/2})  (kick)
 /// ```
 ///
-/// The same split applies to integrated densities (kick components). The
-/// acceleration of the second kick is kept and reused as the first kick of
-/// the next step, so there is one force evaluation per step.
+/// Integrated densities drift with the positions (their rate, like
+/// `dx/dt`, depends on the velocity): the drift rate is evaluated at the
+/// half-step velocity. The acceleration of the second kick is kept and
+/// reused as the first kick of the next step, so there is one force
+/// evaluation per step (plus the drift rate: for SPH a light pass for
+/// continuity and XSPH on the same neighbour lists).
 ///
 /// Unlike the seed report's code (its eqs. 25-27 as coded: after the first
 /// step `v_{n+1} = v_{n+1/2} + dt/2 a_n`, which extrapolates the full-step
@@ -67,10 +70,6 @@ impl<S: OdeState> Integrator<S> for Leapfrog<S> {
 
 impl<S> Default for Leapfrog<S> {
     fn default() -> Self {
-        Self {
-            acc: None,
-            drift: None,
-            acc_time: None,
-        }
+        Self { acc: None, drift: None, acc_time: None }
     }
 }

@@ -61,10 +61,7 @@ fn error(s: &Xv, t: f64) -> f64 {
 fn observed_order(make: impl Fn() -> AnyIntegrator<Xv>, dt0: f64) -> f64 {
     let t_end = 2.0;
     let dts = [dt0, dt0 / 2.0, dt0 / 4.0, dt0 / 8.0];
-    let errs: Vec<f64> = dts
-        .iter()
-        .map(|&dt| error(&run(make(), dt, t_end), t_end))
-        .collect();
+    let errs: Vec<f64> = dts.iter().map(|&dt| error(&run(make(), dt, t_end), t_end)).collect();
     let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
     let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
     let mx = xs.iter().sum::<f64>() / 4.0;
@@ -81,10 +78,7 @@ fn observed_order(make: impl Fn() -> AnyIntegrator<Xv>, dt0: f64) -> f64 {
 fn observed_order_matches(#[case] name: &str, #[case] expected: f64, #[case] dt0: f64) {
     let order = observed_order(|| AnyIntegrator::by_name(name).unwrap(), dt0);
     println!("{name}: observed order {order:.3}");
-    assert!(
-        (order - expected).abs() <= 0.15,
-        "{name}: observed order {order}, expected {expected}"
-    );
+    assert!((order - expected).abs() <= 0.15, "{name}: observed order {order}, expected {expected}");
 }
 
 fn energy(s: &Xv) -> f64 {
@@ -117,10 +111,7 @@ fn leapfrog_energy_is_bounded_while_euler_grows() {
         }
     }
     // Leapfrog: bounded O((omega dt)^2) oscillation, no secular drift.
-    assert!(
-        max_dev_first_half < 1e-3,
-        "leapfrog energy error {max_dev_first_half}"
-    );
+    assert!(max_dev_first_half < 1e-3, "leapfrog energy error {max_dev_first_half}");
     assert!(
         max_dev_second_half <= 1.01 * max_dev_first_half,
         "leapfrog energy drifts: {max_dev_first_half} then {max_dev_second_half}"
@@ -141,8 +132,6 @@ fn rk4_matches_exact_solution_closely() {
 
 #[test]
 fn unknown_integrator_lists_the_known() {
-    let e = AnyIntegrator::<Xv>::by_name("verlet")
-        .unwrap_err()
-        .to_string();
+    let e = AnyIntegrator::<Xv>::by_name("verlet").unwrap_err().to_string();
     assert!(e.contains("leapfrog, rk4, euler"), "{e}");
 }

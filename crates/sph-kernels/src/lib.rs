@@ -42,13 +42,8 @@ pub use wendland_c4::WendlandC4;
 use sph_core::{Kernel, Result, SphError};
 
 /// Names accepted by [`with_kernel`], as written in scene files.
-pub const KERNEL_NAMES: &[&str] = &[
-    "cubic_spline",
-    "quintic_spline",
-    "wendland_c2",
-    "wendland_c4",
-    "gaussian",
-];
+pub const KERNEL_NAMES: &[&str] =
+    &["cubic_spline", "quintic_spline", "wendland_c2", "wendland_c4", "gaussian"];
 
 /// Generic code that runs with a concrete kernel (see [`with_kernel`]).
 pub trait KernelVisitor<const D: usize> {

@@ -49,9 +49,7 @@ pub fn integral<K: Kernel<D>, const D: usize>(k: &K) -> f64 {
 fn unit_dirs<const D: usize>(n: usize, seed: u64) -> Vec<Vector<D>> {
     let mut s = seed;
     let mut next = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((s >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
     };
     (0..n)
@@ -67,11 +65,7 @@ fn unit_dirs<const D: usize>(n: usize, seed: u64) -> Vec<Vector<D>> {
 
 pub fn check_normalisation<K: Kernel<D>, const D: usize>(k: K) {
     let i = integral::<K, D>(&k);
-    assert!(
-        (i - 1.0).abs() <= 1e-6,
-        "{} {D}D: integral of W = {i}",
-        k.name()
-    );
+    assert!((i - 1.0).abs() <= 1e-6, "{} {D}D: integral of W = {i}", k.name());
 }
 
 pub fn check_positive_and_compact<K: Kernel<D>, const D: usize>(k: K) {
@@ -86,18 +80,8 @@ pub fn check_positive_and_compact<K: Kernel<D>, const D: usize>(k: K) {
             assert_eq!(w, 0.0, "{} {D}D: W at the support edge", k.name());
         }
         let beyond = kappa * (1.0 + i as f64 / 3000.0);
-        assert_eq!(
-            k.w(beyond * h, h),
-            0.0,
-            "{} {D}D: W({beyond}) != 0",
-            k.name()
-        );
-        assert_eq!(
-            k.dw_dr(beyond * h, h),
-            0.0,
-            "{} {D}D: dW/dr({beyond}) != 0",
-            k.name()
-        );
+        assert_eq!(k.w(beyond * h, h), 0.0, "{} {D}D: W({beyond}) != 0", k.name());
+        assert_eq!(k.dw_dr(beyond * h, h), 0.0, "{} {D}D: dW/dr({beyond}) != 0", k.name());
     }
     // W(0) decreasing away from the centre overall
     assert!(k.w(0.0, h) > k.w(0.5 * h, h));
@@ -119,18 +103,13 @@ pub fn check_gradient<K: Kernel<D>, const D: usize>(k: K) {
             k.name()
         );
     }
-    assert_eq!(
-        k.grad_w(&Vector::<D>::zeros(), 0.0, h),
-        Vector::<D>::zeros()
-    );
+    assert_eq!(k.grad_w(&Vector::<D>::zeros(), 0.0, h), Vector::<D>::zeros());
 }
 
 pub fn check_derivative_fd<K: Kernel<D>, const D: usize>(k: K) {
     let h = 1.1;
     let kappa = k.support_factor();
-    let scale = (0..1000)
-        .map(|i| k.dw_dr(kappa * h * i as f64 / 1000.0, h).abs())
-        .fold(0.0, f64::max);
+    let scale = (0..1000).map(|i| k.dw_dr(kappa * h * i as f64 / 1000.0, h).abs()).fold(0.0, f64::max);
     let mut worst: f64 = 0.0;
     for i in 1..500 {
         let q = 0.02 + (kappa - 0.04) * i as f64 / 500.0;
@@ -145,11 +124,7 @@ pub fn check_derivative_fd<K: Kernel<D>, const D: usize>(k: K) {
         let rel = (fd - exact).abs() / exact.abs().max(1e-3 * scale);
         worst = worst.max(rel);
     }
-    assert!(
-        worst <= 1e-6,
-        "{} {D}D: worst relative FD error of dW/dr = {worst:e}",
-        k.name()
-    );
+    assert!(worst <= 1e-6, "{} {D}D: worst relative FD error of dW/dr = {worst:e}", k.name());
 }
 
 /// Midpoint rule for int grad W dV on a grid shifted off the kernel centre,
@@ -187,11 +162,7 @@ pub fn check_gradient_integral<K: Kernel<D>, const D: usize>(k: K) {
     // The truncated Gaussian jumps by ~1e-4 W(0) at its cut, which the
     // shifted grid samples unevenly: allow that jump's share.
     let tol = if k.name() == "gaussian" { 1e-5 } else { 1e-6 };
-    assert!(
-        rel <= tol,
-        "{} {D}D: |int grad W| / int |grad W| = {rel:e}",
-        k.name()
-    );
+    assert!(rel <= tol, "{} {D}D: |int grad W| / int |grad W| = {rel:e}", k.name());
 }
 
 /// Shepard sum dx^D sum_j W(x - x_j) on an infinite regular lattice at
@@ -235,15 +206,8 @@ fn lattice_tolerance(name: &str) -> f64 {
 pub fn check_lattice_sum<K: Kernel<D>, const D: usize>(k: K) {
     let dev = lattice_sum_deviation::<K, D>(&k);
     let tol = lattice_tolerance(k.name());
-    println!(
-        "lattice sum {} {D}D: |sum - 1| = {dev:.2e} (tolerance {tol:.1e})",
-        k.name()
-    );
-    assert!(
-        dev <= tol,
-        "{} {D}D: lattice sum off by {dev:e} > {tol:e}",
-        k.name()
-    );
+    println!("lattice sum {} {D}D: |sum - 1| = {dev:.2e} (tolerance {tol:.1e})", k.name());
+    assert!(dev <= tol, "{} {D}D: lattice sum off by {dev:e} > {tol:e}", k.name());
 }
 
 macro_rules! conformance {
@@ -284,10 +248,7 @@ conformance! {
 fn sigma_matches_reference_table() {
     let table = include_str!("../../../data/reference/sph_kernel_normalisation.csv");
     let mut checked = 0;
-    for line in table
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with("kernel"))
-    {
+    for line in table.lines().filter(|l| !l.starts_with('#') && !l.starts_with("kernel")) {
         let cols: Vec<&str> = line.split(',').collect();
         let expect: f64 = cols[6].parse().expect("numeric column");
         let got = match (cols[0], cols[1]) {
@@ -312,15 +273,8 @@ fn sigma_matches_reference_table() {
         // and are off the closed forms by up to 1.3e-6 (3D: 0.1796663735 against
         // 1/(pi^1.5 erf 3 - 6 pi e^-9) = 0.1796661482); our sigma is checked against the
         // integral directly in `normalisation`. The splines agree to 1e-9.
-        let tol = if cols[0].starts_with("gaussian") {
-            2e-6
-        } else {
-            1e-9
-        };
-        assert!(
-            (got - expect).abs() <= tol * expect,
-            "{line}: sigma = {got}"
-        );
+        let tol = if cols[0].starts_with("gaussian") { 2e-6 } else { 1e-9 };
+        assert!((got - expect).abs() <= tol * expect, "{line}: sigma = {got}");
         checked += 1;
     }
     assert_eq!(checked, 15);

@@ -33,12 +33,7 @@ pub fn approximate<K: Kernel<D>, const D: usize>(
     let mut nl = NeighbourList::new();
     // every particle needs its density (ghosts appear in m_j / rho_j)
     nl.build(pos, n, radius, &domain, &cells);
-    let geom = PairGeometry {
-        pos,
-        domain: &domain,
-        neighbours: &nl,
-        h,
-    };
+    let geom = PairGeometry { pos, domain: &domain, neighbours: &nl, h };
     let masses = vec![mass; n];
     let mut rho = vec![0.0; n];
     summation_density(k, &geom, &masses, &mut rho);

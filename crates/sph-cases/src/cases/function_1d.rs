@@ -31,12 +31,7 @@ pub struct Function1d {
 
 impl Default for Function1d {
     fn default() -> Self {
-        Self {
-            n: 200,
-            ghosts: 4,
-            h_over_dx: 1.3,
-            refinement: vec![100, 200, 400, 800, 1600],
-        }
+        Self { n: 200, ghosts: 4, h_over_dx: 1.3, refinement: vec![100, 200, 400, 800, 1600] }
     }
 }
 
@@ -54,17 +49,10 @@ const LENGTH: f64 = 4.0 * std::f64::consts::PI;
 
 /// Approximate sin on `n` particles over [0, 4 pi] with `ghosts` ghost
 /// points at each end.
-pub fn run_variant<K: Kernel<1>>(
-    k: &K,
-    n: usize,
-    ghosts: usize,
-    h_over_dx: f64,
-) -> Result<Variant1d> {
+pub fn run_variant<K: Kernel<1>>(k: &K, n: usize, ghosts: usize, h_over_dx: f64) -> Result<Variant1d> {
     let dx = LENGTH / n as f64;
     let h = h_over_dx * dx;
-    let mut pos: Vec<Vector<1>> = (0..n)
-        .map(|i| Vector::<1>::new((i as f64 + 0.5) * dx))
-        .collect();
+    let mut pos: Vec<Vector<1>> = (0..n).map(|i| Vector::<1>::new((i as f64 + 0.5) * dx)).collect();
     for g in 0..ghosts {
         pos.push(Vector::<1>::new(-(g as f64 + 0.5) * dx));
         pos.push(Vector::<1>::new(LENGTH + (g as f64 + 0.5) * dx));
@@ -116,14 +104,7 @@ impl Function1d {
         for (name, v) in [("no_ghost", &plain), ("ghost", &ghost)] {
             for i in 0..v.x.len() {
                 let x = v.x[i];
-                csv.row(&[
-                    name.into(),
-                    num(x),
-                    num(x.sin()),
-                    num(v.f[i]),
-                    num(x.cos()),
-                    num(v.df[i]),
-                ]);
+                csv.row(&[name.into(), num(x), num(x.sin()), num(v.f[i]), num(x.cos()), num(v.df[i])]);
             }
         }
         csv.write(&out.join("function.csv"))?;
@@ -132,10 +113,7 @@ impl Function1d {
         summary.metric("max_abs_error_df_no_ghost", plain.max_error_df())?;
         summary.metric("max_abs_error_f_ghost", ghost.max_error_f())?;
         summary.metric("max_abs_error_df_ghost", ghost.max_error_df())?;
-        summary.metric(
-            "ghost_reduction_df",
-            plain.max_error_df() / ghost.max_error_df(),
-        )?;
+        summary.metric("ghost_reduction_df", plain.max_error_df() / ghost.max_error_df())?;
 
         // Refinement at fixed h/dx: interior error of f (particles farther
         // than 1 from the ends, outside the reach of the boundary at every
@@ -151,42 +129,23 @@ impl Function1d {
             errs.push(e);
         }
         let order = observed_order(&dxs, &errs);
-        conv.comment(&format!(
-            "observed order of convergence (least squares) = {order:.4}"
-        ));
+        conv.comment(&format!("observed order of convergence (least squares) = {order:.4}"));
         conv.write(&out.join("convergence.csv"))?;
         summary.metric("convergence_order_f", order)?;
 
         let pts = |v: &Variant1d, f: fn(&Variant1d, usize) -> f64| -> Vec<(f64, f64)> {
             (0..v.x.len()).map(|i| (v.x[i], f(v, i))).collect()
         };
-        Figure::new(
-            "function-1d: SPH estimates of sin x and cos x (cubic spline, h = 1.3 dx)",
-            "x",
-            "value",
-        )
-        .with(Series::line("sin x", pts(&ghost, |v, i| v.x[i].sin())))
-        .with(Series::line("cos x", pts(&ghost, |v, i| v.x[i].cos())))
-        .with(Series::points("f, no ghosts", pts(&plain, |v, i| v.f[i])))
-        .with(Series::points("f', no ghosts", pts(&plain, |v, i| v.df[i])))
-        .with(Series::points(
-            "f', 4 ghosts per end",
-            pts(&ghost, |v, i| v.df[i]),
-        ))
-        .write(&out.join("function_1d.svg"))?;
-        let mut fig_err = Figure::new(
-            "function-1d: error of f' (log scale)",
-            "x",
-            "|f'_sph - cos x|",
-        )
-        .with(Series::line(
-            "no ghosts",
-            pts(&plain, |v, i| (v.df[i] - v.x[i].cos()).abs()),
-        ))
-        .with(Series::line(
-            "4 ghosts per end",
-            pts(&ghost, |v, i| (v.df[i] - v.x[i].cos()).abs()),
-        ));
+        Figure::new("function-1d: SPH estimates of sin x and cos x (cubic spline, h = 1.3 dx)", "x", "value")
+            .with(Series::line("sin x", pts(&ghost, |v, i| v.x[i].sin())))
+            .with(Series::line("cos x", pts(&ghost, |v, i| v.x[i].cos())))
+            .with(Series::points("f, no ghosts", pts(&plain, |v, i| v.f[i])))
+            .with(Series::points("f', no ghosts", pts(&plain, |v, i| v.df[i])))
+            .with(Series::points("f', 4 ghosts per end", pts(&ghost, |v, i| v.df[i])))
+            .write(&out.join("function_1d.svg"))?;
+        let mut fig_err = Figure::new("function-1d: error of f' (log scale)", "x", "|f'_sph - cos x|")
+            .with(Series::line("no ghosts", pts(&plain, |v, i| (v.df[i] - v.x[i].cos()).abs())))
+            .with(Series::line("4 ghosts per end", pts(&ghost, |v, i| (v.df[i] - v.x[i].cos()).abs())));
         fig_err.y_scale = Scale::Log;
         fig_err.write(&out.join("error_1d.svg"))?;
         let mut fig = Figure::new(
@@ -194,28 +153,14 @@ impl Function1d {
             "dx",
             "max interior |f_sph - sin x|",
         )
-        .with(Series::points(
-            "SPH",
-            dxs.iter().copied().zip(errs.iter().copied()).collect(),
-        ))
-        .with(Series::line(
-            "slope 2",
-            dxs.iter()
-                .map(|&d| (d, errs[0] * (d / dxs[0]).powi(2)))
-                .collect(),
-        ));
+        .with(Series::points("SPH", dxs.iter().copied().zip(errs.iter().copied()).collect()))
+        .with(Series::line("slope 2", dxs.iter().map(|&d| (d, errs[0] * (d / dxs[0]).powi(2))).collect()));
         fig.x_scale = Scale::Log;
         fig.y_scale = Scale::Log;
         fig.write(&out.join("convergence_1d.svg"))?;
         summary.files.extend(
-            [
-                "function.csv",
-                "convergence.csv",
-                "function_1d.svg",
-                "error_1d.svg",
-                "convergence_1d.svg",
-            ]
-            .map(String::from),
+            ["function.csv", "convergence.csv", "function_1d.svg", "error_1d.svg", "convergence_1d.svg"]
+                .map(String::from),
         );
         Ok(())
     }
@@ -231,33 +176,17 @@ mod tests {
         let ghost = run_variant(&CubicSpline, 200, 4, 1.3).unwrap();
         let (e0, e1) = (plain.max_error_df(), ghost.max_error_df());
         // the seed's code gave 0.486 and 0.0177
-        assert!(
-            e0 > 0.1,
-            "no-ghost f' error {e0} should show the boundary deficiency"
-        );
-        assert!(
-            e0 / e1 >= 10.0,
-            "ghost reduction {} < 10 (errors {e0}, {e1})",
-            e0 / e1
-        );
+        assert!(e0 > 0.1, "no-ghost f' error {e0} should show the boundary deficiency");
+        assert!(e0 / e1 >= 10.0, "ghost reduction {} < 10 (errors {e0}, {e1})", e0 / e1);
     }
 
     #[test]
     fn interior_error_converges_at_second_order() {
         let ns = [100, 200, 400, 800];
         let dxs: Vec<f64> = ns.iter().map(|&n| LENGTH / n as f64).collect();
-        let errs: Vec<f64> = ns
-            .iter()
-            .map(|&n| {
-                run_variant(&CubicSpline, n, 0, 1.3)
-                    .unwrap()
-                    .interior_error_f(1.0)
-            })
-            .collect();
+        let errs: Vec<f64> =
+            ns.iter().map(|&n| run_variant(&CubicSpline, n, 0, 1.3).unwrap().interior_error_f(1.0)).collect();
         let order = observed_order(&dxs, &errs);
-        assert!(
-            (order - 2.0).abs() < 0.2,
-            "observed order {order}, errors {errs:?}"
-        );
+        assert!((order - 2.0).abs() < 0.2, "observed order {order}, errors {errs:?}");
     }
 }

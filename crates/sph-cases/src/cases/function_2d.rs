@@ -27,11 +27,7 @@ pub struct Function2d {
 
 impl Default for Function2d {
     fn default() -> Self {
-        Self {
-            n: 100,
-            ghost_layers: 3,
-            h_over_dx: 1.3,
-        }
+        Self { n: 100, ghost_layers: 3, h_over_dx: 1.3 }
     }
 }
 
@@ -40,10 +36,7 @@ const SIDE: f64 = 4.0;
 /// The field and its gradient.
 pub fn field(x: &Vector<2>) -> (f64, Vector<2>) {
     let (a, b) = (5.0 * x[0], 3.0 * x[1]);
-    (
-        a.sin() * b.cos(),
-        Vector::<2>::new(5.0 * a.cos() * b.cos(), -3.0 * a.sin() * b.sin()),
-    )
+    (a.sin() * b.cos(), Vector::<2>::new(5.0 * a.cos() * b.cos(), -3.0 * a.sin() * b.sin()))
 }
 
 /// Errors of one variant.
@@ -70,20 +63,12 @@ pub struct Variant2d {
 }
 
 /// Approximate the field on `n x n` particles with `layers` ghost layers.
-pub fn run_variant<K: Kernel<2>>(
-    k: &K,
-    n: usize,
-    layers: usize,
-    h_over_dx: f64,
-) -> Result<Variant2d> {
+pub fn run_variant<K: Kernel<2>>(k: &K, n: usize, layers: usize, h_over_dx: f64) -> Result<Variant2d> {
     let dx = SIDE / n as f64;
     let mut pos = Vec::with_capacity((n + 2 * layers) * (n + 2 * layers));
     for j in 0..n {
         for i in 0..n {
-            pos.push(Vector::<2>::new(
-                (i as f64 + 0.5) * dx,
-                (j as f64 + 0.5) * dx,
-            ));
+            pos.push(Vector::<2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx));
         }
     }
     let l = layers as i64;
@@ -91,38 +76,21 @@ pub fn run_variant<K: Kernel<2>>(
         for i in -l..n as i64 + l {
             let inside = (0..n as i64).contains(&i) && (0..n as i64).contains(&j);
             if !inside {
-                pos.push(Vector::<2>::new(
-                    (i as f64 + 0.5) * dx,
-                    (j as f64 + 0.5) * dx,
-                ));
+                pos.push(Vector::<2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx));
             }
         }
     }
     let values: Vec<f64> = pos.iter().map(|x| field(x).0).collect();
     let a = approximate(k, &pos, n * n, &values, h_over_dx * dx, dx * dx)?;
     pos.truncate(n * n);
-    Ok(Variant2d {
-        pos,
-        f: a.f,
-        grad: a.grad,
-    })
+    Ok(Variant2d { pos, f: a.f, grad: a.grad })
 }
 
 impl Variant2d {
     /// The error norms.
     pub fn errors(&self) -> Errors2d {
-        let ef: Vec<f64> = self
-            .pos
-            .iter()
-            .zip(&self.f)
-            .map(|(x, f)| f - field(x).0)
-            .collect();
-        let eg: Vec<f64> = self
-            .pos
-            .iter()
-            .zip(&self.grad)
-            .map(|(x, g)| (g - field(x).1).norm())
-            .collect();
+        let ef: Vec<f64> = self.pos.iter().zip(&self.f).map(|(x, f)| f - field(x).0).collect();
+        let eg: Vec<f64> = self.pos.iter().zip(&self.grad).map(|(x, g)| (g - field(x).1).norm()).collect();
         Errors2d {
             max_f: max_abs(ef.iter().copied()),
             rms_f: rms(&ef),
@@ -155,13 +123,8 @@ impl Function2d {
             self.ghost_layers,
             n = self.n
         ));
-        let mut table = Csv::new(&[
-            "variant",
-            "max_error_f",
-            "rms_error_f",
-            "max_error_grad",
-            "rms_error_grad",
-        ]);
+        let mut table =
+            Csv::new(&["variant", "max_error_f", "rms_error_f", "max_error_grad", "rms_error_grad"]);
         for (name, v) in [("no_ghost", &plain), ("ghost", &ghost)] {
             for i in 0..v.pos.len() {
                 let (fe, ge) = field(&v.pos[i]);
@@ -178,13 +141,7 @@ impl Function2d {
                 ]);
             }
             let e = v.errors();
-            table.row(&[
-                name.into(),
-                num(e.max_f),
-                num(e.rms_f),
-                num(e.max_grad),
-                num(e.rms_grad),
-            ]);
+            table.row(&[name.into(), num(e.max_f), num(e.rms_f), num(e.max_grad), num(e.rms_grad)]);
             summary.metric(&format!("max_abs_error_f_{name}"), e.max_f)?;
             summary.metric(&format!("rms_error_f_{name}"), e.rms_f)?;
             summary.metric(&format!("max_abs_error_grad_{name}"), e.max_grad)?;
@@ -196,32 +153,15 @@ impl Function2d {
         // A slice along the row nearest y = 2.
         let row = self.n / 2;
         let slice = |v: &Variant2d, f: &dyn Fn(&Variant2d, usize) -> f64| -> Vec<(f64, f64)> {
-            (row * self.n..(row + 1) * self.n)
-                .map(|i| (v.pos[i][0], f(v, i)))
-                .collect()
+            (row * self.n..(row + 1) * self.n).map(|i| (v.pos[i][0], f(v, i))).collect()
         };
         let y = plain.pos[row * self.n][1];
-        Figure::new(
-            &format!("function-2d: df/dx along y = {y:.2}"),
-            "x",
-            "df/dx",
-        )
-        .with(Series::line(
-            "exact",
-            slice(&ghost, &|v, i| field(&v.pos[i]).1[0]),
-        ))
-        .with(Series::points(
-            "SPH, no ghosts",
-            slice(&plain, &|v, i| v.grad[i][0]),
-        ))
-        .with(Series::points(
-            "SPH, 3 ghost layers",
-            slice(&ghost, &|v, i| v.grad[i][0]),
-        ))
-        .write(&out.join("function_2d.svg"))?;
-        summary
-            .files
-            .extend(["function2d.csv", "errors_2d.csv", "function_2d.svg"].map(String::from));
+        Figure::new(&format!("function-2d: df/dx along y = {y:.2}"), "x", "df/dx")
+            .with(Series::line("exact", slice(&ghost, &|v, i| field(&v.pos[i]).1[0])))
+            .with(Series::points("SPH, no ghosts", slice(&plain, &|v, i| v.grad[i][0])))
+            .with(Series::points("SPH, 3 ghost layers", slice(&ghost, &|v, i| v.grad[i][0])))
+            .write(&out.join("function_2d.svg"))?;
+        summary.files.extend(["function2d.csv", "errors_2d.csv", "function_2d.svg"].map(String::from));
         Ok(())
     }
 }
@@ -234,10 +174,7 @@ mod tests {
     fn ghost_layers_reduce_the_gradient_error() {
         let plain = run_variant(&CubicSpline, 100, 0, 1.3).unwrap().errors();
         let ghost = run_variant(&CubicSpline, 100, 3, 1.3).unwrap().errors();
-        assert!(
-            plain.max_grad / ghost.max_grad > 5.0,
-            "{plain:?} vs {ghost:?}"
-        );
+        assert!(plain.max_grad / ghost.max_grad > 5.0, "{plain:?} vs {ghost:?}");
         println!("{plain:?}\n{ghost:?}");
         assert!(ghost.max_f < 0.02, "{ghost:?}");
     }

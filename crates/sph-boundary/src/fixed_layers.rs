@@ -1,0 +1,81 @@
+//! Fixed wall-particle layers.
+
+use sph_core::{Boundary, BoundaryParticles, Result, SphError, Vector, NO_SOURCE};
+
+use crate::geometry::TankBox;
+use crate::motion::{Static, WallMotion};
+
+/// Fixed wall-particle layers, Gotoh & Sakai (1999), Coastal Eng. J. 41:303,
+/// as in the seed report (its section 3.7, Fig. 4).
+///
+/// Several layers of particles lie along the walls. They take part in the
+/// neighbour sums: their density is integrated by the continuity equation
+/// (or summed, with summation density) like the fluid's and clamped at
+/// `rho >= rho0`; their pressure follows from the EOS, so a fluid particle
+/// that comes close raises their density and is pushed back by the
+/// symmetric pressure force. Their positions and velocities are prescribed
+/// by a [`WallMotion`] (at rest by default) and enter the viscous terms.
+pub struct FixedLayers<const D: usize> {
+    x0: Vec<Vector<D>>,
+    mass: f64,
+    motion: Box<dyn WallMotion<D>>,
+}
+
+impl<const D: usize> FixedLayers<D> {
+    /// Wall particles at reference positions `x0`, each of mass `mass`, at rest.
+    pub fn new(x0: Vec<Vector<D>>, mass: f64) -> Result<Self> {
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(SphError::invalid("wall mass", mass, "must be finite and > 0"));
+        }
+        if let Some(i) = x0.iter().position(|x| x.iter().any(|c| !c.is_finite())) {
+            return Err(SphError::InvalidGeometry(format!("wall particle {i} has a non-finite position")));
+        }
+        Ok(Self { x0, mass, motion: Box::new(Static) })
+    }
+
+    /// `layers` layers around a tank, spacing `dx`, mass `mass` each.
+    pub fn tank(tank: &TankBox<D>, dx: f64, layers: usize, mass: f64) -> Result<Self> {
+        Self::new(tank.wall_layers(dx, layers)?, mass)
+    }
+
+    /// Give the walls a prescribed motion.
+    pub fn with_motion(mut self, motion: impl WallMotion<D> + 'static) -> Self {
+        self.motion = Box::new(motion);
+        self
+    }
+
+    /// Reference positions.
+    pub fn reference_positions(&self) -> &[Vector<D>] {
+        &self.x0
+    }
+}
+
+impl<const D: usize> Boundary<D> for FixedLayers<D> {
+    fn name(&self) -> &'static str {
+        "fixed_layers"
+    }
+
+    fn n_wall_particles(&self) -> usize {
+        self.x0.len()
+    }
+
+    fn particles(
+        &mut self,
+        t: f64,
+        _fluid_pos: &[Vector<D>],
+        _fluid_vel: &[Vector<D>],
+        _fluid_mass: &[f64],
+        out: &mut BoundaryParticles<D>,
+    ) -> Result<()> {
+        out.clear();
+        for (k, x0) in self.x0.iter().enumerate() {
+            let (x, v) = self.motion.state(k, x0, t);
+            out.push(x, v, self.mass, NO_SOURCE);
+        }
+        Ok(())
+    }
+
+    fn max_wall_speed(&self, t: f64) -> f64 {
+        self.motion.max_speed(t)
+    }
+}

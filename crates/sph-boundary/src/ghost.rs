@@ -1,0 +1,127 @@
+//! Ghost (mirror) particles across straight walls.
+
+use sph_core::{require_positive, Boundary, BoundaryParticles, Result, SphError, Vector};
+
+use crate::geometry::TankBox;
+
+/// How the mirrored velocity is set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slip {
+    /// Tangential velocity kept, normal reversed: `v' = v - 2 (v . n) n`.
+    FreeSlip,
+    /// Whole velocity reversed: `v' = -v` (zero velocity on the wall).
+    NoSlip,
+}
+
+/// A straight wall: the plane through `point` with unit `normal` pointing
+/// into the fluid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane<const D: usize> {
+    /// A point on the wall.
+    pub point: Vector<D>,
+    /// Unit normal into the fluid.
+    pub normal: Vector<D>,
+}
+
+/// Ghost particles, Libersky et al. (1993), J. Comput. Phys. 109:67;
+/// Colagrossi & Landrini (2003), J. Comput. Phys. 191:448.
+///
+/// Every fluid particle closer than the kernel support to a wall gets a
+/// mirror image across it, regenerated each evaluation, with the same mass,
+/// density and pressure, and the velocity mirrored by [`Slip`]. Near a
+/// corner the images across each pair (and triple) of walls are added too,
+/// so the kernel support is filled on every side. Valid for walls that meet
+/// at right angles (a box); the planes are at rest.
+#[derive(Debug, Clone)]
+pub struct MirrorGhosts<const D: usize> {
+    planes: Vec<Plane<D>>,
+    radius: f64,
+    slip: Slip,
+    near: Vec<usize>,
+}
+
+impl<const D: usize> MirrorGhosts<D> {
+    /// Mirror across `planes` for particles within `radius` (the kernel
+    /// support) of a wall.
+    pub fn new(planes: Vec<Plane<D>>, radius: f64, slip: Slip) -> Result<Self> {
+        require_positive("ghost radius", radius)?;
+        for (i, p) in planes.iter().enumerate() {
+            if ((p.normal.norm() - 1.0).abs()) > 1e-9 {
+                return Err(SphError::invalid(
+                    format!("plane {i} normal"),
+                    p.normal.norm(),
+                    "must be a unit vector",
+                ));
+            }
+        }
+        if planes.len() > 16 {
+            return Err(SphError::invalid("planes", planes.len(), "at most 16 walls"));
+        }
+        Ok(Self { planes, radius, slip, near: Vec::new() })
+    }
+
+    /// The walls of a tank (floor, sides, lid unless open).
+    pub fn tank(tank: &TankBox<D>, radius: f64, slip: Slip) -> Result<Self> {
+        tank.validate()?;
+        let mut planes = Vec::new();
+        for k in 0..D {
+            let mut n = Vector::<D>::zeros();
+            n[k] = 1.0;
+            planes.push(Plane { point: tank.lo, normal: n });
+            if !(k == D - 1 && tank.open_top) {
+                planes.push(Plane { point: tank.hi, normal: -n });
+            }
+        }
+        Self::new(planes, radius, slip)
+    }
+
+    fn mirror_velocity(&self, v: Vector<D>, n: &Vector<D>) -> Vector<D> {
+        match self.slip {
+            Slip::FreeSlip => v - n * (2.0 * v.dot(n)),
+            Slip::NoSlip => -v,
+        }
+    }
+}
+
+impl<const D: usize> Boundary<D> for MirrorGhosts<D> {
+    fn name(&self) -> &'static str {
+        match self.slip {
+            Slip::FreeSlip => "ghost_free_slip",
+            Slip::NoSlip => "ghost_no_slip",
+        }
+    }
+
+    fn particles(
+        &mut self,
+        _t: f64,
+        fluid_pos: &[Vector<D>],
+        fluid_vel: &[Vector<D>],
+        fluid_mass: &[f64],
+        out: &mut BoundaryParticles<D>,
+    ) -> Result<()> {
+        out.clear();
+        for (i, x) in fluid_pos.iter().enumerate() {
+            self.near.clear();
+            for (k, p) in self.planes.iter().enumerate() {
+                let d = (x - p.point).dot(&p.normal);
+                if d >= 0.0 && d < self.radius {
+                    self.near.push(k);
+                }
+            }
+            // every non-empty subset of the near walls
+            for mask in 1u32..(1u32 << self.near.len()) {
+                let (mut xg, mut vg) = (*x, fluid_vel[i]);
+                for (b, &k) in self.near.iter().enumerate() {
+                    if mask & (1 << b) != 0 {
+                        let p = &self.planes[k];
+                        let d = (xg - p.point).dot(&p.normal);
+                        xg -= p.normal * (2.0 * d);
+                        vg = self.mirror_velocity(vg, &p.normal);
+                    }
+                }
+                out.push(xg, vg, fluid_mass[i], i as u32);
+            }
+        }
+        Ok(())
+    }
+}
