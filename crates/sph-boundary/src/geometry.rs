@@ -75,12 +75,9 @@ impl<const D: usize> TankBox<D> {
     pub fn surface_points(&self, ds: f64) -> Result<Vec<Vector<D>>> {
         self.validate()?;
         require_positive("ds", ds)?;
-        let mut n = [0usize; D];
-        for k in 0..D {
-            n[k] = ((self.hi[k] - self.lo[k]) / ds).round() as usize + 1;
-            if n[k] > 10_000_000 / D {
-                return Err(SphError::invalid("ds", ds, "too small for the tank"));
-            }
+        let n: [usize; D] = std::array::from_fn(|k| ((self.hi[k] - self.lo[k]) / ds).round() as usize + 1);
+        if n.iter().any(|&c| c > 10_000_000 / D) {
+            return Err(SphError::invalid("ds", ds, "too small for the tank"));
         }
         let total: usize = n.iter().product();
         let mut out = Vec::new();

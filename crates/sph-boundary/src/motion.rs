@@ -94,7 +94,7 @@ impl<const D: usize> Sampled<D> {
             )));
         }
         for w in times.windows(2) {
-            if !(w[1] > w[0]) {
+            if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
                 return Err(SphError::invalid(
                     "times",
                     format!("{} then {}", w[0], w[1]),
@@ -198,5 +198,54 @@ impl<const D: usize> WallMotion<D> for Sampled<D> {
             }
         }
         m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sampled_motion_interpolates_and_its_velocity_integrates_to_the_keyframes() {
+        let text = "# t,particle,x,y\nt,particle,x,y\n0,0,0,0\n0,1,1,0\n0.5,0,0.1,0.2\n0.5,1,1,0.3\n1.0,0,0.1,0.4\n1.0,1,0.9,0.3\n";
+        let m = Sampled::<2>::from_csv(text).unwrap();
+        assert_eq!(m.n_particles(), 2);
+        let x0 = Vector::<2>::zeros();
+        let (x, v) = m.state(0, &x0, 0.25);
+        assert!((x - Vector::<2>::new(0.05, 0.1)).norm() < 1e-14);
+        assert!((v - Vector::<2>::new(0.2, 0.4)).norm() < 1e-14);
+        // integrate the velocity with small steps: reproduces the last keyframe
+        let mut y = m.first()[1];
+        let dt = 1e-3;
+        for k in 0..1000 {
+            y += m.state(1, &x0, (k as f64 + 0.5) * dt).1 * dt;
+        }
+        assert!((y - Vector::<2>::new(0.9, 0.3)).norm() < 1e-12, "{y:?}");
+        // rests outside the keyframe range
+        assert_eq!(m.state(1, &x0, 2.0).1, Vector::<2>::zeros());
+        // fastest: particle 1 rising 0.3 in 0.5 s
+        assert!((m.max_speed(0.0) - 0.6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sampled_motion_rejects_bad_files() {
+        let e = Sampled::<2>::from_csv("0,0,0\n").unwrap_err().to_string();
+        assert!(e.contains("expected 4 columns"), "{e}");
+        let e = Sampled::<2>::from_csv("0,0,0,x\n").unwrap_err().to_string();
+        assert!(e.contains("not a finite number"), "{e}");
+        let e = Sampled::<2>::from_csv("0,0,0,0\n0,1,0,0\n1,0,1,1\n").unwrap_err().to_string();
+        assert!(e.contains("particle 1 missing at t = 1"), "{e}");
+        let e = Sampled::<1>::new(vec![1.0, 1.0], vec![vec![], vec![]]).unwrap_err().to_string();
+        assert!(e.contains("increase strictly"), "{e}");
+    }
+
+    #[test]
+    fn oscillation_velocity_is_the_derivative_of_position() {
+        let m = Oscillation { amplitude: Vector::<2>::new(0.01, 0.0), omega: 3.0 };
+        let x0 = Vector::<2>::new(1.0, 2.0);
+        let (t, e) = (0.4, 1e-6);
+        let fd = (m.state(0, &x0, t + e).0 - m.state(0, &x0, t - e).0) / (2.0 * e);
+        assert!((fd - m.state(0, &x0, t).1).norm() < 1e-8);
+        assert!((m.max_speed(0.0) - 0.03).abs() < 1e-15);
     }
 }

@@ -51,8 +51,8 @@ fn still_water<B: Boundary<2>>(boundary: B) -> Outcome {
     let n_walls = boundary.n_wall_particles();
     let sys = SphSystem::new(CubicSpline, eos, boundary, cfg, vec![RHO0 * DX * DX; n]).unwrap();
     let mut state = sys.initial_state(pos.clone(), vec![Vector::<2>::zeros(); n]).unwrap();
-    for i in 0..n {
-        state.rho[i] = eos.density_from_pressure(RHO0 * G * (DEPTH - pos[i][1]));
+    for (rho, x) in state.rho.iter_mut().zip(&pos) {
+        *rho = eos.density_from_pressure(RHO0 * G * (DEPTH - x[1]));
     }
     let mut sim = Simulation::new(sys, Leapfrog::default(), state, None).unwrap();
     // walls at their hydrostatic density too

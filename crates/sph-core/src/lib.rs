@@ -3,8 +3,44 @@
 //! The core of the SPH workbench: dimension-generic particle storage (struct
 //! of arrays over `nalgebra` vectors, `const D: usize`), neighbour search
 //! (cell-linked list with a counting sort, parallel with rayon, and a
-//! brute-force reference), the traits that every formulation implements
-//! ([`Kernel`], ...), and [`SphError`].
+//! brute-force reference), the traits every formulation implements
+//! ([`Kernel`], [`EquationOfState`], [`Boundary`], [`Integrator`] over a
+//! [`DynamicalSystem`]), the SPH [`operators`], the generic solver
+//! ([`SphSystem`], [`Simulation`]) and [`SphError`].
+//!
+//! A whole WCSPH run, in which each formulation is one line to swap:
+//!
+//! ```
+//! use sph_boundary::{FixedLayers, TankBox};
+//! use sph_core::{Simulation, SphConfig, SphSystem, Vector, Viscosity};
+//!
+//! let (dx, rho0) = (0.05, 1000.0);
+//! let m = rho0 * dx * dx;
+//! let fluid: Vec<Vector<2>> = (0..50)
+//!     .map(|k| Vector::<2>::new((k % 10) as f64 * dx + dx / 2.0, (k / 10) as f64 * dx + dx / 2.0))
+//!     .collect();
+//! let n = fluid.len();
+//! let tank = TankBox { lo: Vector::<2>::zeros(), hi: Vector::<2>::new(0.5, 1.0), open_top: true };
+//! let mut cfg = SphConfig::new(1.3 * dx);
+//! cfg.gravity = Vector::<2>::new(0.0, -9.81);
+//! cfg.viscosity = Viscosity::Artificial { alpha: 0.1, beta: 0.0 };
+//!
+//! let kernel = sph_kernels::CubicSpline; // or QuinticSpline, WendlandC2, WendlandC4, Gaussian
+//! let eos = sph_eos::Tait::new(rho0, 20.0)?; // or sph_eos::Desbrun::new(rho0, 400.0)?
+//! let walls = FixedLayers::tank(&tank, dx, 4, m)?; // or MirrorGhosts::tank(..), LennardJones::new(..)
+//! let integrator = sph_integrate::Leapfrog::default(); // or Rk4::default(), Euler::default()
+//!
+//! let system = SphSystem::new(kernel, eos, walls, cfg, vec![m; n])?;
+//! let state = system.initial_state(fluid, vec![Vector::<2>::zeros(); n])?;
+//! let mut sim = Simulation::new(system, integrator, state, None)?; // dt from the CFL limits
+//! for _ in 0..20 {
+//!     sim.advance()?;
+//! }
+//! assert!(sim.state.pos.iter().all(|x| x[1] > 0.0));
+//! # Ok::<(), sph_core::SphError>(())
+//! ```
+//!
+//! The neighbour search on its own:
 //!
 //! ```
 //! use sph_core::{CellList, Domain, NeighbourList, Vector};

@@ -131,7 +131,7 @@ impl<const D: usize> SphConfig<D> {
         require_positive("max_density_error", self.max_density_error)?;
         if let Some((lo, hi)) = &self.bounds {
             for k in 0..D {
-                if !(lo[k] < hi[k]) {
+                if lo[k].partial_cmp(&hi[k]) != Some(std::cmp::Ordering::Less) {
                     return Err(SphError::invalid(
                         format!("bounds[{k}]"),
                         format!("{} .. {}", lo[k], hi[k]),

@@ -1,0 +1,200 @@
+//! Conservation properties of the solver on random particle clouds in free
+//! space (no gravity, no walls): symmetric pressure force plus artificial
+//! viscosity conserve linear momentum to round-off with every integrator,
+//! and angular momentum with the leapfrog; XSPH keeps linear momentum; mass
+//! is exactly constant; results are bitwise identical for 1 and 2 threads.
+
+use rstest::rstest;
+use sph_core::{
+    DensityMode, Integrator, NoBoundary, Simulation, SphConfig, SphState, SphSystem, Vector, Viscosity,
+};
+use sph_eos::Tait;
+use sph_integrate::AnyIntegrator;
+use sph_kernels::{CubicSpline, WendlandC2};
+
+/// A small deterministic generator (SplitMix64).
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn signed(&mut self) -> f64 {
+        2.0 * self.uniform() - 1.0
+    }
+}
+
+const DX: f64 = 0.05;
+const RHO0: f64 = 1000.0;
+
+/// A jittered 2D lattice of `side x side` particles, random velocities of
+/// about 0.5 m/s and densities within 2 % of rho0.
+fn cloud_2d(seed: u64, side: usize) -> (Vec<Vector<2>>, Vec<Vector<2>>, Vec<f64>) {
+    let mut rng = Rng(seed);
+    let mut pos = Vec::new();
+    let mut vel = Vec::new();
+    let mut rho = Vec::new();
+    for j in 0..side {
+        for i in 0..side {
+            pos.push(Vector::<2>::new(
+                (i as f64 + 0.3 * rng.signed()) * DX,
+                (j as f64 + 0.3 * rng.signed()) * DX,
+            ));
+            vel.push(Vector::<2>::new(0.5 * rng.signed(), 0.5 * rng.signed()));
+            rho.push(RHO0 * (1.0 + 0.02 * rng.signed()));
+        }
+    }
+    (pos, vel, rho)
+}
+
+type Sim<I> = Simulation<2, CubicSpline, Tait, NoBoundary, I>;
+
+fn simulation(seed: u64, integrator: &str, xsph: Option<f64>) -> Sim<AnyIntegrator<SphState<2>>> {
+    let (pos, vel, rho) = cloud_2d(seed, 14);
+    let n = pos.len();
+    let mut cfg = SphConfig::new(1.3 * DX);
+    cfg.density = DensityMode::Continuity;
+    cfg.viscosity = Viscosity::Artificial { alpha: 1.0, beta: 2.0 };
+    cfg.xsph = xsph;
+    cfg.max_density_error = 0.5;
+    let eos = Tait::new(RHO0, 20.0).unwrap();
+    let sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![RHO0 * DX * DX; n]).unwrap();
+    let mut state = sys.initial_state(pos, vel).unwrap();
+    state.rho = rho;
+    Simulation::new(sys, AnyIntegrator::by_name(integrator).unwrap(), state, None).unwrap()
+}
+
+fn momentum(sim: &Sim<impl Integrator<SphState<2>>>) -> (Vector<2>, f64, f64, f64) {
+    let m = sim.system.fluid_mass();
+    let (mut p, mut l, mut p_scale, mut l_scale) = (Vector::<2>::zeros(), 0.0, 0.0, 0.0);
+    for ((x, v), &m) in sim.state.pos.iter().zip(&sim.state.vel).zip(m) {
+        p += v * m;
+        l += m * (x[0] * v[1] - x[1] * v[0]);
+        p_scale += m * v.norm();
+        l_scale += m * x.norm() * v.norm();
+    }
+    (p, l, p_scale, l_scale)
+}
+
+const STEPS: u64 = 1000;
+
+#[rstest]
+fn linear_momentum_and_mass_are_conserved(
+    #[values(1, 2, 3)] seed: u64,
+    #[values("leapfrog", "euler", "rk4")] integrator: &str,
+) {
+    let mut sim = simulation(seed, integrator, None);
+    let mass0: f64 = sim.system.fluid_mass().iter().sum();
+    let (p0, _, scale, _) = momentum(&sim);
+    let steps = if integrator == "rk4" { STEPS / 4 } else { STEPS };
+    let (mut worst, mut per_step, mut prev): (f64, f64, Vector<2>) = (0.0, 0.0, p0);
+    for _ in 0..steps {
+        sim.advance().unwrap();
+        let (p, ..) = momentum(&sim);
+        worst = worst.max((p - p0).norm() / scale);
+        per_step = per_step.max((p - prev).norm() / scale);
+        prev = p;
+    }
+    println!("{integrator} seed {seed}: max |P - P0| / sum m|v| = {worst:.2e} over {steps} steps");
+    assert!(per_step <= 1e-12, "{integrator}: linear momentum drifts by {per_step:e} per step");
+    let mass: f64 = sim.system.fluid_mass().iter().sum();
+    assert_eq!(mass, mass0, "mass changed");
+    // the cloud did move: the test exercised the forces
+    let (.., scale_end, _) = momentum(&sim);
+    assert!((scale_end - scale).abs() / scale > 1e-3, "velocities barely changed: nothing was tested");
+}
+
+#[rstest]
+fn angular_momentum_is_conserved_by_the_leapfrog(#[values(1, 2, 3)] seed: u64) {
+    let mut sim = simulation(seed, "leapfrog", None);
+    let (_, l0, _, scale) = momentum(&sim);
+    let mut worst: f64 = 0.0;
+    for _ in 0..STEPS {
+        sim.advance().unwrap();
+        let (_, l, ..) = momentum(&sim);
+        worst = worst.max((l - l0).abs() / scale);
+    }
+    println!("leapfrog seed {seed}: max |L - L0| / sum m|x||v| = {worst:.2e}");
+    assert!(worst <= 1e-10, "angular momentum changed by {worst:e}");
+}
+
+#[rstest]
+fn xsph_keeps_linear_momentum(#[values(1, 2)] seed: u64) {
+    let mut sim = simulation(seed, "leapfrog", Some(0.5));
+    let (p0, _, scale, _) = momentum(&sim);
+    let (mut per_step, mut prev): (f64, Vector<2>) = (0.0, p0);
+    for _ in 0..STEPS {
+        sim.advance().unwrap();
+        let (p, ..) = momentum(&sim);
+        per_step = per_step.max((p - prev).norm() / scale);
+        prev = p;
+    }
+    assert!(per_step <= 1e-12, "with XSPH: linear momentum changes by {per_step:e} in a step");
+}
+
+/// Same input, same output, whatever the thread count (gather loops, no
+/// atomic float sums).
+#[test]
+fn bitwise_identical_with_one_and_two_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut sim = simulation(7, "leapfrog", Some(0.5));
+            for _ in 0..200 {
+                sim.advance().unwrap();
+            }
+            sim.state
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a == b, "states differ between 1 and 2 threads");
+}
+
+/// The conservation holds for another kernel and in 3D too.
+#[test]
+fn linear_momentum_conserved_in_3d_with_wendland() {
+    let mut rng = Rng(11);
+    let side = 7;
+    let (mut pos, mut vel, mut rho) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..side {
+        for j in 0..side {
+            for i in 0..side {
+                pos.push(Vector::<3>::new(
+                    (i as f64 + 0.3 * rng.signed()) * DX,
+                    (j as f64 + 0.3 * rng.signed()) * DX,
+                    (k as f64 + 0.3 * rng.signed()) * DX,
+                ));
+                vel.push(Vector::<3>::from_fn(|_, _| 0.5 * rng.signed()));
+                rho.push(RHO0 * (1.0 + 0.02 * rng.signed()));
+            }
+        }
+    }
+    let n = pos.len();
+    let mut cfg = SphConfig::new(1.3 * DX);
+    cfg.viscosity = Viscosity::Artificial { alpha: 1.0, beta: 2.0 };
+    cfg.max_density_error = 0.5;
+    let sys = SphSystem::new(
+        WendlandC2,
+        Tait::new(RHO0, 20.0).unwrap(),
+        NoBoundary,
+        cfg,
+        vec![RHO0 * DX.powi(3); n],
+    )
+    .unwrap();
+    let mut state = sys.initial_state(pos, vel).unwrap();
+    state.rho = rho;
+    let mut sim = Simulation::new(sys, sph_integrate::Leapfrog::default(), state, None).unwrap();
+    let p = |s: &SphState<3>| s.vel.iter().fold(Vector::<3>::zeros(), |a, v| a + v * (RHO0 * DX.powi(3)));
+    let scale: f64 = sim.state.vel.iter().map(|v| v.norm() * RHO0 * DX.powi(3)).sum();
+    let mut prev = p(&sim.state);
+    for _ in 0..300 {
+        sim.advance().unwrap();
+        let now = p(&sim.state);
+        let change = (now - prev).norm() / scale;
+        assert!(change <= 1e-12, "3D momentum changed by {change:e} in a step");
+        prev = now;
+    }
+}

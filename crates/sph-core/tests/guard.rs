@@ -1,0 +1,126 @@
+//! The time-step refusal and the stability guard.
+
+use sph_boundary::{FixedLayers, TankBox};
+use sph_core::NoBoundary;
+use sph_core::{DensityMode, OutputReason, Simulation, SphConfig, SphError, SphSystem, Vector, Viscosity};
+use sph_eos::Tait;
+use sph_integrate::{Euler, Leapfrog};
+use sph_kernels::CubicSpline;
+
+fn block(n: usize, dx: f64) -> Vec<Vector<2>> {
+    (0..n * n)
+        .map(|k| Vector::<2>::new((k % n) as f64 * dx + 0.5 * dx, (k / n) as f64 * dx + 0.5 * dx))
+        .collect()
+}
+
+#[test]
+fn dt_above_the_acoustic_limit_is_refused() {
+    let dx = 0.02;
+    let pos = block(5, dx);
+    let n = pos.len();
+    let eos = Tait::new(1000.0, 30.0).unwrap();
+    let sys = SphSystem::new(CubicSpline, eos, NoBoundary, SphConfig::new(1.3 * dx), vec![0.4; n]).unwrap();
+    let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+    let limit = 0.25 * 1.3 * dx / 30.0;
+    let err = Simulation::new(sys, Leapfrog::default(), state, Some(2.0 * limit)).err().expect("refused");
+    match &err {
+        SphError::TimeStepTooLarge { limit: name, max, .. } => {
+            assert!(name.contains("acoustic"), "{err}");
+            assert!((max - limit).abs() < 1e-12 * limit, "{err}");
+        }
+        other => panic!("wrong error {other}"),
+    }
+    assert!(err.to_string().contains("exceeds the acoustic CFL"), "{err}");
+}
+
+#[test]
+fn dt_above_the_viscous_limit_is_refused() {
+    let dx = 1e-4;
+    let pos = block(5, dx);
+    let n = pos.len();
+    let mut cfg = SphConfig::new(1.3 * dx);
+    cfg.viscosity = Viscosity::Laminar { nu: 1e-2 };
+    let eos = Tait::new(1000.0, 1e-3).unwrap();
+    let sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![1e-5; n]).unwrap();
+    let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+    let err = Simulation::new(sys, Leapfrog::default(), state, Some(1e-4)).err().expect("refused");
+    assert!(err.to_string().contains("viscous"), "{err}");
+}
+
+#[test]
+fn a_particle_leaving_the_domain_stops_the_run_after_the_last_good_state() {
+    let dx = 0.02;
+    let pos = block(4, dx);
+    let n = pos.len();
+    let mut vel = vec![Vector::<2>::zeros(); n];
+    vel[5] = Vector::<2>::new(3.0, 0.0);
+    let mut cfg = SphConfig::new(1.3 * dx);
+    cfg.bounds = Some((Vector::<2>::new(-0.1, -0.1), Vector::<2>::new(0.2, 0.2)));
+    let eos = Tait::new(1000.0, 30.0).unwrap();
+    let sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![0.4; n]).unwrap();
+    let state = sys.initial_state(pos, vel).unwrap();
+    let mut sim = Simulation::new(sys, Leapfrog::default(), state, None).unwrap();
+    let mut reasons = Vec::new();
+    let mut last_written = Vec::new();
+    let err = sim
+        .run_until(1.0, 0.01, |s, why| {
+            reasons.push(why);
+            last_written = s.state.pos.clone();
+            Ok(())
+        })
+        .unwrap_err();
+    let SphError::Unstable { particle, quantity, step, time, .. } = &err else { panic!("wrong error {err}") };
+    assert!(quantity.contains("outside"), "{err}");
+    assert!(*step > 0 && *time > 0.0, "{err}");
+    assert_eq!(reasons.last(), Some(&OutputReason::LastGood));
+    let x = last_written[*particle];
+    assert!(x[0] <= 0.2 && x[1] <= 0.2, "the last written state is the last good one ({x:?})");
+    assert_eq!(sim.state.pos, last_written, "the simulation is left at the last good state");
+}
+
+#[test]
+fn density_error_above_the_limit_stops_the_run() {
+    // water dropped onto a floor with a tight density limit
+    let dx = 0.02;
+    let pos: Vec<Vector<2>> = block(10, dx).into_iter().map(|x| x + Vector::<2>::new(0.0, 0.1)).collect();
+    let n = pos.len();
+    let tank = TankBox { lo: Vector::<2>::zeros(), hi: Vector::<2>::new(0.2, 0.5), open_top: true };
+    let walls = FixedLayers::tank(&tank, dx, 3, 0.4).unwrap();
+    let mut cfg = SphConfig::new(1.3 * dx);
+    cfg.gravity = Vector::<2>::new(0.0, -9.81);
+    cfg.density = DensityMode::Continuity;
+    cfg.max_density_error = 0.002;
+    let eos = Tait::new(1000.0, 15.0).unwrap();
+    let sys = SphSystem::new(CubicSpline, eos, walls, cfg, vec![0.4; n]).unwrap();
+    let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+    let mut sim = Simulation::new(sys, Euler::default(), state, None).unwrap();
+    let err = sim.run_until(1.0, 0.1, |_, _| Ok(())).unwrap_err();
+    assert!(err.to_string().contains("density error"), "{err}");
+    assert!(err.to_string().contains("limit 0.002"), "{err}");
+}
+
+#[test]
+fn bad_configuration_names_the_field() {
+    let mut cfg = SphConfig::<2>::new(-1.0);
+    let e = cfg.validate().unwrap_err().to_string();
+    assert!(e.contains("`h`") && e.contains("-1"), "{e}");
+    cfg.h = 0.1;
+    cfg.viscosity = Viscosity::Artificial { alpha: f64::NAN, beta: 0.0 };
+    let e = cfg.validate().unwrap_err().to_string();
+    assert!(e.contains("alpha"), "{e}");
+    cfg.viscosity = Viscosity::None;
+    cfg.xsph = Some(3.0);
+    let e = cfg.validate().unwrap_err().to_string();
+    assert!(e.contains("xsph"), "{e}");
+    let e = SphSystem::new(
+        CubicSpline,
+        Tait::new(1000.0, 10.0).unwrap(),
+        NoBoundary,
+        SphConfig::<2>::new(0.1),
+        vec![0.0],
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(e.contains("mass[0]"), "{e}");
+}
