@@ -7,3 +7,6 @@
 pub mod cases;
 pub mod output;
 pub mod plot;
+pub mod runner;
+pub mod scene;
+pub mod vtk;

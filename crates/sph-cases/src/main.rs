@@ -4,9 +4,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use sph_cases::cases::{run_case, CASES, DEFAULT_CASE};
+use sph_cases::cases::{default_scene, run, CASES, DEFAULT_CASE};
+use sph_cases::runner::RunOptions;
+use sph_cases::scene::{apply_sets, Scene, BOUNDARY_NAMES, DENSITY_NAMES, VISCOSITY_NAMES};
+use sph_core::{Result, SphError};
 
-/// SPH workbench: run cases, write CSV/JSON/SVG results.
+/// SPH workbench: run cases and scene files, write VTK/CSV/JSON/SVG results.
 #[derive(Parser, Debug)]
 #[command(name = "sph", version, about)]
 struct Cli {
@@ -18,42 +21,97 @@ struct Cli {
 enum Command {
     /// List the built-in cases and the method names.
     List,
-    /// Run a case and write its outputs.
-    Run {
-        /// Case name (see `sph list`).
+    /// Print the full default scene of a case (save it, edit it, run it).
+    Show {
+        /// Case name.
         case: String,
-        /// Output folder.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
     },
+    /// Run a case or a scene file and write its outputs.
+    Run {
+        /// Case name (see `sph list`) or path to a scene .json file.
+        case: String,
+        /// Output folder [default: out/<case>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Change a scene field: `--set dx=0.015 --set methods.kernel=wendland_c2`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Also write snapshot_NNNNN.csv files.
+        #[arg(long)]
+        csv_snapshots: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn load(case: &str, sets: &[String]) -> Result<Scene> {
+    let path = std::path::Path::new(case);
+    if case.ends_with(".json") || path.is_file() {
+        let text = std::fs::read_to_string(path).map_err(|e| SphError::io(path, e))?;
+        Scene::from_json(&text, sets)
+    } else {
+        let mut value = serde_json::to_value(default_scene(case)?).expect("scenes serialise");
+        apply_sets(&mut value, sets)?;
+        Scene::from_value(value)
+    }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (case, out) = match cli.command {
-        Some(Command::List) => {
+    let command = cli.command.unwrap_or(Command::Run {
+        case: DEFAULT_CASE.to_string(),
+        out: None,
+        sets: Vec::new(),
+        csv_snapshots: false,
+        quiet: false,
+    });
+    let result = match command {
+        Command::List => {
             println!("cases:");
             for c in CASES {
                 println!("  {:<14} {}", c.name, c.description);
             }
-            println!("kernels: {}", sph_kernels::KERNEL_NAMES.join(", "));
-            return ExitCode::SUCCESS;
+            println!("methods (scene field: names):");
+            println!("  kernel:     {}", sph_kernels::KERNEL_NAMES.join(", "));
+            println!("  eos:        {}", sph_eos::EOS_NAMES.join(", "));
+            println!("  boundary:   {}", BOUNDARY_NAMES.join(", "));
+            println!("  integrator: {}", sph_integrate::INTEGRATOR_NAMES.join(", "));
+            println!("  viscosity:  {}", VISCOSITY_NAMES.join(", "));
+            println!("  density:    {}", DENSITY_NAMES.join(", "));
+            Ok(())
         }
-        Some(Command::Run { case, out }) => (case, out),
-        None => (DEFAULT_CASE.to_string(), PathBuf::from("out")),
+        Command::Show { case } => default_scene(&case).map(|s| println!("{}", s.to_json())),
+        Command::Run { case, out, sets, csv_snapshots, quiet } => (|| {
+            let mut scene = load(&case, &sets)?;
+            if csv_snapshots {
+                scene.output.csv_snapshots = true;
+            }
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.case));
+            let outcome = run(&scene, &out, &RunOptions { quiet });
+            let summary_path = out.join("summary.json");
+            if let Ok(s) = &outcome {
+                println!("{}: {:.2} s", s.case, s.wall_time_s);
+                for (k, v) in &s.metrics {
+                    println!("  {k:<32} {v:.6e}");
+                }
+                println!("wrote in {}:", out.display());
+                let shown: Vec<&String> = s.files.iter().filter(|f| !f.starts_with("snapshot_")).collect();
+                for f in &shown {
+                    println!("  {}", out.join(f).display());
+                }
+                let snaps = s.files.len() - shown.len();
+                if snaps > 0 {
+                    println!("  and {snaps} snapshot files (open {} in ParaView)", out.join("snapshot.pvd").display());
+                }
+            } else if summary_path.exists() {
+                eprintln!("outputs up to the last good state are in {}", out.display());
+            }
+            outcome.map(|_| ())
+        })(),
     };
-    match run_case(&case, &out) {
-        Ok(summary) => {
-            println!("{case}: {:.2} s", summary.wall_time_s);
-            for (k, v) in &summary.metrics {
-                println!("  {k:<28} {v:.6e}");
-            }
-            println!("wrote in {}:", out.display());
-            for f in &summary.files {
-                println!("  {}", out.join(f).display());
-            }
-            ExitCode::SUCCESS
-        }
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

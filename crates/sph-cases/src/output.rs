@@ -102,12 +102,15 @@ pub struct Summary {
     pub wall_time_s: f64,
     /// Files written, relative to the output folder.
     pub files: Vec<String>,
+    /// The error that stopped the run, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 impl Summary {
     /// A summary with no metrics yet.
     pub fn new(case: &str) -> Self {
-        Self { case: case.to_string(), metrics: BTreeMap::new(), wall_time_s: 0.0, files: Vec::new() }
+        Self { case: case.to_string(), metrics: BTreeMap::new(), wall_time_s: 0.0, files: Vec::new(), error: None }
     }
 
     /// Record a metric. Non-finite values are kept out of the JSON (which

@@ -197,3 +197,80 @@ impl Figure {
         Ok(())
     }
 }
+
+/// A colour map from blue (low) through green to yellow (high), close to
+/// viridis.
+pub fn colour(t: f64) -> RGBColor {
+    let stops = [(68.0, 1.0, 84.0), (59.0, 82.0, 139.0), (33.0, 145.0, 140.0), (94.0, 201.0, 98.0), (253.0, 231.0, 37.0)];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 } * (stops.len() - 1) as f64;
+    let k = (t.floor() as usize).min(stops.len() - 2);
+    let f = t - k as f64;
+    let (a, b) = (stops[k], stops[k + 1]);
+    let mix = |x: f64, y: f64| (x + f * (y - x)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Particles coloured by a field: `(x, y, value)`, plus grey points (walls).
+#[derive(Debug, Clone)]
+pub struct FieldPlot {
+    /// Title (the value range is appended).
+    pub title: String,
+    /// Name and unit of the field, for the title.
+    pub field: String,
+    /// Coloured points.
+    pub points: Vec<(f64, f64, f64)>,
+    /// Grey points.
+    pub walls: Vec<(f64, f64)>,
+    /// Plot range (x0, x1, y0, y1); `None`: all points.
+    pub range: Option<(f64, f64, f64, f64)>,
+}
+
+impl FieldPlot {
+    /// Render to SVG and write atomically.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (900, 700)).into_drawing_area();
+            self.draw(&root).map_err(|e| SphError::io(path, e))?;
+            root.present().map_err(|e| SphError::io(path, e))?;
+        }
+        write_atomic(path, svg.as_bytes())
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> std::result::Result<(), Box<dyn std::error::Error + 'static>>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let (lo, hi) = self
+            .points
+            .iter()
+            .filter(|p| p.2.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.2), b.max(p.2)));
+        let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + 1e-300)) } else { (0.0, 1.0) };
+        let (x0, x1, y0, y1) = self.range.unwrap_or_else(|| {
+            let xs = self.points.iter().map(|p| p.0).chain(self.walls.iter().map(|p| p.0));
+            let ys = self.points.iter().map(|p| p.1).chain(self.walls.iter().map(|p| p.1));
+            let (a, b) = range(xs, Scale::Linear);
+            let (c, d) = range(ys, Scale::Linear);
+            (a, b, c, d)
+        });
+        let title = format!("{} ({}: {:.4e} .. {:.4e}, blue to yellow)", self.title, self.field, lo, hi);
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 18))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw()?;
+        let grey = RGBColor(160, 160, 160);
+        chart.draw_series(self.walls.iter().map(|&(x, y)| Circle::new((x, y), 1, grey.filled())))?;
+        chart.draw_series(
+            self.points.iter().map(|&(x, y, v)| Circle::new((x, y), 2, colour((v - lo) / (hi - lo)).filled())),
+        )?;
+        Ok(())
+    }
+}

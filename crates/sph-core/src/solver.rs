@@ -247,6 +247,7 @@ pub struct SphSystem<const D: usize, K, E, B> {
     nlist: NeighbourList,
     p_over_rho2: Vec<f64>,
     sound: Vec<f64>,
+    wall_visc_vel: Vec<Vector<D>>,
     predicted: Vec<Vector<D>>,
     scratch: SphState<D>,
     step: u64,
@@ -276,6 +277,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             nlist: NeighbourList::new(),
             p_over_rho2: Vec::new(),
             sound: Vec::new(),
+            wall_visc_vel: Vec::new(),
             predicted: Vec::new(),
             scratch: SphState::default(),
             step: 0,
@@ -406,6 +408,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         for (k, &src) in self.source.iter().enumerate().skip(nw) {
             self.all.rho[nf + k] = self.all.rho[src as usize];
         }
+        if matches!(self.config.viscosity, Viscosity::Laminar { .. }) {
+            self.extrapolate_wall_velocities();
+        }
         if self.eos.needs_predicted_velocity() {
             self.predict_velocity(s, dt)?;
         }
@@ -444,6 +449,33 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 .for_each(|(c, &rho)| *c = eos.sound_speed(rho));
         }
         Ok(())
+    }
+
+    /// No-slip for the laminar viscosity, Adami, Hu & Adams (2012), J.
+    /// Comput. Phys. 231:7057, eqs. (22)-(23): in the viscous term a wall
+    /// particle moves with `2 v_w - v~`, where `v~ = sum_f v_f W_wf / sum_f W_wf`
+    /// is the fluid velocity interpolated at it, so that the velocity
+    /// vanishes (relative to the wall) at the wall surface rather than at the
+    /// wall particles. Continuity still uses the wall's own velocity.
+    fn extrapolate_wall_velocities(&mut self) {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        let (all, nl, kernel, h, domain) = (&self.all, &self.nlist, &self.kernel, self.config.h, &self.config.domain);
+        self.wall_visc_vel.resize(nw, Vector::<D>::zeros());
+        self.wall_visc_vel.par_iter_mut().enumerate().for_each(|(k, out)| {
+            let i = nf + k;
+            let (mut num, mut den) = (Vector::<D>::zeros(), 0.0);
+            for &j in nl.neighbours(i) {
+                let j = j as usize;
+                if j < nf {
+                    let w = kernel.w(domain.min_image(all.pos[i] - all.pos[j]).norm(), h);
+                    num += all.vel[j] * w;
+                    den += w;
+                }
+            }
+            let vw = all.vel[i];
+            *out = if den > 0.0 { vw * 2.0 - num / den } else { vw };
+        });
     }
 
     /// `u* = v + dt a*` with every term but pressure (for projections).
@@ -494,6 +526,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let xsph = cfg.xsph;
         let g = cfg.gravity;
         let visc = cfg.viscosity;
+        let nw = self.boundary.n_wall_particles();
+        let wall_visc = &self.wall_visc_vel;
         let with_pressure = with_pressure && forces;
         let tiny = 1e-12 * h;
         let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
@@ -536,8 +570,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                             acc -= grad * (m_j * pi);
                         }
                         Viscosity::Laminar { nu } => {
-                            acc +=
-                                laminar_viscosity_pair(m_j, nu, rho_i, all.rho[j], &d, r2, h, &grad, &v_ij);
+                            let v_ij = if j >= nf && j < nf + nw { vi - wall_visc[j - nf] } else { v_ij };
+                            acc += laminar_viscosity_pair(m_j, nu, rho_i, all.rho[j], &d, r2, h, &grad, &v_ij);
                         }
                     }
                     if continuity {
@@ -584,11 +618,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     }
 
     /// Fluid densities as the guard sees them: integrated, or summed in the
-    /// last evaluation.
-    fn fluid_density(&self, s: &SphState<D>, i: usize) -> f64 {
+    /// last evaluation (`None` before the first one).
+    fn fluid_density(&self, s: &SphState<D>, i: usize) -> Option<f64> {
         match self.config.density {
-            DensityMode::Continuity => s.rho[i],
-            DensityMode::Summation => self.all.rho.get(i).copied().unwrap_or(f64::NAN),
+            DensityMode::Continuity => Some(s.rho[i]),
+            DensityMode::Summation => self.all.rho.get(i).copied(),
         }
     }
 
@@ -611,17 +645,18 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             if v.iter().any(|c| !c.is_finite()) {
                 return Err(bad(i, "velocity", format!("{:?}", v.as_slice())));
             }
-            let rho = self.fluid_density(s, i);
-            if !rho.is_finite() || rho <= 0.0 {
-                return Err(bad(i, "density", format!("{rho}")));
-            }
-            let err = (rho / rho0 - 1.0).abs();
-            if err > self.config.max_density_error {
-                return Err(bad(
-                    i,
-                    "density error |rho/rho0 - 1|",
-                    format!("{err:.4} (limit {})", self.config.max_density_error),
-                ));
+            if let Some(rho) = self.fluid_density(s, i) {
+                if !rho.is_finite() || rho <= 0.0 {
+                    return Err(bad(i, "density", format!("{rho}")));
+                }
+                let err = (rho / rho0 - 1.0).abs();
+                if err > self.config.max_density_error {
+                    return Err(bad(
+                        i,
+                        "density error |rho/rho0 - 1|",
+                        format!("{err:.4} (limit {})", self.config.max_density_error),
+                    ));
+                }
             }
             if let Some((lo, hi)) = &self.config.bounds {
                 for k in 0..D {

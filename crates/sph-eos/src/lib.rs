@@ -77,7 +77,6 @@ mod tests {
 
     fn check_consistent(e: &dyn EquationOfState) {
         let rho0 = e.rest_density();
-        assert_eq!(e.pressure(rho0), 0.0, "{}: p(rho0) != 0", e.name());
         // c^2 = dp/drho by central differences
         for f in [0.98, 1.0, 1.01, 1.03] {
             let rho = f * rho0;
@@ -91,9 +90,13 @@ mod tests {
     #[test]
     fn tait_and_desbrun_are_consistent() {
         check_consistent(&Tait::new(1000.0, 62.64).unwrap());
+        assert_eq!(Tait::new(1000.0, 62.64).unwrap().pressure(1000.0), 0.0);
         check_consistent(&Tait::with_gamma(1000.0, 20.0, 1.5).unwrap());
         check_consistent(&Desbrun::new(1000.0, 400.0).unwrap());
         check_consistent(&AnyEos::Tait(Tait::new(1.0, 1.0).unwrap()));
+        let with_pb = Tait::new(1.0, 1.0).unwrap().with_background(0.5).unwrap();
+        assert_eq!(with_pb.pressure(1.0), 0.5);
+        assert_relative_eq!(with_pb.density_from_pressure(with_pb.pressure(1.02)), 1.02, max_relative = 1e-12);
     }
 
     #[test]

@@ -12,12 +12,17 @@ use sph_core::{require_positive, EquationOfState, Result, SphError};
 ///
 /// With `gamma = 7` and `c0` about ten times the largest flow speed
 /// (`c0 = 10 sqrt(2 g H)`, seed eq. 24) density varies by about 1 %.
+///
+/// An optional background pressure `p_b` is added (`p = B(...) + p_b`),
+/// the usual remedy against tensile instability in flows without a free
+/// surface (Morris et al. 1997; Adami et al. 2013).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tait {
     rho0: f64,
     c0: f64,
     gamma: f64,
     b: f64,
+    background: f64,
 }
 
 impl Tait {
@@ -34,7 +39,16 @@ impl Tait {
         if gamma > 20.0 {
             return Err(SphError::invalid("gamma", gamma, "exponents above 20 are not water-like"));
         }
-        Ok(Self { rho0, c0, gamma, b: rho0 * c0 * c0 / gamma })
+        Ok(Self { rho0, c0, gamma, b: rho0 * c0 * c0 / gamma, background: 0.0 })
+    }
+
+    /// The same EOS with background pressure `p_b` (Pa, >= 0).
+    pub fn with_background(mut self, p_b: f64) -> Result<Self> {
+        if !(p_b.is_finite() && p_b >= 0.0) {
+            return Err(SphError::invalid("background_pressure", p_b, "must be finite and >= 0"));
+        }
+        self.background = p_b;
+        Ok(self)
     }
 
     /// The pressure scale `B = rho0 c0^2 / gamma`.
@@ -63,14 +77,14 @@ impl EquationOfState for Tait {
         if self.gamma == 7.0 {
             let x2 = x * x;
             let x3 = x2 * x;
-            self.b * (x3 * x3 * x - 1.0)
+            self.b * (x3 * x3 * x - 1.0) + self.background
         } else {
-            self.b * (x.powf(self.gamma) - 1.0)
+            self.b * (x.powf(self.gamma) - 1.0) + self.background
         }
     }
 
     fn density_from_pressure(&self, p: f64) -> f64 {
-        self.rho0 * (1.0 + p / self.b).max(0.0).powf(1.0 / self.gamma)
+        self.rho0 * (1.0 + (p - self.background) / self.b).max(0.0).powf(1.0 / self.gamma)
     }
 
     #[inline]

@@ -9,12 +9,25 @@
 
 use std::path::Path;
 
-use sph_core::{Kernel, Result, Vector};
+use serde::{Deserialize, Serialize};
+use sph_core::{Kernel, Result, SphError, Vector};
+#[cfg(test)]
 use sph_kernels::CubicSpline;
+use sph_kernels::{with_kernel, KernelVisitor};
 
 use super::approximation::{approximate, max_abs, observed_order};
 use crate::output::{num, Csv, Summary};
 use crate::plot::{Figure, Scale, Series};
+
+/// Scene geometry of the 1D case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Function1dGeometry {
+    /// Number of particles on [0, 4 pi].
+    pub n: usize,
+    /// Ghost points added at each end.
+    pub ghosts: usize,
+}
 
 /// Parameters of the 1D case.
 #[derive(Debug, Clone)]
@@ -27,11 +40,19 @@ pub struct Function1d {
     pub h_over_dx: f64,
     /// Resolutions of the refinement study (particle counts).
     pub refinement: Vec<usize>,
+    /// Kernel name.
+    pub kernel: String,
 }
 
 impl Default for Function1d {
     fn default() -> Self {
-        Self { n: 200, ghosts: 4, h_over_dx: 1.3, refinement: vec![100, 200, 400, 800, 1600] }
+        Self {
+            n: 200,
+            ghosts: 4,
+            h_over_dx: 1.3,
+            refinement: vec![100, 200, 400, 800, 1600],
+            kernel: "cubic_spline".into(),
+        }
     }
 }
 
@@ -89,17 +110,39 @@ impl Variant1d {
 }
 
 impl Function1d {
+    /// From a scene's geometry, `numerics.h_over_dx` and `methods.kernel`.
+    pub fn from_scene(scene: &crate::scene::Scene) -> Result<Self> {
+        let g: Function1dGeometry = scene.geometry()?;
+        if !(4..=1_000_000).contains(&g.n) {
+            return Err(SphError::invalid("geometry.n", g.n, "must be 4 to 1e6 particles"));
+        }
+        if g.ghosts > 100 {
+            return Err(SphError::invalid("geometry.ghosts", g.ghosts, "at most 100 per end"));
+        }
+        Ok(Self { n: g.n, ghosts: g.ghosts, h_over_dx: scene.numerics.h_over_dx, kernel: scene.methods.kernel.clone(), ..Self::default() })
+    }
+
     /// Run the case, writing `function.csv`, `convergence.csv`,
     /// `function_1d.svg`, `convergence_1d.svg` into `out`.
     pub fn run(&self, out: &Path, summary: &mut Summary) -> Result<()> {
-        let k = CubicSpline;
-        let plain = run_variant(&k, self.n, 0, self.h_over_dx)?;
-        let ghost = run_variant(&k, self.n, self.ghosts, self.h_over_dx)?;
+        struct V<'a>(&'a Function1d, &'a Path, &'a mut Summary);
+        impl KernelVisitor<1> for V<'_> {
+            type Output = Result<()>;
+            fn visit<K: Kernel<1>>(self, k: K) -> Result<()> {
+                self.0.run_with(&k, self.1, self.2)
+            }
+        }
+        with_kernel::<1, _>(&self.kernel, V(self, out, summary))?
+    }
+
+    fn run_with<K: Kernel<1>>(&self, k: &K, out: &Path, summary: &mut Summary) -> Result<()> {
+        let plain = run_variant(k, self.n, 0, self.h_over_dx)?;
+        let ghost = run_variant(k, self.n, self.ghosts, self.h_over_dx)?;
 
         let mut csv = Csv::new(&["variant", "x", "f_exact", "f_sph", "df_exact", "df_sph"]);
         csv.comment(&format!(
-            "function-1d: f = sin x on [0, 4 pi], {} particles, h = {} dx, cubic spline, summation density; ghost = {} ghost points per end",
-            self.n, self.h_over_dx, self.ghosts
+            "function-1d: f = sin x on [0, 4 pi], {} particles, h = {} dx, {}, summation density; ghost = {} ghost points per end",
+            self.n, self.h_over_dx, self.kernel, self.ghosts
         ));
         for (name, v) in [("no_ghost", &plain), ("ghost", &ghost)] {
             for i in 0..v.x.len() {
@@ -121,7 +164,7 @@ impl Function1d {
         let mut conv = Csv::new(&["n", "dx", "interior_max_error_f"]);
         let (mut dxs, mut errs) = (Vec::new(), Vec::new());
         for &n in &self.refinement {
-            let v = run_variant(&k, n, 0, self.h_over_dx)?;
+            let v = run_variant(k, n, 0, self.h_over_dx)?;
             let dx = LENGTH / n as f64;
             let e = v.interior_error_f(1.0);
             conv.row(&[n.to_string(), num(dx), num(e)]);

@@ -7,12 +7,25 @@
 
 use std::path::Path;
 
-use sph_core::{Kernel, Result, Vector};
+use serde::{Deserialize, Serialize};
+use sph_core::{Kernel, Result, SphError, Vector};
+#[cfg(test)]
 use sph_kernels::CubicSpline;
+use sph_kernels::{with_kernel, KernelVisitor};
 
 use super::approximation::{approximate, max_abs, rms};
 use crate::output::{num, Csv, Summary};
 use crate::plot::{Figure, Series};
+
+/// Scene geometry of the 2D case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Function2dGeometry {
+    /// Particles per side of [0, 4]^2.
+    pub n: usize,
+    /// Ghost layers around the square.
+    pub ghost_layers: usize,
+}
 
 /// Parameters of the 2D case.
 #[derive(Debug, Clone)]
@@ -23,11 +36,13 @@ pub struct Function2d {
     pub ghost_layers: usize,
     /// h / dx.
     pub h_over_dx: f64,
+    /// Kernel name.
+    pub kernel: String,
 }
 
 impl Default for Function2d {
     fn default() -> Self {
-        Self { n: 100, ghost_layers: 3, h_over_dx: 1.3 }
+        Self { n: 100, ghost_layers: 3, h_over_dx: 1.3, kernel: "cubic_spline".into() }
     }
 }
 
@@ -101,11 +116,33 @@ impl Variant2d {
 }
 
 impl Function2d {
+    /// From a scene's geometry, `numerics.h_over_dx` and `methods.kernel`.
+    pub fn from_scene(scene: &crate::scene::Scene) -> Result<Self> {
+        let g: Function2dGeometry = scene.geometry()?;
+        if !(4..=3000).contains(&g.n) {
+            return Err(SphError::invalid("geometry.n", g.n, "must be 4 to 3000 particles per side"));
+        }
+        if g.ghost_layers > 20 {
+            return Err(SphError::invalid("geometry.ghost_layers", g.ghost_layers, "at most 20"));
+        }
+        Ok(Self { n: g.n, ghost_layers: g.ghost_layers, h_over_dx: scene.numerics.h_over_dx, kernel: scene.methods.kernel.clone() })
+    }
+
     /// Run, writing `function2d.csv`, `errors_2d.csv` and `function_2d.svg`.
     pub fn run(&self, out: &Path, summary: &mut Summary) -> Result<()> {
-        let k = CubicSpline;
-        let plain = run_variant(&k, self.n, 0, self.h_over_dx)?;
-        let ghost = run_variant(&k, self.n, self.ghost_layers, self.h_over_dx)?;
+        struct V<'a>(&'a Function2d, &'a Path, &'a mut Summary);
+        impl KernelVisitor<2> for V<'_> {
+            type Output = Result<()>;
+            fn visit<K: Kernel<2>>(self, k: K) -> Result<()> {
+                self.0.run_with(&k, self.1, self.2)
+            }
+        }
+        with_kernel::<2, _>(&self.kernel, V(self, out, summary))?
+    }
+
+    fn run_with<K: Kernel<2>>(&self, k: &K, out: &Path, summary: &mut Summary) -> Result<()> {
+        let plain = run_variant(k, self.n, 0, self.h_over_dx)?;
+        let ghost = run_variant(k, self.n, self.ghost_layers, self.h_over_dx)?;
         let mut csv = Csv::new(&[
             "variant",
             "x",
@@ -118,8 +155,9 @@ impl Function2d {
             "dfdy_sph",
         ]);
         csv.comment(&format!(
-            "function-2d: f = sin(5x) cos(3y) on [0,4]^2, {n}x{n} particles, h = {} dx, cubic spline; ghost = {} ghost layers",
+            "function-2d: f = sin(5x) cos(3y) on [0,4]^2, {n}x{n} particles, h = {} dx, {}; ghost = {} ghost layers",
             self.h_over_dx,
+            self.kernel,
             self.ghost_layers,
             n = self.n
         ));

@@ -1,20 +1,29 @@
-//! The built-in cases.
+//! The built-in cases: each has a default scene (`sph show <case>`) and a
+//! runner that takes any scene of that case.
 
 pub mod approximation;
+pub mod dam_break;
 pub mod function_1d;
 pub mod function_2d;
+pub mod hydrostatic;
+pub mod poiseuille;
+pub mod reference;
+pub mod taylor_green;
 
 use std::path::Path;
 use std::time::Instant;
 
+use serde_json::json;
 use sph_core::{Result, SphError};
 
 use crate::output::Summary;
+use crate::runner::{RunOptions, RunOutput};
+use crate::scene::{Methods, Numerics, OutputOptions, Scene};
 
 /// A built-in case: its name and one line about it.
 #[derive(Debug, Clone, Copy)]
 pub struct CaseInfo {
-    /// Name used on the command line.
+    /// Name used on the command line and in scene files.
     pub name: &'static str,
     /// What it is.
     pub description: &'static str,
@@ -22,38 +31,101 @@ pub struct CaseInfo {
 
 /// The built-in cases, in the order `sph list` prints them.
 pub const CASES: &[CaseInfo] = &[
-    CaseInfo {
-        name: "function-1d",
-        description: "sin x and cos x from 200 particles on [0, 4 pi], with and without ghost points; convergence order",
-    },
-    CaseInfo {
-        name: "function-2d",
-        description: "sin(5x) cos(3y) and its gradient on [0,4]^2 from 100x100 particles, with and without 3 ghost layers",
-    },
+    CaseInfo { name: "dam-break", description: "2D dam break of the seed report against Martin & Moyce (1952): surge front and column height" },
+    CaseInfo { name: "dam-break-3d", description: "the same column extruded 0.5 m in depth between walls (D = 3, same builder)" },
+    CaseInfo { name: "hydrostatic", description: "water at rest in a tank: pressure against rho g (H - y), speeds stay small" },
+    CaseInfo { name: "poiseuille", description: "transient plane Poiseuille flow (Morris et al. 1997), periodic, laminar viscosity" },
+    CaseInfo { name: "taylor-green", description: "2D Taylor-Green vortex, Re = 100, periodic box: kinetic-energy decay rate" },
+    CaseInfo { name: "function-1d", description: "sin x and cos x from 200 particles on [0, 4 pi], with and without ghost points; convergence order" },
+    CaseInfo { name: "function-2d", description: "sin(5x) cos(3y) and its gradient on [0,4]^2 from 100x100 particles, with and without 3 ghost layers" },
 ];
 
 /// The case `sph` runs with no arguments.
-pub const DEFAULT_CASE: &str = "function-1d";
+pub const DEFAULT_CASE: &str = "dam-break";
 
-/// Run case `name`, writing its files and `summary.json` into `out`.
-pub fn run_case(name: &str, out: &Path) -> Result<Summary> {
+fn unknown_case(name: &str) -> SphError {
+    let known: Vec<&str> = CASES.iter().map(|c| c.name).collect();
+    SphError::invalid("case", format!("\"{name}\""), format!("unknown case; known: {}", known.join(", ")))
+}
+
+/// A scene for the function-approximation cases (they read
+/// `geometry`, `numerics.h_over_dx` and `methods.kernel`; the rest is
+/// unused).
+fn function_scene(case: &str, geometry: serde_json::Value) -> Scene {
+    let mut s = dam_break::default_scene(false);
+    s.case = case.into();
+    s.geometry = geometry;
+    s.numerics = Numerics { t_end: 1.0, ..s.numerics };
+    s.methods = Methods { density: "summation".into(), ..s.methods };
+    s.output = OutputOptions { vtk: false, csv_snapshots: false };
+    s
+}
+
+/// The default scene of a case.
+pub fn default_scene(name: &str) -> Result<Scene> {
+    Ok(match name {
+        "dam-break" => dam_break::default_scene(false),
+        "dam-break-3d" => dam_break::default_scene(true),
+        "hydrostatic" => hydrostatic::default_scene(),
+        "poiseuille" => poiseuille::default_scene(),
+        "taylor-green" => taylor_green::default_scene(),
+        "function-1d" => function_scene(name, json!({"n": 200, "ghosts": 4})),
+        "function-2d" => function_scene(name, json!({"n": 100, "ghost_layers": 3})),
+        _ => return Err(unknown_case(name)),
+    })
+}
+
+/// Run `scene`, writing its files and `summary.json` into `out`. A run
+/// stopped by the stability guard writes its outputs and summary (with the
+/// error) and then returns the error.
+pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
+    scene.validate()?;
     let start = Instant::now();
-    let mut summary = Summary::new(name);
+    let mut summary = Summary::new(&scene.case);
     std::fs::create_dir_all(out).map_err(|e| SphError::io(out, e))?;
-    match name {
-        "function-1d" => function_1d::Function1d::default().run(out, &mut summary)?,
-        "function-2d" => function_2d::Function2d::default().run(out, &mut summary)?,
-        _ => {
-            let known: Vec<&str> = CASES.iter().map(|c| c.name).collect();
-            return Err(SphError::invalid(
-                "case",
-                format!("\"{name}\""),
-                format!("unknown case; known: {}", known.join(", ")),
-            ));
+    let sim: Option<RunOutput> = match scene.case.as_str() {
+        "function-1d" => {
+            function_1d::Function1d::from_scene(scene)?.run(out, &mut summary)?;
+            None
         }
+        "function-2d" => {
+            function_2d::Function2d::from_scene(scene)?.run(out, &mut summary)?;
+            None
+        }
+        "dam-break" | "dam-break-3d" => Some(dam_break::run(scene, out, opts, &mut summary)?),
+        "hydrostatic" => Some(hydrostatic::run(scene, out, opts, &mut summary)?),
+        "poiseuille" => Some(poiseuille::run(scene, out, opts, &mut summary)?),
+        "taylor-green" => Some(taylor_green::run(scene, out, opts, &mut summary)?),
+        other => return Err(unknown_case(other)),
+    };
+    let mut error = None;
+    if let Some(r) = sim {
+        summary.metric("steps", r.steps as f64)?;
+        summary.metric("dt", r.dt)?;
+        summary.metric("particles", r.particles as f64)?;
+        summary.metric("neighbour_pairs", r.pairs as f64)?;
+        summary.metric("time_loop_s", r.wall_time_s)?;
+        if r.wall_time_s > 0.0 {
+            summary.metric("particle_steps_per_s", r.particles as f64 * r.steps as f64 / r.wall_time_s)?;
+        }
+        summary.metric("t_reached", r.rows.last().map(|x| x.1).unwrap_or(0.0))?;
+        let mut files = r.files;
+        files.append(&mut summary.files);
+        summary.files = files;
+        error = r.error;
     }
+    summary.error = error.as_ref().map(|e| e.to_string());
     summary.wall_time_s = start.elapsed().as_secs_f64();
     summary.files.push("summary.json".into());
+    summary.files.dedup();
     summary.write(out)?;
-    Ok(summary)
+    match error {
+        Some(e) => Err(e),
+        None => Ok(summary),
+    }
+}
+
+/// Run the default scene of case `name`.
+pub fn run_case(name: &str, out: &Path) -> Result<Summary> {
+    run(&default_scene(name)?, out, &RunOptions { quiet: true })
 }

@@ -1,0 +1,329 @@
+//! The dam break of the seed report (its section 4.2) against Martin &
+//! Moyce (1952), dimension-generic: `dam-break` (2D) and `dam-break-3d`
+//! (the same column extruded in depth between walls), built by one generic
+//! function.
+//!
+//! A water column `a` wide and `2a` high (a = 1 m) stands at the left wall
+//! of a tank 4 m x 4 m (no lid); at t = 0 it collapses under gravity.
+//! Observables: surge front `X = x_front / a` against `T = t sqrt(2 g / a)`,
+//! residual column height at the back wall `H = h / (2a)` against
+//! `tau = t sqrt(g / a)`, total mass, max |rho/rho0 - 1|, kinetic energy and
+//! the count of fluid particles outside the tank. `x_front` is the largest
+//! `x_i + dx/2` of the fluid (the edge of the particle volumes, so X(0) = 1),
+//! `h` the largest `y_i + dx/2` of the fluid particles in the column next to
+//! the back wall; `a` is the particle column width `n_x dx`.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use sph_boundary::TankBox;
+use sph_core::{ParticleKind, Particles, Result, SphError, Vector};
+
+use super::reference::{martin_moyce_front, martin_moyce_height, mean_relative_deviation};
+use crate::output::Summary;
+use crate::plot::{FieldPlot, Figure, Series};
+use crate::runner::{
+    fluid_totals, hydrostatic_density, make_config, make_eos, make_tank_boundary, run_scene, Observer,
+    RunOptions, RunOutput, Setup,
+};
+use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+
+/// Geometry of the dam break (m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamBreakGeometry {
+    /// Column width a.
+    pub column_width: f64,
+    /// Column height (2a in Martin & Moyce's case n^2 = 2).
+    pub column_height: f64,
+    /// Tank width.
+    pub tank_width: f64,
+    /// Tank height (no lid).
+    pub tank_height: f64,
+    /// Depth between the side walls (3D only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth: Option<f64>,
+}
+
+/// The seed's scene (section 4.2): dx = 0.03, h = 1.3 dx, rho0 = 1000,
+/// alpha = 0.1, c0 = 10 sqrt(2 g H), Tait, leapfrog + XSPH 0.5, continuity
+/// density, 4 wall layers, to T = 3.
+pub fn default_scene(three_d: bool) -> Scene {
+    let a: f64 = 1.0;
+    let t_end = 3.0 / (2.0 * 9.81 / a).sqrt();
+    let mut geometry = json!({
+        "column_width": a, "column_height": 2.0 * a, "tank_width": 4.0, "tank_height": 4.0,
+    });
+    if three_d {
+        geometry["depth"] = json!(0.5);
+    }
+    Scene {
+        case: if three_d { "dam-break-3d" } else { "dam-break" }.into(),
+        geometry,
+        numerics: Numerics {
+            dx: if three_d { 0.05 } else { 0.03 },
+            h_over_dx: 1.3,
+            rho0: 1000.0,
+            c0: None,
+            gravity: 9.81,
+            t_end: (t_end * 1e4).ceil() / 1e4,
+            dt: None,
+            output_every: 0.005,
+            snapshot_every: 0.02,
+            max_density_error: 0.2,
+            wall_layers: if three_d { 3 } else { 4 },
+            background_pressure: 0.0,
+        },
+        methods: Methods {
+            kernel: "cubic_spline".into(),
+            eos: "tait".into(),
+            boundary: "fixed_layers".into(),
+            integrator: "leapfrog".into(),
+            viscosity: "artificial".into(),
+            alpha: 0.1,
+            beta: 0.0,
+            nu: 0.0,
+            density: "continuity".into(),
+            xsph: 0.5,
+            density_diffusion: 0.0,
+            lj_strength: None,
+        },
+        output: OutputOptions::default(),
+    }
+}
+
+struct DamObserver {
+    a: f64,
+    dx: f64,
+    rho0: f64,
+    g: f64,
+    tank_hi: Vec<f64>,
+    snapshots: Vec<(f64, Vec<(f64, f64, f64, f64)>, Vec<(f64, f64)>)>,
+    targets: Vec<f64>,
+}
+
+impl<const D: usize> Observer<D> for DamObserver {
+    fn columns(&self) -> Vec<String> {
+        ["T", "front_X", "tau", "height_H", "mass", "max_density_error", "kinetic_energy", "outside"]
+            .map(String::from)
+            .to_vec()
+    }
+
+    fn row(&mut self, t: f64, p: &Particles<D>, n: usize) -> Vec<f64> {
+        let (mut front, mut height, mut outside) = (f64::NEG_INFINITY, f64::NEG_INFINITY, 0usize);
+        for x in &p.pos[..n] {
+            front = front.max(x[0] + 0.5 * self.dx);
+            if x[0] < self.dx {
+                height = height.max(x[D - 1] + 0.5 * self.dx);
+            }
+            if (0..D).any(|k| x[k] < 0.0 || x[k] > self.tank_hi[k]) {
+                outside += 1;
+            }
+        }
+        let (mass, err, ke) = fluid_totals(p, n, self.rho0);
+        vec![
+            t * (2.0 * self.g / self.a).sqrt(),
+            front / self.a,
+            t * (self.g / self.a).sqrt(),
+            height.max(0.0) / (2.0 * self.a),
+            mass,
+            err,
+            ke,
+            outside as f64,
+        ]
+    }
+
+    fn snapshot(&mut self, t: f64, p: &Particles<D>, n: usize) {
+        let due = self.targets.first().is_some_and(|&target| t >= target - 1e-9);
+        if !due {
+            return;
+        }
+        self.targets.remove(0);
+        let fluid = (0..n).map(|i| (p.pos[i][0], p.pos[i][D - 1], p.p[i], p.vel[i].norm())).collect();
+        let walls = (n..p.len())
+            .filter(|&i| p.kind[i] == ParticleKind::Wall)
+            .map(|i| (p.pos[i][0], p.pos[i][D - 1]))
+            .collect();
+        self.snapshots.push((t, fluid, walls));
+    }
+}
+
+/// The initial state of the column, its walls and the terms of the scene.
+fn build<const D: usize>(
+    scene: &Scene,
+    geom: &DamBreakGeometry,
+    k: &dyn crate::runner::KernelInfo<D>,
+) -> Result<Setup<D>> {
+    let n = &scene.numerics;
+    let dx = n.dx;
+    for (field, v) in [
+        ("geometry.column_width", geom.column_width),
+        ("geometry.column_height", geom.column_height),
+        ("geometry.tank_width", geom.tank_width),
+        ("geometry.tank_height", geom.tank_height),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(SphError::invalid(field, v, "must be finite and > 0"));
+        }
+        if v < dx {
+            return Err(SphError::invalid(field, v, format!("is smaller than dx = {dx}: empty geometry")));
+        }
+    }
+    if geom.column_width > geom.tank_width || geom.column_height > geom.tank_height {
+        return Err(SphError::invalid(
+            "geometry.column_width/column_height",
+            format!("{} x {}", geom.column_width, geom.column_height),
+            format!("the column must fit in the tank ({} x {})", geom.tank_width, geom.tank_height),
+        ));
+    }
+    let depth = match (D, geom.depth) {
+        (3, Some(d)) if d.is_finite() && d >= dx => d,
+        (3, Some(d)) => return Err(SphError::invalid("geometry.depth", d, "must be finite and >= dx")),
+        (3, None) => return Err(SphError::invalid("geometry.depth", "null", "the 3D dam break needs a depth")),
+        (_, Some(d)) => return Err(SphError::invalid("geometry.depth", d, "only dam-break-3d has a depth")),
+        _ => 0.0,
+    };
+    // fluid lattice at cell centres
+    let mut counts = [0usize; D];
+    let mut sizes = [0.0; D];
+    counts[0] = (geom.column_width / dx).round() as usize;
+    counts[D - 1] = (geom.column_height / dx).round() as usize;
+    if D == 3 {
+        counts[1] = (depth / dx).round() as usize;
+    }
+    let total: usize = counts.iter().product();
+    if total > crate::runner::MAX_PARTICLES {
+        return Err(SphError::invalid("numerics.dx", dx, format!("gives {total} fluid particles")));
+    }
+    for k in 0..D {
+        sizes[k] = counts[k] as f64 * dx;
+    }
+    let mut pos = Vec::with_capacity(total);
+    for idx in 0..total {
+        let mut rem = idx;
+        let mut x = Vector::<D>::zeros();
+        for a in 0..D {
+            x[a] = ((rem % counts[a]) as f64 + 0.5) * dx;
+            rem /= counts[a];
+        }
+        pos.push(x);
+    }
+    let g = n.gravity;
+    let surface = sizes[D - 1];
+    let c0 = n.c0.unwrap_or(10.0 * (2.0 * g * surface).sqrt());
+    let eos = make_eos(scene, c0)?;
+    let rho: Vec<f64> = pos.iter().map(|x| hydrostatic_density(&eos, n.rho0, g, surface, x)).collect();
+    let mut hi = Vector::<D>::zeros();
+    hi[0] = geom.tank_width;
+    hi[D - 1] = geom.tank_height;
+    if D == 3 {
+        hi[1] = depth;
+    }
+    let tank = TankBox { lo: Vector::<D>::zeros(), hi, open_top: true };
+    let mass = k.mass();
+    let boundary = make_tank_boundary(scene, &tank, mass, k.support(), 5.0 * g * surface)?;
+    let mut config = make_config::<D>(scene)?;
+    let margin = (n.wall_layers as f64 + 1.0) * dx;
+    let mut lo_b = Vector::<D>::repeat(-margin);
+    lo_b[D - 1] = -margin;
+    let mut hi_b = hi + Vector::<D>::repeat(margin);
+    hi_b[D - 1] = 3.0 * geom.tank_height;
+    config.bounds = Some((lo_b, hi_b));
+    let (a, rho0) = (sizes[0], n.rho0);
+    let eos_w = eos;
+    let wall_rho = Box::new(move |x: &Vector<D>| {
+        if x[0] <= a {
+            hydrostatic_density(&eos_w, rho0, g, surface, x)
+        } else {
+            rho0
+        }
+    });
+    let vel = vec![Vector::<D>::zeros(); pos.len()];
+    Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos })
+}
+
+/// Run the dam break described by `scene` into `out`.
+pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) -> Result<RunOutput> {
+    let geom: DamBreakGeometry = scene.geometry()?;
+    let three_d = scene.case == "dam-break-3d";
+    let dx = scene.numerics.dx;
+    let a = (geom.column_width / dx).round() * dx;
+    let g = scene.numerics.gravity;
+    let targets: Vec<f64> = [0.0, 0.277, 0.679].into_iter().filter(|&t| t <= scene.numerics.t_end).collect();
+    let mut obs = DamObserver {
+        a,
+        dx,
+        rho0: scene.numerics.rho0,
+        g,
+        tank_hi: if three_d {
+            vec![geom.tank_width, geom.depth.unwrap_or(0.0), geom.tank_height]
+        } else {
+            vec![geom.tank_width, geom.tank_height]
+        },
+        snapshots: Vec::new(),
+        targets,
+    };
+    let result = if three_d {
+        run_scene::<3>(scene, |k| build::<3>(scene, &geom, k), &mut obs, out, opts)?
+    } else {
+        run_scene::<2>(scene, |k| build::<2>(scene, &geom, k), &mut obs, out, opts)?
+    };
+    // Comparison with Martin & Moyce
+    let front: Vec<(f64, f64)> =
+        result.column("T").iter().zip(result.column("front_X")).map(|(a, b)| (a.1, b.1)).collect();
+    let height: Vec<(f64, f64)> =
+        result.column("tau").iter().zip(result.column("height_H")).map(|(a, b)| (a.1, b.1)).collect();
+    let mm_front = martin_moyce_front();
+    let mm_height = martin_moyce_height();
+    let (dev, signed, n_front) = mean_relative_deviation(&front, &mm_front, 0.0, 3.0);
+    let tau_max = height.last().map(|p| p.0).unwrap_or(0.0);
+    let (hdev, hsigned, n_height) = mean_relative_deviation(&height, &mm_height, 0.0, tau_max);
+    if n_front > 0 {
+        summary.metric("front_mean_rel_dev", dev)?;
+        summary.metric("front_signed_mean_rel_dev", signed)?;
+    }
+    summary.metric("front_points_compared", n_front as f64)?;
+    if n_height > 0 {
+        summary.metric("height_mean_rel_dev", hdev)?;
+        summary.metric("height_signed_mean_rel_dev", hsigned)?;
+    }
+    summary.metric("height_points_compared", n_height as f64)?;
+    let max_err = result.column("max_density_error").iter().fold(0.0f64, |m, p| m.max(p.1));
+    let mass = result.column("mass");
+    let outside = result.column("outside").iter().fold(0.0f64, |m, p| m.max(p.1));
+    summary.metric("max_density_error", max_err)?;
+    summary.metric("mass_relative_change", (mass[mass.len() - 1].1 - mass[0].1) / mass[0].1)?;
+    summary.metric("max_outside", outside)?;
+    let label = if three_d { "dam-break-3d" } else { "dam-break" };
+    let mut fig = Figure::new(
+        &format!("{label}: surge front, dx = {dx} (mean deviation {:.1} %)", 100.0 * dev),
+        "T = t sqrt(2g/a)",
+        "X = x_front / a",
+    )
+    .with(Series::line("SPH", front.clone()))
+    .with(Series::points("Martin & Moyce 1952, Table 2", mm_front));
+    fig.series[0].points.retain(|p| p.0 <= 3.5);
+    fig.write(&out.join("front.svg"))?;
+    Figure::new(&format!("{label}: residual column height"), "tau = t sqrt(g/a)", "H = h / (2a)")
+        .with(Series::line("SPH", height))
+        .with(Series::points("Martin & Moyce 1952, Table 6", mm_height.into_iter().filter(|p| p.0 <= tau_max + 0.5).collect()))
+        .write(&out.join("height.svg"))?;
+    summary.files.extend(["front.svg", "height.svg"].map(String::from));
+    for (k, (t, fluid, walls)) in obs.snapshots.iter().enumerate() {
+        let range = Some((-0.2, geom.tank_width + 0.2, -0.2, geom.column_height.max(1.0) + 0.3));
+        for (name, idx, unit) in [("pressure", 0usize, "p (Pa)"), ("speed", 1, "|v| (m/s)")] {
+            let file = format!("{name}_{k}.svg");
+            FieldPlot {
+                title: format!("{label} {name} at t = {t:.3} s"),
+                field: unit.into(),
+                points: fluid.iter().map(|p| (p.0, p.1, if idx == 0 { p.2 } else { p.3 })).collect(),
+                walls: walls.clone(),
+                range,
+            }
+            .write(&out.join(&file))?;
+            summary.files.push(file);
+        }
+    }
+    Ok(result)
+}

@@ -1,0 +1,266 @@
+//! Transient plane Poiseuille flow, Morris, Fox & Zhu (1997), J. Comput.
+//! Phys. 136:214, section 5.1: fluid between plates at z = 0 and z = L,
+//! periodic in x, at rest at t = 0 and driven by a body force F along x,
+//! with a physical (laminar) viscosity nu.
+//!
+//! The exact solution is the series
+//! `u(z,t) = F/(2 nu) z (L - z) - sum_n 4 F L^2 / (nu pi^3 (2n+1)^3) sin((2n+1) pi z / L) exp(-(2n+1)^2 pi^2 nu t / L^2)`
+//! (data/reference/poiseuille_transient_morris1997_series.csv). Metric: the
+//! L2 relative error of the fluid velocities against it at t = 0.0225,
+//! 0.1125, 0.225 and 1 s (the output time nearest each, with the exact
+//! solution at that time).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Plane, Slip};
+use sph_core::{Boundary, Domain, Particles, Result, SphError, Vector};
+
+use crate::output::Summary;
+use crate::plot::{Figure, Series};
+use crate::runner::{make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
+use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+
+/// Channel geometry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoiseuilleGeometry {
+    /// Plate distance L (m).
+    pub channel_width: f64,
+    /// Periodic length along x, in particle spacings.
+    pub length_in_dx: usize,
+    /// Body force per unit mass F (m/s^2).
+    pub body_force: f64,
+}
+
+/// Times at which profiles are compared (s).
+pub const PROFILE_TIMES: [f64; 4] = [0.0225, 0.1125, 0.225, 1.0];
+
+/// The series solution u(z, t).
+pub fn exact_velocity(z: f64, t: f64, l: f64, nu: f64, f: f64) -> f64 {
+    let mut u = f / (2.0 * nu) * z * (l - z);
+    for n in 0..400 {
+        let k = (2 * n + 1) as f64;
+        let decay = (-k * k * std::f64::consts::PI.powi(2) * nu * t / (l * l)).exp();
+        if decay < 1e-300 {
+            break;
+        }
+        u -= 4.0 * f * l * l / (nu * std::f64::consts::PI.powi(3) * k.powi(3)) * (k * std::f64::consts::PI * z / l).sin() * decay;
+    }
+    u
+}
+
+/// Morris et al.'s setup: L = 1 mm, nu = 1e-6, F = 2e-4, 40 particles
+/// across, quintic spline with h = dx, laminar viscosity, fixed wall layers.
+pub fn default_scene() -> Scene {
+    let l = 1e-3;
+    Scene {
+        case: "poiseuille".into(),
+        geometry: json!({"channel_width": l, "length_in_dx": 16, "body_force": 2e-4}),
+        numerics: Numerics {
+            dx: l / 40.0,
+            h_over_dx: 1.0,
+            rho0: 1000.0,
+            c0: None,
+            gravity: 0.0,
+            t_end: 1.0,
+            dt: None,
+            output_every: 0.0225 / 4.0,
+            snapshot_every: 0.1125,
+            max_density_error: 0.05,
+            wall_layers: 4,
+            background_pressure: 0.0,
+        },
+        methods: Methods {
+            kernel: "quintic_spline".into(),
+            eos: "tait".into(),
+            boundary: "fixed_layers".into(),
+            integrator: "leapfrog".into(),
+            viscosity: "laminar".into(),
+            alpha: 0.0,
+            beta: 0.0,
+            nu: 1e-6,
+            density: "continuity".into(),
+            xsph: 0.0,
+            density_diffusion: 0.0,
+            lj_strength: None,
+        },
+        output: OutputOptions::default(),
+    }
+}
+
+struct PoiseuilleObserver {
+    l: f64,
+    nu: f64,
+    f: f64,
+    /// (t, profile of (z, u)) at every output
+    profiles: Vec<(f64, Vec<(f64, f64)>)>,
+}
+
+impl PoiseuilleObserver {
+    fn error(&self, t: f64, prof: &[(f64, f64)]) -> f64 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for &(z, u) in prof {
+            let e = exact_velocity(z, t, self.l, self.nu, self.f);
+            num += (u - e).powi(2);
+            den += e * e;
+        }
+        (num / den).sqrt()
+    }
+}
+
+impl Observer<2> for PoiseuilleObserver {
+    fn columns(&self) -> Vec<String> {
+        ["u_max", "u_max_exact", "l2_rel_error"].map(String::from).to_vec()
+    }
+
+    fn row(&mut self, t: f64, p: &Particles<2>, n: usize) -> Vec<f64> {
+        let prof: Vec<(f64, f64)> = (0..n).map(|i| (p.pos[i][1], p.vel[i][0])).collect();
+        let umax = prof.iter().fold(0.0f64, |m, q| m.max(q.1));
+        let err = if t > 0.0 { self.error(t, &prof) } else { 0.0 };
+        self.profiles.push((t, prof));
+        vec![umax, exact_velocity(0.5 * self.l, t, self.l, self.nu, self.f), err]
+    }
+}
+
+fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
+    let n = &scene.numerics;
+    let dx = n.dx;
+    if !(g.channel_width.is_finite() && g.channel_width >= 2.0 * dx) {
+        return Err(SphError::invalid("geometry.channel_width", g.channel_width, format!("must be >= 2 dx = {}", 2.0 * dx)));
+    }
+    if !g.body_force.is_finite() {
+        return Err(SphError::invalid("geometry.body_force", g.body_force, "must be finite"));
+    }
+    if scene.methods.viscosity != "laminar" {
+        return Err(SphError::invalid("methods.viscosity", &scene.methods.viscosity, "Poiseuille flow needs `laminar`"));
+    }
+    let nz = (g.channel_width / dx).round() as usize;
+    let nx = g.length_in_dx;
+    let lx = nx as f64 * dx;
+    if lx < 3.0 * k.support() {
+        return Err(SphError::invalid(
+            "geometry.length_in_dx",
+            nx,
+            format!("the periodic length {lx:e} m must be at least 3 kernel supports ({:e} m)", 3.0 * k.support()),
+        ));
+    }
+    if nx * nz > crate::runner::MAX_PARTICLES {
+        return Err(SphError::invalid("numerics.dx", dx, format!("gives {} particles", nx * nz)));
+    }
+    let l = nz as f64 * dx;
+    let pos: Vec<Vector<2>> =
+        (0..nx * nz).map(|q| Vector::<2>::new(((q % nx) as f64 + 0.5) * dx, ((q / nx) as f64 + 0.5) * dx)).collect();
+    let umax = g.body_force.abs() * l * l / (8.0 * scene.methods.nu);
+    let c0 = n.c0.unwrap_or((10.0 * umax).max(1e-12));
+    let eos = make_eos(scene, c0)?;
+    let mass = k.mass();
+    let layers = n.wall_layers;
+    let boundary: Box<dyn Boundary<2>> = match scene.methods.boundary.as_str() {
+        "fixed_layers" => {
+            let mut walls = Vec::new();
+            for j in 0..layers {
+                for i in 0..nx {
+                    let x = (i as f64 + 0.5) * dx;
+                    walls.push(Vector::<2>::new(x, -(j as f64 + 0.5) * dx));
+                    walls.push(Vector::<2>::new(x, l + (j as f64 + 0.5) * dx));
+                }
+            }
+            Box::new(FixedLayers::new(walls, mass)?)
+        }
+        name @ ("ghost_no_slip" | "ghost_free_slip") => {
+            let slip = if name == "ghost_no_slip" { Slip::NoSlip } else { Slip::FreeSlip };
+            let planes = vec![
+                Plane { point: Vector::<2>::zeros(), normal: Vector::<2>::new(0.0, 1.0) },
+                Plane { point: Vector::<2>::new(0.0, l), normal: Vector::<2>::new(0.0, -1.0) },
+            ];
+            Box::new(MirrorGhosts::new(planes, k.support(), slip)?)
+        }
+        "lennard_jones" => {
+            let m = 2 * nx;
+            let mut pts = Vec::new();
+            for i in 0..m {
+                let x = (i as f64 + 0.5) * dx / 2.0;
+                pts.push(Vector::<2>::new(x, 0.0));
+                pts.push(Vector::<2>::new(x, l));
+            }
+            Box::new(LennardJones::new(pts, dx / 2.0, scene.methods.lj_strength.unwrap_or(c0 * c0))?)
+        }
+        other => return Err(SphError::invalid("methods.boundary", other, "unknown")),
+    };
+    let mut config = make_config::<2>(scene)?;
+    config.gravity = Vector::<2>::new(g.body_force, -n.gravity);
+    config.domain = Domain::periodic(Vector::<2>::new(0.0, -1.0), Vector::<2>::new(lx, 1.0), [true, false])?;
+    let m = (layers + 1) as f64 * dx;
+    config.bounds = Some((Vector::<2>::new(-1.0, -m), Vector::<2>::new(1.0, l + m)));
+    let rho0 = n.rho0;
+    let vel = vec![Vector::<2>::zeros(); pos.len()];
+    Ok(Setup { rho: vec![rho0; pos.len()], pos, vel, wall_rho: Box::new(move |_| rho0), mass, boundary, config, eos })
+}
+
+/// Run the Poiseuille case.
+pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) -> Result<RunOutput> {
+    let geom: PoiseuilleGeometry = scene.geometry()?;
+    let dx = scene.numerics.dx;
+    let l = (geom.channel_width / dx).round() * dx;
+    let mut obs = PoiseuilleObserver { l, nu: scene.methods.nu, f: geom.body_force, profiles: Vec::new() };
+    let result = run_scene::<2>(scene, |k| build(scene, &geom, k), &mut obs, out, opts)?;
+    let mut fig = Figure::new(
+        &format!("poiseuille: u(z) at 4 times, {} particles across", (geom.channel_width / dx).round()),
+        "u (m/s)",
+        "z / L",
+    );
+    let mut worst: f64 = 0.0;
+    let mut compared = 0;
+    for (k, &target) in PROFILE_TIMES.iter().enumerate() {
+        let Some((t, prof)) =
+            obs.profiles.iter().min_by(|a, b| (a.0 - target).abs().total_cmp(&(b.0 - target).abs()))
+        else {
+            continue;
+        };
+        if (t - target).abs() > scene.numerics.output_every {
+            continue; // the run ended before this time
+        }
+        let err = obs.error(*t, prof);
+        summary.metric(&format!("l2_rel_error_t{target}"), err)?;
+        worst = worst.max(err);
+        compared += 1;
+        let mut pts: Vec<(f64, f64)> = prof.iter().map(|&(z, u)| (u, z / l)).collect();
+        pts.sort_by(|a, b| a.1.total_cmp(&b.1));
+        pts.dedup_by(|a, b| (a.1 - b.1).abs() < 1e-3 * dx / l);
+        fig = fig.with(Series::points(&format!("SPH t = {t:.4} s"), pts));
+        let exact: Vec<(f64, f64)> = (0..=50).map(|q| {
+            let z = l * q as f64 / 50.0;
+            (exact_velocity(z, *t, l, obs.nu, obs.f), z / l)
+        }).collect();
+        fig = fig.with(Series::line(if k == 0 { "series solution" } else { "" }, exact));
+    }
+    summary.metric("profiles_compared", compared as f64)?;
+    if compared > 0 {
+        summary.metric("l2_rel_error_max", worst)?;
+    }
+    fig.write(&out.join("profiles.svg"))?;
+    summary.files.push("profiles.svg".into());
+    Ok(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cases::reference::table;
+
+    #[test]
+    fn series_matches_the_reference_table() {
+        let rows = table(include_str!("../../../../data/reference/poiseuille_transient_morris1997_series.csv"));
+        let times = [0.0225, 0.045, 0.1125, 0.225, 0.45, 1.0];
+        for r in &rows {
+            let z = r[0] * 1e-3;
+            for (k, &t) in times.iter().enumerate() {
+                let u = exact_velocity(z, t, 1e-3, 1e-6, 2e-4);
+                assert!((u - r[k + 1]).abs() <= 1e-9 * 2.5e-5 + 1e-6 * r[k + 1].abs(), "z/L {} t {t}: {u} vs {}", r[0], r[k + 1]);
+            }
+        }
+        assert!(rows.len() >= 20);
+    }
+}

@@ -1,0 +1,196 @@
+//! The 2D Taylor-Green vortex on a periodic box (Adami, Hu & Adams 2013
+//! setup; data/reference/taylor_green_2d_re100_decay.csv):
+//!
+//! ```text
+//! u = -U e^{bt} cos(2 pi x/L) sin(2 pi y/L),  v = U e^{bt} sin(2 pi x/L) cos(2 pi y/L)
+//! p = -(rho U^2 / 4) e^{2bt} (cos(4 pi x/L) + cos(4 pi y/L)),  b = -8 pi^2 nu / L^2
+//! ```
+//!
+//! The kinetic energy decays as `E(t) = E(0) exp(2 b t) = exp(-16 pi^2 t / Re)`
+//! (Re = U L / nu). Metric: the relative error of the fitted decay rate
+//! (least squares of ln E against t) against `2b`. No walls: the case
+//! ignores `methods.boundary` and `numerics.wall_layers`.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use sph_core::{Domain, EquationOfState, NoBoundary, Particles, Result, SphError, Vector};
+
+use crate::output::Summary;
+use crate::plot::{FieldPlot, Figure, Scale, Series};
+use crate::runner::{fluid_totals, make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
+use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+
+/// Box and velocity scale.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaylorGreenGeometry {
+    /// Box side L (m).
+    pub box_size: f64,
+    /// Velocity scale U (m/s).
+    pub u0: f64,
+}
+
+/// Re = 100 (U = L = 1, nu = 0.01), 50 x 50 particles, quintic spline,
+/// summation density, laminar viscosity, Tait with c0 = 10 U.
+pub fn default_scene() -> Scene {
+    Scene {
+        case: "taylor-green".into(),
+        geometry: json!({"box_size": 1.0, "u0": 1.0}),
+        numerics: Numerics {
+            dx: 0.02,
+            h_over_dx: 1.0,
+            rho0: 1.0,
+            c0: None,
+            gravity: 0.0,
+            t_end: 1.0,
+            dt: None,
+            output_every: 0.01,
+            snapshot_every: 0.25,
+            max_density_error: 0.2,
+            wall_layers: 1,
+            background_pressure: 0.0,
+        },
+        methods: Methods {
+            kernel: "quintic_spline".into(),
+            eos: "tait".into(),
+            boundary: "fixed_layers".into(),
+            integrator: "leapfrog".into(),
+            viscosity: "laminar".into(),
+            alpha: 0.0,
+            beta: 0.0,
+            nu: 0.01,
+            density: "summation".into(),
+            xsph: 0.0,
+            density_diffusion: 0.0,
+            lj_strength: None,
+        },
+        output: OutputOptions::default(),
+    }
+}
+
+struct TgObserver {
+    rho0: f64,
+    e0: Option<f64>,
+    box_size: f64,
+    snapshots: Vec<(f64, Vec<(f64, f64, f64)>)>,
+}
+
+impl Observer<2> for TgObserver {
+    fn columns(&self) -> Vec<String> {
+        ["kinetic_energy", "energy_ratio", "max_speed", "max_density_error"].map(String::from).to_vec()
+    }
+
+    fn row(&mut self, _t: f64, p: &Particles<2>, n: usize) -> Vec<f64> {
+        let (_, err, ke) = fluid_totals(p, n, self.rho0);
+        let e0 = *self.e0.get_or_insert(ke);
+        let vmax = p.vel[..n].iter().fold(0.0f64, |m, v| m.max(v.norm()));
+        vec![ke, ke / e0, vmax, err]
+    }
+
+    fn snapshot(&mut self, t: f64, p: &Particles<2>, n: usize) {
+        let l = self.box_size;
+        let pts = (0..n).map(|i| (p.pos[i][0].rem_euclid(l), p.pos[i][1].rem_euclid(l), p.vel[i].norm())).collect();
+        self.snapshots.push((t, pts));
+    }
+}
+
+fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
+    let n = &scene.numerics;
+    let dx = n.dx;
+    if !(g.box_size.is_finite() && g.box_size >= 4.0 * dx) {
+        return Err(SphError::invalid("geometry.box_size", g.box_size, format!("must be >= 4 dx = {}", 4.0 * dx)));
+    }
+    if !(g.u0.is_finite() && g.u0 > 0.0) {
+        return Err(SphError::invalid("geometry.u0", g.u0, "must be finite and > 0"));
+    }
+    if scene.methods.viscosity != "laminar" {
+        return Err(SphError::invalid("methods.viscosity", &scene.methods.viscosity, "Taylor-Green needs `laminar` (nu = U L / Re)"));
+    }
+    let m = (g.box_size / dx).round() as usize;
+    if m * m > crate::runner::MAX_PARTICLES {
+        return Err(SphError::invalid("numerics.dx", dx, format!("gives {} particles", m * m)));
+    }
+    let l = m as f64 * dx;
+    if l < 3.0 * k.support() {
+        return Err(SphError::invalid("geometry.box_size", g.box_size, "must be at least 3 kernel supports"));
+    }
+    let c0 = n.c0.unwrap_or(10.0 * g.u0);
+    let eos = make_eos(scene, c0)?;
+    let (u, rho0) = (g.u0, n.rho0);
+    let w = 2.0 * PI / l;
+    let mut pos = Vec::with_capacity(m * m);
+    let mut vel = Vec::with_capacity(m * m);
+    let mut rho = Vec::with_capacity(m * m);
+    for q in 0..m * m {
+        let x = Vector::<2>::new(((q % m) as f64 + 0.5) * dx, ((q / m) as f64 + 0.5) * dx);
+        vel.push(Vector::<2>::new(-u * (w * x[0]).cos() * (w * x[1]).sin(), u * (w * x[0]).sin() * (w * x[1]).cos()));
+        let p = -0.25 * rho0 * u * u * ((2.0 * w * x[0]).cos() + (2.0 * w * x[1]).cos());
+        rho.push(eos.density_from_pressure(p + eos.pressure(rho0)));
+        pos.push(x);
+    }
+    let mut config = make_config::<2>(scene)?;
+    config.gravity = Vector::<2>::zeros();
+    config.domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(l, l), [true, true])?;
+    Ok(Setup { pos, vel, rho, wall_rho: Box::new(move |_| rho0), mass: k.mass(), boundary: Box::new(NoBoundary), config, eos })
+}
+
+/// Least-squares slope of `ln y` against `t`.
+pub fn log_slope(series: &[(f64, f64)]) -> f64 {
+    let pts: Vec<(f64, f64)> = series.iter().filter(|p| p.1 > 0.0).map(|p| (p.0, p.1.ln())).collect();
+    let n = pts.len() as f64;
+    let mt = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mt).powi(2)).sum();
+    sxy / sxx
+}
+
+/// Run the Taylor-Green vortex.
+pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) -> Result<RunOutput> {
+    let geom: TaylorGreenGeometry = scene.geometry()?;
+    let l = (geom.box_size / scene.numerics.dx).round() * scene.numerics.dx;
+    let mut obs = TgObserver { rho0: scene.numerics.rho0, e0: None, box_size: l, snapshots: Vec::new() };
+    let result = run_scene::<2>(scene, |k| build(scene, &geom, k), &mut obs, out, opts)?;
+    let ratio = result.column("energy_ratio");
+    let re = geom.u0 * l / scene.methods.nu;
+    let exact_rate = -16.0 * PI * PI * scene.methods.nu / (l * l);
+    let rate = log_slope(&ratio);
+    summary.metric("reynolds", re)?;
+    summary.metric("decay_rate", rate)?;
+    summary.metric("decay_rate_exact", exact_rate)?;
+    summary.metric("decay_rate_rel_error", (rate - exact_rate).abs() / exact_rate.abs())?;
+    if let Some(last) = ratio.last() {
+        let exact = (exact_rate * last.0).exp();
+        summary.metric("final_energy_rel_error", (last.1 - exact).abs() / exact)?;
+    }
+    let mut fig = Figure::new(&format!("taylor-green: kinetic energy, Re = {re:.0}"), "t (s)", "E / E0")
+        .with(Series::points("SPH", ratio.clone()))
+        .with(Series::line("exp(-16 pi^2 t / Re)", ratio.iter().map(|p| (p.0, (exact_rate * p.0).exp())).collect()));
+    fig.y_scale = Scale::Log;
+    fig.write(&out.join("energy.svg"))?;
+    summary.files.push("energy.svg".into());
+    for (k, (t, pts)) in obs.snapshots.iter().enumerate() {
+        let file = format!("speed_{k}.svg");
+        FieldPlot { title: format!("taylor-green speed at t = {t:.3} s"), field: "|v| (m/s)".into(), points: pts.clone(), walls: Vec::new(), range: Some((0.0, l, 0.0, l)) }
+            .write(&out.join(&file))?;
+        summary.files.push(file);
+    }
+    Ok(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cases::reference::table;
+
+    #[test]
+    fn reference_table_is_the_formula() {
+        for r in table(include_str!("../../../../data/reference/taylor_green_2d_re100_decay.csv")) {
+            let e = (-16.0 * PI * PI * r[0] / 100.0).exp();
+            assert!((e - r[2]).abs() < 1e-9, "t {}: {e} vs {}", r[0], r[2]);
+        }
+    }
+}

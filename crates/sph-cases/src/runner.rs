@@ -1,0 +1,389 @@
+//! The generic run: build the solver from a [`Setup`], advance it, hand
+//! each output time to the case's [`Observer`], write diagnostics, VTK and
+//! CSV snapshots, and show a progress bar.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Slip, TankBox};
+use sph_core::{
+    Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, Result, Simulation,
+    SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
+};
+use sph_eos::{AnyEos, Desbrun, Tait};
+use sph_integrate::AnyIntegrator;
+use sph_kernels::{with_kernel, KernelVisitor};
+
+use crate::output::{num, Csv};
+use crate::scene::Scene;
+use crate::vtk::VtkSeries;
+
+/// Everything a case hands to the runner.
+pub struct Setup<const D: usize> {
+    /// Initial fluid positions.
+    pub pos: Vec<Vector<D>>,
+    /// Initial fluid velocities.
+    pub vel: Vec<Vector<D>>,
+    /// Initial fluid densities.
+    pub rho: Vec<f64>,
+    /// Initial density of a wall particle at a position.
+    pub wall_rho: Box<dyn Fn(&Vector<D>) -> f64>,
+    /// Mass of each fluid particle.
+    pub mass: f64,
+    /// The wall model.
+    pub boundary: Box<dyn Boundary<D>>,
+    /// Terms and parameters.
+    pub config: SphConfig<D>,
+    /// Equation of state.
+    pub eos: AnyEos,
+}
+
+/// A case's view of the run: its diagnostics columns and snapshot hooks.
+pub trait Observer<const D: usize> {
+    /// Names of the diagnostics columns after `step,time`.
+    fn columns(&self) -> Vec<String>;
+    /// One diagnostics row at time `t`; `particles` holds fluid (the first
+    /// `n_fluid`), walls and ghosts with density and pressure.
+    fn row(&mut self, t: f64, particles: &Particles<D>, n_fluid: usize) -> Vec<f64>;
+    /// Called at each snapshot time (for snapshot plots); default nothing.
+    fn snapshot(&mut self, _t: f64, _particles: &Particles<D>, _n_fluid: usize) {}
+}
+
+/// Options that do not change the physics.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// No progress bar.
+    pub quiet: bool,
+}
+
+/// What a run produced.
+#[derive(Debug)]
+pub struct RunOutput {
+    /// Diagnostics columns (after step, time).
+    pub columns: Vec<String>,
+    /// Rows: step, time, values.
+    pub rows: Vec<(u64, f64, Vec<f64>)>,
+    /// Steps taken.
+    pub steps: u64,
+    /// The time step.
+    pub dt: f64,
+    /// Wall-clock seconds of the time loop.
+    pub wall_time_s: f64,
+    /// Fluid and boundary particle count at the end.
+    pub particles: usize,
+    /// Neighbour pairs in the last evaluation.
+    pub pairs: usize,
+    /// Files written, relative to the output folder.
+    pub files: Vec<String>,
+    /// The error that stopped the run, if any (outputs were written first).
+    pub error: Option<SphError>,
+}
+
+impl RunOutput {
+    /// The values of one column over time.
+    pub fn column(&self, name: &str) -> Vec<(f64, f64)> {
+        let k = self.columns.iter().position(|c| c == name).expect("known column");
+        self.rows.iter().map(|(_, t, v)| (*t, v[k])).collect()
+    }
+}
+
+/// The equation of state named in the scene (`c0` given by the case).
+pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
+    let n = &scene.numerics;
+    Ok(match scene.methods.eos.as_str() {
+        "tait" => AnyEos::Tait(Tait::new(n.rho0, c0)?.with_background(n.background_pressure)?),
+        "desbrun" => {
+            if n.background_pressure != 0.0 {
+                return Err(SphError::invalid(
+                    "numerics.background_pressure",
+                    n.background_pressure,
+                    "only the tait EOS takes a background pressure",
+                ));
+            }
+            AnyEos::Desbrun(Desbrun::with_sound_speed(n.rho0, c0)?)
+        }
+        other => return Err(sph_core::SphError::invalid("methods.eos", other, "unknown")),
+    })
+}
+
+/// The solver configuration from the scene's methods.
+pub fn make_config<const D: usize>(scene: &Scene) -> Result<SphConfig<D>> {
+    let m = &scene.methods;
+    let mut cfg = SphConfig::new(scene.h());
+    cfg.gravity[D - 1] = -scene.numerics.gravity;
+    cfg.density = if m.density == "summation" { DensityMode::Summation } else { DensityMode::Continuity };
+    cfg.viscosity = match m.viscosity.as_str() {
+        "artificial" => Viscosity::Artificial { alpha: m.alpha, beta: m.beta },
+        "laminar" => Viscosity::Laminar { nu: m.nu },
+        _ => Viscosity::None,
+    };
+    cfg.xsph = (m.xsph > 0.0).then_some(m.xsph);
+    cfg.density_diffusion = (m.density_diffusion > 0.0).then_some(m.density_diffusion);
+    cfg.max_density_error = scene.numerics.max_density_error;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// The wall model named in the scene, around `tank`. `support` is the
+/// kernel support; `lj_default` the Lennard-Jones strength when the scene
+/// gives none (5 g H).
+pub fn make_tank_boundary<const D: usize>(
+    scene: &Scene,
+    tank: &TankBox<D>,
+    mass: f64,
+    support: f64,
+    lj_default: f64,
+) -> Result<Box<dyn Boundary<D>>> {
+    let dx = scene.numerics.dx;
+    Ok(match scene.methods.boundary.as_str() {
+        "fixed_layers" => Box::new(FixedLayers::tank(tank, dx, scene.numerics.wall_layers, mass)?),
+        "ghost_free_slip" => Box::new(MirrorGhosts::tank(tank, support, Slip::FreeSlip)?),
+        "ghost_no_slip" => Box::new(MirrorGhosts::tank(tank, support, Slip::NoSlip)?),
+        "lennard_jones" => Box::new(LennardJones::new(
+            tank.surface_points(dx / 2.0)?,
+            dx / 2.0,
+            scene.methods.lj_strength.unwrap_or(lj_default),
+        )?),
+        other => return Err(SphError::invalid("methods.boundary", other, "unknown")),
+    })
+}
+
+/// Particle mass for the scene's density mode: `rho0 dx^D` with continuity;
+/// with summation, `rho0 / sum_j W_ij` on the initial lattice, so that a
+/// particle with a full kernel support starts at `rho0`.
+pub fn lattice_mass<const D: usize, K: Kernel<D>>(k: &K, scene: &Scene) -> f64 {
+    let dx = scene.numerics.dx;
+    let rho0 = scene.numerics.rho0;
+    if scene.methods.density != "summation" {
+        return rho0 * dx.powi(D as i32);
+    }
+    let h = scene.h();
+    let m = (k.support(h) / dx).ceil() as i64 + 1;
+    let side = (2 * m + 1) as usize;
+    let mut s = 0.0;
+    for idx in 0..side.pow(D as u32) {
+        let mut rem = idx;
+        let mut x = Vector::<D>::zeros();
+        for a in 0..D {
+            x[a] = ((rem % side) as i64 - m) as f64 * dx;
+            rem /= side;
+        }
+        s += k.w(x.norm(), h);
+    }
+    rho0 / s
+}
+
+/// Kernel-independent run entry: looks the kernel up by name.
+pub fn run_scene<const D: usize>(
+    scene: &Scene,
+    setup: impl FnOnce(&dyn KernelInfo<D>) -> Result<Setup<D>>,
+    observer: &mut dyn Observer<D>,
+    out: &Path,
+    opts: &RunOptions,
+) -> Result<RunOutput> {
+    struct Visit<'a, const D: usize, F> {
+        scene: &'a Scene,
+        setup: F,
+        observer: &'a mut dyn Observer<D>,
+        out: &'a Path,
+        opts: &'a RunOptions,
+    }
+    impl<const D: usize, F: FnOnce(&dyn KernelInfo<D>) -> Result<Setup<D>>> KernelVisitor<D> for Visit<'_, D, F> {
+        type Output = Result<RunOutput>;
+        fn visit<K: Kernel<D>>(self, k: K) -> Result<RunOutput> {
+            let setup = (self.setup)(&KernelRef(&k, self.scene))?;
+            run_with_kernel(k, self.scene, setup, self.observer, self.out, self.opts)
+        }
+    }
+    with_kernel::<D, _>(&scene.methods.kernel, Visit { scene, setup, observer, out, opts })?
+}
+
+/// What a case's setup may ask of the chosen kernel.
+pub trait KernelInfo<const D: usize> {
+    /// Support radius `kappa h`.
+    fn support(&self) -> f64;
+    /// Particle mass for the scene's density mode ([`lattice_mass`]).
+    fn mass(&self) -> f64;
+}
+
+struct KernelRef<'a, K>(&'a K, &'a Scene);
+
+impl<const D: usize, K: Kernel<D>> KernelInfo<D> for KernelRef<'_, K> {
+    fn support(&self) -> f64 {
+        self.0.support(self.1.h())
+    }
+    fn mass(&self) -> f64 {
+        lattice_mass::<D, K>(self.0, self.1)
+    }
+}
+
+/// Cap on particles per run, so a mistyped dx gives an error, not an
+/// out-of-memory hang.
+pub const MAX_PARTICLES: usize = 20_000_000;
+
+fn run_with_kernel<const D: usize, K: Kernel<D>>(
+    kernel: K,
+    scene: &Scene,
+    setup: Setup<D>,
+    observer: &mut dyn Observer<D>,
+    out: &Path,
+    opts: &RunOptions,
+) -> Result<RunOutput> {
+    let n = setup.pos.len();
+    if n == 0 {
+        return Err(SphError::InvalidGeometry("the scene has no fluid particles (empty geometry)".into()));
+    }
+    if n + setup.boundary.n_wall_particles() > MAX_PARTICLES {
+        return Err(SphError::invalid(
+            "numerics.dx",
+            scene.numerics.dx,
+            format!("gives {} particles, more than the {MAX_PARTICLES} this build allows", n + setup.boundary.n_wall_particles()),
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(|e| SphError::io(out, e))?;
+    let nw = setup.boundary.n_wall_particles();
+    let system = SphSystem::new(kernel, setup.eos, setup.boundary, setup.config, vec![setup.mass; n])?;
+    let mut state: SphState<D> = system.initial_state(setup.pos, setup.vel)?;
+    state.rho[..n].copy_from_slice(&setup.rho);
+    let integrator = AnyIntegrator::by_name(&scene.methods.integrator)?;
+    let mut sim = Simulation::new(system, integrator, state, scene.numerics.dt)?;
+    {
+        let parts = sim.refresh()?;
+        let walls: Vec<f64> = parts.pos[n..n + nw].iter().map(|x| (setup.wall_rho)(x)).collect();
+        sim.state.rho[n..].copy_from_slice(&walls);
+    }
+    let t_end = scene.numerics.t_end;
+    let steps_estimate = t_end / sim.dt;
+    if steps_estimate > 1e9 {
+        return Err(SphError::invalid(
+            "numerics.t_end",
+            t_end,
+            format!("needs {steps_estimate:.2e} steps of dt = {:e} s", sim.dt),
+        ));
+    }
+    let mut columns = vec!["step".to_string(), "time".to_string()];
+    columns.extend(observer.columns());
+    let mut rows = Vec::new();
+    let mut files = Vec::new();
+    let mut vtk = VtkSeries::new(out, "snapshot");
+    let mut n_csv = 0usize;
+    let mut next_snapshot = 0.0;
+    let snapshot_every = scene.numerics.snapshot_every;
+    let start = Instant::now();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let show_bar = !opts.quiet && std::io::stderr().is_terminal();
+    let result = sim.run_until(t_end, scene.numerics.output_every, |sim, reason| {
+        let step = sim.step;
+        let t = sim.time;
+        let parts = sim.refresh()?;
+        let values = observer.row(t, parts, n);
+        rows.push((step, t, values));
+        let snap = t >= next_snapshot - 1e-9 * snapshot_every
+            || matches!(reason, OutputReason::Final | OutputReason::LastGood);
+        if snap {
+            observer.snapshot(t, parts, n);
+            if scene.output.vtk {
+                files.push(vtk.write(t, parts)?);
+            }
+            if scene.output.csv_snapshots {
+                let name = format!("snapshot_{n_csv:05}.csv");
+                particles_csv(parts).write(&out.join(&name))?;
+                files.push(name);
+                n_csv += 1;
+            }
+            while next_snapshot <= t + 1e-9 * snapshot_every {
+                next_snapshot += snapshot_every;
+            }
+        }
+        if show_bar && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
+            let b = indicatif::ProgressBar::new(1000);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{bar:30} {msg} eta {eta}")
+                    .expect("valid template"),
+            );
+            bar = Some(b);
+        }
+        if let Some(b) = &bar {
+            let rate = step as f64 / start.elapsed().as_secs_f64().max(1e-9);
+            b.set_position((1000.0 * t / t_end).min(1000.0) as u64);
+            b.set_message(format!("t = {t:.4} / {t_end} s, {rate:.0} steps/s"));
+        }
+        Ok(())
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let wall_time_s = start.elapsed().as_secs_f64();
+    let error = match result {
+        Ok(()) => None,
+        Err(e @ SphError::Unstable { .. }) => Some(e),
+        Err(e) => return Err(e),
+    };
+    let mut csv = Csv::new(&columns.iter().map(String::as_str).collect::<Vec<_>>());
+    for (step, t, v) in &rows {
+        let mut cells = vec![step.to_string(), num(*t)];
+        cells.extend(v.iter().map(|x| num(*x)));
+        csv.row(&cells);
+    }
+    csv.write(&out.join("diagnostics.csv"))?;
+    files.push("diagnostics.csv".into());
+    if !vtk.is_empty() {
+        files.push("snapshot.pvd".into());
+    }
+    Ok(RunOutput {
+        columns: columns[2..].to_vec(),
+        rows,
+        steps: sim.step,
+        dt: sim.dt,
+        wall_time_s,
+        particles: sim.system.particles().len(),
+        pairs: sim.system.stats().pairs,
+        files,
+        error,
+    })
+}
+
+/// A CSV snapshot: `x,y[,z],vx,vy[,vz],rho,p,kind`.
+pub fn particles_csv<const D: usize>(p: &Particles<D>) -> Csv {
+    let axes = ["x", "y", "z"];
+    let mut cols: Vec<String> = axes[..D].iter().map(|s| s.to_string()).collect();
+    cols.extend(axes[..D].iter().map(|s| format!("v{s}")));
+    cols.extend(["rho", "p", "kind"].map(String::from));
+    let mut csv = Csv::new(&cols.iter().map(String::as_str).collect::<Vec<_>>());
+    for i in 0..p.len() {
+        let mut cells: Vec<String> = (0..D).map(|k| num(p.pos[i][k])).collect();
+        cells.extend((0..D).map(|k| num(p.vel[i][k])));
+        cells.push(num(p.rho[i]));
+        cells.push(num(p.p[i]));
+        cells.push(p.kind[i].code().to_string());
+        csv.row(&cells);
+    }
+    csv
+}
+
+/// Common diagnostics of the fluid: total mass, max |rho/rho0 - 1| and
+/// kinetic energy (summed in index order).
+pub fn fluid_totals<const D: usize>(p: &Particles<D>, n_fluid: usize, rho0: f64) -> (f64, f64, f64) {
+    let (mut mass, mut err, mut ke) = (0.0, 0.0f64, 0.0);
+    for i in 0..n_fluid {
+        debug_assert_eq!(p.kind[i], ParticleKind::Fluid);
+        mass += p.mass[i];
+        err = err.max((p.rho[i] / rho0 - 1.0).abs());
+        ke += 0.5 * p.mass[i] * p.vel[i].norm_squared();
+    }
+    (mass, err, ke)
+}
+
+/// The output folder a case writes into.
+pub fn out_dir(base: &Path) -> PathBuf {
+    base.to_path_buf()
+}
+
+/// Initial density for hydrostatic balance under a free surface at height
+/// `surface`: `rho = eos^-1(rho0 g (surface - y))` (at rest density above it).
+pub fn hydrostatic_density<const D: usize>(eos: &AnyEos, rho0: f64, g: f64, surface: f64, x: &Vector<D>) -> f64 {
+    let depth = (surface - x[D - 1]).max(0.0);
+    let rho = eos.density_from_pressure(rho0 * g * depth + eos.pressure(rho0));
+    if rho.is_finite() && rho > 0.0 { rho } else { rho0 }
+}

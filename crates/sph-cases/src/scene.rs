@@ -1,0 +1,288 @@
+//! Scene files: JSON (serde) with the case name, its geometry, the
+//! numerical parameters and the methods chosen by name.
+//!
+//! ```json
+//! { "case": "dam-break",
+//!   "geometry": { "column_width": 1.0, ... },
+//!   "numerics": { "dx": 0.03, "h_over_dx": 1.3, ... },
+//!   "methods":  { "kernel": "cubic_spline", "eos": "tait", "boundary": "fixed_layers", ... },
+//!   "output":   { "vtk": true, "csv_snapshots": false } }
+//! ```
+//!
+//! Unknown fields and names are errors that list what is accepted; every
+//! number is range-checked with a message naming the field, the value and
+//! the reason. `--set key=value` edits a scene before it is parsed: `key` is
+//! a dotted path (`numerics.dx`) or a bare field name found in exactly one
+//! section (`dx`, `eos`).
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use sph_core::{Result, SphError};
+
+/// Wall models accepted in `methods.boundary`.
+pub const BOUNDARY_NAMES: &[&str] = &["fixed_layers", "ghost_free_slip", "ghost_no_slip", "lennard_jones"];
+/// Viscosity models accepted in `methods.viscosity`.
+pub const VISCOSITY_NAMES: &[&str] = &["artificial", "laminar", "none"];
+/// Density modes accepted in `methods.density`.
+pub const DENSITY_NAMES: &[&str] = &["continuity", "summation"];
+
+/// Numerical parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Numerics {
+    /// Particle spacing (m).
+    pub dx: f64,
+    /// Smoothing length over spacing.
+    pub h_over_dx: f64,
+    /// Rest density (kg/m^3).
+    pub rho0: f64,
+    /// Speed of sound (m/s); `null`: the case's default (10 x its reference speed).
+    pub c0: Option<f64>,
+    /// Gravity magnitude (m/s^2), pointing down the last axis.
+    pub gravity: f64,
+    /// End time (s).
+    pub t_end: f64,
+    /// Time step (s); `null`: the stability limit.
+    pub dt: Option<f64>,
+    /// Interval between diagnostics rows (s).
+    pub output_every: f64,
+    /// Interval between snapshots (VTK, CSV) (s).
+    pub snapshot_every: f64,
+    /// The run stops when |rho/rho0 - 1| exceeds this.
+    pub max_density_error: f64,
+    /// Layers of wall particles.
+    pub wall_layers: usize,
+    /// Background pressure added to the EOS (Pa), a remedy against tensile instability.
+    pub background_pressure: f64,
+}
+
+/// Methods, chosen by name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Methods {
+    /// Kernel name (see `sph list`).
+    pub kernel: String,
+    /// Equation of state.
+    pub eos: String,
+    /// Wall model.
+    pub boundary: String,
+    /// Time integrator.
+    pub integrator: String,
+    /// Viscosity model.
+    pub viscosity: String,
+    /// Artificial viscosity alpha.
+    pub alpha: f64,
+    /// Artificial viscosity beta.
+    pub beta: f64,
+    /// Kinematic viscosity for `laminar` (m^2/s).
+    pub nu: f64,
+    /// `continuity` or `summation`.
+    pub density: String,
+    /// XSPH epsilon; 0 switches it off.
+    pub xsph: f64,
+    /// delta-SPH coefficient; 0 switches it off.
+    pub density_diffusion: f64,
+    /// Lennard-Jones strength D (m^2/s^2); `null`: 5 g H of the case.
+    pub lj_strength: Option<f64>,
+}
+
+/// What to write besides diagnostics and the summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputOptions {
+    /// VTK snapshots with a `.pvd` index.
+    pub vtk: bool,
+    /// `snapshot_NNNNN.csv` files.
+    pub csv_snapshots: bool,
+}
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        Self { vtk: true, csv_snapshots: false }
+    }
+}
+
+/// A whole scene. `geometry` is case-specific and parsed by the case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Case name.
+    pub case: String,
+    /// Case geometry (case-specific fields).
+    pub geometry: Value,
+    /// Numerical parameters.
+    pub numerics: Numerics,
+    /// Methods.
+    pub methods: Methods,
+    /// Output switches.
+    #[serde(default)]
+    pub output: OutputOptions,
+}
+
+fn check_name(field: &str, value: &str, known: &[&str]) -> Result<()> {
+    if known.contains(&value) {
+        Ok(())
+    } else {
+        Err(SphError::invalid(field, format!("\"{value}\""), format!("unknown name; known: {}", known.join(", "))))
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(SphError::invalid(field, v, "must be finite and > 0"))
+    }
+}
+
+fn in_range(field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(SphError::invalid(field, v, format!("must be in [{lo}, {hi}]: {why}")))
+    }
+}
+
+impl Scene {
+    /// Parse JSON text (with `--set` edits applied first).
+    pub fn from_json(text: &str, sets: &[String]) -> Result<Self> {
+        let mut value: Value = serde_json::from_str(text)
+            .map_err(|e| SphError::InvalidParameter { field: "scene".into(), value: "(JSON)".into(), reason: e.to_string() })?;
+        apply_sets(&mut value, sets)?;
+        Self::from_value(value)
+    }
+
+    /// Parse a JSON value.
+    pub fn from_value(value: Value) -> Result<Self> {
+        let scene: Scene = serde_json::from_value(value)
+            .map_err(|e| SphError::InvalidParameter { field: "scene".into(), value: "(JSON)".into(), reason: e.to_string() })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a scene always serialises")
+    }
+
+    /// Range-check every number and look up every name.
+    pub fn validate(&self) -> Result<()> {
+        let n = &self.numerics;
+        positive("numerics.dx", n.dx)?;
+        in_range("numerics.h_over_dx", n.h_over_dx, 0.5, 4.0, "kernels need 0.5 <= h/dx <= 4")?;
+        positive("numerics.rho0", n.rho0)?;
+        if let Some(c0) = n.c0 {
+            positive("numerics.c0", c0)?;
+        }
+        in_range("numerics.gravity", n.gravity, 0.0, 1e4, "magnitude of g (m/s^2)")?;
+        positive("numerics.t_end", n.t_end)?;
+        if let Some(dt) = n.dt {
+            positive("numerics.dt", dt)?;
+        }
+        positive("numerics.output_every", n.output_every)?;
+        positive("numerics.snapshot_every", n.snapshot_every)?;
+        in_range("numerics.max_density_error", n.max_density_error, 1e-9, 1.0, "a relative density error")?;
+        if n.wall_layers == 0 || n.wall_layers > 10 {
+            return Err(SphError::invalid("numerics.wall_layers", n.wall_layers, "must be 1 to 10"));
+        }
+        in_range("numerics.background_pressure", n.background_pressure, 0.0, 1e12, "Pa, >= 0")?;
+        let m = &self.methods;
+        check_name("methods.kernel", &m.kernel, sph_kernels::KERNEL_NAMES)?;
+        check_name("methods.eos", &m.eos, sph_eos::EOS_NAMES)?;
+        check_name("methods.boundary", &m.boundary, BOUNDARY_NAMES)?;
+        check_name("methods.integrator", &m.integrator, sph_integrate::INTEGRATOR_NAMES)?;
+        check_name("methods.viscosity", &m.viscosity, VISCOSITY_NAMES)?;
+        check_name("methods.density", &m.density, DENSITY_NAMES)?;
+        in_range("methods.alpha", m.alpha, 0.0, 10.0, "artificial viscosity coefficient")?;
+        in_range("methods.beta", m.beta, 0.0, 10.0, "artificial viscosity coefficient")?;
+        if m.viscosity == "laminar" {
+            positive("methods.nu", m.nu)?;
+        } else {
+            in_range("methods.nu", m.nu, 0.0, 1e6, "kinematic viscosity (m^2/s)")?;
+        }
+        in_range("methods.xsph", m.xsph, 0.0, 1.0, "XSPH epsilon (0 off, 0.5 usual)")?;
+        in_range("methods.density_diffusion", m.density_diffusion, 0.0, 1.0, "delta-SPH coefficient (0 off, 0.1 usual)")?;
+        if let Some(d) = m.lj_strength {
+            positive("methods.lj_strength", d)?;
+        }
+        Ok(())
+    }
+
+    /// The smoothing length.
+    pub fn h(&self) -> f64 {
+        self.numerics.h_over_dx * self.numerics.dx
+    }
+
+    /// Case geometry as its own type (unknown fields are errors).
+    pub fn geometry<G: for<'de> Deserialize<'de>>(&self) -> Result<G> {
+        serde_json::from_value(self.geometry.clone())
+            .map_err(|e| SphError::InvalidParameter { field: "geometry".into(), value: self.geometry.to_string(), reason: e.to_string() })
+    }
+}
+
+/// Apply `key=value` edits. The value is read as JSON if it parses (`0.01`,
+/// `null`, `true`, `"x"`), else as a string (`eos=tait`).
+pub fn apply_sets(value: &mut Value, sets: &[String]) -> Result<()> {
+    for set in sets {
+        let (key, raw) = set
+            .split_once('=')
+            .ok_or_else(|| SphError::invalid("--set", set, "expected key=value"))?;
+        let key = key.trim();
+        let new: Value = serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
+        let path: Vec<String> = if key.contains('.') {
+            key.split('.').map(str::to_string).collect()
+        } else {
+            let obj = value.as_object().ok_or_else(|| SphError::invalid("scene", "(JSON)", "must be an object"))?;
+            if obj.contains_key(key) {
+                vec![key.to_string()]
+            } else {
+                let sections: Vec<&String> =
+                    obj.iter().filter(|(_, v)| v.as_object().is_some_and(|o| o.contains_key(key))).map(|(k, _)| k).collect();
+                match sections.as_slice() {
+                    [one] => vec![one.to_string(), key.to_string()],
+                    [] => {
+                        let mut known: Vec<String> = Vec::new();
+                        for (s, v) in obj {
+                            if let Some(o) = v.as_object() {
+                                known.extend(o.keys().map(|k| format!("{s}.{k}")));
+                            }
+                        }
+                        return Err(SphError::invalid(
+                            "--set",
+                            key,
+                            format!("no such field; known: {}", known.join(", ")),
+                        ));
+                    }
+                    many => {
+                        return Err(SphError::invalid(
+                            "--set",
+                            key,
+                            format!(
+                                "ambiguous; write one of {}",
+                                many.iter().map(|s| format!("{s}.{key}")).collect::<Vec<_>>().join(", ")
+                            ),
+                        ))
+                    }
+                }
+            }
+        };
+        let mut node = &mut *value;
+        for (i, part) in path.iter().enumerate() {
+            let obj = node
+                .as_object_mut()
+                .ok_or_else(|| SphError::invalid("--set", key, format!("`{part}` is not inside an object")))?;
+            if i + 1 == path.len() {
+                if !obj.contains_key(part) {
+                    let known: Vec<&String> = obj.keys().collect();
+                    return Err(SphError::invalid("--set", key, format!("no such field; known here: {known:?}")));
+                }
+                obj.insert(part.clone(), new.clone());
+                break;
+            }
+            node = obj
+                .get_mut(part)
+                .ok_or_else(|| SphError::invalid("--set", key, format!("no section `{part}`")))?;
+        }
+    }
+    Ok(())
+}
