@@ -43,13 +43,13 @@ impl<const D: usize> TankBox<D> {
         for k in 0..D {
             let cells = ((self.hi[k] - self.lo[k]) / dx).round() as usize;
             let top_layers = if k == D - 1 && self.open_top { 0 } else { layers };
-            n[k] = cells + layers + top_layers;
+            n[k] = cells.saturating_add(layers).saturating_add(top_layers);
             lo_ext[k] = self.lo[k] - layers as f64 * dx;
-            if n[k] > 100_000_000 / D {
-                return Err(SphError::invalid("dx", dx, "too small for the tank: too many wall particles"));
-            }
         }
-        let total: usize = n.iter().product();
+        let total = n
+            .iter()
+            .try_fold(1usize, |acc, &c| acc.checked_mul(c).filter(|&t| t <= 100_000_000))
+            .ok_or_else(|| SphError::invalid("dx", dx, "too small for the tank: too many wall particles"))?;
         let mut out = Vec::new();
         for idx in 0..total {
             let mut rem = idx;
@@ -75,11 +75,12 @@ impl<const D: usize> TankBox<D> {
     pub fn surface_points(&self, ds: f64) -> Result<Vec<Vector<D>>> {
         self.validate()?;
         require_positive("ds", ds)?;
-        let n: [usize; D] = std::array::from_fn(|k| ((self.hi[k] - self.lo[k]) / ds).round() as usize + 1);
-        if n.iter().any(|&c| c > 10_000_000 / D) {
-            return Err(SphError::invalid("ds", ds, "too small for the tank"));
-        }
-        let total: usize = n.iter().product();
+        let n: [usize; D] =
+            std::array::from_fn(|k| (((self.hi[k] - self.lo[k]) / ds).round() as usize).saturating_add(1));
+        let total = n
+            .iter()
+            .try_fold(1usize, |acc, &c| acc.checked_mul(c).filter(|&t| t <= 100_000_000))
+            .ok_or_else(|| SphError::invalid("ds", ds, "too small for the tank"))?;
         let mut out = Vec::new();
         for idx in 0..total {
             let mut rem = idx;

@@ -102,7 +102,10 @@ fn main() -> ExitCode {
                 }
                 let snaps = s.files.len() - shown.len();
                 if snaps > 0 {
-                    println!("  and {snaps} snapshot files (open {} in ParaView)", out.join("snapshot.pvd").display());
+                    println!(
+                        "  and {snaps} snapshot files (open {} in ParaView)",
+                        out.join("snapshot.pvd").display()
+                    );
                 }
             } else if summary_path.exists() {
                 eprintln!("outputs up to the last good state are in {}", out.display());

@@ -110,7 +110,13 @@ pub struct Summary {
 impl Summary {
     /// A summary with no metrics yet.
     pub fn new(case: &str) -> Self {
-        Self { case: case.to_string(), metrics: BTreeMap::new(), wall_time_s: 0.0, files: Vec::new(), error: None }
+        Self {
+            case: case.to_string(),
+            metrics: BTreeMap::new(),
+            wall_time_s: 0.0,
+            files: Vec::new(),
+            error: None,
+        }
     }
 
     /// Record a metric. Non-finite values are kept out of the JSON (which

@@ -201,7 +201,13 @@ impl Figure {
 /// A colour map from blue (low) through green to yellow (high), close to
 /// viridis.
 pub fn colour(t: f64) -> RGBColor {
-    let stops = [(68.0, 1.0, 84.0), (59.0, 82.0, 139.0), (33.0, 145.0, 140.0), (94.0, 201.0, 98.0), (253.0, 231.0, 37.0)];
+    let stops = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
     let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 } * (stops.len() - 1) as f64;
     let k = (t.floor() as usize).min(stops.len() - 2);
     let f = t - k as f64;
@@ -245,12 +251,17 @@ impl FieldPlot {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        let (lo, hi) = self
-            .points
-            .iter()
-            .filter(|p| p.2.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.2), b.max(p.2)));
-        let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + 1e-300)) } else { (0.0, 1.0) };
+        // colour range: 1st to 99th percentile, so a few spikes do not wash
+        // out the field
+        let mut vals: Vec<f64> = self.points.iter().map(|p| p.2).filter(|v| v.is_finite()).collect();
+        vals.sort_by(f64::total_cmp);
+        let (lo, hi) = if vals.is_empty() {
+            (0.0, 1.0)
+        } else {
+            let q = |f: f64| vals[((vals.len() - 1) as f64 * f).round() as usize];
+            let (a, b) = (q(0.01), q(0.99));
+            (a, if b > a { b } else { a + 1e-300 })
+        };
         let (x0, x1, y0, y1) = self.range.unwrap_or_else(|| {
             let xs = self.points.iter().map(|p| p.0).chain(self.walls.iter().map(|p| p.0));
             let ys = self.points.iter().map(|p| p.1).chain(self.walls.iter().map(|p| p.1));
@@ -258,7 +269,8 @@ impl FieldPlot {
             let (c, d) = range(ys, Scale::Linear);
             (a, b, c, d)
         });
-        let title = format!("{} ({}: {:.4e} .. {:.4e}, blue to yellow)", self.title, self.field, lo, hi);
+        let title =
+            format!("{} ({}: {:.3e} .. {:.3e}, 1-99 %, blue to yellow)", self.title, self.field, lo, hi);
         let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 18))
             .margin(15)
@@ -269,7 +281,9 @@ impl FieldPlot {
         let grey = RGBColor(160, 160, 160);
         chart.draw_series(self.walls.iter().map(|&(x, y)| Circle::new((x, y), 1, grey.filled())))?;
         chart.draw_series(
-            self.points.iter().map(|&(x, y, v)| Circle::new((x, y), 2, colour((v - lo) / (hi - lo)).filled())),
+            self.points
+                .iter()
+                .map(|&(x, y, v)| Circle::new((x, y), 2, colour((v - lo) / (hi - lo)).filled())),
         )?;
         Ok(())
     }

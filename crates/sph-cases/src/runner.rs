@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 
 use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Slip, TankBox};
 use sph_core::{
-    Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, Result, Simulation,
-    SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
+    Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, Result,
+    Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
 };
 use sph_eos::{AnyEos, Desbrun, Tait};
 use sph_integrate::AnyIntegrator;
@@ -222,6 +222,26 @@ impl<const D: usize, K: Kernel<D>> KernelInfo<D> for KernelRef<'_, K> {
 /// out-of-memory hang.
 pub const MAX_PARTICLES: usize = 20_000_000;
 
+/// Number of lattice sites `length / dx` along each axis and their product,
+/// refused (naming `numerics.dx`) above [`MAX_PARTICLES`].
+pub fn lattice_counts<const D: usize>(lengths: [f64; D], dx: f64) -> Result<([usize; D], usize)> {
+    let mut counts = [0usize; D];
+    let mut total: f64 = 1.0;
+    for k in 0..D {
+        let c = (lengths[k] / dx).round();
+        total *= c.max(0.0);
+        if !(c.is_finite() && total <= MAX_PARTICLES as f64) {
+            return Err(SphError::invalid(
+                "numerics.dx",
+                dx,
+                format!("gives more than {MAX_PARTICLES} particles for lengths {lengths:?}"),
+            ));
+        }
+        counts[k] = c as usize;
+    }
+    Ok((counts, total as usize))
+}
+
 fn run_with_kernel<const D: usize, K: Kernel<D>>(
     kernel: K,
     scene: &Scene,
@@ -238,7 +258,10 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         return Err(SphError::invalid(
             "numerics.dx",
             scene.numerics.dx,
-            format!("gives {} particles, more than the {MAX_PARTICLES} this build allows", n + setup.boundary.n_wall_particles()),
+            format!(
+                "gives {} particles, more than the {MAX_PARTICLES} this build allows",
+                n + setup.boundary.n_wall_particles()
+            ),
         ));
     }
     std::fs::create_dir_all(out).map_err(|e| SphError::io(out, e))?;
@@ -299,8 +322,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         if show_bar && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
             let b = indicatif::ProgressBar::new(1000);
             b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:30} {msg} eta {eta}")
-                    .expect("valid template"),
+                indicatif::ProgressStyle::with_template("{bar:30} {msg} eta {eta}").expect("valid template"),
             );
             bar = Some(b);
         }
@@ -382,8 +404,18 @@ pub fn out_dir(base: &Path) -> PathBuf {
 
 /// Initial density for hydrostatic balance under a free surface at height
 /// `surface`: `rho = eos^-1(rho0 g (surface - y))` (at rest density above it).
-pub fn hydrostatic_density<const D: usize>(eos: &AnyEos, rho0: f64, g: f64, surface: f64, x: &Vector<D>) -> f64 {
+pub fn hydrostatic_density<const D: usize>(
+    eos: &AnyEos,
+    rho0: f64,
+    g: f64,
+    surface: f64,
+    x: &Vector<D>,
+) -> f64 {
     let depth = (surface - x[D - 1]).max(0.0);
     let rho = eos.density_from_pressure(rho0 * g * depth + eos.pressure(rho0));
-    if rho.is_finite() && rho > 0.0 { rho } else { rho0 }
+    if rho.is_finite() && rho > 0.0 {
+        rho
+    } else {
+        rho0
+    }
 }

@@ -123,7 +123,11 @@ fn check_name(field: &str, value: &str, known: &[&str]) -> Result<()> {
     if known.contains(&value) {
         Ok(())
     } else {
-        Err(SphError::invalid(field, format!("\"{value}\""), format!("unknown name; known: {}", known.join(", "))))
+        Err(SphError::invalid(
+            field,
+            format!("\"{value}\""),
+            format!("unknown name; known: {}", known.join(", ")),
+        ))
     }
 }
 
@@ -146,16 +150,22 @@ fn in_range(field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
 impl Scene {
     /// Parse JSON text (with `--set` edits applied first).
     pub fn from_json(text: &str, sets: &[String]) -> Result<Self> {
-        let mut value: Value = serde_json::from_str(text)
-            .map_err(|e| SphError::InvalidParameter { field: "scene".into(), value: "(JSON)".into(), reason: e.to_string() })?;
+        let mut value: Value = serde_json::from_str(text).map_err(|e| SphError::InvalidParameter {
+            field: "scene".into(),
+            value: "(JSON)".into(),
+            reason: e.to_string(),
+        })?;
         apply_sets(&mut value, sets)?;
         Self::from_value(value)
     }
 
     /// Parse a JSON value.
     pub fn from_value(value: Value) -> Result<Self> {
-        let scene: Scene = serde_json::from_value(value)
-            .map_err(|e| SphError::InvalidParameter { field: "scene".into(), value: "(JSON)".into(), reason: e.to_string() })?;
+        let scene: Scene = serde_json::from_value(value).map_err(|e| SphError::InvalidParameter {
+            field: "scene".into(),
+            value: "(JSON)".into(),
+            reason: e.to_string(),
+        })?;
         scene.validate()?;
         Ok(scene)
     }
@@ -201,7 +211,13 @@ impl Scene {
             in_range("methods.nu", m.nu, 0.0, 1e6, "kinematic viscosity (m^2/s)")?;
         }
         in_range("methods.xsph", m.xsph, 0.0, 1.0, "XSPH epsilon (0 off, 0.5 usual)")?;
-        in_range("methods.density_diffusion", m.density_diffusion, 0.0, 1.0, "delta-SPH coefficient (0 off, 0.1 usual)")?;
+        in_range(
+            "methods.density_diffusion",
+            m.density_diffusion,
+            0.0,
+            1.0,
+            "delta-SPH coefficient (0 off, 0.1 usual)",
+        )?;
         if let Some(d) = m.lj_strength {
             positive("methods.lj_strength", d)?;
         }
@@ -215,8 +231,11 @@ impl Scene {
 
     /// Case geometry as its own type (unknown fields are errors).
     pub fn geometry<G: for<'de> Deserialize<'de>>(&self) -> Result<G> {
-        serde_json::from_value(self.geometry.clone())
-            .map_err(|e| SphError::InvalidParameter { field: "geometry".into(), value: self.geometry.to_string(), reason: e.to_string() })
+        serde_json::from_value(self.geometry.clone()).map_err(|e| SphError::InvalidParameter {
+            field: "geometry".into(),
+            value: self.geometry.to_string(),
+            reason: e.to_string(),
+        })
     }
 }
 
@@ -224,20 +243,24 @@ impl Scene {
 /// `null`, `true`, `"x"`), else as a string (`eos=tait`).
 pub fn apply_sets(value: &mut Value, sets: &[String]) -> Result<()> {
     for set in sets {
-        let (key, raw) = set
-            .split_once('=')
-            .ok_or_else(|| SphError::invalid("--set", set, "expected key=value"))?;
+        let (key, raw) =
+            set.split_once('=').ok_or_else(|| SphError::invalid("--set", set, "expected key=value"))?;
         let key = key.trim();
-        let new: Value = serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
+        let new: Value =
+            serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
         let path: Vec<String> = if key.contains('.') {
             key.split('.').map(str::to_string).collect()
         } else {
-            let obj = value.as_object().ok_or_else(|| SphError::invalid("scene", "(JSON)", "must be an object"))?;
+            let obj =
+                value.as_object().ok_or_else(|| SphError::invalid("scene", "(JSON)", "must be an object"))?;
             if obj.contains_key(key) {
                 vec![key.to_string()]
             } else {
-                let sections: Vec<&String> =
-                    obj.iter().filter(|(_, v)| v.as_object().is_some_and(|o| o.contains_key(key))).map(|(k, _)| k).collect();
+                let sections: Vec<&String> = obj
+                    .iter()
+                    .filter(|(_, v)| v.as_object().is_some_and(|o| o.contains_key(key)))
+                    .map(|(k, _)| k)
+                    .collect();
                 match sections.as_slice() {
                     [one] => vec![one.to_string(), key.to_string()],
                     [] => {
@@ -268,13 +291,17 @@ pub fn apply_sets(value: &mut Value, sets: &[String]) -> Result<()> {
         };
         let mut node = &mut *value;
         for (i, part) in path.iter().enumerate() {
-            let obj = node
-                .as_object_mut()
-                .ok_or_else(|| SphError::invalid("--set", key, format!("`{part}` is not inside an object")))?;
+            let obj = node.as_object_mut().ok_or_else(|| {
+                SphError::invalid("--set", key, format!("`{part}` is not inside an object"))
+            })?;
             if i + 1 == path.len() {
                 if !obj.contains_key(part) {
                     let known: Vec<&String> = obj.keys().collect();
-                    return Err(SphError::invalid("--set", key, format!("no such field; known here: {known:?}")));
+                    return Err(SphError::invalid(
+                        "--set",
+                        key,
+                        format!("no such field; known here: {known:?}"),
+                    ));
                 }
                 obj.insert(part.clone(), new.clone());
                 break;

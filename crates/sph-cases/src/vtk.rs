@@ -21,7 +21,10 @@ pub fn vtu_string<const D: usize>(p: &Particles<D>) -> String {
     let _ = writeln!(s, "    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
     s.push_str("      <PointData Scalars=\"pressure\" Vectors=\"velocity\">\n");
     let vec3 = |s: &mut String, name: &str, v: &[sph_core::Vector<D>]| {
-        let _ = writeln!(s, "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">");
+        let _ = writeln!(
+            s,
+            "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
+        );
         for x in v {
             for k in 0..3 {
                 let c = if k < D { x[k] } else { 0.0 };
@@ -52,7 +55,9 @@ pub fn vtu_string<const D: usize>(p: &Particles<D>) -> String {
     for i in 0..n {
         let _ = writeln!(s, "{i}");
     }
-    s.push_str("        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+    s.push_str(
+        "        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n",
+    );
     for i in 0..n {
         let _ = writeln!(s, "{}", i + 1);
     }
@@ -145,7 +150,11 @@ mod tests {
         assert_eq!(array(&doc, "types"), vec![1.0, 1.0]);
         // well-formed: every opened element is closed
         for tag in ["VTKFile", "UnstructuredGrid", "Piece", "PointData", "Points", "Cells"] {
-            assert_eq!(doc.matches(&format!("<{tag}")).count(), doc.matches(&format!("</{tag}>")).count(), "{tag}");
+            assert_eq!(
+                doc.matches(&format!("<{tag}")).count(),
+                doc.matches(&format!("</{tag}>")).count(),
+                "{tag}"
+            );
         }
         assert_eq!(doc.matches("<DataArray").count(), doc.matches("</DataArray>").count());
     }

@@ -460,7 +460,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     fn extrapolate_wall_velocities(&mut self) {
         let nf = self.n_fluid();
         let nw = self.boundary.n_wall_particles();
-        let (all, nl, kernel, h, domain) = (&self.all, &self.nlist, &self.kernel, self.config.h, &self.config.domain);
+        let (all, nl, kernel, h, domain) =
+            (&self.all, &self.nlist, &self.kernel, self.config.h, &self.config.domain);
         self.wall_visc_vel.resize(nw, Vector::<D>::zeros());
         self.wall_visc_vel.par_iter_mut().enumerate().for_each(|(k, out)| {
             let i = nf + k;
@@ -571,7 +572,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                         }
                         Viscosity::Laminar { nu } => {
                             let v_ij = if j >= nf && j < nf + nw { vi - wall_visc[j - nf] } else { v_ij };
-                            acc += laminar_viscosity_pair(m_j, nu, rho_i, all.rho[j], &d, r2, h, &grad, &v_ij);
+                            acc +=
+                                laminar_viscosity_pair(m_j, nu, rho_i, all.rho[j], &d, r2, h, &grad, &v_ij);
                         }
                     }
                     if continuity {

@@ -96,7 +96,11 @@ mod tests {
         check_consistent(&AnyEos::Tait(Tait::new(1.0, 1.0).unwrap()));
         let with_pb = Tait::new(1.0, 1.0).unwrap().with_background(0.5).unwrap();
         assert_eq!(with_pb.pressure(1.0), 0.5);
-        assert_relative_eq!(with_pb.density_from_pressure(with_pb.pressure(1.02)), 1.02, max_relative = 1e-12);
+        assert_relative_eq!(
+            with_pb.density_from_pressure(with_pb.pressure(1.02)),
+            1.02,
+            max_relative = 1e-12
+        );
     }
 
     #[test]

@@ -56,13 +56,16 @@ pub fn default_scene(three_d: bool) -> Scene {
         "column_width": a, "column_height": 2.0 * a, "tank_width": 4.0, "tank_height": 4.0,
     });
     if three_d {
+        // the surge reaches the far wall at T = 3.3: nothing rises above
+        // 2.5 m before T = 3, so the 3D tank is cut there (fewer wall particles)
         geometry["depth"] = json!(0.5);
+        geometry["tank_height"] = json!(2.5);
     }
     Scene {
         case: if three_d { "dam-break-3d" } else { "dam-break" }.into(),
         geometry,
         numerics: Numerics {
-            dx: if three_d { 0.05 } else { 0.03 },
+            dx: if three_d { 0.0625 } else { 0.03 },
             h_over_dx: 1.3,
             rho0: 1000.0,
             c0: None,
@@ -93,13 +96,16 @@ pub fn default_scene(three_d: bool) -> Scene {
     }
 }
 
+/// A snapshot for plots: time, fluid (x, y, p, |v|), walls (x, y).
+type PlotSnapshot = (f64, Vec<(f64, f64, f64, f64)>, Vec<(f64, f64)>);
+
 struct DamObserver {
     a: f64,
     dx: f64,
     rho0: f64,
     g: f64,
     tank_hi: Vec<f64>,
-    snapshots: Vec<(f64, Vec<(f64, f64, f64, f64)>, Vec<(f64, f64)>)>,
+    snapshots: Vec<PlotSnapshot>,
     targets: Vec<f64>,
 }
 
@@ -180,22 +186,18 @@ fn build<const D: usize>(
     let depth = match (D, geom.depth) {
         (3, Some(d)) if d.is_finite() && d >= dx => d,
         (3, Some(d)) => return Err(SphError::invalid("geometry.depth", d, "must be finite and >= dx")),
-        (3, None) => return Err(SphError::invalid("geometry.depth", "null", "the 3D dam break needs a depth")),
+        (3, None) => {
+            return Err(SphError::invalid("geometry.depth", "null", "the 3D dam break needs a depth"))
+        }
         (_, Some(d)) => return Err(SphError::invalid("geometry.depth", d, "only dam-break-3d has a depth")),
         _ => 0.0,
     };
     // fluid lattice at cell centres
-    let mut counts = [0usize; D];
+    let mut lengths = [depth; D];
+    lengths[0] = geom.column_width;
+    lengths[D - 1] = geom.column_height;
+    let (counts, total) = crate::runner::lattice_counts(lengths, dx)?;
     let mut sizes = [0.0; D];
-    counts[0] = (geom.column_width / dx).round() as usize;
-    counts[D - 1] = (geom.column_height / dx).round() as usize;
-    if D == 3 {
-        counts[1] = (depth / dx).round() as usize;
-    }
-    let total: usize = counts.iter().product();
-    if total > crate::runner::MAX_PARTICLES {
-        return Err(SphError::invalid("numerics.dx", dx, format!("gives {total} fluid particles")));
-    }
     for k in 0..D {
         sizes[k] = counts[k] as f64 * dx;
     }
@@ -232,13 +234,15 @@ fn build<const D: usize>(
     config.bounds = Some((lo_b, hi_b));
     let (a, rho0) = (sizes[0], n.rho0);
     let eos_w = eos;
-    let wall_rho = Box::new(move |x: &Vector<D>| {
-        if x[0] <= a {
-            hydrostatic_density(&eos_w, rho0, g, surface, x)
-        } else {
-            rho0
-        }
-    });
+    let wall_rho = Box::new(
+        move |x: &Vector<D>| {
+            if x[0] <= a {
+                hydrostatic_density(&eos_w, rho0, g, surface, x)
+            } else {
+                rho0
+            }
+        },
+    );
     let vel = vec![Vector::<D>::zeros(); pos.len()];
     Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos })
 }
@@ -250,7 +254,11 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let dx = scene.numerics.dx;
     let a = (geom.column_width / dx).round() * dx;
     let g = scene.numerics.gravity;
-    let targets: Vec<f64> = [0.0, 0.277, 0.679].into_iter().filter(|&t| t <= scene.numerics.t_end).collect();
+    // the seed's Fig. 8 times (0, 0.277, 0.679 s; T = 3 is t = 0.677 s)
+    let targets: Vec<f64> = [0.0, 0.277, 0.679f64.min(scene.numerics.t_end)]
+        .into_iter()
+        .filter(|&t| t <= scene.numerics.t_end)
+        .collect();
     let mut obs = DamObserver {
         a,
         dx,
@@ -307,7 +315,10 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     fig.write(&out.join("front.svg"))?;
     Figure::new(&format!("{label}: residual column height"), "tau = t sqrt(g/a)", "H = h / (2a)")
         .with(Series::line("SPH", height))
-        .with(Series::points("Martin & Moyce 1952, Table 6", mm_height.into_iter().filter(|p| p.0 <= tau_max + 0.5).collect()))
+        .with(Series::points(
+            "Martin & Moyce 1952, Table 6",
+            mm_height.into_iter().filter(|p| p.0 <= tau_max + 0.5).collect(),
+        ))
         .write(&out.join("height.svg"))?;
     summary.files.extend(["front.svg", "height.svg"].map(String::from));
     for (k, (t, fluid, walls)) in obs.snapshots.iter().enumerate() {

@@ -119,7 +119,13 @@ impl Function1d {
         if g.ghosts > 100 {
             return Err(SphError::invalid("geometry.ghosts", g.ghosts, "at most 100 per end"));
         }
-        Ok(Self { n: g.n, ghosts: g.ghosts, h_over_dx: scene.numerics.h_over_dx, kernel: scene.methods.kernel.clone(), ..Self::default() })
+        Ok(Self {
+            n: g.n,
+            ghosts: g.ghosts,
+            h_over_dx: scene.numerics.h_over_dx,
+            kernel: scene.methods.kernel.clone(),
+            ..Self::default()
+        })
     }
 
     /// Run the case, writing `function.csv`, `convergence.csv`,

@@ -125,7 +125,12 @@ impl Function2d {
         if g.ghost_layers > 20 {
             return Err(SphError::invalid("geometry.ghost_layers", g.ghost_layers, "at most 20"));
         }
-        Ok(Self { n: g.n, ghost_layers: g.ghost_layers, h_over_dx: scene.numerics.h_over_dx, kernel: scene.methods.kernel.clone() })
+        Ok(Self {
+            n: g.n,
+            ghost_layers: g.ghost_layers,
+            h_over_dx: scene.numerics.h_over_dx,
+            kernel: scene.methods.kernel.clone(),
+        })
     }
 
     /// Run, writing `function2d.csv`, `errors_2d.csv` and `function_2d.svg`.

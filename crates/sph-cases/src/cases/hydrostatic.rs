@@ -86,7 +86,9 @@ impl HydroObserver {
 
 impl Observer<2> for HydroObserver {
     fn columns(&self) -> Vec<String> {
-        ["pressure_l2_rel_error", "max_speed", "mass", "max_density_error", "kinetic_energy"].map(String::from).to_vec()
+        ["pressure_l2_rel_error", "max_speed", "mass", "max_density_error", "kinetic_energy"]
+            .map(String::from)
+            .to_vec()
     }
 
     fn row(&mut self, _t: f64, p: &Particles<2>, n: usize) -> Vec<f64> {
@@ -107,9 +109,17 @@ impl Observer<2> for HydroObserver {
 fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
     let n = &scene.numerics;
     let dx = n.dx;
-    for (f, v) in [("geometry.tank_width", g.tank_width), ("geometry.tank_height", g.tank_height), ("geometry.water_depth", g.water_depth)] {
+    for (f, v) in [
+        ("geometry.tank_width", g.tank_width),
+        ("geometry.tank_height", g.tank_height),
+        ("geometry.water_depth", g.water_depth),
+    ] {
         if !(v.is_finite() && v >= dx) {
-            return Err(SphError::invalid(f, v, format!("must be finite and >= dx = {dx} (empty geometry otherwise)")));
+            return Err(SphError::invalid(
+                f,
+                v,
+                format!("must be finite and >= dx = {dx} (empty geometry otherwise)"),
+            ));
         }
     }
     if g.water_depth > g.tank_height {
@@ -118,17 +128,19 @@ fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Resul
     if n.gravity <= 0.0 {
         return Err(SphError::invalid("numerics.gravity", n.gravity, "a hydrostatic tank needs gravity > 0"));
     }
-    let (nx, ny) = ((g.tank_width / dx).round() as usize, (g.water_depth / dx).round() as usize);
-    if nx * ny > crate::runner::MAX_PARTICLES {
-        return Err(SphError::invalid("numerics.dx", dx, format!("gives {} fluid particles", nx * ny)));
-    }
-    let pos: Vec<Vector<2>> =
-        (0..nx * ny).map(|k| Vector::<2>::new(((k % nx) as f64 + 0.5) * dx, ((k / nx) as f64 + 0.5) * dx)).collect();
+    let ([nx, ny], _) = crate::runner::lattice_counts([g.tank_width, g.water_depth], dx)?;
+    let pos: Vec<Vector<2>> = (0..nx * ny)
+        .map(|k| Vector::<2>::new(((k % nx) as f64 + 0.5) * dx, ((k / nx) as f64 + 0.5) * dx))
+        .collect();
     let surface = ny as f64 * dx;
     let c0 = n.c0.unwrap_or(10.0 * (2.0 * n.gravity * surface).sqrt());
     let eos = make_eos(scene, c0)?;
     let rho = pos.iter().map(|x| hydrostatic_density(&eos, n.rho0, n.gravity, surface, x)).collect();
-    let tank = TankBox { lo: Vector::<2>::zeros(), hi: Vector::<2>::new(nx as f64 * dx, g.tank_height), open_top: true };
+    let tank = TankBox {
+        lo: Vector::<2>::zeros(),
+        hi: Vector::<2>::new(nx as f64 * dx, g.tank_height),
+        open_top: true,
+    };
     let mass = k.mass();
     let boundary = make_tank_boundary(scene, &tank, mass, k.support(), 5.0 * n.gravity * surface)?;
     let mut config = make_config::<2>(scene)?;
@@ -145,7 +157,8 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let geom: HydrostaticGeometry = scene.geometry()?;
     let dx = scene.numerics.dx;
     let surface = (geom.water_depth / dx).round() * dx;
-    let mut obs = HydroObserver { rho0: scene.numerics.rho0, g: scene.numerics.gravity, surface, last: Vec::new() };
+    let mut obs =
+        HydroObserver { rho0: scene.numerics.rho0, g: scene.numerics.gravity, surface, last: Vec::new() };
     let result = run_scene::<2>(scene, |k| build(scene, &geom, k), &mut obs, out, opts)?;
     let l2 = result.column("pressure_l2_rel_error");
     let vmax = result.column("max_speed");
@@ -159,14 +172,24 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     summary.metric("final_max_speed_over_sqrt_gH", final_v / scale)?;
     let err = result.column("max_density_error").iter().fold(0.0f64, |m, p| m.max(p.1));
     summary.metric("max_density_error", err)?;
-    let exact: Vec<(f64, f64)> = (0..=20).map(|k| {
-        let y = surface * k as f64 / 20.0;
-        (y, obs.exact(y))
-    }).collect();
-    Figure::new(&format!("hydrostatic: pressure at t = {} s (L2 error {:.2} %)", scene.numerics.t_end, 100.0 * final_l2), "y (m)", "p (Pa)")
-        .with(Series::points("SPH fluid particles", obs.last.clone()))
-        .with(Series::line("rho0 g (H - y)", exact))
-        .write(&out.join("pressure_profile.svg"))?;
+    let exact: Vec<(f64, f64)> = (0..=20)
+        .map(|k| {
+            let y = surface * k as f64 / 20.0;
+            (y, obs.exact(y))
+        })
+        .collect();
+    Figure::new(
+        &format!(
+            "hydrostatic: pressure at t = {} s (L2 error {:.2} %)",
+            scene.numerics.t_end,
+            100.0 * final_l2
+        ),
+        "y (m)",
+        "p (Pa)",
+    )
+    .with(Series::points("SPH fluid particles", obs.last.clone()))
+    .with(Series::line("rho0 g (H - y)", exact))
+    .write(&out.join("pressure_profile.svg"))?;
     Figure::new("hydrostatic: pressure error and largest speed", "t (s)", "value")
         .with(Series::line("pressure L2 relative error", l2))
         .with(Series::line("max speed / sqrt(gH)", vmax.iter().map(|p| (p.0, p.1 / scale)).collect()))

@@ -46,7 +46,9 @@ pub fn exact_velocity(z: f64, t: f64, l: f64, nu: f64, f: f64) -> f64 {
         if decay < 1e-300 {
             break;
         }
-        u -= 4.0 * f * l * l / (nu * std::f64::consts::PI.powi(3) * k.powi(3)) * (k * std::f64::consts::PI * z / l).sin() * decay;
+        u -= 4.0 * f * l * l / (nu * std::f64::consts::PI.powi(3) * k.powi(3))
+            * (k * std::f64::consts::PI * z / l).sin()
+            * decay;
     }
     u
 }
@@ -128,30 +130,39 @@ fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result
     let n = &scene.numerics;
     let dx = n.dx;
     if !(g.channel_width.is_finite() && g.channel_width >= 2.0 * dx) {
-        return Err(SphError::invalid("geometry.channel_width", g.channel_width, format!("must be >= 2 dx = {}", 2.0 * dx)));
+        return Err(SphError::invalid(
+            "geometry.channel_width",
+            g.channel_width,
+            format!("must be >= 2 dx = {}", 2.0 * dx),
+        ));
     }
     if !g.body_force.is_finite() {
         return Err(SphError::invalid("geometry.body_force", g.body_force, "must be finite"));
     }
     if scene.methods.viscosity != "laminar" {
-        return Err(SphError::invalid("methods.viscosity", &scene.methods.viscosity, "Poiseuille flow needs `laminar`"));
+        return Err(SphError::invalid(
+            "methods.viscosity",
+            &scene.methods.viscosity,
+            "Poiseuille flow needs `laminar`",
+        ));
     }
-    let nz = (g.channel_width / dx).round() as usize;
     let nx = g.length_in_dx;
     let lx = nx as f64 * dx;
+    let ([_, nz], _) = crate::runner::lattice_counts([lx, g.channel_width], dx)?;
     if lx < 3.0 * k.support() {
         return Err(SphError::invalid(
             "geometry.length_in_dx",
             nx,
-            format!("the periodic length {lx:e} m must be at least 3 kernel supports ({:e} m)", 3.0 * k.support()),
+            format!(
+                "the periodic length {lx:e} m must be at least 3 kernel supports ({:e} m)",
+                3.0 * k.support()
+            ),
         ));
     }
-    if nx * nz > crate::runner::MAX_PARTICLES {
-        return Err(SphError::invalid("numerics.dx", dx, format!("gives {} particles", nx * nz)));
-    }
     let l = nz as f64 * dx;
-    let pos: Vec<Vector<2>> =
-        (0..nx * nz).map(|q| Vector::<2>::new(((q % nx) as f64 + 0.5) * dx, ((q / nx) as f64 + 0.5) * dx)).collect();
+    let pos: Vec<Vector<2>> = (0..nx * nz)
+        .map(|q| Vector::<2>::new(((q % nx) as f64 + 0.5) * dx, ((q / nx) as f64 + 0.5) * dx))
+        .collect();
     let umax = g.body_force.abs() * l * l / (8.0 * scene.methods.nu);
     let c0 = n.c0.unwrap_or((10.0 * umax).max(1e-12));
     let eos = make_eos(scene, c0)?;
@@ -196,7 +207,16 @@ fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result
     config.bounds = Some((Vector::<2>::new(-1.0, -m), Vector::<2>::new(1.0, l + m)));
     let rho0 = n.rho0;
     let vel = vec![Vector::<2>::zeros(); pos.len()];
-    Ok(Setup { rho: vec![rho0; pos.len()], pos, vel, wall_rho: Box::new(move |_| rho0), mass, boundary, config, eos })
+    Ok(Setup {
+        rho: vec![rho0; pos.len()],
+        pos,
+        vel,
+        wall_rho: Box::new(move |_| rho0),
+        mass,
+        boundary,
+        config,
+        eos,
+    })
 }
 
 /// Run the Poiseuille case.
@@ -230,10 +250,12 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
         pts.sort_by(|a, b| a.1.total_cmp(&b.1));
         pts.dedup_by(|a, b| (a.1 - b.1).abs() < 1e-3 * dx / l);
         fig = fig.with(Series::points(&format!("SPH t = {t:.4} s"), pts));
-        let exact: Vec<(f64, f64)> = (0..=50).map(|q| {
-            let z = l * q as f64 / 50.0;
-            (exact_velocity(z, *t, l, obs.nu, obs.f), z / l)
-        }).collect();
+        let exact: Vec<(f64, f64)> = (0..=50)
+            .map(|q| {
+                let z = l * q as f64 / 50.0;
+                (exact_velocity(z, *t, l, obs.nu, obs.f), z / l)
+            })
+            .collect();
         fig = fig.with(Series::line(if k == 0 { "series solution" } else { "" }, exact));
     }
     summary.metric("profiles_compared", compared as f64)?;
@@ -252,13 +274,19 @@ mod tests {
 
     #[test]
     fn series_matches_the_reference_table() {
-        let rows = table(include_str!("../../../../data/reference/poiseuille_transient_morris1997_series.csv"));
+        let rows =
+            table(include_str!("../../../../data/reference/poiseuille_transient_morris1997_series.csv"));
         let times = [0.0225, 0.045, 0.1125, 0.225, 0.45, 1.0];
         for r in &rows {
             let z = r[0] * 1e-3;
             for (k, &t) in times.iter().enumerate() {
                 let u = exact_velocity(z, t, 1e-3, 1e-6, 2e-4);
-                assert!((u - r[k + 1]).abs() <= 1e-9 * 2.5e-5 + 1e-6 * r[k + 1].abs(), "z/L {} t {t}: {u} vs {}", r[0], r[k + 1]);
+                assert!(
+                    (u - r[k + 1]).abs() <= 1e-9 * 2.5e-5 + 1e-6 * r[k + 1].abs(),
+                    "z/L {} t {t}: {u} vs {}",
+                    r[0],
+                    r[k + 1]
+                );
             }
         }
         assert!(rows.len() >= 20);

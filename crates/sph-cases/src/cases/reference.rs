@@ -51,7 +51,12 @@ pub fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
 /// Mean relative deviation `mean |y_sim - y_ref| / |y_ref|` and its signed
 /// mean, over the reference points with `lo < x <= hi` that the simulated
 /// series covers; also the number of points used.
-pub fn mean_relative_deviation(sim: &[(f64, f64)], reference: &[(f64, f64)], lo: f64, hi: f64) -> (f64, f64, usize) {
+pub fn mean_relative_deviation(
+    sim: &[(f64, f64)],
+    reference: &[(f64, f64)],
+    lo: f64,
+    hi: f64,
+) -> (f64, f64, usize) {
     let (mut abs, mut signed, mut n) = (0.0, 0.0, 0usize);
     for &(x, y) in reference.iter().filter(|p| p.0 > lo && p.0 <= hi) {
         if let Some(s) = interpolate(sim, x) {

@@ -20,7 +20,9 @@ use sph_core::{Domain, EquationOfState, NoBoundary, Particles, Result, SphError,
 
 use crate::output::Summary;
 use crate::plot::{FieldPlot, Figure, Scale, Series};
-use crate::runner::{fluid_totals, make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
+use crate::runner::{
+    fluid_totals, make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup,
+};
 use crate::scene::{Methods, Numerics, OutputOptions, Scene};
 
 /// Box and velocity scale.
@@ -71,11 +73,14 @@ pub fn default_scene() -> Scene {
     }
 }
 
+/// Time and (x, y, |v|) of every particle, wrapped into the box.
+type SpeedSnapshot = (f64, Vec<(f64, f64, f64)>);
+
 struct TgObserver {
     rho0: f64,
     e0: Option<f64>,
     box_size: f64,
-    snapshots: Vec<(f64, Vec<(f64, f64, f64)>)>,
+    snapshots: Vec<SpeedSnapshot>,
 }
 
 impl Observer<2> for TgObserver {
@@ -92,7 +97,8 @@ impl Observer<2> for TgObserver {
 
     fn snapshot(&mut self, t: f64, p: &Particles<2>, n: usize) {
         let l = self.box_size;
-        let pts = (0..n).map(|i| (p.pos[i][0].rem_euclid(l), p.pos[i][1].rem_euclid(l), p.vel[i].norm())).collect();
+        let pts =
+            (0..n).map(|i| (p.pos[i][0].rem_euclid(l), p.pos[i][1].rem_euclid(l), p.vel[i].norm())).collect();
         self.snapshots.push((t, pts));
     }
 }
@@ -101,18 +107,23 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
     let n = &scene.numerics;
     let dx = n.dx;
     if !(g.box_size.is_finite() && g.box_size >= 4.0 * dx) {
-        return Err(SphError::invalid("geometry.box_size", g.box_size, format!("must be >= 4 dx = {}", 4.0 * dx)));
+        return Err(SphError::invalid(
+            "geometry.box_size",
+            g.box_size,
+            format!("must be >= 4 dx = {}", 4.0 * dx),
+        ));
     }
     if !(g.u0.is_finite() && g.u0 > 0.0) {
         return Err(SphError::invalid("geometry.u0", g.u0, "must be finite and > 0"));
     }
     if scene.methods.viscosity != "laminar" {
-        return Err(SphError::invalid("methods.viscosity", &scene.methods.viscosity, "Taylor-Green needs `laminar` (nu = U L / Re)"));
+        return Err(SphError::invalid(
+            "methods.viscosity",
+            &scene.methods.viscosity,
+            "Taylor-Green needs `laminar` (nu = U L / Re)",
+        ));
     }
-    let m = (g.box_size / dx).round() as usize;
-    if m * m > crate::runner::MAX_PARTICLES {
-        return Err(SphError::invalid("numerics.dx", dx, format!("gives {} particles", m * m)));
-    }
+    let ([m, _], _) = crate::runner::lattice_counts([g.box_size, g.box_size], dx)?;
     let l = m as f64 * dx;
     if l < 3.0 * k.support() {
         return Err(SphError::invalid("geometry.box_size", g.box_size, "must be at least 3 kernel supports"));
@@ -126,7 +137,10 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
     let mut rho = Vec::with_capacity(m * m);
     for q in 0..m * m {
         let x = Vector::<2>::new(((q % m) as f64 + 0.5) * dx, ((q / m) as f64 + 0.5) * dx);
-        vel.push(Vector::<2>::new(-u * (w * x[0]).cos() * (w * x[1]).sin(), u * (w * x[0]).sin() * (w * x[1]).cos()));
+        vel.push(Vector::<2>::new(
+            -u * (w * x[0]).cos() * (w * x[1]).sin(),
+            u * (w * x[0]).sin() * (w * x[1]).cos(),
+        ));
         let p = -0.25 * rho0 * u * u * ((2.0 * w * x[0]).cos() + (2.0 * w * x[1]).cos());
         rho.push(eos.density_from_pressure(p + eos.pressure(rho0)));
         pos.push(x);
@@ -134,7 +148,16 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
     let mut config = make_config::<2>(scene)?;
     config.gravity = Vector::<2>::zeros();
     config.domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(l, l), [true, true])?;
-    Ok(Setup { pos, vel, rho, wall_rho: Box::new(move |_| rho0), mass: k.mass(), boundary: Box::new(NoBoundary), config, eos })
+    Ok(Setup {
+        pos,
+        vel,
+        rho,
+        wall_rho: Box::new(move |_| rho0),
+        mass: k.mass(),
+        boundary: Box::new(NoBoundary),
+        config,
+        eos,
+    })
 }
 
 /// Least-squares slope of `ln y` against `t`.
@@ -168,14 +191,23 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     }
     let mut fig = Figure::new(&format!("taylor-green: kinetic energy, Re = {re:.0}"), "t (s)", "E / E0")
         .with(Series::points("SPH", ratio.clone()))
-        .with(Series::line("exp(-16 pi^2 t / Re)", ratio.iter().map(|p| (p.0, (exact_rate * p.0).exp())).collect()));
+        .with(Series::line(
+            "exp(-16 pi^2 t / Re)",
+            ratio.iter().map(|p| (p.0, (exact_rate * p.0).exp())).collect(),
+        ));
     fig.y_scale = Scale::Log;
     fig.write(&out.join("energy.svg"))?;
     summary.files.push("energy.svg".into());
     for (k, (t, pts)) in obs.snapshots.iter().enumerate() {
         let file = format!("speed_{k}.svg");
-        FieldPlot { title: format!("taylor-green speed at t = {t:.3} s"), field: "|v| (m/s)".into(), points: pts.clone(), walls: Vec::new(), range: Some((0.0, l, 0.0, l)) }
-            .write(&out.join(&file))?;
+        FieldPlot {
+            title: format!("taylor-green speed at t = {t:.3} s"),
+            field: "|v| (m/s)".into(),
+            points: pts.clone(),
+            walls: Vec::new(),
+            range: Some((0.0, l, 0.0, l)),
+        }
+        .write(&out.join(&file))?;
         summary.files.push(file);
     }
     Ok(result)

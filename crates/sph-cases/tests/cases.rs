@@ -1,0 +1,165 @@
+//! Each case runs from its default scene (coarsened to test size) and from
+//! a saved JSON file, writes the promised outputs and meets a tolerance.
+
+use std::path::{Path, PathBuf};
+
+use sph_cases::cases::{default_scene, run};
+use sph_cases::output::Summary;
+use sph_cases::runner::RunOptions;
+use sph_cases::scene::{apply_sets, Scene};
+
+fn tempdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sph-case-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn scene(case: &str, sets: &[&str]) -> Scene {
+    let mut v = serde_json::to_value(default_scene(case).unwrap()).unwrap();
+    apply_sets(&mut v, &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    Scene::from_value(v).unwrap()
+}
+
+fn run_in(s: &Scene, dir: &Path) -> Summary {
+    run(s, dir, &RunOptions { quiet: true }).unwrap_or_else(|e| panic!("{}: {e}", s.case))
+}
+
+fn metric(s: &Summary, name: &str) -> f64 {
+    *s.metrics.get(name).unwrap_or_else(|| panic!("metric {name} missing: {:?}", s.metrics.keys()))
+}
+
+fn no_temporaries(dir: &Path) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let name = e.unwrap().file_name().into_string().unwrap();
+        assert!(!name.ends_with(".tmp"), "temporary file left: {name}");
+    }
+}
+
+#[test]
+fn dam_break_coarse_runs_writes_outputs_and_tracks_the_front() {
+    let dir = tempdir("dam");
+    let s = scene("dam-break", &["dx=0.05", "t_end=0.5", "snapshot_every=0.15"]);
+    let sum = run_in(&s, &dir);
+    // coarse and short: the seed-resolution number lives in the README
+    let dev = metric(&sum, "front_mean_rel_dev");
+    assert!(dev < 0.2, "front deviation {dev} at dx = 0.05");
+    assert!(metric(&sum, "front_points_compared") >= 8.0);
+    assert_eq!(metric(&sum, "max_outside"), 0.0);
+    assert_eq!(metric(&sum, "mass_relative_change"), 0.0);
+    assert!(metric(&sum, "max_density_error") < 0.05);
+    let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    assert!(
+        diag.starts_with("step,time,T,front_X,tau,height_H,mass,max_density_error,kinetic_energy,outside\n"),
+        "{}",
+        &diag[..100]
+    );
+    let pvd = std::fs::read_to_string(dir.join("snapshot.pvd")).unwrap();
+    assert!(pvd.matches("<DataSet").count() >= 4, "{pvd}");
+    for f in
+        ["front.svg", "height.svg", "pressure_0.svg", "speed_1.svg", "summary.json", "snapshot_00000.vtu"]
+    {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["case"], "dam-break");
+    assert!(json["metrics"]["front_mean_rel_dev"].is_number() && json["wall_time_s"].is_number());
+    no_temporaries(&dir);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn dam_break_runs_from_a_saved_scene_file_with_csv_snapshots() {
+    let dir = tempdir("dam-json");
+    let mut s = scene(
+        "dam-break",
+        &["dx=0.1", "t_end=0.05", "snapshot_every=0.05", "kernel=wendland_c2", "integrator=rk4"],
+    );
+    s.output.csv_snapshots = true;
+    let file = dir.join("scene.json");
+    std::fs::write(&file, s.to_json()).unwrap();
+    let loaded = Scene::from_json(&std::fs::read_to_string(&file).unwrap(), &[]).unwrap();
+    assert_eq!(loaded, s);
+    run_in(&loaded, &dir);
+    let csv = std::fs::read_to_string(dir.join("snapshot_00000.csv")).unwrap();
+    assert!(csv.starts_with("x,y,vx,vy,rho,p,kind\n"));
+    assert!(csv.lines().skip(1).any(|l| l.ends_with(",1")), "walls present with kind 1");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn dam_break_3d_runs_through_the_same_builder() {
+    let dir = tempdir("dam3");
+    let s = scene("dam-break-3d", &["dx=0.125", "t_end=0.15", "wall_layers=2", "snapshot_every=1"]);
+    let sum = run_in(&s, &dir);
+    assert!(metric(&sum, "particles") > 1000.0);
+    assert_eq!(metric(&sum, "max_outside"), 0.0);
+    let vtu = std::fs::read_to_string(dir.join("snapshot_00000.vtu")).unwrap();
+    assert!(vtu.contains("NumberOfComponents=\"3\""));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn hydrostatic_pressure_within_five_percent() {
+    let dir = tempdir("hydro");
+    let s = scene("hydrostatic", &["dx=0.05", "t_end=0.5", "snapshot_every=1"]);
+    let sum = run_in(&s, &dir);
+    let l2 = metric(&sum, "pressure_l2_rel_error");
+    assert!(l2 < 0.05, "pressure L2 error {l2}");
+    let v = metric(&sum, "final_max_speed_over_sqrt_gH");
+    assert!(v < 0.01, "max speed / sqrt(gH) = {v}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn poiseuille_profiles_match_the_series() {
+    let dir = tempdir("pois");
+    // 20 particles across, to t = 0.225 s
+    let s = scene("poiseuille", &["dx=5e-5", "t_end=0.23", "snapshot_every=1"]);
+    let sum = run_in(&s, &dir);
+    for t in ["0.0225", "0.1125", "0.225"] {
+        let e = metric(&sum, &format!("l2_rel_error_t{t}"));
+        assert!(e < 0.05, "t = {t}: L2 error {e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn taylor_green_decays() {
+    let dir = tempdir("tg");
+    let s = scene("taylor-green", &["dx=0.05", "t_end=0.1", "snapshot_every=1"]);
+    let sum = run_in(&s, &dir);
+    // early times, before the particle disorder (see the README): within 20 %
+    let e = metric(&sum, "decay_rate_rel_error");
+    assert!(e < 0.2, "decay rate error {e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn function_cases_run_from_scenes() {
+    let dir = tempdir("fun");
+    let s = scene("function-1d", &["kernel=quintic_spline", "h_over_dx=1.0"]);
+    let sum = run_in(&s, &dir);
+    assert!(metric(&sum, "ghost_reduction_df") > 10.0);
+    let csv = std::fs::read_to_string(dir.join("function.csv")).unwrap();
+    assert!(csv.lines().any(|l| l == "variant,x,f_exact,f_sph,df_exact,df_sph"));
+    let s = scene("function-2d", &["n=40"]);
+    let sum = run_in(&s, &dir);
+    assert!(metric(&sum, "max_abs_error_grad_ghost") < metric(&sum, "max_abs_error_grad_no_ghost"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_run_stopped_by_the_guard_writes_its_outputs_then_fails() {
+    let dir = tempdir("guard");
+    let s = scene("dam-break", &["dx=0.1", "t_end=0.5", "max_density_error=0.006"]);
+    let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
+    assert!(err.contains("density error"), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!(json["error"].as_str().unwrap().contains("density error"));
+    assert!(dir.join("diagnostics.csv").exists() && dir.join("snapshot.pvd").exists());
+    no_temporaries(&dir);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,207 @@
+//! Scene files: round trips, malformed input with the error it must give,
+//! and random mutations that must never panic.
+
+use proptest::prelude::*;
+use serde_json::{json, Value};
+use sph_cases::cases::{default_scene, run, CASES};
+use sph_cases::runner::RunOptions;
+use sph_cases::scene::{apply_sets, Scene};
+
+fn scene_value(case: &str) -> Value {
+    serde_json::to_value(default_scene(case).unwrap()).unwrap()
+}
+
+fn error_of(v: Value) -> String {
+    match Scene::from_value(v) {
+        Ok(s) => {
+            let dir = tempdir("err");
+            let e = run(&s, &dir, &RunOptions { quiet: true })
+                .err()
+                .expect("this scene must be refused")
+                .to_string();
+            let _ = std::fs::remove_dir_all(&dir);
+            e
+        }
+        Err(e) => e.to_string(),
+    }
+}
+
+fn tempdir(tag: &str) -> std::path::PathBuf {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "sph-scene-{tag}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn every_default_scene_round_trips_through_json() {
+    for c in CASES {
+        let s = default_scene(c.name).unwrap();
+        let back = Scene::from_json(&s.to_json(), &[]).unwrap();
+        assert_eq!(s, back, "{}", c.name);
+    }
+    let e = default_scene("dambreak").unwrap_err().to_string();
+    assert!(e.contains("unknown case; known: dam-break"), "{e}");
+}
+
+#[test]
+fn wrong_types_are_refused() {
+    let mut v = scene_value("dam-break");
+    v["numerics"]["dx"] = json!("small");
+    let e = error_of(v);
+    assert!(e.contains("invalid type") && e.contains("string \"small\""), "{e}");
+    let e = Scene::from_json("{not json", &[]).unwrap_err().to_string();
+    assert!(e.contains("scene"), "{e}");
+}
+
+#[test]
+fn unknown_fields_and_names_list_what_is_accepted() {
+    let mut v = scene_value("dam-break");
+    v["numerics"]["dxx"] = json!(0.1);
+    let e = error_of(v);
+    assert!(e.contains("unknown field `dxx`") && e.contains("expected one of"), "{e}");
+
+    let mut v = scene_value("dam-break");
+    v["methods"]["kernel"] = json!("spline9");
+    let e = error_of(v);
+    assert!(e.contains("methods.kernel") && e.contains("cubic_spline, quintic_spline"), "{e}");
+
+    let mut v = scene_value("hydrostatic");
+    v["methods"]["integrator"] = json!("verlet");
+    assert!(error_of(v).contains("leapfrog, rk4, euler"));
+
+    let mut v = scene_value("hydrostatic");
+    v["methods"]["boundary"] = json!("walls");
+    assert!(error_of(v).contains("fixed_layers, ghost_free_slip"));
+
+    let mut v = scene_value("dam-break");
+    v["geometry"]["width"] = json!(1.0);
+    let e = error_of(v);
+    assert!(e.contains("geometry") && e.contains("unknown field `width`"), "{e}");
+}
+
+#[test]
+fn out_of_range_numbers_name_field_value_and_reason() {
+    for (section, field, value, expect) in [
+        ("numerics", "dx", json!(0.0), "numerics.dx` = 0: must be finite and > 0"),
+        ("numerics", "dx", json!(-0.03), "numerics.dx` = -0.03"),
+        ("numerics", "h_over_dx", json!(-1.3), "numerics.h_over_dx` = -1.3: must be in [0.5, 4]"),
+        ("numerics", "rho0", json!(0.0), "numerics.rho0` = 0"),
+        ("numerics", "t_end", json!(-1.0), "numerics.t_end"),
+        ("numerics", "wall_layers", json!(0), "numerics.wall_layers` = 0"),
+        ("methods", "xsph", json!(2.0), "methods.xsph` = 2"),
+        ("methods", "alpha", json!(-0.1), "methods.alpha"),
+    ] {
+        let mut v = scene_value("dam-break");
+        v[section][field] = value;
+        let e = error_of(v);
+        assert!(e.contains(expect), "{section}.{field}: {e}");
+    }
+}
+
+#[test]
+fn dt_above_the_cfl_limit_is_refused_with_the_limit() {
+    let mut v = scene_value("dam-break");
+    v["numerics"]["dt"] = json!(1e-3);
+    let e = error_of(v);
+    assert!(e.contains("exceeds the acoustic CFL") && e.contains("1e-3"), "{e}");
+}
+
+#[test]
+fn empty_geometry_is_refused() {
+    let mut v = scene_value("dam-break");
+    v["geometry"]["column_width"] = json!(0.01);
+    let e = error_of(v);
+    assert!(e.contains("geometry.column_width") && e.contains("empty geometry"), "{e}");
+    let mut v = scene_value("hydrostatic");
+    v["geometry"]["water_depth"] = json!(0.0);
+    assert!(error_of(v).contains("geometry.water_depth"));
+    let mut v = scene_value("dam-break");
+    v["geometry"]["column_width"] = json!(5.0);
+    assert!(error_of(v).contains("must fit in the tank"));
+}
+
+#[test]
+fn set_edits_by_bare_or_dotted_key() {
+    let mut v = scene_value("dam-break");
+    apply_sets(&mut v, &["dx=0.05".into(), "methods.kernel=wendland_c2".into(), "c0=null".into()]).unwrap();
+    let s = Scene::from_value(v).unwrap();
+    assert_eq!(s.numerics.dx, 0.05);
+    assert_eq!(s.methods.kernel, "wendland_c2");
+    let mut v = scene_value("dam-break");
+    let e = apply_sets(&mut v, &["nope=1".into()]).unwrap_err().to_string();
+    assert!(e.contains("no such field") && e.contains("numerics.dx"), "{e}");
+    let e = apply_sets(&mut v, &["dx".into()]).unwrap_err().to_string();
+    assert!(e.contains("expected key=value"), "{e}");
+}
+
+/// Every leaf of a scene, as a path.
+fn leaves(v: &Value, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                prefix.push(k.clone());
+                leaves(x, prefix, out);
+                prefix.pop();
+            }
+        }
+        _ => out.push(prefix.clone()),
+    }
+}
+
+fn set_path(v: &mut Value, path: &[String], new: Value) {
+    let mut node = v;
+    for p in &path[..path.len() - 1] {
+        node = &mut node[p.as_str()];
+    }
+    node[path[path.len() - 1].as_str()] = new;
+}
+
+fn odd_value() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        Just(json!(0)),
+        Just(json!(-1)),
+        Just(json!(1e300)),
+        Just(json!(1e-300)),
+        Just(json!(-0.0)),
+        Just(json!(null)),
+        Just(json!(true)),
+        Just(json!("x")),
+        Just(json!([1, 2])),
+        Just(json!({})),
+        (-10.0f64..10.0).prop_map(|x| json!(x)),
+        (0u64..100).prop_map(|x| json!(x)),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Random mutations of valid scenes give Ok or a clean error, never a
+    /// panic. Scenes that parse are run for one short step.
+    #[test]
+    fn mutated_scenes_never_panic(case_idx in 0usize..7, pick in any::<prop::sample::Index>(), new in odd_value(), pick2 in any::<prop::sample::Index>(), new2 in odd_value()) {
+        let case = CASES[case_idx].name;
+        let mut v = scene_value(case);
+        // keep the runs short and small where the mutation leaves them alone
+        v["numerics"]["t_end"] = json!(1e-4);
+        v["output"]["vtk"] = json!(false);
+        if case.starts_with("dam-break") {
+            v["numerics"]["dx"] = json!(0.1);
+        }
+        let mut paths = Vec::new();
+        leaves(&v, &mut Vec::new(), &mut paths);
+        set_path(&mut v, &paths[pick.index(paths.len())], new);
+        set_path(&mut v, &paths[pick2.index(paths.len())], new2);
+        if let Ok(scene) = Scene::from_value(v) {
+            let dir = tempdir("prop");
+            let _ = run(&scene, &dir, &RunOptions { quiet: true });
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+}
