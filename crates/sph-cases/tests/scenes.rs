@@ -16,8 +16,7 @@ fn error_of(v: Value) -> String {
         Ok(s) => {
             let dir = tempdir("err");
             let e = run(&s, &dir, &RunOptions { quiet: true })
-                .err()
-                .expect("this scene must be refused")
+                .expect_err("this scene must be refused")
                 .to_string();
             let _ = std::fs::remove_dir_all(&dir);
             e
