@@ -78,4 +78,8 @@ impl<const D: usize> Boundary<D> for FixedLayers<D> {
     fn max_wall_speed(&self, t: f64) -> f64 {
         self.motion.max_speed(t)
     }
+
+    fn rigid(&self) -> bool {
+        self.motion.rigid()
+    }
 }

@@ -9,6 +9,11 @@ pub trait WallMotion<const D: usize>: Send + Sync {
     fn state(&self, k: usize, x0: &Vector<D>, t: f64) -> (Vector<D>, Vector<D>);
     /// Largest speed of any particle at time `t` (for the time step).
     fn max_speed(&self, t: f64) -> f64;
+    /// True if the particles keep their mutual distances (rest, rigid
+    /// motion).
+    fn rigid(&self) -> bool {
+        true
+    }
 }
 
 /// Walls at rest.
@@ -174,6 +179,10 @@ impl<const D: usize> Sampled<D> {
 }
 
 impl<const D: usize> WallMotion<D> for Sampled<D> {
+    fn rigid(&self) -> bool {
+        false
+    }
+
     fn state(&self, k: usize, _x0: &Vector<D>, t: f64) -> (Vector<D>, Vector<D>) {
         let n = self.times.len();
         if n == 1 || t <= self.times[0] {

@@ -74,6 +74,8 @@ pub struct RunOutput {
     pub particles: usize,
     /// Neighbour pairs in the last evaluation.
     pub pairs: usize,
+    /// Solver counters and phase timings.
+    pub stats: sph_core::solver::EvalStats,
     /// Files written, relative to the output folder.
     pub files: Vec<String>,
     /// The error that stopped the run, if any (outputs were written first).
@@ -361,6 +363,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         wall_time_s,
         particles: sim.system.particles().len(),
         pairs: sim.system.stats().pairs,
+        stats: sim.system.stats(),
         files,
         error,
     })

@@ -86,6 +86,13 @@ pub trait Boundary<const D: usize>: Send + Sync {
     fn max_wall_speed(&self, _t: f64) -> f64 {
         0.0
     }
+
+    /// True if the wall particles keep their mutual distances (at rest or in
+    /// rigid motion): then wall-wall pairs add nothing to the continuity
+    /// equation (`v_ij . grad W_ij = 0`) and the solver skips them.
+    fn rigid(&self) -> bool {
+        true
+    }
 }
 
 /// No walls: free space or a fully periodic box.
@@ -132,5 +139,8 @@ impl<const D: usize> Boundary<D> for Box<dyn Boundary<D>> {
     }
     fn max_wall_speed(&self, t: f64) -> f64 {
         (**self).max_wall_speed(t)
+    }
+    fn rigid(&self) -> bool {
+        (**self).rigid()
     }
 }

@@ -31,6 +31,12 @@ pub trait DynamicalSystem {
     /// (a pressure projection needs it; others ignore it).
     fn rate(&mut self, t: f64, dt: f64, s: &Self::State, rate: &mut Self::State) -> Result<()>;
 
+    /// Only the kick components of the rate (accelerations); the drift
+    /// components of `rate` may be left stale. Default: the full rate.
+    fn kick_rate(&mut self, t: f64, dt: f64, s: &Self::State, rate: &mut Self::State) -> Result<()> {
+        self.rate(t, dt, s, rate)
+    }
+
     /// Only the drift components of the rate (`dx/dt`), evaluated at a state
     /// whose drift components equal those of the last `rate` call. Default:
     /// the full rate.

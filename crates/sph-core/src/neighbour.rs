@@ -10,10 +10,10 @@
 
 use rayon::prelude::*;
 
-use crate::{Domain, Result, SphError, Vector};
+use crate::{Domain, Kernel, Result, SphError, Vector};
 
 /// Rows handled by one parallel task when filling the neighbour list.
-const BLOCK: usize = 512;
+const BLOCK: usize = 256;
 
 /// Cell-linked list over a set of positions.
 #[derive(Debug, Clone, Default)]
@@ -213,12 +213,26 @@ impl<const D: usize> CellList<D> {
 /// Compressed (CSR) neighbour list: the neighbours of row `i` are
 /// `neighbours(i)`, every `j != i` with `|x_i - x_j| < radius`
 /// (minimum-image distance along periodic axes), in cell order.
+///
+/// Built with [`NeighbourList::build_with_kernel`] it also keeps, per pair,
+/// the kernel value `W_ij` and the gradient factor `(dW/dr)/r` (so that
+/// `grad W_ij = r_ij (dW/dr)/r`): the pair loops of a step then evaluate the
+/// kernel once per pair, here.
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourList {
     start: Vec<usize>,
     idx: Vec<u32>,
-    block_bufs: Vec<Vec<u32>>,
-    block_counts: Vec<Vec<u32>>,
+    w: Vec<f64>,
+    fac: Vec<f64>,
+    blocks: Vec<Block>,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Block {
+    idx: Vec<u32>,
+    w: Vec<f64>,
+    fac: Vec<f64>,
+    counts: Vec<u32>,
 }
 
 impl NeighbourList {
@@ -237,46 +251,89 @@ impl NeighbourList {
         domain: &Domain<D>,
         cells: &CellList<D>,
     ) {
+        self.build_impl(pos, rows, radius, domain, cells, usize::MAX, None::<(&NoKernel, f64)>);
+    }
+
+    /// As [`NeighbourList::build`] with the search radius `kappa h` of
+    /// `kernel`, keeping `W_ij` and `(dW/dr)/r` per pair; rows `i >= split`
+    /// keep only the neighbours `j < split` (wall rows that need only their
+    /// fluid neighbours; `usize::MAX` for none).
+    #[allow(clippy::too_many_arguments)]
+    pub fn build_with_kernel<const D: usize, K: Kernel<D>>(
+        &mut self,
+        pos: &[Vector<D>],
+        rows: usize,
+        kernel: &K,
+        h: f64,
+        domain: &Domain<D>,
+        cells: &CellList<D>,
+        split: usize,
+    ) {
+        self.build_impl(pos, rows, kernel.support(h), domain, cells, split, Some((kernel, h)));
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn build_impl<const D: usize, K: Kernel<D>>(
+        &mut self,
+        pos: &[Vector<D>],
+        rows: usize,
+        radius: f64,
+        domain: &Domain<D>,
+        cells: &CellList<D>,
+        split: usize,
+        kernel: Option<(&K, f64)>,
+    ) {
         let rows = rows.min(pos.len());
-        let r2 = radius * radius;
+        let r2max = radius * radius;
         let n_blocks = rows.div_ceil(BLOCK);
-        self.block_bufs.resize_with(n_blocks, Vec::new);
-        self.block_counts.resize_with(n_blocks, Vec::new);
+        self.blocks.resize_with(n_blocks, Block::default);
         let periodic = domain.any_periodic();
-        self.block_bufs.par_iter_mut().zip(self.block_counts.par_iter_mut()).enumerate().for_each(
-            |(b, (buf, counts))| {
-                buf.clear();
-                counts.clear();
-                let end = ((b + 1) * BLOCK).min(rows);
-                for i in b * BLOCK..end {
-                    let xi = pos[i];
-                    let before = buf.len();
-                    cells.for_each_candidate(&xi, |j| {
-                        if j != i {
-                            let mut d = xi - pos[j];
-                            if periodic {
-                                d = domain.min_image(d);
-                            }
-                            if d.norm_squared() < r2 {
-                                buf.push(j as u32);
+        self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
+            blk.idx.clear();
+            blk.w.clear();
+            blk.fac.clear();
+            blk.counts.clear();
+            let end = ((b + 1) * BLOCK).min(rows);
+            for i in b * BLOCK..end {
+                let xi = pos[i];
+                let before = blk.idx.len();
+                let max_j = if i >= split { split } else { usize::MAX };
+                cells.for_each_candidate(&xi, |j| {
+                    if j != i && j < max_j {
+                        let mut d = xi - pos[j];
+                        if periodic {
+                            d = domain.min_image(d);
+                        }
+                        let r2 = d.norm_squared();
+                        if r2 < r2max {
+                            blk.idx.push(j as u32);
+                            if let Some((k, h)) = kernel {
+                                let r = r2.sqrt();
+                                blk.w.push(k.w(r, h));
+                                // coincident particles: no gradient
+                                blk.fac.push(if r > 1e-12 * h { k.dw_dr(r, h) / r } else { 0.0 });
                             }
                         }
-                    });
-                    counts.push((buf.len() - before) as u32);
-                }
-            },
-        );
+                    }
+                });
+                blk.counts.push((blk.idx.len() - before) as u32);
+            }
+        });
         self.start.clear();
         self.start.reserve(rows + 1);
         self.start.push(0);
         self.idx.clear();
-        for b in 0..n_blocks {
-            let mut s = *self.start.last().expect("start is never empty");
-            for &c in &self.block_counts[b] {
+        self.w.clear();
+        self.fac.clear();
+        let mut s = 0usize;
+        for blk in &self.blocks {
+            for &c in &blk.counts {
                 s += c as usize;
                 self.start.push(s);
             }
-            self.idx.extend_from_slice(&self.block_bufs[b]);
+            self.idx.extend_from_slice(&blk.idx);
+            self.w.extend_from_slice(&blk.w);
+            self.fac.extend_from_slice(&blk.fac);
         }
     }
 
@@ -291,9 +348,48 @@ impl NeighbourList {
         &self.idx[self.start[i]..self.start[i + 1]]
     }
 
+    /// Kernel values `W_ij` of row `i` (lists built with a kernel).
+    #[inline]
+    pub fn kernel_values(&self, i: usize) -> &[f64] {
+        &self.w[self.start[i]..self.start[i + 1]]
+    }
+
+    /// Gradient factors `(dW/dr)/r` of row `i` (lists built with a kernel).
+    #[inline]
+    pub fn grad_factors(&self, i: usize) -> &[f64] {
+        &self.fac[self.start[i]..self.start[i + 1]]
+    }
+
+    /// True if the per-pair kernel values are stored.
+    pub fn has_kernel_values(&self) -> bool {
+        self.w.len() == self.idx.len() && self.fac.len() == self.idx.len()
+    }
+
     /// Total number of (directed) neighbour pairs.
     pub fn n_pairs(&self) -> usize {
         self.idx.len()
+    }
+}
+
+/// A kernel type for lists built without one (never evaluated).
+#[derive(Debug, Clone)]
+struct NoKernel;
+
+impl<const D: usize> Kernel<D> for NoKernel {
+    fn name(&self) -> &'static str {
+        "none"
+    }
+    fn support_factor(&self) -> f64 {
+        1.0
+    }
+    fn sigma(&self) -> f64 {
+        0.0
+    }
+    fn shape(&self, _q: f64) -> f64 {
+        0.0
+    }
+    fn shape_derivative(&self, _q: f64) -> f64 {
+        0.0
     }
 }
 

@@ -13,6 +13,8 @@
 //! delta-SPH diffusion, and XSPH (eq. 29) for the drift. A term that is off is
 //! a loop-invariant branch never taken.
 
+use std::time::Instant;
+
 use rayon::prelude::*;
 
 use crate::boundary::{Boundary, BoundaryParticles, NO_SOURCE};
@@ -20,7 +22,7 @@ use crate::eos::{EquationOfState, PressureContext};
 use crate::integrate::{DynamicalSystem, Integrator, OdeState};
 use crate::operators::{
     artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair, pressure_pair,
-    summation_density, xsph_pair,
+    xsph_pair,
 };
 use crate::{
     require_non_negative, require_positive, CellList, Domain, Kernel, NeighbourList, PairGeometry,
@@ -218,13 +220,32 @@ impl TimeStepLimits {
     }
 }
 
-/// Counters of the last rate evaluation (for benchmarks).
+/// Counters and accumulated wall-clock seconds per phase (for benchmarks).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct EvalStats {
     /// Rate evaluations so far.
     pub evaluations: u64,
     /// Neighbour pairs (directed) in the last evaluation.
     pub pairs: usize,
+    /// Boundary particles, cell list and neighbour lists (with the kernel
+    /// values per pair).
+    pub t_neighbours: f64,
+    /// Of which: boundary particles and the cell list.
+    pub t_cell_list: f64,
+    /// Densities (summation) and pressures (EOS or projection).
+    pub t_density_pressure: f64,
+    /// Accelerations (pressure, viscosity, gravity, wall forces).
+    pub t_forces: f64,
+    /// Drift rates (continuity, delta-SPH, XSPH).
+    pub t_drift: f64,
+}
+
+/// Which parts of the pair loop to compute.
+#[derive(Debug, Clone, Copy)]
+struct Terms {
+    forces: bool,
+    pressure: bool,
+    drift: bool,
 }
 
 /// An SPH particle system: kernel + EOS + boundary + the terms of
@@ -352,6 +373,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 nf + nw
             )));
         }
+        let t0 = Instant::now();
         self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
         let b = &self.bparts;
         if b.len() < nw || b.source[..nw].iter().any(|&s| s != NO_SOURCE) {
@@ -379,7 +401,24 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.source.extend_from_slice(&b.source);
         let radius = self.kernel.support(self.config.h);
         self.cells.rebuild(&all.pos, radius, &self.config.domain)?;
-        self.nlist.build(&all.pos, nf + nw, radius, &self.config.domain, &self.cells);
+        self.stats.t_cell_list += t0.elapsed().as_secs_f64();
+        let h = self.config.h;
+        // Wall rows need their wall neighbours only for a summation density
+        // or walls that deform.
+        let split = if self.config.density == DensityMode::Continuity && self.boundary.rigid() {
+            nf
+        } else {
+            usize::MAX
+        };
+        self.nlist.build_with_kernel(
+            &all.pos,
+            nf + nw,
+            &self.kernel,
+            h,
+            &self.config.domain,
+            &self.cells,
+            split,
+        );
         self.stats.pairs = self.nlist.n_pairs();
         Ok(())
     }
@@ -392,13 +431,16 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         match self.config.density {
             DensityMode::Continuity => self.all.rho[..nf + nw].copy_from_slice(&s.rho),
             DensityMode::Summation => {
-                let geom = PairGeometry {
-                    pos: &self.all.pos,
-                    domain: &self.config.domain,
-                    neighbours: &self.nlist,
-                    h: self.config.h,
-                };
-                summation_density(&self.kernel, &geom, &self.all.mass, &mut self.all.rho);
+                // seed eq. (13) with the kernel values of the neighbour list
+                let (nl, mass) = (&self.nlist, &self.all.mass);
+                let self_term = self.kernel.w(0.0, self.config.h);
+                self.all.rho[..nf + nw].par_iter_mut().enumerate().for_each(|(i, rho)| {
+                    let mut s = mass[i] * self_term;
+                    for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                        s += mass[j as usize] * w;
+                    }
+                    *rho = s;
+                });
             }
         }
         // Wall particles never pull the fluid (Gotoh & Sakai; as the seed).
@@ -460,16 +502,14 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     fn extrapolate_wall_velocities(&mut self) {
         let nf = self.n_fluid();
         let nw = self.boundary.n_wall_particles();
-        let (all, nl, kernel, h, domain) =
-            (&self.all, &self.nlist, &self.kernel, self.config.h, &self.config.domain);
+        let (all, nl) = (&self.all, &self.nlist);
         self.wall_visc_vel.resize(nw, Vector::<D>::zeros());
         self.wall_visc_vel.par_iter_mut().enumerate().for_each(|(k, out)| {
             let i = nf + k;
             let (mut num, mut den) = (Vector::<D>::zeros(), 0.0);
-            for &j in nl.neighbours(i) {
+            for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
                 let j = j as usize;
                 if j < nf {
-                    let w = kernel.w(domain.min_image(all.pos[i] - all.pos[j]).norm(), h);
                     num += all.vel[j] * w;
                     den += w;
                 }
@@ -496,7 +536,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 .zip(self.all.rho.par_iter())
                 .for_each(|(c, &rho)| *c = eos.sound_speed(rho));
         }
-        self.pair_loop(&mut r, true, false);
+        self.pair_loop(&mut r, Terms { forces: true, pressure: false, drift: false });
         self.predicted.clear();
         self.predicted.extend_from_slice(&self.all.vel);
         for (u, a) in self.predicted.iter_mut().zip(&r.vel) {
@@ -506,31 +546,30 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         Ok(())
     }
 
-    /// The fused pair loop: accelerations, density rates and drift rates.
-    /// `forces = false` computes only the drift part (continuity, delta-SPH,
-    /// XSPH), for the leapfrog drift; `with_pressure = false` leaves the
-    /// pressure term out (velocity prediction of a projection).
-    fn pair_loop(&self, r: &mut SphState<D>, forces: bool, with_pressure: bool) {
+    /// The fused pair loop over the terms in `terms`: accelerations
+    /// (`forces`, with the pressure term if `pressure`) into `r.vel`, and the
+    /// drift part (`drift`: continuity, delta-SPH, XSPH) into `r.pos` and
+    /// `r.rho`. Parts not asked for are left untouched.
+    fn pair_loop(&self, r: &mut SphState<D>, terms: Terms) {
         let nf = self.n_fluid();
         let cfg = &self.config;
         let h = cfg.h;
         let all = &self.all;
         let pr2 = &self.p_over_rho2;
         let sound = &self.sound;
-        let kernel = &self.kernel;
         let domain = &cfg.domain;
         let periodic = domain.any_periodic();
         let nl = &self.nlist;
-        let continuity = cfg.density == DensityMode::Continuity;
+        let Terms { forces, pressure, drift } = terms;
+        let pressure = pressure && forces;
+        let continuity = drift && cfg.density == DensityMode::Continuity;
         let c0 = self.eos.sound_speed(self.eos.rest_density());
         let delta = cfg.density_diffusion.filter(|_| continuity);
-        let xsph = cfg.xsph;
+        let xsph = cfg.xsph.filter(|_| drift);
         let g = cfg.gravity;
-        let visc = cfg.viscosity;
+        let visc = if forces { cfg.viscosity } else { Viscosity::None };
         let nw = self.boundary.n_wall_particles();
         let wall_visc = &self.wall_visc_vel;
-        let with_pressure = with_pressure && forces;
-        let tiny = 1e-12 * h;
         let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
         r.pos.par_iter_mut().zip(r.vel.par_iter_mut()).zip(rho_fluid.par_iter_mut()).enumerate().for_each(
             |(i, ((dx, dv), drho))| {
@@ -538,24 +577,21 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 let mut acc = g;
                 let mut rate = 0.0;
                 let mut corr = Vector::<D>::zeros();
-                for &j in nl.neighbours(i) {
+                let (nbrs, ws, facs) = (nl.neighbours(i), nl.kernel_values(i), nl.grad_factors(i));
+                for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
                     let j = j as usize;
                     let mut d = xi - all.pos[j];
                     if periodic {
                         d = domain.min_image(d);
                     }
                     let r2 = d.norm_squared();
-                    let r = r2.sqrt();
-                    if r <= tiny {
-                        continue;
-                    }
                     let m_j = all.mass[j];
-                    let grad = kernel.grad_w_unchecked(&d, r, h);
+                    let grad = d * fac;
                     let v_ij = vi - all.vel[j];
-                    if with_pressure {
+                    if pressure {
                         acc += pressure_pair(m_j, pr2[i], pr2[j], &grad);
                     }
-                    match if forces { visc } else { Viscosity::None } {
+                    match visc {
                         Viscosity::None => {}
                         Viscosity::Artificial { alpha, beta } => {
                             let pi = artificial_viscosity_pi(
@@ -585,38 +621,56 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                     }
                     if let Some(eps) = xsph {
                         if j < nf {
-                            corr += xsph_pair(eps, m_j, 0.5 * (rho_i + all.rho[j]), &v_ij, kernel.w(r, h));
+                            corr += xsph_pair(eps, m_j, 0.5 * (rho_i + all.rho[j]), &v_ij, w);
                         }
                     }
                 }
                 if forces {
                     *dv = acc;
                 }
-                *drho = rate;
-                *dx = vi + corr;
+                if drift {
+                    *drho = rate;
+                    *dx = vi + corr;
+                }
             },
         );
+        if !drift {
+            return;
+        }
         rho_wall.par_iter_mut().enumerate().for_each(|(k, drho)| {
             let i = nf + k;
             let mut rate = 0.0;
             if continuity {
                 let (xi, vi) = (all.pos[i], all.vel[i]);
-                for &j in nl.neighbours(i) {
+                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
                     let j = j as usize;
                     let mut d = xi - all.pos[j];
                     if periodic {
                         d = domain.min_image(d);
                     }
-                    let r = d.norm();
-                    if r <= tiny {
-                        continue;
-                    }
-                    let grad = kernel.grad_w_unchecked(&d, r, h);
-                    rate += continuity_pair(all.mass[j], &(vi - all.vel[j]), &grad);
+                    rate += continuity_pair(all.mass[j], &(vi - all.vel[j]), &(d * fac));
                 }
             }
             *drho = rate;
         });
+    }
+
+    /// One evaluation at `(t, s)`: the accelerations, and the drift part
+    /// too if `drift`.
+    fn evaluate(&mut self, t: f64, dt: f64, s: &SphState<D>, r: &mut SphState<D>, drift: bool) -> Result<()> {
+        let t0 = Instant::now();
+        self.assemble(t, s)?;
+        let t1 = Instant::now();
+        self.densities_and_pressures(s, dt)?;
+        let t2 = Instant::now();
+        self.pair_loop(r, Terms { forces: true, pressure: true, drift });
+        self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
+        let t3 = Instant::now();
+        self.stats.t_neighbours += (t1 - t0).as_secs_f64();
+        self.stats.t_density_pressure += (t2 - t1).as_secs_f64();
+        self.stats.t_forces += (t3 - t2).as_secs_f64();
+        self.stats.evaluations += 1;
+        Ok(())
     }
 
     /// Fluid densities as the guard sees them: integrated, or summed in the
@@ -699,12 +753,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
     type State = SphState<D>;
 
     fn rate(&mut self, t: f64, dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
-        self.assemble(t, s)?;
-        self.densities_and_pressures(s, dt)?;
-        self.pair_loop(r, true, true);
-        self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
-        self.stats.evaluations += 1;
-        Ok(())
+        self.evaluate(t, dt, s, r, true)
+    }
+
+    fn kick_rate(&mut self, t: f64, dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
+        self.evaluate(t, dt, s, r, false)
     }
 
     fn drift_rate(&mut self, t: f64, _dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
@@ -735,7 +788,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
             let nw = self.boundary.n_wall_particles();
             self.all.rho[..nf + nw].copy_from_slice(&s.rho);
         }
-        self.pair_loop(r, false, false);
+        let t0 = Instant::now();
+        self.pair_loop(r, Terms { forces: false, pressure: false, drift: true });
+        self.stats.t_drift += t0.elapsed().as_secs_f64();
         Ok(())
     }
 }

@@ -47,13 +47,13 @@ impl<S: OdeState> Integrator<S> for Leapfrog<S> {
         let acc = self.acc.get_or_insert_with(|| s.zeros_like());
         let drift = self.drift.get_or_insert_with(|| s.zeros_like());
         if self.acc_time != Some(t) {
-            sys.rate(t, dt, s, acc)?;
+            sys.kick_rate(t, dt, s, acc)?;
         }
         self.acc_time = None;
         s.kick(0.5 * dt, acc);
         sys.drift_rate(t + 0.5 * dt, dt, s, drift)?;
         s.drift(dt, drift);
-        sys.rate(t + dt, dt, s, acc)?;
+        sys.kick_rate(t + dt, dt, s, acc)?;
         s.kick(0.5 * dt, acc);
         self.acc_time = Some(t + dt);
         Ok(())

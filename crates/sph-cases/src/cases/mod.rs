@@ -105,6 +105,11 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
         summary.metric("particles", r.particles as f64)?;
         summary.metric("neighbour_pairs", r.pairs as f64)?;
         summary.metric("time_loop_s", r.wall_time_s)?;
+        summary.metric("time_neighbours_s", r.stats.t_neighbours)?;
+        summary.metric("time_cell_list_s", r.stats.t_cell_list)?;
+        summary.metric("time_density_pressure_s", r.stats.t_density_pressure)?;
+        summary.metric("time_forces_s", r.stats.t_forces)?;
+        summary.metric("time_drift_s", r.stats.t_drift)?;
         if r.wall_time_s > 0.0 {
             summary.metric("particle_steps_per_s", r.particles as f64 * r.steps as f64 / r.wall_time_s)?;
         }
