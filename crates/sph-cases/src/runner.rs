@@ -11,7 +11,7 @@ use sph_core::{
     Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, Result,
     Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
 };
-use sph_eos::{AnyEos, Desbrun, Tait};
+use sph_eos::{AnyEos, Desbrun, Isph, Tait};
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{with_kernel, KernelVisitor};
 
@@ -90,7 +90,8 @@ impl RunOutput {
     }
 }
 
-/// The equation of state named in the scene (`c0` given by the case).
+/// The equation of state named in the scene (`c0` given by the case; for
+/// `isph` the reference speed is `c0 / 10`, the case's flow-speed scale).
 pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
     let n = &scene.numerics;
     Ok(match scene.methods.eos.as_str() {
@@ -105,7 +106,18 @@ pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
             }
             AnyEos::Desbrun(Desbrun::with_sound_speed(n.rho0, c0)?)
         }
-        other => return Err(sph_core::SphError::invalid("methods.eos", other, "unknown")),
+        "isph" => {
+            if n.background_pressure != 0.0 {
+                return Err(SphError::invalid(
+                    "numerics.background_pressure",
+                    n.background_pressure,
+                    "only the tait EOS takes a background pressure",
+                ));
+            }
+            // the case's c0 is 10 x its reference speed; ISPH takes the speed
+            AnyEos::Isph(Box::new(Isph::new(n.rho0, c0 / 10.0)?))
+        }
+        other => return Err(SphError::invalid("methods.eos", other, "unknown")),
     })
 }
 

@@ -23,8 +23,15 @@ pub struct PressureContext<'a, const D: usize> {
     pub mass: &'a [f64],
     /// Densities of all particles.
     pub rho: &'a [f64],
-    /// Kinds of all particles.
+    /// Kinds of all particles: the first `n_fluid` are fluid, then wall
+    /// particles (rows of the neighbour list too), then mirror ghosts.
     pub kind: &'a [ParticleKind],
+    /// Number of fluid particles.
+    pub n_fluid: usize,
+    /// For each boundary particle (index `n_fluid + k`), the fluid particle
+    /// it mirrors, or [`crate::NO_SOURCE`] for a wall particle. The solver
+    /// copies a mirror's pressure from its source after `update_pressure`.
+    pub source: &'a [u32],
     /// Velocity predicted without the pressure force, `u* = v + dt a*`
     /// (all particles; boundary particles carry their own velocity). `None`
     /// unless `needs_predicted_velocity()`.

@@ -130,6 +130,22 @@ pub fn pressure_pair<const D: usize>(
     grad * (-m_j * (p_over_rho2_i + p_over_rho2_j))
 }
 
+/// Pressure acceleration in the difference form (first-order consistent,
+/// exact for a uniform pressure; not antisymmetric, so momentum is not
+/// conserved to round-off), used with pressure projections:
+/// `dv_i/dt = -(1/rho_i) sum_j (m_j / rho_j) (p_j - p_i) grad W_ij`.
+#[inline]
+pub fn pressure_difference_pair<const D: usize>(
+    m_j: f64,
+    rho_j: f64,
+    rho_i: f64,
+    p_i: f64,
+    p_j: f64,
+    grad: &Vector<D>,
+) -> Vector<D> {
+    grad * (-(m_j / rho_j) * (p_j - p_i) / rho_i)
+}
+
 /// Monaghan artificial viscosity `Pi_ij`, seed eqs. (17)-(18) (Monaghan
 /// 1992, Annu. Rev. Astron. Astrophys. 30:543):
 ///

@@ -21,8 +21,8 @@ use crate::boundary::{Boundary, BoundaryParticles, NO_SOURCE};
 use crate::eos::{EquationOfState, PressureContext};
 use crate::integrate::{DynamicalSystem, Integrator, OdeState};
 use crate::operators::{
-    artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair, pressure_pair,
-    xsph_pair,
+    artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair,
+    pressure_difference_pair, pressure_pair, xsph_pair,
 };
 use crate::{
     require_non_negative, require_positive, CellList, Domain, Kernel, NeighbourList, PairGeometry,
@@ -269,6 +269,7 @@ pub struct SphSystem<const D: usize, K, E, B> {
     p_over_rho2: Vec<f64>,
     sound: Vec<f64>,
     wall_visc_vel: Vec<Vector<D>>,
+    grad_correction: Vec<nalgebra::SMatrix<f64, D, D>>,
     predicted: Vec<Vector<D>>,
     scratch: SphState<D>,
     step: u64,
@@ -299,6 +300,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             p_over_rho2: Vec::new(),
             sound: Vec::new(),
             wall_visc_vel: Vec::new(),
+            grad_correction: Vec::new(),
             predicted: Vec::new(),
             scratch: SphState::default(),
             step: 0,
@@ -467,6 +469,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             mass: &self.all.mass,
             rho: &self.all.rho,
             kind: &self.all.kind,
+            n_fluid: nf,
+            source: &self.source,
             predicted_velocity: if self.eos.needs_predicted_velocity() {
                 Some(&self.predicted)
             } else {
@@ -476,6 +480,12 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             step: self.step,
         };
         self.eos.update_pressure(&ctx, &mut self.all.p)?;
+        if self.eos.needs_predicted_velocity() {
+            self.gradient_correction();
+        }
+        for (k, &src) in self.source.iter().enumerate().skip(nw) {
+            self.all.p[nf + k] = self.all.p[src as usize];
+        }
         let eos = &self.eos;
         let n = self.all.len();
         self.p_over_rho2.resize(n, 0.0);
@@ -516,6 +526,31 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             }
             let vw = all.vel[i];
             *out = if den > 0.0 { vw * 2.0 - num / den } else { vw };
+        });
+    }
+
+    /// Kernel-gradient correction for the projection's pressure gradient,
+    /// Bonet & Lok (1999), Comput. Methods Appl. Mech. Eng. 180:97:
+    /// `L_i = (sum_j V_j grad W_ij (x_j - x_i)^T)^-1`, so that
+    /// `L_i sum_j V_j (p_j - p_i) grad W_ij` is exact for a linear pressure,
+    /// also at the free surface and next to walls where the support is cut.
+    /// A particle whose matrix cannot be inverted keeps the identity.
+    fn gradient_correction(&mut self) {
+        let nf = self.n_fluid();
+        let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
+        self.grad_correction.resize(nf, nalgebra::SMatrix::<f64, D, D>::identity());
+        self.grad_correction.par_iter_mut().enumerate().for_each(|(i, out)| {
+            let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
+            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                let j = j as usize;
+                let d = domain.min_image(all.pos[i] - all.pos[j]);
+                // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
+                m -= (d * fac) * d.transpose() * (all.mass[j] / all.rho[j]);
+            }
+            *out = m
+                .try_inverse()
+                .filter(|l| l.iter().all(|x| x.is_finite()))
+                .unwrap_or_else(nalgebra::SMatrix::identity);
         });
     }
 
@@ -562,6 +597,12 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let nl = &self.nlist;
         let Terms { forces, pressure, drift } = terms;
         let pressure = pressure && forces;
+        // Projections: the difference form, exact for a uniform pressure
+        // (the symmetric form's zeroth-order error on disordered particles is
+        // as large as the correction itself).
+        let difference = self.eos.needs_predicted_velocity() && pressure;
+        let p_all = &all.p;
+        let correction = &self.grad_correction;
         let continuity = drift && cfg.density == DensityMode::Continuity;
         let c0 = self.eos.sound_speed(self.eos.rest_density());
         let delta = cfg.density_diffusion.filter(|_| continuity);
@@ -575,6 +616,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             |(i, ((dx, dv), drho))| {
                 let (xi, vi, rho_i) = (all.pos[i], all.vel[i], all.rho[i]);
                 let mut acc = g;
+                let mut pgrad = Vector::<D>::zeros();
                 let mut rate = 0.0;
                 let mut corr = Vector::<D>::zeros();
                 let (nbrs, ws, facs) = (nl.neighbours(i), nl.kernel_values(i), nl.grad_factors(i));
@@ -589,7 +631,12 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                     let grad = d * fac;
                     let v_ij = vi - all.vel[j];
                     if pressure {
-                        acc += pressure_pair(m_j, pr2[i], pr2[j], &grad);
+                        if difference {
+                            pgrad +=
+                                pressure_difference_pair(m_j, all.rho[j], rho_i, p_all[i], p_all[j], &grad);
+                        } else {
+                            acc += pressure_pair(m_j, pr2[i], pr2[j], &grad);
+                        }
                     }
                     match visc {
                         Viscosity::None => {}
@@ -624,6 +671,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                             corr += xsph_pair(eps, m_j, 0.5 * (rho_i + all.rho[j]), &v_ij, w);
                         }
                     }
+                }
+                if difference {
+                    acc += correction[i] * pgrad;
                 }
                 if forces {
                     *dv = acc;

@@ -1,7 +1,9 @@
 //! # sph-eos
 //!
-//! Equations of state: [`Tait`] (WCSPH) and [`Desbrun`] (linear), each
-//! implementing [`sph_core::EquationOfState`]; [`AnyEos`] picks one by name.
+//! Equations of state: [`Tait`] (WCSPH), [`Desbrun`] (linear) and the
+//! incompressible pressure projection [`Isph`] (a pressure Poisson equation
+//! solved with faer), each implementing [`sph_core::EquationOfState`];
+//! [`AnyEos`] holds any of them, chosen at run time.
 //!
 //! ```
 //! use sph_core::EquationOfState;
@@ -16,23 +18,27 @@
 #![warn(missing_docs)]
 
 mod desbrun;
+mod isph;
 mod tait;
 
 pub use desbrun::Desbrun;
+pub use isph::{Isph, PressureSolver, ProjectionStats};
 pub use tait::Tait;
 
-use sph_core::EquationOfState;
+use sph_core::{EquationOfState, PressureContext, Result};
 
 /// Names accepted in scene files.
-pub const EOS_NAMES: &[&str] = &["tait", "desbrun"];
+pub const EOS_NAMES: &[&str] = &["tait", "desbrun", "isph"];
 
-/// Any of the pointwise equations of state, chosen at run time.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Any of the equations of state, chosen at run time.
+#[derive(Debug, Clone)]
 pub enum AnyEos {
     /// Tait.
     Tait(Tait),
     /// Desbrun.
     Desbrun(Desbrun),
+    /// Incompressible projection.
+    Isph(Box<Isph>),
 }
 
 impl EquationOfState for AnyEos {
@@ -40,12 +46,14 @@ impl EquationOfState for AnyEos {
         match self {
             AnyEos::Tait(e) => e.name(),
             AnyEos::Desbrun(e) => e.name(),
+            AnyEos::Isph(e) => e.name(),
         }
     }
     fn rest_density(&self) -> f64 {
         match self {
             AnyEos::Tait(e) => e.rest_density(),
             AnyEos::Desbrun(e) => e.rest_density(),
+            AnyEos::Isph(e) => e.rest_density(),
         }
     }
     #[inline]
@@ -53,12 +61,14 @@ impl EquationOfState for AnyEos {
         match self {
             AnyEos::Tait(e) => e.pressure(rho),
             AnyEos::Desbrun(e) => e.pressure(rho),
+            AnyEos::Isph(e) => e.pressure(rho),
         }
     }
     fn density_from_pressure(&self, p: f64) -> f64 {
         match self {
             AnyEos::Tait(e) => e.density_from_pressure(p),
             AnyEos::Desbrun(e) => e.density_from_pressure(p),
+            AnyEos::Isph(e) => e.density_from_pressure(p),
         }
     }
     #[inline]
@@ -66,6 +76,17 @@ impl EquationOfState for AnyEos {
         match self {
             AnyEos::Tait(e) => e.sound_speed(rho),
             AnyEos::Desbrun(e) => e.sound_speed(rho),
+            AnyEos::Isph(e) => e.sound_speed(rho),
+        }
+    }
+    fn needs_predicted_velocity(&self) -> bool {
+        matches!(self, AnyEos::Isph(_))
+    }
+    fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+        match self {
+            AnyEos::Isph(e) => e.update_pressure(ctx, p),
+            AnyEos::Tait(e) => e.update_pressure(ctx, p),
+            AnyEos::Desbrun(e) => e.update_pressure(ctx, p),
         }
     }
 }

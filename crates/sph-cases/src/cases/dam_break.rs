@@ -233,7 +233,7 @@ fn build<const D: usize>(
     hi_b[D - 1] = 3.0 * geom.tank_height;
     config.bounds = Some((lo_b, hi_b));
     let (a, rho0) = (sizes[0], n.rho0);
-    let eos_w = eos;
+    let eos_w = eos.clone();
     let wall_rho = Box::new(
         move |x: &Vector<D>| {
             if x[0] <= a {

@@ -147,7 +147,8 @@ fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Resul
     let m = (n.wall_layers + 1) as f64 * dx;
     config.bounds = Some((Vector::<2>::new(-m, -m), Vector::<2>::new(tank.hi[0] + m, 3.0 * g.tank_height)));
     let (rho0, grav) = (n.rho0, n.gravity);
-    let wall_rho = Box::new(move |x: &Vector<2>| hydrostatic_density(&eos, rho0, grav, surface, x));
+    let eos_w = eos.clone();
+    let wall_rho = Box::new(move |x: &Vector<2>| hydrostatic_density(&eos_w, rho0, grav, surface, x));
     let vel = vec![Vector::<2>::zeros(); pos.len()];
     Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos })
 }

@@ -1,0 +1,454 @@
+//! Incompressible SPH: a pressure projection as an equation of state.
+
+use std::time::Instant;
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Side};
+use rayon::prelude::*;
+use sph_core::{
+    require_non_negative, require_positive, EquationOfState, ParticleKind, PressureContext, Result, SphError,
+    NO_SOURCE,
+};
+
+/// One assembled row of the pressure equation: diagonal, right-hand side,
+/// off-diagonal entries (unknown column, value).
+type Row = (f64, f64, Vec<(usize, f64)>);
+
+/// How the pressure Poisson equation is solved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PressureSolver {
+    /// Sparse Cholesky factorisation with faer (the matrix is symmetric
+    /// positive definite); symbolic analysis redone each step, since the
+    /// neighbour pattern changes.
+    Cholesky,
+    /// Jacobi-preconditioned conjugate gradients over the same matrix (a
+    /// faer sparse matrix), started from the last step's pressure.
+    ConjugateGradient {
+        /// Relative residual at which to stop.
+        tolerance: f64,
+        /// Iteration limit (then an error).
+        max_iterations: usize,
+    },
+}
+
+/// Counters of the projections so far.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ProjectionStats {
+    /// Number of solves.
+    pub solves: u64,
+    /// Seconds spent assembling and solving.
+    pub seconds: f64,
+    /// Unknowns of the last solve.
+    pub unknowns: usize,
+    /// Free-surface particles of the last solve.
+    pub free_surface: usize,
+    /// Relative residual of the last solve.
+    pub residual: f64,
+    /// CG iterations of the last solve (0 for Cholesky).
+    pub iterations: usize,
+}
+
+/// Incompressible SPH pressure projection, Cummins & Rudman (1999), J.
+/// Comput. Phys. 152:584; Shao & Lo (2003), Adv. Water Resour. 26:787.
+///
+/// Each step the solver predicts the velocity without pressure,
+/// `u* = v + dt a*` (viscosity, gravity, wall forces), and this model solves
+/// the pressure Poisson equation
+///
+/// ```text
+/// div( grad p / rho )_i = div(u*)_i / dt + gamma (rho0 - rho_i) / (rho0 dt^2)
+/// ```
+///
+/// with the SPH Laplacian of Shao & Lo (2003, eq. 13; Cummins & Rudman's
+/// form with `8 / (rho_i + rho_j)^2 = 1 / rho_ij^2` of the pair-mean density)
+///
+/// ```text
+/// div( grad p / rho )_i = sum_j m_ij 8 / (rho_i + rho_j)^2 (p_i - p_j) r_ij . grad W_ij / (|r_ij|^2 + 0.01 h^2)
+/// ```
+///
+/// (`m_ij` the pair-mean mass, so the matrix is symmetric) and the
+/// divergence `div(u*)_i = -(1/rho_i) sum_j m_j (u*_i - u*_j) . grad W_ij`.
+/// The source combines the divergence-free condition (Cummins & Rudman)
+/// with a weak density-invariant term (Shao & Lo; `gamma`, default 0.05),
+/// which keeps the integrated density from drifting over long runs. The
+/// solver then applies the symmetric pressure force (seed eq. 15), which
+/// makes the velocity (nearly) divergence free.
+///
+/// Free surface: a fluid particle whose divergence of position
+/// `div(r)_i = -sum_j (m_j/rho_j) r_ij . grad W_ij` is below
+/// `surface_threshold * D` (default 0.75 D: 1.5 in 2D, as Lee et al. 2008,
+/// J. Comput. Phys. 227:8417) gets `p = 0` (Dirichlet). Walls: fixed wall
+/// layers are unknowns of the same equation (their own velocity in the
+/// divergence), so they push the fluid back through the pressure force;
+/// mirror ghosts take their source particle's pressure (the column of the
+/// source); Lennard-Jones walls add no unknowns and push by their force.
+/// A fluid region without any free surface gets its pressure level fixed at
+/// one particle (p = 0 there).
+///
+/// `sound_speed` returns the reference speed `v_ref` (the largest expected
+/// flow speed): the acoustic CFL of the solver then becomes the velocity CFL
+/// `dt <= 0.25 h / (v_ref + |v|max)`, and the artificial viscosity uses it.
+#[derive(Debug, Clone)]
+pub struct Isph {
+    rho0: f64,
+    v_ref: f64,
+    /// Weight of the density-invariant source term.
+    pub density_relaxation: f64,
+    /// Free-surface threshold on div(r), as a fraction of D.
+    pub surface_threshold: f64,
+    /// The linear solver.
+    pub solver: PressureSolver,
+    stats: ProjectionStats,
+    last_p: Vec<f64>,
+    unknown_of: Vec<usize>,
+    triplets: Vec<Triplet<usize, usize, f64>>,
+    rhs: Vec<f64>,
+}
+
+impl Isph {
+    /// A projection for rest density `rho0` and reference speed `v_ref`.
+    pub fn new(rho0: f64, v_ref: f64) -> Result<Self> {
+        require_positive("rho0", rho0)?;
+        require_positive("v_ref", v_ref)?;
+        Ok(Self {
+            rho0,
+            v_ref,
+            density_relaxation: 0.05,
+            surface_threshold: 0.75,
+            solver: PressureSolver::ConjugateGradient { tolerance: 1e-8, max_iterations: 5000 },
+            stats: ProjectionStats::default(),
+            last_p: Vec::new(),
+            unknown_of: Vec::new(),
+            triplets: Vec::new(),
+            rhs: Vec::new(),
+        })
+    }
+
+    /// The same projection with another linear solver.
+    pub fn with_solver(mut self, solver: PressureSolver) -> Result<Self> {
+        if let PressureSolver::ConjugateGradient { tolerance, max_iterations } = solver {
+            require_positive("isph tolerance", tolerance)?;
+            if max_iterations == 0 {
+                return Err(SphError::invalid("isph max_iterations", 0, "must be > 0"));
+            }
+        }
+        self.solver = solver;
+        Ok(self)
+    }
+
+    /// The same projection with density-relaxation weight `gamma` (>= 0).
+    pub fn with_density_relaxation(mut self, gamma: f64) -> Result<Self> {
+        require_non_negative("density_relaxation", gamma)?;
+        self.density_relaxation = gamma;
+        Ok(self)
+    }
+
+    /// Counters of the projections so far.
+    pub fn stats(&self) -> ProjectionStats {
+        self.stats
+    }
+
+    fn project<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+        let start = Instant::now();
+        let nl = ctx.geom.neighbours;
+        let rows = nl.rows();
+        let nf = ctx.n_fluid;
+        let h = ctx.geom.h;
+        let dt = ctx.dt;
+        let u = ctx.predicted_velocity.ok_or_else(|| SphError::SolverFailed {
+            step: ctx.step,
+            reason: "the projection needs the predicted velocity".into(),
+            residual: f64::NAN,
+        })?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SphError::SolverFailed {
+                step: ctx.step,
+                reason: format!("time step {dt}"),
+                residual: f64::NAN,
+            });
+        }
+        if !nl.has_kernel_values() {
+            return Err(SphError::SolverFailed {
+                step: ctx.step,
+                reason: "the neighbour list carries no kernel values".into(),
+                residual: f64::NAN,
+            });
+        }
+        let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
+        // Column of neighbour j: itself for rows, the source for mirrors.
+        let column = |j: usize| -> Option<usize> {
+            if j < rows {
+                Some(j)
+            } else {
+                match ctx.source.get(j - nf) {
+                    Some(&s) if s != NO_SOURCE => Some(s as usize),
+                    _ => None,
+                }
+            }
+        };
+        // 1. free surface (fluid rows only), by the divergence of position
+        let threshold = self.surface_threshold * D as f64;
+        let free: Vec<bool> = (0..rows)
+            .into_par_iter()
+            .map(|i| {
+                if i >= nf || ctx.kind[i] != ParticleKind::Fluid {
+                    return false;
+                }
+                let mut div_r = 0.0;
+                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                    let j = j as usize;
+                    let d = domain.min_image(pos[i] - pos[j]);
+                    div_r -= mass[j] / rho[j] * d.norm_squared() * fac;
+                }
+                div_r < threshold
+            })
+            .collect();
+        self.unknown_of.clear();
+        let mut n_unknowns = 0usize;
+        for &f in &free {
+            self.unknown_of.push(if f { usize::MAX } else { n_unknowns });
+            if !f {
+                n_unknowns += 1;
+            }
+        }
+        let n_free = free.iter().filter(|&&f| f).count();
+        if n_free == 0 && n_unknowns > 0 {
+            // enclosed fluid: fix the pressure level at the first particle
+            self.unknown_of.iter_mut().for_each(|k| *k = k.wrapping_sub(1));
+            self.unknown_of[0] = usize::MAX;
+            n_unknowns -= 1;
+        }
+        let is_unknown = |i: usize| self.unknown_of[i] != usize::MAX;
+        // 2. matrix and right-hand side
+        let eta2 = 0.01 * h * h;
+        let gamma = self.density_relaxation;
+        let rho0 = self.rho0;
+        let unknown_of = &self.unknown_of;
+        let per_row: Vec<Row> = (0..rows)
+            .into_par_iter()
+            .filter(|&i| is_unknown(i))
+            .map(|i| {
+                let (mut diag, mut div) = (0.0, 0.0);
+                let mut off = Vec::new();
+                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                    let j = j as usize;
+                    let d = domain.min_image(pos[i] - pos[j]);
+                    let r2 = d.norm_squared();
+                    div += mass[j] * (u[i] - u[j]).dot(&d) * fac;
+                    let Some(col) = column(j) else { continue };
+                    if col == i {
+                        continue; // a particle's own mirror: no pressure difference
+                    }
+                    let rs = rho[i] + rho[j];
+                    let a = -0.5 * (mass[i] + mass[j]) * 8.0 / (rs * rs) * r2 * fac / (r2 + eta2);
+                    diag += a;
+                    if unknown_of[col] != usize::MAX {
+                        off.push((unknown_of[col], -a));
+                    }
+                }
+                let div = -div / rho[i];
+                let source = div / dt + gamma * (rho0 - rho[i]) / (rho0 * dt * dt);
+                (diag, -source, off)
+            })
+            .collect();
+        self.triplets.clear();
+        self.rhs.clear();
+        for (k, (diag, b, off)) in per_row.iter().enumerate() {
+            if !(diag.is_finite() && b.is_finite()) {
+                return Err(SphError::SolverFailed {
+                    step: ctx.step,
+                    reason: format!("non-finite pressure equation for unknown {k}"),
+                    residual: f64::NAN,
+                });
+            }
+            // an unknown without neighbours: p = 0
+            let diag = if *diag > 0.0 { *diag } else { 1.0 };
+            self.triplets.push(Triplet::new(k, k, diag));
+            for &(c, v) in off {
+                self.triplets.push(Triplet::new(k, c, v));
+            }
+            self.rhs.push(*b);
+        }
+        // 3. solve
+        let x = if n_unknowns == 0 {
+            Vec::new()
+        } else {
+            let a = SparseColMat::<usize, f64>::try_new_from_triplets(n_unknowns, n_unknowns, &self.triplets)
+                .map_err(|e| SphError::SolverFailed {
+                    step: ctx.step,
+                    reason: format!("matrix: {e:?}"),
+                    residual: f64::NAN,
+                })?;
+            match self.solver {
+                PressureSolver::Cholesky => {
+                    let llt = a.sp_cholesky(Side::Lower).map_err(|e| SphError::SolverFailed {
+                        step: ctx.step,
+                        reason: format!("Cholesky factorisation failed: {e:?} (singular pressure system)"),
+                        residual: f64::NAN,
+                    })?;
+                    let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| self.rhs[i]);
+                    llt.solve_in_place(b.as_mut());
+                    self.stats.iterations = 0;
+                    (0..n_unknowns).map(|i| b[(i, 0)]).collect()
+                }
+                PressureSolver::ConjugateGradient { tolerance, max_iterations } => {
+                    let mut x0 = vec![0.0; n_unknowns];
+                    if self.last_p.len() == rows {
+                        for i in 0..rows {
+                            if unknown_of[i] != usize::MAX {
+                                x0[unknown_of[i]] = self.last_p[i];
+                            }
+                        }
+                    }
+                    let (x, it, res) = jacobi_cg(&a, &self.rhs, x0, tolerance, max_iterations);
+                    self.stats.iterations = it;
+                    if res.is_nan() || res > tolerance {
+                        return Err(SphError::SolverFailed {
+                            step: ctx.step,
+                            reason: format!("conjugate gradients did not converge in {it} iterations"),
+                            residual: res,
+                        });
+                    }
+                    x
+                }
+            }
+        };
+        let residual = relative_residual(&self.triplets, &self.rhs, &x);
+        if !residual.is_finite() || residual > 1e-4 {
+            return Err(SphError::SolverFailed {
+                step: ctx.step,
+                reason: "pressure solve inaccurate".into(),
+                residual,
+            });
+        }
+        for i in 0..rows {
+            p[i] = if unknown_of[i] == usize::MAX { 0.0 } else { x[unknown_of[i]] };
+        }
+        if n_free == 0 && rows > 0 {
+            // enclosed: the level is arbitrary; take the zero-mean one, since a
+            // uniform offset only adds the symmetric force's zeroth-order error
+            let mean = p[..rows].iter().sum::<f64>() / rows as f64;
+            p[..rows].iter_mut().for_each(|v| *v -= mean);
+        }
+        self.last_p.clear();
+        self.last_p.extend_from_slice(&p[..rows]);
+        self.stats.solves += 1;
+        self.stats.unknowns = n_unknowns;
+        self.stats.free_surface = n_free;
+        self.stats.residual = residual;
+        self.stats.seconds += start.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+/// `||A x - b|| / ||b||` over triplets.
+fn relative_residual(triplets: &[Triplet<usize, usize, f64>], b: &[f64], x: &[f64]) -> f64 {
+    let mut r: Vec<f64> = b.iter().map(|v| -v).collect();
+    for t in triplets {
+        r[t.row] += t.val * x[t.col];
+    }
+    let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let nr = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if nb > 0.0 {
+        nr / nb
+    } else {
+        nr
+    }
+}
+
+/// Jacobi-preconditioned conjugate gradients on the (symmetric) faer matrix
+/// `a`, its columns read as rows, parallel mat-vec. Returns the solution,
+/// the iterations and the relative residual.
+fn jacobi_cg(
+    a: &SparseColMat<usize, f64>,
+    b: &[f64],
+    mut x: Vec<f64>,
+    tol: f64,
+    max_it: usize,
+) -> (Vec<f64>, usize, f64) {
+    let n = b.len();
+    let sym = a.symbolic();
+    let (col_ptr, row_idx, val) = (sym.col_ptr(), sym.row_idx(), a.val());
+    let matvec = |v: &[f64], out: &mut [f64]| {
+        out.par_iter_mut().enumerate().for_each(|(c, o)| {
+            let mut s = 0.0;
+            for k in col_ptr[c]..col_ptr[c + 1] {
+                s += val[k] * v[row_idx[k]];
+            }
+            *o = s;
+        });
+    };
+    let diag: Vec<f64> = (0..n)
+        .map(|c| (col_ptr[c]..col_ptr[c + 1]).find(|&k| row_idx[k] == c).map(|k| val[k]).unwrap_or(1.0))
+        .collect();
+    let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if nb == 0.0 {
+        return (vec![0.0; n], 0, 0.0);
+    }
+    let mut ax = vec![0.0; n];
+    matvec(&x, &mut ax);
+    let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
+    let mut z: Vec<f64> = r.iter().zip(&diag).map(|(r, d)| r / d).collect();
+    let mut p = z.clone();
+    let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+    let mut ap = vec![0.0; n];
+    for it in 0..max_it {
+        let res = r.iter().map(|v| v * v).sum::<f64>().sqrt() / nb;
+        if res <= tol {
+            return (x, it, res);
+        }
+        matvec(&p, &mut ap);
+        let pap: f64 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
+        if pap.is_nan() || pap <= 0.0 {
+            return (x, it, f64::NAN);
+        }
+        let alpha = rz / pap;
+        for i in 0..n {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * ap[i];
+            z[i] = r[i] / diag[i];
+        }
+        let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for i in 0..n {
+            p[i] = z[i] + beta * p[i];
+        }
+    }
+    let res = r.iter().map(|v| v * v).sum::<f64>().sqrt() / nb;
+    (x, max_it, res)
+}
+
+impl EquationOfState for Isph {
+    fn name(&self) -> &'static str {
+        "isph"
+    }
+
+    fn rest_density(&self) -> f64 {
+        self.rho0
+    }
+
+    /// Not pointwise: the pressure comes from the projection. Returns 0.
+    fn pressure(&self, _rho: f64) -> f64 {
+        0.0
+    }
+
+    /// Incompressible: the density at any pressure is `rho0`.
+    fn density_from_pressure(&self, _p: f64) -> f64 {
+        self.rho0
+    }
+
+    /// The reference speed `v_ref` (see the type's documentation).
+    fn sound_speed(&self, _rho: f64) -> f64 {
+        self.v_ref
+    }
+
+    fn needs_predicted_velocity(&self) -> bool {
+        true
+    }
+
+    fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+        self.project(ctx, p)
+    }
+}

@@ -1,0 +1,101 @@
+//! The ISPH projection makes a velocity field (nearly) divergence free.
+
+use sph_core::{
+    CellList, DensityMode, Domain, DynamicalSystem, Kernel, NeighbourList, NoBoundary, OdeState, SphConfig,
+    SphSystem, Vector,
+};
+use sph_eos::{Isph, PressureSolver};
+use sph_kernels::CubicSpline;
+
+const N: usize = 24;
+
+/// Discrete SPH divergence `-(1/rho_i) sum_j m_j (u_i - u_j) . grad W_ij`, RMS.
+fn rms_divergence(pos: &[Vector<2>], vel: &[Vector<2>], m: f64, rho: f64, h: f64, domain: &Domain<2>) -> f64 {
+    let k = CubicSpline;
+    let cells = CellList::build(pos, Kernel::<2>::support(&k, h), domain).unwrap();
+    let mut nl = NeighbourList::new();
+    nl.build_with_kernel(pos, pos.len(), &k, h, domain, &cells, usize::MAX);
+    let mut s = 0.0;
+    for i in 0..pos.len() {
+        let mut div = 0.0;
+        for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+            let j = j as usize;
+            let d = domain.min_image(pos[i] - pos[j]);
+            div += m * (vel[i] - vel[j]).dot(&d) * fac;
+        }
+        s += (div / rho).powi(2);
+    }
+    (s / pos.len() as f64).sqrt()
+}
+
+fn check(solver: PressureSolver, jitter: f64) -> f64 {
+    let dx = 1.0 / N as f64;
+    let h = 1.3 * dx;
+    let rho0 = 1000.0;
+    let m = rho0 * dx * dx;
+    // a perturbed lattice in a periodic box
+    let mut pos = Vec::new();
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    for j in 0..N {
+        for i in 0..N {
+            pos.push(Vector::<2>::new(
+                (i as f64 + 0.5 + jitter * rnd()) * dx,
+                (j as f64 + 0.5 + jitter * rnd()) * dx,
+            ));
+        }
+    }
+    let tau = 2.0 * std::f64::consts::PI;
+    let vel: Vec<Vector<2>> =
+        pos.iter().map(|x| Vector::<2>::new(0.1 * (tau * x[0]).sin(), 0.1 * (tau * x[1]).cos())).collect();
+    let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
+    let mut cfg = SphConfig::new(h);
+    cfg.domain = domain;
+    cfg.density = DensityMode::Continuity;
+    let isph =
+        Isph::new(rho0, 1.0).unwrap().with_density_relaxation(0.0).unwrap().with_solver(solver).unwrap();
+    let mut sys = SphSystem::new(CubicSpline, isph, NoBoundary, cfg, vec![m; pos.len()]).unwrap();
+    let state = sys.initial_state(pos.clone(), vel.clone()).unwrap();
+    let dt = 1e-3;
+    let mut r = state.zeros_like();
+    sys.rate(0.0, dt, &state, &mut r).unwrap();
+    let projected: Vec<Vector<2>> = vel.iter().zip(&r.vel).map(|(v, a)| v + a * dt).collect();
+    // the field is a pure gradient: the projection must remove all of it,
+    // dt |a_p| ~ |u| = 0.1 sqrt(2)
+    let amax = r.vel.iter().fold(0.0f64, |a, b| a.max(b.norm()));
+    assert!(
+        (amax * dt / (0.1 * 2f64.sqrt()) - 1.0).abs() < 0.1 + 2.0 * jitter,
+        "max dt |a_p| = {}",
+        amax * dt
+    );
+    let before = rms_divergence(&pos, &vel, m, rho0, h, &domain);
+    let after = rms_divergence(&pos, &projected, m, rho0, h, &domain);
+    println!(
+        "{solver:?}, jitter {jitter} dx: rms divergence {before:.4e} -> {after:.4e} (x{:.2})",
+        before / after
+    );
+    before / after
+}
+
+/// Lattice perturbed by up to +-0.05 dx in each direction (jitter 0.1 dx).
+#[test]
+fn one_projection_cuts_the_divergence_tenfold_cholesky() {
+    let ratio = check(PressureSolver::Cholesky, 0.1);
+    assert!(ratio >= 10.0, "divergence reduced only {ratio}x");
+}
+
+#[test]
+fn one_projection_cuts_the_divergence_tenfold_cg() {
+    let ratio = check(PressureSolver::ConjugateGradient { tolerance: 1e-10, max_iterations: 10_000 }, 0.1);
+    assert!(ratio >= 10.0, "divergence reduced only {ratio}x");
+}
+
+/// A rougher lattice (+-0.1 dx): reported, and held to 5x.
+#[test]
+fn projection_on_a_rougher_lattice() {
+    let ratio = check(PressureSolver::Cholesky, 0.2);
+    assert!(ratio >= 5.0, "divergence reduced only {ratio}x");
+}
