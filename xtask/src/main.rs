@@ -1,10 +1,339 @@
-//! `cargo xtask ...`: project automation (validation suite and benchmarks
-//! arrive with their issue; for now it only says so).
+//! `cargo xtask validate [--quick] [--out DIR]`: the validation suite. Runs
+//! the cases against their references, each check with a tolerance, prints
+//! a table (case, metric, value, tolerance, pass/fail, wall time), writes
+//! `report.md` with links to each case's plots into DIR (default
+//! `target/validation/`), and exits non-zero if a check fails.
+//!
+//! `cargo xtask bench` is not implemented yet (see the README).
 
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
+
+use sph_cases::cases::{default_scene, run};
+use sph_cases::output::Summary;
+use sph_cases::runner::RunOptions;
+use sph_cases::scene::{apply_sets, Scene};
+
+/// How a metric is judged.
+#[derive(Clone, Copy)]
+enum Tol {
+    /// value <= bound
+    AtMost(f64),
+    /// value >= bound
+    AtLeast(f64),
+    /// |value - target| <= width
+    Within(f64, f64),
+    /// reported only
+    Report,
+}
+
+impl Tol {
+    fn passes(self, v: f64) -> bool {
+        match self {
+            Tol::AtMost(b) => v <= b,
+            Tol::AtLeast(b) => v >= b,
+            Tol::Within(t, w) => (v - t).abs() <= w,
+            Tol::Report => true,
+        }
+    }
+    fn describe(self) -> String {
+        match self {
+            Tol::AtMost(b) => format!("<= {b}"),
+            Tol::AtLeast(b) => format!(">= {b}"),
+            Tol::Within(t, w) => format!("{t} +- {w}"),
+            Tol::Report => "reported".into(),
+        }
+    }
+}
+
+/// One validation run: a case, its scene edits, and the metrics checked.
+struct Check {
+    label: &'static str,
+    case: &'static str,
+    sets: &'static [&'static str],
+    metrics: &'static [(&'static str, Tol)],
+    quick: bool,
+}
+
+const CHECKS: &[Check] = &[
+    Check {
+        label: "function-1d",
+        case: "function-1d",
+        sets: &[],
+        metrics: &[
+            ("ghost_reduction_df", Tol::AtLeast(10.0)),
+            ("convergence_order_f", Tol::Within(2.0, 0.15)),
+            ("max_abs_error_df_ghost", Tol::Report),
+        ],
+        quick: true,
+    },
+    Check {
+        label: "function-2d",
+        case: "function-2d",
+        sets: &[],
+        metrics: &[
+            ("max_abs_error_f_ghost", Tol::AtMost(0.02)),
+            ("max_abs_error_grad_ghost", Tol::AtMost(0.05)),
+        ],
+        quick: true,
+    },
+    Check {
+        label: "dam-break dx=0.03",
+        case: "dam-break",
+        sets: &["snapshot_every=0.1"],
+        metrics: &[
+            ("front_mean_rel_dev", Tol::AtMost(0.12)),
+            ("height_mean_rel_dev", Tol::Report),
+            ("max_density_error", Tol::Report),
+            ("max_outside", Tol::AtMost(0.0)),
+            ("mass_relative_change", Tol::Within(0.0, 0.0)),
+        ],
+        quick: true,
+    },
+    Check {
+        label: "dam-break dx=0.015",
+        case: "dam-break",
+        sets: &["dx=0.015", "snapshot_every=0.1"],
+        metrics: &[
+            ("front_mean_rel_dev", Tol::Report),
+            ("height_mean_rel_dev", Tol::Report),
+            ("max_outside", Tol::AtMost(0.0)),
+        ],
+        quick: false,
+    },
+    Check {
+        label: "dam-break-3d coarse",
+        case: "dam-break-3d",
+        sets: &["dx=0.125", "wall_layers=2", "snapshot_every=0.3"],
+        metrics: &[("front_mean_rel_dev", Tol::Report), ("max_outside", Tol::AtMost(0.0))],
+        quick: true,
+    },
+    Check {
+        label: "dam-break-3d dx=0.0625",
+        case: "dam-break-3d",
+        sets: &["snapshot_every=0.2"],
+        metrics: &[
+            ("front_mean_rel_dev", Tol::Report),
+            ("height_mean_rel_dev", Tol::Report),
+            ("max_outside", Tol::AtMost(0.0)),
+        ],
+        quick: false,
+    },
+    Check {
+        label: "hydrostatic dx=0.05, 1 s",
+        case: "hydrostatic",
+        sets: &["dx=0.05", "t_end=1.0", "snapshot_every=1.0"],
+        metrics: &[
+            ("pressure_l2_rel_error", Tol::AtMost(0.05)),
+            ("final_max_speed_over_sqrt_gH", Tol::AtMost(0.01)),
+        ],
+        quick: true,
+    },
+    Check {
+        label: "hydrostatic dx=0.025, 2 s",
+        case: "hydrostatic",
+        sets: &["snapshot_every=1.0"],
+        metrics: &[
+            ("pressure_l2_rel_error", Tol::AtMost(0.05)),
+            ("final_max_speed_over_sqrt_gH", Tol::AtMost(0.01)),
+        ],
+        quick: false,
+    },
+    Check {
+        label: "poiseuille 20 across, to 0.225 s",
+        case: "poiseuille",
+        sets: &["dx=5e-5", "t_end=0.23", "snapshot_every=1"],
+        metrics: &[("l2_rel_error_t0.225", Tol::AtMost(0.05)), ("l2_rel_error_t0.0225", Tol::AtMost(0.05))],
+        quick: true,
+    },
+    Check {
+        label: "poiseuille 10 across",
+        case: "poiseuille",
+        sets: &["dx=1e-4", "snapshot_every=1"],
+        metrics: &[("l2_rel_error_max", Tol::Report)],
+        quick: false,
+    },
+    Check {
+        label: "poiseuille 40 across",
+        case: "poiseuille",
+        sets: &["snapshot_every=1"],
+        metrics: &[("l2_rel_error_max", Tol::AtMost(0.05)), ("l2_rel_error_t1", Tol::AtMost(0.05))],
+        quick: false,
+    },
+    Check {
+        label: "taylor-green 25^2, to 0.1 s",
+        case: "taylor-green",
+        sets: &["dx=0.04", "t_end=0.1", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::AtMost(0.2))],
+        quick: true,
+    },
+    Check {
+        label: "taylor-green 25^2, 1 s",
+        case: "taylor-green",
+        sets: &["dx=0.04", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::Report)],
+        quick: false,
+    },
+    Check {
+        label: "taylor-green 50^2, 1 s",
+        case: "taylor-green",
+        sets: &["snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::Report)],
+        quick: false,
+    },
+];
+
+struct Row {
+    label: String,
+    metric: String,
+    value: Option<f64>,
+    tol: Tol,
+    pass: bool,
+    seconds: f64,
+    dir: PathBuf,
+    note: String,
+}
+
+fn scene_for(check: &Check) -> Result<Scene, String> {
+    let mut v = serde_json::to_value(default_scene(check.case).map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
+    let sets: Vec<String> = check.sets.iter().map(|s| s.to_string()).collect();
+    apply_sets(&mut v, &sets).map_err(|e| e.to_string())?;
+    Scene::from_value(v).map_err(|e| e.to_string())
+}
+
+fn slug(label: &str) -> String {
+    label.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect()
+}
+
+fn validate(quick: bool, out: &Path) -> ExitCode {
+    let mut rows = Vec::new();
+    for check in CHECKS.iter().filter(|c| c.quick || !quick) {
+        let dir = out.join(slug(check.label));
+        let start = Instant::now();
+        let outcome: Result<Summary, String> = scene_for(check)
+            .and_then(|s| run(&s, &dir, &RunOptions { quiet: true }).map_err(|e| e.to_string()));
+        let seconds = start.elapsed().as_secs_f64();
+        for (k, &(metric, tol)) in check.metrics.iter().enumerate() {
+            let (value, note) = match &outcome {
+                Ok(s) => (s.metrics.get(metric).copied(), String::new()),
+                Err(e) => (None, e.clone()),
+            };
+            let pass = value.is_some_and(|v| tol.passes(v));
+            rows.push(Row {
+                label: check.label.into(),
+                metric: metric.into(),
+                value,
+                tol,
+                pass,
+                seconds: if k == 0 { seconds } else { 0.0 },
+                dir: dir.clone(),
+                note,
+            });
+        }
+        let ok = rows.iter().rev().take(check.metrics.len()).all(|r| r.pass);
+        eprintln!("{:<34} {:>7.1} s  {}", check.label, seconds, if ok { "ok" } else { "FAIL" });
+    }
+    let mut table = String::new();
+    let _ = writeln!(table, "| case | metric | value | tolerance | result | wall time (s) |");
+    let _ = writeln!(table, "|---|---|---|---|---|---|");
+    for r in &rows {
+        let value = r.value.map(|v| format!("{v:.4e}")).unwrap_or_else(|| format!("error: {}", r.note));
+        let result = match (r.pass, r.tol) {
+            (true, Tol::Report) => "reported",
+            (true, _) => "pass",
+            (false, _) => "FAIL",
+        };
+        let time = if r.seconds > 0.0 { format!("{:.1}", r.seconds) } else { String::new() };
+        let _ = writeln!(
+            table,
+            "| {} | {} | {} | {} | {} | {} |",
+            r.label,
+            r.metric,
+            value,
+            r.tol.describe(),
+            result,
+            time
+        );
+    }
+    println!("{table}");
+    let failed = rows.iter().filter(|r| !r.pass).count();
+    let mut report = String::new();
+    let _ = writeln!(report, "# Validation report\n");
+    let _ = writeln!(
+        report,
+        "`cargo xtask validate{}` ({} checks, {failed} failed). Each case's outputs (plots, diagnostics, summary.json) are in the folder linked below.\n",
+        if quick { " --quick" } else { "" },
+        rows.len()
+    );
+    report.push_str(&table);
+    let _ = writeln!(report, "\n## Outputs\n");
+    let mut seen = std::collections::BTreeSet::new();
+    for r in &rows {
+        if seen.insert(r.dir.clone()) {
+            let rel = r.dir.strip_prefix(out).unwrap_or(&r.dir).display().to_string();
+            let plots: Vec<String> = std::fs::read_dir(&r.dir)
+                .map(|d| {
+                    let mut v: Vec<String> = d
+                        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().to_string()))
+                        .filter(|n| n.ends_with(".svg"))
+                        .collect();
+                    v.sort();
+                    v
+                })
+                .unwrap_or_default();
+            let links: Vec<String> = plots.iter().map(|p| format!("[{p}]({rel}/{p})")).collect();
+            let _ = writeln!(report, "- **{}**: {}", r.label, links.join(", "));
+        }
+    }
+    if let Err(e) = std::fs::create_dir_all(out).and_then(|_| std::fs::write(out.join("report.md"), &report))
+    {
+        eprintln!("error: cannot write {}: {e}", out.join("report.md").display());
+        return ExitCode::FAILURE;
+    }
+    eprintln!("wrote {}", out.join("report.md").display());
+    if failed > 0 {
+        eprintln!("{failed} check(s) failed");
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}
 
 fn main() -> ExitCode {
-    let cmd = std::env::args().nth(1).unwrap_or_default();
-    eprintln!("xtask: `{cmd}` is not implemented yet (validate and bench come with the validation issue)");
-    ExitCode::from(2)
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("validate") => {
+            let mut quick = false;
+            let mut out = PathBuf::from("target/validation");
+            let mut it = args[1..].iter();
+            while let Some(a) = it.next() {
+                match a.as_str() {
+                    "--quick" => quick = true,
+                    "--out" => match it.next() {
+                        Some(d) => out = PathBuf::from(d),
+                        None => {
+                            eprintln!("error: --out needs a folder");
+                            return ExitCode::from(2);
+                        }
+                    },
+                    other => {
+                        eprintln!("error: unknown option `{other}` (validate [--quick] [--out DIR])");
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+            validate(quick, &out)
+        }
+        Some("bench") => {
+            eprintln!("xtask: `bench` is not implemented yet; `summary.json` of every run carries particle_steps_per_s and the phase timings");
+            ExitCode::from(2)
+        }
+        _ => {
+            eprintln!("usage: cargo xtask validate [--quick] [--out DIR]");
+            ExitCode::from(2)
+        }
+    }
 }
