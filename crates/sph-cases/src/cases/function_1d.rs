@@ -192,7 +192,13 @@ impl Function1d {
             .with(Series::points("f', no ghosts", pts(&plain, |v, i| v.df[i])))
             .with(Series::points("f', 4 ghosts per end", pts(&ghost, |v, i| v.df[i])))
             .write(&out.join("function_1d.svg"))?;
-        let mut fig_err = Figure::new("function-1d: error of f' (log scale)", "x", "|f'_sph - cos x|")
+        let title = format!(
+            "function-1d: error of f' (max {:.3} without ghosts, {:.4} with: {:.1}x smaller)",
+            plain.max_error_df(),
+            ghost.max_error_df(),
+            plain.max_error_df() / ghost.max_error_df()
+        );
+        let mut fig_err = Figure::new(&title, "x", "|f'_sph - cos x|")
             .with(Series::line("no ghosts", pts(&plain, |v, i| (v.df[i] - v.x[i].cos()).abs())))
             .with(Series::line("4 ghosts per end", pts(&ghost, |v, i| (v.df[i] - v.x[i].cos()).abs())));
         fig_err.y_scale = Scale::Log;
