@@ -3,7 +3,7 @@
 //! CSV snapshots, and show a progress bar.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Slip, TankBox};
@@ -410,11 +410,6 @@ pub fn fluid_totals<const D: usize>(p: &Particles<D>, n_fluid: usize, rho0: f64)
         ke += 0.5 * p.mass[i] * p.vel[i].norm_squared();
     }
     (mass, err, ke)
-}
-
-/// The output folder a case writes into.
-pub fn out_dir(base: &Path) -> PathBuf {
-    base.to_path_buf()
 }
 
 /// Initial density for hydrostatic balance under a free surface at height
