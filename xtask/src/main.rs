@@ -4,7 +4,9 @@
 //! `report.md` with links to each case's plots into DIR (default
 //! `target/validation/`), and exits non-zero if a check fails.
 //!
-//! `cargo xtask bench` is not implemented yet (see the README).
+//! `cargo xtask bench [--out DIR] [--dx LIST]`: WCSPH dam-break throughput
+//! at several sizes with 1 and 2 threads, with the time split; writes
+//! `bench.json` and `bench.md` (default `target/bench/`).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -302,6 +304,135 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
     }
 }
 
+/// One benchmark record (`bench.json`).
+#[derive(serde::Serialize)]
+struct BenchRecord {
+    case: String,
+    dx: f64,
+    particles: usize,
+    threads: usize,
+    steps: u64,
+    seconds: f64,
+    particle_steps_per_s: f64,
+    interactions_per_s: f64,
+    neighbour_search_s: f64,
+    density_pressure_s: f64,
+    forces_s: f64,
+    drift_s: f64,
+    other_s: f64,
+}
+
+/// WCSPH dam break (the default formulation: Tait, cubic spline, artificial
+/// viscosity, XSPH, continuity density, leapfrog, 4 fixed wall layers) at
+/// each dx, with 1 and 2 threads; fluid and wall particles counted, one
+/// force evaluation per step. The time loop includes two output
+/// evaluations (start and end) and no file output besides the summary.
+fn bench(sizes: &[f64], out: &Path) -> ExitCode {
+    let mut records = Vec::new();
+    for &dx in sizes {
+        // about 40 steps per run, fewer for the largest
+        let c0 = 10.0 * (2.0f64 * 9.81 * 2.0).sqrt();
+        let dt = 0.25 * 1.3 * dx / c0;
+        let steps = if dx < 0.003 { 10.0 } else { 40.0 };
+        for threads in [1usize, 2] {
+            let mut v =
+                match default_scene("dam-break").map(|s| serde_json::to_value(s).expect("serialisable")) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+            let sets = vec![
+                format!("dx={dx}"),
+                format!("t_end={}", steps * dt),
+                format!("output_every={}", steps * dt),
+                format!("snapshot_every={}", 10.0 * steps * dt),
+                "output.vtk=false".to_string(),
+            ];
+            let scene = match apply_sets(&mut v, &sets).and_then(|_| Scene::from_value(v)) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let dir = out.join(format!("dam-break_dx{dx}_t{threads}"));
+            let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("error: thread pool: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let summary = match pool.install(|| run(&scene, &dir, &RunOptions { quiet: true })) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: dx = {dx}, {threads} threads: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let m = |k: &str| summary.metrics.get(k).copied().unwrap_or(f64::NAN);
+            let (steps, secs, particles, pairs) =
+                (m("steps"), m("time_loop_s"), m("particles"), m("neighbour_pairs"));
+            let split =
+                [m("time_neighbours_s"), m("time_density_pressure_s"), m("time_forces_s"), m("time_drift_s")];
+            let rec = BenchRecord {
+                case: "dam-break".into(),
+                dx,
+                particles: particles as usize,
+                threads,
+                steps: steps as u64,
+                seconds: secs,
+                particle_steps_per_s: particles * steps / secs,
+                interactions_per_s: pairs * steps / secs,
+                neighbour_search_s: split[0],
+                density_pressure_s: split[1],
+                forces_s: split[2],
+                drift_s: split[3],
+                other_s: secs - split.iter().sum::<f64>(),
+            };
+            eprintln!(
+                "dx {dx}: {} particles, {threads} thread(s): {:.3e} particle-steps/s",
+                rec.particles, rec.particle_steps_per_s
+            );
+            records.push(rec);
+        }
+    }
+    let mut md = String::from(
+        "| dx | particles | threads | steps | particle-steps/s | interactions/s | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in &records {
+        let pct = |x: f64| format!("{:.0} %", 100.0 * x / r.seconds);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
+            r.dx,
+            r.particles,
+            r.threads,
+            r.steps,
+            r.particle_steps_per_s,
+            r.interactions_per_s,
+            pct(r.neighbour_search_s),
+            pct(r.density_pressure_s),
+            pct(r.forces_s),
+            pct(r.drift_s),
+            pct(r.other_s)
+        );
+    }
+    println!("{md}");
+    let json = serde_json::to_string_pretty(&records).expect("records serialise");
+    if let Err(e) = std::fs::create_dir_all(out)
+        .and_then(|_| std::fs::write(out.join("bench.json"), json))
+        .and_then(|_| std::fs::write(out.join("bench.md"), &md))
+    {
+        eprintln!("error: cannot write into {}: {e}", out.display());
+        return ExitCode::FAILURE;
+    }
+    eprintln!("wrote {} and bench.md", out.join("bench.json").display());
+    ExitCode::SUCCESS
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
@@ -328,11 +459,35 @@ fn main() -> ExitCode {
             validate(quick, &out)
         }
         Some("bench") => {
-            eprintln!("xtask: `bench` is not implemented yet; `summary.json` of every run carries particle_steps_per_s and the phase timings");
-            ExitCode::from(2)
+            let mut out = PathBuf::from("target/bench");
+            let mut sizes: Vec<f64> = vec![0.01, 0.005, 0.0015];
+            let mut it = args[1..].iter();
+            while let Some(a) = it.next() {
+                match (a.as_str(), it.next()) {
+                    ("--out", Some(d)) => out = PathBuf::from(d),
+                    ("--dx", Some(list)) => {
+                        match list
+                            .split(',')
+                            .map(|x| x.trim().parse::<f64>())
+                            .collect::<Result<Vec<f64>, _>>()
+                        {
+                            Ok(v) if !v.is_empty() && v.iter().all(|d| *d > 0.0) => sizes = v,
+                            _ => {
+                                eprintln!("error: --dx takes a comma-separated list of positive spacings, got `{list}`");
+                                return ExitCode::from(2);
+                            }
+                        }
+                    }
+                    _ => {
+                        eprintln!("usage: cargo xtask bench [--out DIR] [--dx 0.01,0.005,0.0015]");
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+            bench(&sizes, &out)
         }
         _ => {
-            eprintln!("usage: cargo xtask validate [--quick] [--out DIR]");
+            eprintln!("usage: cargo xtask validate [--quick] [--out DIR] | bench [--out DIR] [--dx LIST]");
             ExitCode::from(2)
         }
     }

@@ -307,6 +307,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let mut n_csv = 0usize;
     let mut next_snapshot = 0.0;
     let snapshot_every = scene.numerics.snapshot_every;
+    sim.system.reset_stats();
     let start = Instant::now();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let show_bar = !opts.quiet && std::io::stderr().is_terminal();

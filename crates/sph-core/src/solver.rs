@@ -344,6 +344,12 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.stats
     }
 
+    /// Zero the counters and phase timings (e.g. after the set-up
+    /// evaluations, before a timed loop).
+    pub fn reset_stats(&mut self) {
+        self.stats = EvalStats { pairs: self.stats.pairs, ..EvalStats::default() };
+    }
+
     /// The time-step limits for state `s` at time `t`.
     pub fn time_step_limits(&self, t: f64, s: &SphState<D>) -> TimeStepLimits {
         let h = self.config.h;
