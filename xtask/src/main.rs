@@ -172,6 +172,20 @@ const CHECKS: &[Check] = &[
         quick: true,
     },
     Check {
+        label: "taylor-green 25^2, shifting A=20, 1 s",
+        case: "taylor-green",
+        sets: &["dx=0.04", "shifting=20", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::AtMost(0.3))],
+        quick: true,
+    },
+    Check {
+        label: "taylor-green 50^2, shifting A=20, 1 s",
+        case: "taylor-green",
+        sets: &["shifting=20", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::Report)],
+        quick: false,
+    },
+    Check {
         label: "taylor-green 25^2, 1 s",
         case: "taylor-green",
         sets: &["dx=0.04", "snapshot_every=1"],

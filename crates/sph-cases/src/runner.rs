@@ -134,6 +134,7 @@ pub fn make_config<const D: usize>(scene: &Scene) -> Result<SphConfig<D>> {
     };
     cfg.xsph = (m.xsph > 0.0).then_some(m.xsph);
     cfg.density_diffusion = (m.density_diffusion > 0.0).then_some(m.density_diffusion);
+    cfg.shifting = (m.shifting > 0.0).then_some(m.shifting);
     cfg.max_density_error = scene.numerics.max_density_error;
     cfg.validate()?;
     Ok(cfg)

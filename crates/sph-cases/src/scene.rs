@@ -82,6 +82,10 @@ pub struct Methods {
     pub xsph: f64,
     /// delta-SPH coefficient; 0 switches it off.
     pub density_diffusion: f64,
+    /// Particle-shifting coefficient A (Lind et al. 2012); 0 switches it off.
+    /// Not for free-surface flows.
+    #[serde(default)]
+    pub shifting: f64,
     /// Lennard-Jones strength D (m^2/s^2); `null`: 5 g H of the case.
     pub lj_strength: Option<f64>,
 }
@@ -217,6 +221,13 @@ impl Scene {
             0.0,
             1.0,
             "delta-SPH coefficient (0 off, 0.1 usual)",
+        )?;
+        in_range(
+            "methods.shifting",
+            m.shifting,
+            0.0,
+            100.0,
+            "particle-shifting coefficient (0 off, 1 to 6 usual)",
         )?;
         if let Some(d) = m.lj_strength {
             positive("methods.lj_strength", d)?;

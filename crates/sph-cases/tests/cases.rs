@@ -163,3 +163,17 @@ fn a_run_stopped_by_the_guard_writes_its_outputs_then_fails() {
     no_temporaries(&dir);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn particle_shifting_tames_the_taylor_green_breakdown() {
+    let dir = tempdir("tg-shift");
+    let plain = run_in(&scene("taylor-green", &["dx=0.04", "snapshot_every=1", "output.vtk=false"]), &dir);
+    let shifted = run_in(
+        &scene("taylor-green", &["dx=0.04", "snapshot_every=1", "output.vtk=false", "shifting=20"]),
+        &dir,
+    );
+    let (e0, e1) = (metric(&plain, "decay_rate_rel_error"), metric(&shifted, "decay_rate_rel_error"));
+    // measured: 1.51 without, 0.16 with (README)
+    assert!(e1 < 0.3 && e1 < e0 / 3.0, "decay-rate error {e0} without shifting, {e1} with");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -212,6 +212,23 @@ pub fn xsph_pair<const D: usize>(
     v_ij * (-epsilon * m_j / rho_mean * w)
 }
 
+/// Particle shifting as a drift velocity, after Lind, Xu, Stansby & Rogers
+/// (2012), J. Comput. Phys. 231:1499, eq. (13): the shift
+/// `dr_i = -A h |v_i| dt grad C_i`, `grad C_i = sum_j (m_j / rho_j) grad W_ij`,
+/// written as the velocity `-A h |v_i| grad C_i` added to `dx/dt`. It moves
+/// particles down the gradient of their concentration, which keeps the
+/// distribution isotropic (a remedy for the tensile instability); it
+/// changes positions only, never velocities.
+#[inline]
+pub fn particle_shifting_velocity<const D: usize>(
+    a: f64,
+    h: f64,
+    v_i: &Vector<D>,
+    grad_c: &Vector<D>,
+) -> Vector<D> {
+    grad_c * (-a * h * v_i.norm())
+}
+
 /// delta-SPH density diffusion pair term, Molteni & Colagrossi (2009),
 /// Comput. Phys. Commun. 180:861, eq. (9):
 ///

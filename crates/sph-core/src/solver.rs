@@ -22,7 +22,7 @@ use crate::eos::{EquationOfState, PressureContext};
 use crate::integrate::{DynamicalSystem, Integrator, OdeState};
 use crate::operators::{
     artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair,
-    pressure_difference_pair, pressure_pair, xsph_pair,
+    particle_shifting_velocity, pressure_difference_pair, pressure_pair, xsph_pair,
 };
 use crate::{
     require_non_negative, require_positive, CellList, Domain, Kernel, NeighbourList, PairGeometry,
@@ -72,6 +72,9 @@ pub struct SphConfig<const D: usize> {
     pub xsph: Option<f64>,
     /// delta-SPH coefficient (typically 0.1), or `None`.
     pub density_diffusion: Option<f64>,
+    /// Particle-shifting coefficient A (typically 1 to 6), or `None`. Not
+    /// for free surfaces (it pushes surface particles outwards).
+    pub shifting: Option<f64>,
     /// Periodicity.
     pub domain: Domain<D>,
     /// Fluid particles must stay inside this box (non-periodic axes only),
@@ -93,6 +96,7 @@ impl<const D: usize> SphConfig<D> {
             viscosity: Viscosity::None,
             xsph: None,
             density_diffusion: None,
+            shifting: None,
             domain: Domain::open(),
             bounds: None,
             max_density_error: 0.1,
@@ -129,6 +133,9 @@ impl<const D: usize> SphConfig<D> {
         }
         if let Some(d) = self.density_diffusion {
             require_non_negative("density_diffusion", d)?;
+        }
+        if let Some(a) = self.shifting {
+            require_non_negative("shifting", a)?;
         }
         require_positive("max_density_error", self.max_density_error)?;
         if let Some((lo, hi)) = &self.bounds {
@@ -613,6 +620,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let c0 = self.eos.sound_speed(self.eos.rest_density());
         let delta = cfg.density_diffusion.filter(|_| continuity);
         let xsph = cfg.xsph.filter(|_| drift);
+        let shifting = cfg.shifting.filter(|_| drift);
         let g = cfg.gravity;
         let visc = if forces { cfg.viscosity } else { Viscosity::None };
         let nw = self.boundary.n_wall_particles();
@@ -625,6 +633,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 let mut pgrad = Vector::<D>::zeros();
                 let mut rate = 0.0;
                 let mut corr = Vector::<D>::zeros();
+                let mut grad_c = Vector::<D>::zeros();
                 let (nbrs, ws, facs) = (nl.neighbours(i), nl.kernel_values(i), nl.grad_factors(i));
                 for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
                     let j = j as usize;
@@ -677,6 +686,12 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                             corr += xsph_pair(eps, m_j, 0.5 * (rho_i + all.rho[j]), &v_ij, w);
                         }
                     }
+                    if shifting.is_some() {
+                        grad_c += grad * (m_j / all.rho[j]);
+                    }
+                }
+                if let Some(a) = shifting {
+                    corr += particle_shifting_velocity(a, h, &vi, &grad_c);
                 }
                 if difference {
                     acc += correction[i] * pgrad;
@@ -818,7 +833,10 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
 
     fn drift_rate(&mut self, t: f64, _dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
         let nf = self.n_fluid();
-        if self.config.xsph.is_none() && self.config.density == DensityMode::Summation {
+        if self.config.xsph.is_none()
+            && self.config.shifting.is_none()
+            && self.config.density == DensityMode::Summation
+        {
             r.pos.par_iter_mut().zip(s.vel.par_iter()).for_each(|(dx, v)| *dx = *v);
             r.rho.iter_mut().for_each(|d| *d = 0.0);
             return Ok(());

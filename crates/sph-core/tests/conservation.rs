@@ -53,12 +53,22 @@ fn cloud_2d(seed: u64, side: usize) -> (Vec<Vector<2>>, Vec<Vector<2>>, Vec<f64>
 type Sim<I> = Simulation<2, CubicSpline, Tait, NoBoundary, I>;
 
 fn simulation(seed: u64, integrator: &str, xsph: Option<f64>) -> Sim<AnyIntegrator<SphState<2>>> {
+    simulation_with(seed, integrator, xsph, None)
+}
+
+fn simulation_with(
+    seed: u64,
+    integrator: &str,
+    xsph: Option<f64>,
+    shifting: Option<f64>,
+) -> Sim<AnyIntegrator<SphState<2>>> {
     let (pos, vel, rho) = cloud_2d(seed, 14);
     let n = pos.len();
     let mut cfg = SphConfig::new(1.3 * DX);
     cfg.density = DensityMode::Continuity;
     cfg.viscosity = Viscosity::Artificial { alpha: 1.0, beta: 2.0 };
     cfg.xsph = xsph;
+    cfg.shifting = shifting;
     cfg.max_density_error = 0.5;
     let eos = Tait::new(RHO0, 20.0).unwrap();
     let sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![RHO0 * DX * DX; n]).unwrap();
@@ -133,6 +143,21 @@ fn xsph_keeps_linear_momentum(#[values(1, 2)] seed: u64) {
         prev = p;
     }
     assert!(per_step <= 1e-12, "with XSPH: linear momentum changes by {per_step:e} in a step");
+}
+
+/// Particle shifting moves positions only: linear momentum stays conserved.
+#[test]
+fn shifting_keeps_linear_momentum() {
+    let mut sim = simulation_with(5, "leapfrog", None, Some(20.0));
+    let (p0, _, scale, _) = momentum(&sim);
+    let (mut per_step, mut prev): (f64, Vector<2>) = (0.0, p0);
+    for _ in 0..STEPS {
+        sim.advance().unwrap();
+        let (p, ..) = momentum(&sim);
+        per_step = per_step.max((p - prev).norm() / scale);
+        prev = p;
+    }
+    assert!(per_step <= 1e-12, "with shifting: linear momentum changes by {per_step:e} in a step");
 }
 
 /// Same input, same output, whatever the thread count (gather loops, no

@@ -90,6 +90,7 @@ pub fn default_scene(three_d: bool) -> Scene {
             density: "continuity".into(),
             xsph: 0.5,
             density_diffusion: 0.0,
+            shifting: 0.0,
             lj_strength: None,
         },
         output: OutputOptions::default(),

@@ -65,6 +65,7 @@ pub fn default_scene() -> Scene {
             density: "continuity".into(),
             xsph: 0.0,
             density_diffusion: 0.0,
+            shifting: 0.0,
             lj_strength: None,
         },
         output: OutputOptions::default(),

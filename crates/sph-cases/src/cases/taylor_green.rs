@@ -67,6 +67,7 @@ pub fn default_scene() -> Scene {
             density: "summation".into(),
             xsph: 0.0,
             density_diffusion: 0.0,
+            shifting: 0.0,
             lj_strength: None,
         },
         output: OutputOptions::default(),
