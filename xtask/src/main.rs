@@ -434,6 +434,43 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
             pct(r.other_s)
         );
     }
+    // Targets of issue 7: >= 4.5 M particle-steps/s on one thread at about
+    // 25 k particles, >= 1.8x that on two, cost per particle-step at 1 M
+    // within 1.5x of that at 25 k.
+    let find = |pred: &dyn Fn(&BenchRecord) -> bool| records.iter().find(|r| pred(r));
+    let _ = writeln!(md, "\nTargets (issue 7):\n");
+    if let Some(small) = find(&|r| r.threads == 1 && (15_000..40_000).contains(&r.particles)) {
+        let t = 4.5e6;
+        let _ = writeln!(
+            md,
+            "- one thread at {} particles: {:.3e} particle-steps/s against 4.5e6: {}",
+            small.particles,
+            small.particle_steps_per_s,
+            if small.particle_steps_per_s >= t {
+                "met".to_string()
+            } else {
+                format!("missed by {:.1}x", t / small.particle_steps_per_s)
+            }
+        );
+        if let Some(two) = find(&|r| r.threads == 2 && r.particles == small.particles) {
+            let s = two.particle_steps_per_s / small.particle_steps_per_s;
+            let _ = writeln!(
+                md,
+                "- two threads: {s:.2}x against 1.8x: {}",
+                if s >= 1.8 { "met" } else { "missed" }
+            );
+        }
+        if let Some(big) = find(&|r| r.threads == 1 && r.particles >= 500_000) {
+            let c = small.particle_steps_per_s / big.particle_steps_per_s;
+            let _ = writeln!(
+                md,
+                "- cost per particle-step at {} particles: {c:.2}x that at {} against 1.5x: {}",
+                big.particles,
+                small.particles,
+                if c <= 1.5 { "met" } else { "missed" }
+            );
+        }
+    }
     println!("{md}");
     let json = serde_json::to_string_pretty(&records).expect("records serialise");
     if let Err(e) = std::fs::create_dir_all(out)
