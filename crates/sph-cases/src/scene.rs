@@ -90,6 +90,29 @@ pub struct Methods {
     pub lj_strength: Option<f64>,
 }
 
+impl Default for Methods {
+    /// The seed's WCSPH formulation: cubic spline, Tait, 4 fixed wall
+    /// layers, leapfrog, artificial viscosity alpha = 0.1, continuity
+    /// density, XSPH 0.5.
+    fn default() -> Self {
+        Self {
+            kernel: "cubic_spline".into(),
+            eos: "tait".into(),
+            boundary: "fixed_layers".into(),
+            integrator: "leapfrog".into(),
+            viscosity: "artificial".into(),
+            alpha: 0.1,
+            beta: 0.0,
+            nu: 0.0,
+            density: "continuity".into(),
+            xsph: 0.5,
+            density_diffusion: 0.0,
+            shifting: 0.0,
+            lj_strength: None,
+        }
+    }
+}
+
 /// What to write besides diagnostics and the summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

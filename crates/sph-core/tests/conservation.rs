@@ -131,9 +131,9 @@ fn angular_momentum_is_conserved_by_the_leapfrog(#[values(1, 2, 3)] seed: u64) {
     assert!(worst <= 1e-10, "angular momentum changed by {worst:e}");
 }
 
-#[rstest]
-fn xsph_keeps_linear_momentum(#[values(1, 2)] seed: u64) {
-    let mut sim = simulation(seed, "leapfrog", Some(0.5));
+/// Largest change of total linear momentum in one step, relative to
+/// sum m|v|, over the run.
+fn worst_step_change(mut sim: Sim<AnyIntegrator<SphState<2>>>) -> f64 {
     let (p0, _, scale, _) = momentum(&sim);
     let (mut per_step, mut prev): (f64, Vector<2>) = (0.0, p0);
     for _ in 0..STEPS {
@@ -142,21 +142,19 @@ fn xsph_keeps_linear_momentum(#[values(1, 2)] seed: u64) {
         per_step = per_step.max((p - prev).norm() / scale);
         prev = p;
     }
+    per_step
+}
+
+#[rstest]
+fn xsph_keeps_linear_momentum(#[values(1, 2)] seed: u64) {
+    let per_step = worst_step_change(simulation(seed, "leapfrog", Some(0.5)));
     assert!(per_step <= 1e-12, "with XSPH: linear momentum changes by {per_step:e} in a step");
 }
 
 /// Particle shifting moves positions only: linear momentum stays conserved.
 #[test]
 fn shifting_keeps_linear_momentum() {
-    let mut sim = simulation_with(5, "leapfrog", None, Some(20.0));
-    let (p0, _, scale, _) = momentum(&sim);
-    let (mut per_step, mut prev): (f64, Vector<2>) = (0.0, p0);
-    for _ in 0..STEPS {
-        sim.advance().unwrap();
-        let (p, ..) = momentum(&sim);
-        per_step = per_step.max((p - prev).norm() / scale);
-        prev = p;
-    }
+    let per_step = worst_step_change(simulation_with(5, "leapfrog", None, Some(20.0)));
     assert!(per_step <= 1e-12, "with shifting: linear momentum changes by {per_step:e} in a step");
 }
 

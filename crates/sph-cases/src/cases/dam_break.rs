@@ -78,21 +78,7 @@ pub fn default_scene(three_d: bool) -> Scene {
             wall_layers: if three_d { 3 } else { 4 },
             background_pressure: 0.0,
         },
-        methods: Methods {
-            kernel: "cubic_spline".into(),
-            eos: "tait".into(),
-            boundary: "fixed_layers".into(),
-            integrator: "leapfrog".into(),
-            viscosity: "artificial".into(),
-            alpha: 0.1,
-            beta: 0.0,
-            nu: 0.0,
-            density: "continuity".into(),
-            xsph: 0.5,
-            density_diffusion: 0.0,
-            shifting: 0.0,
-            lj_strength: None,
-        },
+        methods: Methods { ..Methods::default() },
         output: OutputOptions::default(),
     }
 }

@@ -53,21 +53,7 @@ pub fn default_scene() -> Scene {
             wall_layers: 4,
             background_pressure: 0.0,
         },
-        methods: Methods {
-            kernel: "cubic_spline".into(),
-            eos: "tait".into(),
-            boundary: "fixed_layers".into(),
-            integrator: "leapfrog".into(),
-            viscosity: "artificial".into(),
-            alpha: 0.1,
-            beta: 0.0,
-            nu: 0.0,
-            density: "continuity".into(),
-            xsph: 0.0,
-            density_diffusion: 0.0,
-            shifting: 0.0,
-            lj_strength: None,
-        },
+        methods: Methods { xsph: 0.0, ..Methods::default() },
         output: OutputOptions::default(),
     }
 }

@@ -76,18 +76,11 @@ pub fn default_scene() -> Scene {
         },
         methods: Methods {
             kernel: "quintic_spline".into(),
-            eos: "tait".into(),
-            boundary: "fixed_layers".into(),
-            integrator: "leapfrog".into(),
             viscosity: "laminar".into(),
             alpha: 0.0,
-            beta: 0.0,
             nu: 1e-6,
-            density: "continuity".into(),
             xsph: 0.0,
-            density_diffusion: 0.0,
-            shifting: 0.0,
-            lj_strength: None,
+            ..Methods::default()
         },
         output: OutputOptions::default(),
     }

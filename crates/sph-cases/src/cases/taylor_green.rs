@@ -57,18 +57,12 @@ pub fn default_scene() -> Scene {
         },
         methods: Methods {
             kernel: "quintic_spline".into(),
-            eos: "tait".into(),
-            boundary: "fixed_layers".into(),
-            integrator: "leapfrog".into(),
             viscosity: "laminar".into(),
             alpha: 0.0,
-            beta: 0.0,
             nu: 0.01,
             density: "summation".into(),
             xsph: 0.0,
-            density_diffusion: 0.0,
-            shifting: 0.0,
-            lj_strength: None,
+            ..Methods::default()
         },
         output: OutputOptions::default(),
     }
