@@ -331,9 +331,9 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
                 files.push(name);
                 n_csv += 1;
             }
-            while next_snapshot <= t + 1e-9 * snapshot_every {
-                next_snapshot += snapshot_every;
-            }
+            // the next multiple of snapshot_every after t (no accumulation:
+            // a tiny interval cannot stall it)
+            next_snapshot = ((t / snapshot_every + 1e-9).floor() + 1.0) * snapshot_every;
         }
         if show_bar && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
             let b = indicatif::ProgressBar::new(1000);

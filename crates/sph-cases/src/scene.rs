@@ -218,6 +218,20 @@ impl Scene {
         }
         positive("numerics.output_every", n.output_every)?;
         positive("numerics.snapshot_every", n.snapshot_every)?;
+        if n.t_end / n.output_every > 1e6 {
+            return Err(SphError::invalid(
+                "numerics.output_every",
+                n.output_every,
+                format!("gives more than 1e6 diagnostics rows up to t_end = {}", n.t_end),
+            ));
+        }
+        if n.t_end / n.snapshot_every > 1e5 {
+            return Err(SphError::invalid(
+                "numerics.snapshot_every",
+                n.snapshot_every,
+                format!("gives more than 1e5 snapshots up to t_end = {}", n.t_end),
+            ));
+        }
         in_range("numerics.max_density_error", n.max_density_error, 1e-9, 1.0, "a relative density error")?;
         if n.wall_layers == 0 || n.wall_layers > 10 {
             return Err(SphError::invalid("numerics.wall_layers", n.wall_layers, "must be 1 to 10"));

@@ -95,6 +95,9 @@ fn out_of_range_numbers_name_field_value_and_reason() {
         ("numerics", "wall_layers", json!(0), "numerics.wall_layers` = 0"),
         ("methods", "xsph", json!(2.0), "methods.xsph` = 2"),
         ("methods", "alpha", json!(-0.1), "methods.alpha"),
+        // a tiny interval once stalled the snapshot schedule (found by the property test)
+        ("numerics", "snapshot_every", json!(1e-300), "more than 1e5 snapshots"),
+        ("numerics", "output_every", json!(1e-12), "more than 1e6 diagnostics rows"),
     ] {
         let mut v = scene_value("dam-break");
         v[section][field] = value;
@@ -197,7 +200,9 @@ proptest! {
         leaves(&v, &mut Vec::new(), &mut paths);
         set_path(&mut v, &paths[pick.index(paths.len())], new);
         set_path(&mut v, &paths[pick2.index(paths.len())], new2);
-        if let Ok(scene) = Scene::from_value(v) {
+        if let Ok(mut scene) = Scene::from_value(v) {
+            // a mutated end time runs the same code for longer: keep it short
+            scene.numerics.t_end = scene.numerics.t_end.min(1e-4);
             let dir = tempdir("prop");
             let _ = run(&scene, &dir, &RunOptions { quiet: true });
             let _ = std::fs::remove_dir_all(&dir);

@@ -992,7 +992,7 @@ where
             }
             if self.time >= next_output - eps && self.time < t_end - eps {
                 output(self, OutputReason::Scheduled)?;
-                next_output += output_every;
+                next_output = ((self.time / output_every + 1e-9).floor() + 1.0) * output_every;
             }
         }
         output(self, OutputReason::Final)
