@@ -7,7 +7,9 @@
 //!   sampled keyframes from a CSV file);
 //! - [`MirrorGhosts`]: mirror particles across straight walls, regenerated
 //!   each step, free-slip or no-slip;
-//! - [`LennardJones`]: a repulsive force from wall points (Monaghan 1994).
+//! - [`LennardJones`]: a repulsive force from wall points (Monaghan 1994);
+//! - [`ContourWalls`]: wall layers outside a closed contour that moves
+//!   through keyframes ([`ContourMotion`]; polygon tools in [`contour`]).
 //!
 //! [`TankBox`] lays out the particles or points of a rectangular tank.
 //!
@@ -26,12 +28,15 @@
 
 #![warn(missing_docs)]
 
+pub mod contour;
+mod contour_walls;
 mod fixed_layers;
 mod geometry;
 mod ghost;
 mod lennard_jones;
 pub mod motion;
 
+pub use contour_walls::{ContourMotion, ContourWalls};
 pub use fixed_layers::FixedLayers;
 pub use geometry::TankBox;
 pub use ghost::{MirrorGhosts, Plane, Slip};

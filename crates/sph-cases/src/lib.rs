@@ -9,4 +9,5 @@ pub mod output;
 pub mod plot;
 pub mod runner;
 pub mod scene;
+pub mod swallowing;
 pub mod vtk;

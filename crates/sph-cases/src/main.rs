@@ -43,6 +43,14 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Write the swallowing case's built-in keyframes (the real first frame
+    /// and the SYNTHETIC follow-on frames) as contour CSVs, with a scene
+    /// that names them: edit or replace the frames and run that scene.
+    SwallowingFrames {
+        /// Folder to write into.
+        #[arg(default_value = "out/swallowing-frames")]
+        dir: PathBuf,
+    },
 }
 
 fn load(case: &str, sets: &[String]) -> Result<Scene> {
@@ -81,6 +89,12 @@ fn main() -> ExitCode {
             println!("  density:    {}", DENSITY_NAMES.join(", "));
             Ok(())
         }
+        Command::SwallowingFrames { dir } => sph_cases::swallowing::write_builtin_frames(&dir).map(|files| {
+            for f in files {
+                println!("{}", dir.join(f).display());
+            }
+            println!("run with: sph run {}", dir.join("swallowing.json").display());
+        }),
         Command::Show { case } => default_scene(&case).map(|s| println!("{}", s.to_json())),
         Command::Run { case, out, sets, csv_snapshots, quiet } => (|| {
             let mut scene = load(&case, &sets)?;

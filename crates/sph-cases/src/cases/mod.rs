@@ -36,6 +36,7 @@ pub const CASES: &[CaseInfo] = &[
     CaseInfo { name: "hydrostatic", description: "water at rest in a tank: pressure against rho g (H - y), speeds stay small" },
     CaseInfo { name: "poiseuille", description: "transient plane Poiseuille flow (Morris et al. 1997), periodic, laminar viscosity" },
     CaseInfo { name: "taylor-green", description: "2D Taylor-Green vortex, Re = 100, periodic box: kinetic-energy decay rate" },
+    CaseInfo { name: "swallowing", description: "a bolus pushed by walls from VFSS contours (real first frame + synthetic frames), SI units, area conserved" },
     CaseInfo { name: "function-1d", description: "sin x and cos x from 200 particles on [0, 4 pi], with and without ghost points; convergence order" },
     CaseInfo { name: "function-2d", description: "sin(5x) cos(3y) and its gradient on [0,4]^2 from 100x100 particles, with and without 3 ghost layers" },
 ];
@@ -69,6 +70,7 @@ pub fn default_scene(name: &str) -> Result<Scene> {
         "hydrostatic" => hydrostatic::default_scene(),
         "poiseuille" => poiseuille::default_scene(),
         "taylor-green" => taylor_green::default_scene(),
+        "swallowing" => crate::swallowing::default_scene(),
         "function-1d" => function_scene(name, json!({"n": 200, "ghosts": 4})),
         "function-2d" => function_scene(name, json!({"n": 100, "ghost_layers": 3})),
         _ => return Err(unknown_case(name)),
@@ -96,6 +98,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
         "hydrostatic" => Some(hydrostatic::run(scene, out, opts, &mut summary)?),
         "poiseuille" => Some(poiseuille::run(scene, out, opts, &mut summary)?),
         "taylor-green" => Some(taylor_green::run(scene, out, opts, &mut summary)?),
+        "swallowing" => Some(crate::swallowing::run(scene, out, opts, &mut summary)?),
         other => return Err(unknown_case(other)),
     };
     let mut error = None;

@@ -1,0 +1,363 @@
+//! Closed contours (simple polygons) in 2D: area, orientation, point
+//! location, uniform arc-length resampling, Fourier-descriptor low-pass and
+//! start-point alignment. Used to build moving walls from image contours
+//! ([`crate::ContourMotion`], [`crate::ContourWalls`]).
+//!
+//! A contour is a slice of vertices, closed implicitly (the last vertex
+//! joins the first). Counter-clockwise (positive area) is the convention
+//! for the fluid inside.
+
+use std::f64::consts::PI;
+
+use sph_core::{Result, SphError, Vector};
+
+/// A point of the plane.
+pub type Point = Vector<2>;
+
+/// Signed area by the shoelace formula, `A = 1/2 sum (x_i y_{i+1} - x_{i+1} y_i)`:
+/// positive for a counter-clockwise contour.
+pub fn signed_area(p: &[Point]) -> f64 {
+    let n = p.len();
+    let mut s = 0.0;
+    for i in 0..n {
+        let (a, b) = (p[i], p[(i + 1) % n]);
+        s += a[0] * b[1] - b[0] * a[1];
+    }
+    0.5 * s
+}
+
+/// Length of the closed polygon.
+pub fn perimeter(p: &[Point]) -> f64 {
+    let n = p.len();
+    (0..n).map(|i| (p[(i + 1) % n] - p[i]).norm()).sum()
+}
+
+/// Centroid of the enclosed area (for a non-degenerate contour).
+pub fn centroid(p: &[Point]) -> Point {
+    let n = p.len();
+    let (mut cx, mut cy, mut a) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        let (u, v) = (p[i], p[(i + 1) % n]);
+        let c = u[0] * v[1] - v[0] * u[1];
+        a += c;
+        cx += (u[0] + v[0]) * c;
+        cy += (u[1] + v[1]) * c;
+    }
+    Point::new(cx / (3.0 * a), cy / (3.0 * a))
+}
+
+/// True if `x` is inside the polygon (crossing-number rule; points on an
+/// edge may go either way).
+pub fn contains(p: &[Point], x: Point) -> bool {
+    let n = p.len();
+    let mut inside = false;
+    let mut j = n - 1;
+    for i in 0..n {
+        let (a, b) = (p[i], p[j]);
+        if (a[1] > x[1]) != (b[1] > x[1]) {
+            let xc = a[0] + (x[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+            if x[0] < xc {
+                inside = !inside;
+            }
+        }
+        j = i;
+    }
+    inside
+}
+
+/// Distance from `x` to the polygon's edges.
+pub fn distance(p: &[Point], x: Point) -> f64 {
+    let n = p.len();
+    let mut d2 = f64::INFINITY;
+    for i in 0..n {
+        let (a, b) = (p[i], p[(i + 1) % n]);
+        let ab = b - a;
+        let l2 = ab.norm_squared();
+        let s = if l2 > 0.0 { ((x - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        d2 = d2.min((a + ab * s - x).norm_squared());
+    }
+    d2.sqrt()
+}
+
+fn cross(a: Point, b: Point) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+/// Check that `p` is a usable contour: at least 3 finite vertices, a
+/// non-zero area, and no two non-adjacent edges that touch or cross.
+/// `what` names the contour in the error (e.g. "keyframe 2").
+pub fn check_simple(p: &[Point], what: &str) -> Result<()> {
+    let n = p.len();
+    if n < 3 {
+        return Err(SphError::InvalidGeometry(format!("{what}: a contour needs >= 3 points, got {n}")));
+    }
+    if let Some(i) = p.iter().position(|x| !(x[0].is_finite() && x[1].is_finite())) {
+        return Err(SphError::InvalidGeometry(format!("{what}: point {i} is not finite ({:?})", p[i])));
+    }
+    // O(n^2) segment test, pruned by bounding boxes; contours here have
+    // hundreds to a few thousand vertices
+    for i in 0..n {
+        let (a, b) = (p[i], p[(i + 1) % n]);
+        let (ax0, ax1) = (a[0].min(b[0]), a[0].max(b[0]));
+        let (ay0, ay1) = (a[1].min(b[1]), a[1].max(b[1]));
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue; // adjacent through the closing edge
+            }
+            let (c, d) = (p[j], p[(j + 1) % n]);
+            if c[0].max(d[0]) < ax0 || c[0].min(d[0]) > ax1 || c[1].max(d[1]) < ay0 || c[1].min(d[1]) > ay1 {
+                continue;
+            }
+            let (r, s) = (b - a, d - c);
+            let den = cross(r, s);
+            let qp = c - a;
+            let hit = if den.abs() > 1e-300 {
+                let t = cross(qp, s) / den;
+                let u = cross(qp, r) / den;
+                (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)
+            } else {
+                // parallel: overlapping if collinear and the projections meet
+                cross(qp, r).abs() <= 1e-12 * r.norm() * qp.norm().max(1e-300) && {
+                    let l2 = r.norm_squared();
+                    let t0 = qp.dot(&r) / l2;
+                    let t1 = (d - a).dot(&r) / l2;
+                    t0.max(t1) >= 0.0 && t0.min(t1) <= 1.0
+                }
+            };
+            if hit {
+                return Err(SphError::InvalidGeometry(format!(
+                    "{what}: the contour crosses itself (edge {i} from ({:.6e}, {:.6e}) meets edge {j} from \
+                     ({:.6e}, {:.6e}))",
+                    a[0], a[1], c[0], c[1]
+                )));
+            }
+        }
+    }
+    let area = signed_area(p);
+    let scale = perimeter(p);
+    if !(area.abs() > 1e-12 * scale * scale) {
+        return Err(SphError::InvalidGeometry(format!("{what}: the contour encloses no area")));
+    }
+    Ok(())
+}
+
+/// Reverse the vertex order if the contour runs clockwise.
+pub fn make_ccw(p: &mut [Point]) {
+    if signed_area(p) < 0.0 {
+        p.reverse();
+    }
+}
+
+/// `n` points spaced uniformly in arc length along the closed polygon,
+/// the first at arc length `start` (taken modulo the perimeter) from
+/// vertex 0.
+pub fn resample(p: &[Point], n: usize, start: f64) -> Vec<Point> {
+    let m = p.len();
+    let mut cum = Vec::with_capacity(m + 1);
+    cum.push(0.0);
+    for i in 0..m {
+        let l = cum[i] + (p[(i + 1) % m] - p[i]).norm();
+        cum.push(l);
+    }
+    let total = cum[m];
+    let step = total / n as f64;
+    let mut out = Vec::with_capacity(n);
+    let mut seg = 0;
+    let s0 = start.rem_euclid(total);
+    // walk once around from s0, wrapping the arc position
+    let mut wrapped = false;
+    for k in 0..n {
+        let mut s = s0 + k as f64 * step;
+        if s >= total {
+            s -= total;
+            if !wrapped {
+                wrapped = true;
+                seg = 0;
+            }
+        }
+        while seg + 1 < m && cum[seg + 1] <= s {
+            seg += 1;
+        }
+        let len = cum[seg + 1] - cum[seg];
+        let f = if len > 0.0 { (s - cum[seg]) / len } else { 0.0 };
+        out.push(p[seg] + (p[(seg + 1) % m] - p[seg]) * f);
+    }
+    out
+}
+
+/// Fourier descriptors of a closed contour sampled at `n` points (taken as
+/// `z_k = x_k + i y_k`): `Z_m = (1/n) sum_k z_k exp(-2 pi i m k / n)` for
+/// `m = -M..=M`, returned as `(re, im)` pairs in the order `-M..=M`
+/// (Zahn & Roskies 1972; Granlund 1972, IEEE Trans. Comput. C-21:195).
+pub fn descriptors(p: &[Point], harmonics: usize) -> Vec<(f64, f64)> {
+    let n = p.len();
+    let mm = harmonics as i64;
+    (-mm..=mm)
+        .map(|m| {
+            let (mut re, mut im) = (0.0, 0.0);
+            for (k, z) in p.iter().enumerate() {
+                let a = -2.0 * PI * ((m * k as i64).rem_euclid(n as i64)) as f64 / n as f64;
+                let (s, c) = a.sin_cos();
+                re += z[0] * c - z[1] * s;
+                im += z[0] * s + z[1] * c;
+            }
+            (re / n as f64, im / n as f64)
+        })
+        .collect()
+}
+
+/// The contour rebuilt at `n` parameter values from descriptors `-M..=M`
+/// ([`descriptors`]): `z_k = sum_m Z_m exp(2 pi i m k / n)`.
+pub fn from_descriptors(z: &[(f64, f64)], n: usize) -> Vec<Point> {
+    let mm = (z.len() / 2) as i64;
+    (0..n)
+        .map(|k| {
+            let (mut x, mut y) = (0.0, 0.0);
+            for (idx, &(re, im)) in z.iter().enumerate() {
+                let m = idx as i64 - mm;
+                let a = 2.0 * PI * ((m * k as i64).rem_euclid(n as i64)) as f64 / n as f64;
+                let (s, c) = a.sin_cos();
+                x += re * c - im * s;
+                y += re * s + im * c;
+            }
+            Point::new(x, y)
+        })
+        .collect()
+}
+
+/// Low-pass filter: keep the descriptors `|m| <= harmonics` of the `n`
+/// points and rebuild them (removes pixel noise; a contour with
+/// `harmonics >= n / 2` comes back unchanged).
+pub fn low_pass(p: &[Point], harmonics: usize) -> Vec<Point> {
+    let n = p.len();
+    if 2 * harmonics + 1 >= n {
+        return p.to_vec();
+    }
+    from_descriptors(&descriptors(p, harmonics), n)
+}
+
+/// Resample `p` at `reference.len()` points uniformly in arc length, with
+/// the starting point chosen so that the points lie closest (least squares)
+/// to those of `reference`: a consistent starting point across frames. The
+/// shift is searched over whole samples, then refined by a parabola
+/// through the three best.
+pub fn align(reference: &[Point], p: &[Point]) -> Vec<Point> {
+    let n = reference.len();
+    let total = perimeter(p);
+    let step = total / n as f64;
+    let base = resample(p, n, 0.0);
+    let cost = |q: &[Point], shift: usize| -> f64 {
+        (0..n).map(|k| (q[(k + shift) % n] - reference[k]).norm_squared()).sum()
+    };
+    let costs: Vec<f64> = (0..n).map(|s| cost(&base, s)).collect();
+    let best = (0..n).min_by(|&a, &b| costs[a].total_cmp(&costs[b])).unwrap_or(0);
+    let (cm, c0, cp) = (costs[(best + n - 1) % n], costs[best], costs[(best + 1) % n]);
+    let den = cm - 2.0 * c0 + cp;
+    let frac = if den > 0.0 { (0.5 * (cm - cp) / den).clamp(-0.5, 0.5) } else { 0.0 };
+    resample(p, n, (best as f64 + frac) * step)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn ellipse(a: f64, b: f64, n: usize, phase: f64) -> Vec<Point> {
+        (0..n)
+            .map(|k| {
+                let t = 2.0 * PI * k as f64 / n as f64 + phase;
+                Point::new(a * t.cos(), b * t.sin())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn area_perimeter_centroid_of_a_circle() {
+        let mut c = ellipse(2.0, 2.0, 2000, 0.0);
+        for p in &mut c {
+            *p += Point::new(1.0, -3.0);
+        }
+        assert_relative_eq!(signed_area(&c), PI * 4.0, max_relative = 1e-5);
+        assert_relative_eq!(perimeter(&c), 4.0 * PI, max_relative = 1e-5);
+        let g = centroid(&c);
+        assert!((g - Point::new(1.0, -3.0)).norm() < 1e-9);
+        c.reverse();
+        assert!(signed_area(&c) < 0.0);
+        make_ccw(&mut c);
+        assert!(signed_area(&c) > 0.0);
+    }
+
+    #[test]
+    fn contains_and_distance() {
+        let c = ellipse(2.0, 1.0, 400, 0.0);
+        assert!(contains(&c, Point::new(0.0, 0.0)));
+        assert!(contains(&c, Point::new(1.9, 0.0)));
+        assert!(!contains(&c, Point::new(2.1, 0.0)));
+        assert!(!contains(&c, Point::new(0.0, 1.05)));
+        assert_relative_eq!(distance(&c, Point::new(3.0, 0.0)), 1.0, epsilon = 1e-9);
+        assert_relative_eq!(distance(&c, Point::new(0.0, 0.5)), 0.5, epsilon = 1e-4);
+    }
+
+    #[test]
+    fn self_crossing_and_degenerate_contours_are_refused() {
+        let eight =
+            vec![Point::new(0.0, 0.0), Point::new(1.0, 1.0), Point::new(1.0, 0.0), Point::new(0.0, 1.0)];
+        let e = check_simple(&eight, "keyframe 3").unwrap_err().to_string();
+        assert!(e.contains("keyframe 3") && e.contains("crosses itself"), "{e}");
+        let line = vec![Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(2.0, 0.0)];
+        assert!(check_simple(&line, "f").unwrap_err().to_string().contains("no area"));
+        assert!(check_simple(&line[..2], "f").is_err());
+        let nan = vec![Point::new(0.0, 0.0), Point::new(f64::NAN, 0.0), Point::new(0.0, 1.0)];
+        assert!(check_simple(&nan, "f").unwrap_err().to_string().contains("not finite"));
+        check_simple(&ellipse(2.0, 1.0, 300, 0.0), "ellipse").unwrap();
+    }
+
+    #[test]
+    fn resampling_is_uniform_in_arc_length() {
+        // a square with unevenly spaced vertices
+        let sq = vec![
+            Point::new(0.0, 0.0),
+            Point::new(0.3, 0.0),
+            Point::new(1.0, 0.0),
+            Point::new(1.0, 1.0),
+            Point::new(0.0, 1.0),
+        ];
+        let r = resample(&sq, 40, 0.05);
+        assert_eq!(r.len(), 40);
+        assert!((r[0] - Point::new(0.05, 0.0)).norm() < 1e-12);
+        // spacing is 0.1 along the edges (chords cut corners only there)
+        for k in 0..40 {
+            let d = (r[(k + 1) % 40] - r[k]).norm();
+            assert!(d <= 0.1 + 1e-12 && d > 0.07, "{k}: {d}");
+        }
+        // the four cut corners lose 4 (0.1 - 0.05 sqrt 2)
+        assert_relative_eq!(perimeter(&r), 4.0 - 0.4 + 0.2 * 2f64.sqrt(), max_relative = 1e-9);
+    }
+
+    #[test]
+    fn low_pass_keeps_an_ellipse_and_removes_noise() {
+        let e = ellipse(3.0, 1.0, 256, 0.0);
+        // an ellipse sampled uniformly in angle is exactly m = +-1
+        let z = descriptors(&e, 3);
+        assert_relative_eq!(z[3 + 1].0, 2.0, epsilon = 1e-12); // (a + b)/2
+        assert_relative_eq!(z[3 - 1].0, 1.0, epsilon = 1e-12); // (a - b)/2
+        let noisy: Vec<Point> =
+            e.iter().enumerate().map(|(k, p)| p + Point::new(0.0, 0.01 * (-1.0f64).powi(k as i32))).collect();
+        let f = low_pass(&noisy, 20);
+        let err = f.iter().zip(&e).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        assert!(err < 1e-9, "{err}");
+        assert_eq!(low_pass(&e, 200), e);
+    }
+
+    #[test]
+    fn alignment_recovers_a_shifted_start() {
+        let n = 200;
+        let reference = resample(&ellipse(2.0, 1.0, 4000, 0.0), n, 0.0);
+        // the same ellipse traced from another start, 10.3 samples on
+        let total = perimeter(&reference);
+        let shifted = resample(&ellipse(2.0, 1.0, 4000, 0.0), n, 10.3 * total / n as f64);
+        let a = align(&reference, &shifted);
+        let err = a.iter().zip(&reference).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+        assert!(err < 0.03 * total / n as f64, "max offset {err} vs spacing {}", total / n as f64);
+    }
+}

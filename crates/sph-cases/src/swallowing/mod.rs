@@ -1,0 +1,784 @@
+//! The swallowing case (the seed report's section 5): a liquid bolus in 2D
+//! pushed by walls traced from videofluoroscopy (VFSS) frames, in SI units.
+//!
+//! Pipeline (each step in [`mask`], [`keyframes`] and
+//! `sph_boundary::contour`): masks are thresholded and traced by marching
+//! squares (or contours read from CSV), converted from pixels to metres with
+//! `geometry.pixel_size`, resampled at the particle spacing with a
+//! consistent start and orientation, low-passed by Fourier descriptors,
+//! corrected for area (the lower segment extended until the initial area is
+//! back), and interpolated in time by a C2 spline of the descriptors
+//! ([`sph_boundary::ContourMotion`]); the walls are 4 layers outside the
+//! contour, regenerated every evaluation ([`sph_boundary::ContourWalls`]);
+//! the fluid fills the first contour at spacing `dx`, no closer than `dx/2`
+//! to the wall.
+//!
+//! The built-in keyframes are the one real processed frame of the report
+//! (data/reference/vfss/frame0_mask.png, its Fig. 10a) followed by
+//! SYNTHETIC frames ([`keyframes::synthetic_frames`]) reproducing the motion
+//! of its Fig. 11a; `sph swallowing-frames DIR` writes them as CSV files and
+//! a scene that names them, to be replaced by real frames.
+//!
+//! Diagnostics (`diagnostics.csv`): enclosed area, fluid area
+//! `sum m / rho`, area error `A(t) / A(0) - 1`, void fraction (share of the
+//! region inside the wall, more than dx/2 from it, with no fluid particle
+//! within dx), fluid particles outside the wall, max and mean speed, the
+//! pressure range and max |rho/rho0 - 1|.
+
+pub mod keyframes;
+pub mod mask;
+
+use std::path::Path;
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use sph_boundary::contour::{contains, distance, signed_area, Point};
+use sph_boundary::{ContourMotion, ContourWalls};
+use sph_core::{Boundary, Particles, Result, SphError, Vector};
+
+use crate::output::Summary;
+use crate::plot::{FieldPlot, Figure, Series};
+use crate::runner::{make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
+use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+use keyframes::{build_motion, synthetic_frames, PipelineParams, PipelineReport};
+use mask::{mask_contour, Edge, GreyImage};
+
+/// The report's processed first frame (its Fig. 10a), 512 x 512 px.
+pub const FRAME0_PNG: &[u8] = include_bytes!("../../../../data/reference/vfss/frame0_mask.png");
+
+/// Frame rate of the report's VFSS (frames/s).
+pub const VFSS_FRAME_RATE: f64 = 7.0;
+
+/// Default pixel size (m/px): a VFSS field of view of about 20 cm over
+/// 512 px gives about 0.4 mm/px (an assumption: the report gives no scale).
+pub const DEFAULT_PIXEL_SIZE: f64 = 4e-4;
+
+/// Keyframes: `"builtin"` (the real first frame + synthetic frames) or a
+/// list of files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Keyframes {
+    /// `"builtin"`.
+    Builtin(String),
+    /// Frames from files.
+    Files(Vec<KeyframeFile>),
+}
+
+/// One keyframe file: a mask PNG or a contour CSV, at a time or a frame
+/// number (time = frame / frame_rate). Relative paths are taken from the
+/// current directory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KeyframeFile {
+    /// Time (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<f64>,
+    /// Frame number (time = frame / frame_rate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<f64>,
+    /// A segmented mask (PNG).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mask: Option<String>,
+    /// A contour CSV (`x_px,y_px`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contour: Option<String>,
+}
+
+fn d_keyframes() -> Keyframes {
+    Keyframes::Builtin("builtin".into())
+}
+fn d_pixel() -> f64 {
+    DEFAULT_PIXEL_SIZE
+}
+fn d_rate() -> f64 {
+    VFSS_FRAME_RATE
+}
+fn d_edge() -> String {
+    "outer".into()
+}
+fn d_harmonics() -> usize {
+    64
+}
+fn d_area() -> String {
+    "extend_lower".into()
+}
+fn d_lower() -> f64 {
+    0.1
+}
+fn d_tol() -> f64 {
+    0.01
+}
+fn d_push() -> f64 {
+    90.0
+}
+fn d_frames() -> usize {
+    3
+}
+fn d_plot_times() -> Vec<f64> {
+    vec![0.0, 0.019, 0.1, 0.162, 0.2, 0.255]
+}
+
+/// The swallowing geometry (scene `geometry`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwallowingGeometry {
+    /// `"builtin"` or a list of [`KeyframeFile`].
+    #[serde(default = "d_keyframes")]
+    pub keyframes: Keyframes,
+    /// Pixel size (m/px).
+    #[serde(default = "d_pixel")]
+    pub pixel_size: f64,
+    /// Frame rate (frames/s), for keyframes given by frame number.
+    #[serde(default = "d_rate")]
+    pub frame_rate: f64,
+    /// Image height (px) for flipping y up; default that of the first mask,
+    /// else 512.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_height_px: Option<f64>,
+    /// Which edge of a mask outline: `outer` or `inner`.
+    #[serde(default = "d_edge")]
+    pub edge: String,
+    /// Fourier harmonics kept.
+    #[serde(default = "d_harmonics")]
+    pub harmonics: usize,
+    /// `extend_lower` (restore the area) or `none`.
+    #[serde(default = "d_area")]
+    pub area_correction: String,
+    /// The lower segment: below this fraction of the first contour's height.
+    #[serde(default = "d_lower")]
+    pub lower_fraction: f64,
+    /// Area error allowed.
+    #[serde(default = "d_tol")]
+    pub area_tolerance: f64,
+    /// Built-in keyframes: downward push of the upper end at the last frame (px).
+    #[serde(default = "d_push")]
+    pub synthetic_push_px: f64,
+    /// Built-in keyframes: number of frames (the real one included).
+    #[serde(default = "d_frames")]
+    pub synthetic_frames: usize,
+    /// Times of the pressure and speed plots (s).
+    #[serde(default = "d_plot_times")]
+    pub plot_times: Vec<f64>,
+}
+
+/// Default scene: built-in keyframes, 0.4 mm/px, dx = 1.5 px (0.6 mm, as
+/// the seed), WCSPH with summation density (as the seed), to the last
+/// keyframe (2/7 s).
+pub fn default_scene() -> Scene {
+    Scene {
+        case: "swallowing".into(),
+        geometry: json!({"keyframes": "builtin", "pixel_size": DEFAULT_PIXEL_SIZE}),
+        numerics: Numerics {
+            dx: 1.5 * DEFAULT_PIXEL_SIZE,
+            h_over_dx: 1.3,
+            rho0: 1000.0,
+            c0: None,
+            gravity: 9.81,
+            t_end: 2.0 / VFSS_FRAME_RATE,
+            dt: None,
+            output_every: 0.001,
+            snapshot_every: 0.01,
+            max_density_error: 0.2,
+            wall_layers: 4,
+            background_pressure: 0.0,
+        },
+        methods: Methods { density: "summation".into(), ..Methods::default() },
+        output: OutputOptions::default(),
+    }
+}
+
+/// Load the keyframes named by the geometry: times, contours (pixels),
+/// names, image height.
+pub fn load_keyframes(g: &SwallowingGeometry) -> Result<(Vec<f64>, Vec<Vec<Point>>, Vec<String>, f64)> {
+    let edge = Edge::by_name(&g.edge)?;
+    if !(g.frame_rate.is_finite() && g.frame_rate > 0.0) {
+        return Err(SphError::invalid("geometry.frame_rate", g.frame_rate, "must be finite and > 0"));
+    }
+    match &g.keyframes {
+        Keyframes::Builtin(s) if s == "builtin" => {
+            let img = GreyImage::from_png_bytes(FRAME0_PNG, "built-in frame0_mask.png")?;
+            let c0 = mask_contour(&img, edge, "built-in frame0_mask.png")?;
+            let mut frames = vec![c0.clone()];
+            frames.extend(synthetic_frames(&c0, g.synthetic_frames, g.synthetic_push_px)?);
+            let times = (0..frames.len()).map(|f| f as f64 / g.frame_rate).collect();
+            let mut names = vec!["frame0_mask.png (real)".to_string()];
+            names.extend((1..frames.len()).map(|f| format!("synthetic frame {f}")));
+            Ok((times, frames, names, g.image_height_px.unwrap_or(img.height as f64)))
+        }
+        Keyframes::Builtin(s) => Err(SphError::invalid(
+            "geometry.keyframes",
+            format!("\"{s}\""),
+            "must be \"builtin\" or a list of {\"time\" | \"frame\", \"mask\" | \"contour\"}",
+        )),
+        Keyframes::Files(list) => {
+            if list.is_empty() {
+                return Err(SphError::invalid("geometry.keyframes", "[]", "needs at least one keyframe"));
+            }
+            let (mut times, mut frames, mut names) = (Vec::new(), Vec::new(), Vec::new());
+            let mut height = g.image_height_px;
+            for (i, k) in list.iter().enumerate() {
+                let field = format!("geometry.keyframes[{i}]");
+                let t = match (k.time, k.frame) {
+                    (Some(t), None) => t,
+                    (None, Some(f)) => f / g.frame_rate,
+                    _ => {
+                        return Err(SphError::invalid(
+                            &field,
+                            "time/frame",
+                            "give exactly one of time and frame",
+                        ))
+                    }
+                };
+                let (c, name) = match (&k.mask, &k.contour) {
+                    (Some(m), None) => {
+                        let img = GreyImage::read_png(Path::new(m))?;
+                        height.get_or_insert(img.height as f64);
+                        (mask_contour(&img, edge, m)?, m.clone())
+                    }
+                    (None, Some(c)) => (keyframes::read_contour_csv(Path::new(c))?, c.clone()),
+                    _ => {
+                        return Err(SphError::invalid(
+                            &field,
+                            "mask/contour",
+                            "give exactly one of mask and contour",
+                        ))
+                    }
+                };
+                times.push(t);
+                frames.push(c);
+                names.push(name);
+            }
+            Ok((times, frames, names, height.unwrap_or(512.0)))
+        }
+    }
+}
+
+/// The wall motion of a scene (and what the pipeline did).
+pub fn motion(scene: &Scene) -> Result<(ContourMotion, PipelineReport)> {
+    let g: SwallowingGeometry = scene.geometry()?;
+    let (times, frames, names, height) = load_keyframes(&g)?;
+    let conserve_area = match g.area_correction.as_str() {
+        "extend_lower" => true,
+        "none" => false,
+        other => {
+            return Err(SphError::invalid("geometry.area_correction", other, "must be extend_lower or none"))
+        }
+    };
+    let p = PipelineParams {
+        pixel_size: g.pixel_size,
+        image_height_px: height,
+        dx: scene.numerics.dx,
+        harmonics: g.harmonics,
+        conserve_area,
+        lower_fraction: g.lower_fraction,
+        area_tolerance: g.area_tolerance,
+    };
+    build_motion(&times, &frames, &names, &p)
+}
+
+/// Fluid lattice at spacing `dx` inside contour `c`, no closer than
+/// `dx/2` to it.
+pub fn fill(c: &[Point], dx: f64) -> Result<Vec<Point>> {
+    let (mut lo, mut hi) = (Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY));
+    for p in c {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    let ([nx, ny], _) = crate::runner::lattice_counts([hi[0] - lo[0], hi[1] - lo[1]], dx)?;
+    let cand: Vec<Point> = (0..(nx + 1) * (ny + 1))
+        .map(|k| {
+            Point::new(lo[0] + ((k % (nx + 1)) as f64 + 0.5) * dx, lo[1] + ((k / (nx + 1)) as f64 + 0.5) * dx)
+        })
+        .collect();
+    Ok(cand.into_par_iter().filter(|x| contains(c, *x) && distance(c, *x) >= 0.5 * dx).collect())
+}
+
+/// Inside/outside and coverage on a raster of the region inside a contour.
+struct Raster {
+    x0: f64,
+    y0: f64,
+    nx: usize,
+    ny: usize,
+}
+
+impl Raster {
+    /// Void fraction: share of raster points inside `c` and at least `dx/2`
+    /// from it that have no fluid particle within `dx`.
+    fn void_fraction(c: &[Point], fluid: &[Vector<2>], dx: f64) -> f64 {
+        let (mut lo, mut hi) = (Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY));
+        for p in c {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let s = dx / 3.0;
+        let r = Raster {
+            x0: lo[0],
+            y0: lo[1],
+            nx: ((hi[0] - lo[0]) / s).ceil() as usize + 1,
+            ny: ((hi[1] - lo[1]) / s).ceil() as usize + 1,
+        };
+        if r.nx * r.ny > 50_000_000 {
+            return f64::NAN;
+        }
+        // inside by scanlines
+        let mut inside = vec![false; r.nx * r.ny];
+        let n = c.len();
+        let mut xs = Vec::new();
+        for j in 0..r.ny {
+            let y = r.y0 + j as f64 * s;
+            xs.clear();
+            for i in 0..n {
+                let (a, b) = (c[i], c[(i + 1) % n]);
+                if (a[1] > y) != (b[1] > y) {
+                    xs.push(a[0] + (y - a[1]) / (b[1] - a[1]) * (b[0] - a[0]));
+                }
+            }
+            xs.sort_by(f64::total_cmp);
+            for pair in xs.chunks(2) {
+                if let [xa, xb] = pair {
+                    let i0 = ((xa - r.x0) / s).ceil().max(0.0) as usize;
+                    let i1 = (((xb - r.x0) / s).floor() as usize).min(r.nx - 1);
+                    for i in i0..=i1.max(i0) {
+                        if i <= i1 {
+                            inside[j * r.nx + i] = true;
+                        }
+                    }
+                }
+            }
+        }
+        // points within dx/2 of the wall are not counted: stamp each edge
+        let mut near = vec![false; r.nx * r.ny];
+        let reach = 0.5 * dx;
+        for i in 0..n {
+            let (a, b) = (c[i], c[(i + 1) % n]);
+            let (ex0, ex1) = (a[0].min(b[0]) - reach, a[0].max(b[0]) + reach);
+            let (ey0, ey1) = (a[1].min(b[1]) - reach, a[1].max(b[1]) + reach);
+            let i0 = ((ex0 - r.x0) / s).floor().max(0.0) as usize;
+            let i1 = (((ex1 - r.x0) / s).ceil() as usize).min(r.nx - 1);
+            let j0 = ((ey0 - r.y0) / s).floor().max(0.0) as usize;
+            let j1 = (((ey1 - r.y0) / s).ceil() as usize).min(r.ny - 1);
+            let ab = b - a;
+            let l2 = ab.norm_squared().max(1e-300);
+            for jj in j0..=j1 {
+                for ii in i0..=i1 {
+                    let x = Point::new(r.x0 + ii as f64 * s, r.y0 + jj as f64 * s);
+                    let t = ((x - a).dot(&ab) / l2).clamp(0.0, 1.0);
+                    if (a + ab * t - x).norm() < reach {
+                        near[jj * r.nx + ii] = true;
+                    }
+                }
+            }
+        }
+        // fluid particles binned in cells of dx
+        let cx = ((hi[0] - lo[0]) / dx).ceil() as usize + 3;
+        let cy = ((hi[1] - lo[1]) / dx).ceil() as usize + 3;
+        let mut bins: Vec<Vec<Point>> = vec![Vec::new(); cx * cy];
+        let cell = |x: &Point| -> Option<(usize, usize)> {
+            let i = ((x[0] - lo[0]) / dx).floor() + 1.0;
+            let j = ((x[1] - lo[1]) / dx).floor() + 1.0;
+            (i >= 0.0 && j >= 0.0 && (i as usize) < cx && (j as usize) < cy).then(|| (i as usize, j as usize))
+        };
+        for x in fluid {
+            if let Some((i, j)) = cell(x) {
+                bins[j * cx + i].push(*x);
+            }
+        }
+        let (count, void) = (0..r.ny)
+            .into_par_iter()
+            .map(|j| {
+                let (mut count, mut void) = (0usize, 0usize);
+                for i in 0..r.nx {
+                    let k = j * r.nx + i;
+                    if !inside[k] || near[k] {
+                        continue;
+                    }
+                    count += 1;
+                    let x = Point::new(r.x0 + i as f64 * s, r.y0 + j as f64 * s);
+                    let Some((ci, cj)) = cell(&x) else { continue };
+                    let mut covered = false;
+                    'search: for b in cj.saturating_sub(1)..(cj + 2).min(cy) {
+                        for a in ci.saturating_sub(1)..(ci + 2).min(cx) {
+                            if bins[b * cx + a].iter().any(|p| (p - x).norm() <= dx) {
+                                covered = true;
+                                break 'search;
+                            }
+                        }
+                    }
+                    if !covered {
+                        void += 1;
+                    }
+                }
+                (count, void)
+            })
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        if count == 0 {
+            0.0
+        } else {
+            void as f64 / count as f64
+        }
+    }
+}
+
+/// Snapshot of the fluid (x, y, p, |v|) and the walls.
+type Snap = (f64, Vec<(f64, f64, f64, f64)>, Vec<(f64, f64)>);
+
+struct SwallowObserver {
+    motion: Arc<ContourMotion>,
+    rho0: f64,
+    dx: f64,
+    area0: f64,
+    plot_times: Vec<f64>,
+    half_interval: f64,
+    done: Vec<bool>,
+    snapshots: Vec<Snap>,
+}
+
+impl Observer<2> for SwallowObserver {
+    fn columns(&self) -> Vec<String> {
+        [
+            "enclosed_area",
+            "fluid_area",
+            "area_error",
+            "void_fraction",
+            "outside_count",
+            "max_speed",
+            "mean_speed",
+            "p_min",
+            "p_max",
+            "max_density_error",
+            "mass",
+        ]
+        .map(String::from)
+        .to_vec()
+    }
+
+    fn row(&mut self, t: f64, p: &Particles<2>, n: usize) -> Vec<f64> {
+        let c = self.motion.contour(t);
+        let enclosed = signed_area(&c);
+        let fluid_area: f64 = (0..n).map(|i| p.mass[i] / p.rho[i]).sum();
+        let outside = p.pos[..n].par_iter().filter(|x| !contains(&c, **x)).count();
+        let void = Raster::void_fraction(&c, &p.pos[..n], self.dx);
+        let (mut vmax, mut vsum, mut pmin, mut pmax) = (0.0f64, 0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..n {
+            let v = p.vel[i].norm();
+            vmax = vmax.max(v);
+            vsum += v;
+            pmin = pmin.min(p.p[i]);
+            pmax = pmax.max(p.p[i]);
+        }
+        let (mass, derr, _) = crate::runner::fluid_totals(p, n, self.rho0);
+        for (k, &tp) in self.plot_times.iter().enumerate() {
+            if !self.done[k] && (t - tp).abs() <= self.half_interval {
+                self.done[k] = true;
+                let fluid = (0..n).map(|i| (p.pos[i][0], p.pos[i][1], p.p[i], p.vel[i].norm())).collect();
+                let walls = (n..p.len()).map(|i| (p.pos[i][0], p.pos[i][1])).collect();
+                self.snapshots.push((t, fluid, walls));
+            }
+        }
+        vec![
+            enclosed,
+            fluid_area,
+            enclosed / self.area0 - 1.0,
+            void,
+            outside as f64,
+            vmax,
+            vsum / n.max(1) as f64,
+            pmin,
+            pmax,
+            derr,
+            mass,
+        ]
+    }
+}
+
+fn build(scene: &Scene, motion: Arc<ContourMotion>, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
+    let n = &scene.numerics;
+    let dx = n.dx;
+    if scene.methods.boundary != "fixed_layers" {
+        return Err(SphError::invalid(
+            "methods.boundary",
+            &scene.methods.boundary,
+            "the swallowing case has moving contour walls: fixed_layers only",
+        ));
+    }
+    let (t0, _) = motion.span();
+    let c0 = motion.contour(t0);
+    let pos = fill(&c0, dx)?;
+    let mass = k.mass();
+    let mut walls = ContourWalls::new(motion.clone(), n.wall_layers, dx, mass)?;
+    for &t in motion.times() {
+        walls.check(t)?;
+    }
+    let v_wall = Boundary::<2>::max_wall_speed(&walls, 0.0);
+    let height = {
+        let ys = c0.iter().map(|p| p[1]);
+        let (a, b) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+        b - a
+    };
+    // c0 = 10 x the largest expected speed: twice the wall speed (the
+    // squeezed fluid moves faster than the wall) or the free-fall speed
+    let c0 = n.c0.unwrap_or(10.0 * (2.0 * v_wall).max((2.0 * n.gravity * height).sqrt()));
+    let eos = make_eos(scene, c0)?;
+    let mut config = make_config::<2>(scene)?;
+    let (mut lo, mut hi) = (Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY));
+    for f in motion.frames() {
+        for p in f {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+    }
+    let m = (n.wall_layers as f64 + 2.0) * dx;
+    config.bounds = Some((lo - Point::repeat(m), hi + Point::repeat(m)));
+    let rho = vec![n.rho0; pos.len()];
+    let vel = vec![Vector::<2>::zeros(); pos.len()];
+    let rho0 = n.rho0;
+    Ok(Setup {
+        pos,
+        vel,
+        rho,
+        wall_rho: Box::new(move |_| rho0),
+        mass,
+        boundary: Box::new(walls),
+        config,
+        eos,
+    })
+}
+
+/// Run the swallowing case.
+pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) -> Result<RunOutput> {
+    let g: SwallowingGeometry = scene.geometry()?;
+    let (motion, report) = motion(scene)?;
+    let motion = Arc::new(motion);
+    let (t0, t1) = motion.span();
+    let area0 = motion.area(t0);
+    let mut obs = SwallowObserver {
+        motion: motion.clone(),
+        rho0: scene.numerics.rho0,
+        dx: scene.numerics.dx,
+        area0,
+        plot_times: g.plot_times.clone(),
+        half_interval: 0.5 * scene.numerics.output_every + 1e-12,
+        done: vec![false; g.plot_times.len()],
+        snapshots: Vec::new(),
+    };
+    let result = run_scene::<2>(scene, |k| build(scene, motion.clone(), k), &mut obs, out, opts)?;
+    summary.metric("keyframes", motion.times().len() as f64 - report.added_frames as f64)?;
+    summary.metric("area_correction_frames_added", report.added_frames as f64)?;
+    summary.metric("contour_points", report.n_points as f64)?;
+    summary.metric("fourier_low_pass_deviation_m", report.low_pass_deviation)?;
+    summary.metric("lower_extension_last_m", report.extension.last().copied().unwrap_or(0.0))?;
+    summary.metric("area0_m2", area0)?;
+    summary.metric("keyframe_span_s", t1 - t0)?;
+    let col = |name: &str| result.column(name);
+    let max_abs = |name: &str| col(name).iter().fold(0.0f64, |m, p| m.max(p.1.abs()));
+    summary.metric("max_area_error", max_abs("area_error"))?;
+    summary.metric("max_outside_count", max_abs("outside_count"))?;
+    summary.metric("max_void_fraction", max_abs("void_fraction"))?;
+    summary.metric("final_void_fraction", col("void_fraction").last().map(|p| p.1).unwrap_or(f64::NAN))?;
+    summary.metric("max_speed", max_abs("max_speed"))?;
+    summary.metric("max_mean_speed", max_abs("mean_speed"))?;
+    summary.metric("max_density_error", max_abs("max_density_error"))?;
+    summary.metric("p_min", col("p_min").iter().fold(f64::INFINITY, |m, p| m.min(p.1)))?;
+    summary.metric("p_max", col("p_max").iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.1)))?;
+    summary.metric("wall_speed_bound", result_wall_speed(&motion, scene)?)?;
+    Figure::new("swallowing: area and void", "t (s)", "relative")
+        .with(Series::line("area error A(t)/A(0) - 1", col("area_error")))
+        .with(Series::line("void fraction", col("void_fraction")))
+        .write(&out.join("area.svg"))?;
+    Figure::new("swallowing: fluid speed (clinical thin liquids ~0.1-0.6 m/s)", "t (s)", "m/s")
+        .with(Series::line("max speed", col("max_speed")))
+        .with(Series::line("mean speed", col("mean_speed")))
+        .write(&out.join("speed.svg"))?;
+    summary.files.extend(["area.svg", "speed.svg"].map(String::from));
+    let (mut lo, mut hi) = (Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY));
+    for f in motion.frames() {
+        for p in f {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+    }
+    let pad = 0.1 * (hi - lo).max();
+    let range = Some((lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad));
+    for (k, (t, fluid, walls)) in obs.snapshots.iter().enumerate() {
+        for (name, idx, unit) in [("pressure", 0usize, "p (Pa)"), ("speed", 1, "|v| (m/s)")] {
+            let file = format!("{name}_{k}.svg");
+            FieldPlot {
+                title: format!("swallowing {name} at t = {t:.3} s"),
+                field: unit.into(),
+                points: fluid.iter().map(|p| (p.0, p.1, if idx == 0 { p.2 } else { p.3 })).collect(),
+                walls: walls.clone(),
+                range,
+            }
+            .write(&out.join(&file))?;
+            summary.files.push(file);
+        }
+    }
+    Ok(result)
+}
+
+fn result_wall_speed(motion: &Arc<ContourMotion>, scene: &Scene) -> Result<f64> {
+    let w = ContourWalls::new(motion.clone(), scene.numerics.wall_layers, scene.numerics.dx, 1.0)?;
+    Ok(Boundary::<2>::max_wall_speed(&w, 0.0))
+}
+
+/// Write the built-in keyframes as contour CSV files (frame 0 traced from
+/// the real mask; the rest marked SYNTHETIC) and a scene naming them, into
+/// `dir`. Returns the files written.
+pub fn write_builtin_frames(dir: &Path) -> Result<Vec<String>> {
+    std::fs::create_dir_all(dir).map_err(|e| SphError::io(dir, e))?;
+    let mut scene = default_scene();
+    let g: SwallowingGeometry = scene.geometry()?;
+    let (times, frames, names, height) = load_keyframes(&g)?;
+    let mut files = Vec::new();
+    let mut list = Vec::new();
+    for (f, (c, name)) in frames.iter().zip(&names).enumerate() {
+        let file = format!("frame{f}.csv");
+        let mut comments = vec![format!(
+            "keyframe {f} at t = {} s ({} frames/s), pixels, x right, y down, image height {height} px",
+            times[f], g.frame_rate
+        )];
+        if f == 0 {
+            comments.push("REAL: outer edge of data/reference/vfss/frame0_mask.png (the report's Fig. 10a), marching squares".into());
+        } else {
+            comments.push(format!(
+                "SYNTHETIC ({name}): frame 0 with the upper end pushed down {:.1} px (smoothstep in height), \
+                 standing in for the report's unavailable frames (its Fig. 11a); replace with real frames",
+                g.synthetic_push_px * f as f64 / (frames.len() - 1) as f64
+            ));
+        }
+        keyframes::write_contour_csv(&dir.join(&file), c, &comments)?;
+        list.push(KeyframeFile {
+            time: None,
+            frame: Some(f as f64),
+            mask: None,
+            contour: Some(dir.join(&file).display().to_string()),
+        });
+        files.push(file);
+    }
+    scene.geometry = serde_json::to_value(SwallowingGeometry {
+        keyframes: Keyframes::Files(list),
+        image_height_px: Some(height),
+        ..g
+    })
+    .map_err(|e| SphError::InvalidGeometry(e.to_string()))?;
+    let text = serde_json::to_string_pretty(&scene).map_err(|e| SphError::InvalidGeometry(e.to_string()))?;
+    crate::output::write_atomic(&dir.join("swallowing.json"), text.as_bytes())?;
+    files.push("swallowing.json".into());
+    Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_core::BoundaryParticles;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn a_circle_is_filled_at_dx_and_away_from_the_wall() {
+        let c: Vec<Point> = (0..400)
+            .map(|k| {
+                let t = 2.0 * PI * k as f64 / 400.0;
+                Point::new(t.cos(), t.sin())
+            })
+            .collect();
+        let dx = 0.05;
+        let f = fill(&c, dx).unwrap();
+        assert!(f.iter().all(|x| x.norm() <= 1.0 - 0.5 * dx + 1e-9));
+        // the count is the area of the disc shrunk by about dx/2 over dx^2
+        let expect = PI * (1.0 - 0.5 * dx).powi(2) / (dx * dx);
+        assert!((f.len() as f64 / expect - 1.0).abs() < 0.03, "{} vs {expect}", f.len());
+    }
+
+    #[test]
+    fn void_fraction_sees_a_missing_patch() {
+        let c: Vec<Point> = (0..400)
+            .map(|k| {
+                let t = 2.0 * PI * k as f64 / 400.0;
+                Point::new(t.cos(), t.sin())
+            })
+            .collect();
+        let dx = 0.05;
+        let full = fill(&c, dx).unwrap();
+        assert!(Raster::void_fraction(&c, &full, dx) < 0.005);
+        // remove the fluid in the right half: about half the region is void
+        let half: Vec<Point> = full.iter().copied().filter(|x| x[0] < 0.0).collect();
+        let v = Raster::void_fraction(&c, &half, dx);
+        assert!((v - 0.5).abs() < 0.06, "{v}");
+    }
+
+    #[test]
+    fn the_builtin_keyframes_give_a_motion_with_conserved_area() {
+        let scene = default_scene();
+        let (m, rep) = motion(&scene).unwrap();
+        assert_eq!(m.times()[0], 0.0);
+        assert!((m.span().1 - 2.0 / 7.0).abs() < 1e-12);
+        assert!(rep.max_area_error <= 0.01, "{rep:?}");
+        // the upper end moves down by about 90 px x 0.4 mm
+        let top = |c: &[Point]| c.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+        let drop = top(&m.contour(0.0)) - top(&m.contour(m.span().1));
+        assert!((drop / (90.0 * DEFAULT_PIXEL_SIZE) - 1.0).abs() < 0.05, "drop {drop} m");
+        // the Fourier low-pass stays within a pixel of the trace (whose
+        // binary staircase is itself +-0.5 px)
+        assert!(rep.low_pass_deviation < DEFAULT_PIXEL_SIZE, "{rep:?}");
+    }
+
+    #[test]
+    fn bad_keyframe_input_is_named() {
+        let mut scene = default_scene();
+        scene.geometry = json!({"keyframes": "nope"});
+        assert!(motion(&scene).unwrap_err().to_string().contains("geometry.keyframes"));
+        scene.geometry = json!({"keyframes": [{"time": 0.0, "contour": "/no/such/file.csv"}]});
+        assert!(motion(&scene).unwrap_err().to_string().contains("/no/such/file.csv"));
+        scene.geometry = json!({"keyframes": [{"time": 0.0, "frame": 1, "contour": "x.csv"}]});
+        assert!(motion(&scene).unwrap_err().to_string().contains("exactly one of time and frame"));
+        scene.geometry = json!({"keyframes": "builtin", "pixel_size": -1.0});
+        assert!(motion(&scene).unwrap_err().to_string().contains("geometry.pixel_size"));
+        scene.geometry = json!({"keyframes": "builtin", "edge": "middle"});
+        assert!(motion(&scene).unwrap_err().to_string().contains("geometry.edge"));
+    }
+
+    #[test]
+    fn written_frames_load_back_through_a_scene() {
+        let dir = std::env::temp_dir().join(format!("sph-frames-{}", std::process::id()));
+        let files = write_builtin_frames(&dir).unwrap();
+        assert!(files.contains(&"swallowing.json".to_string()));
+        let text = std::fs::read_to_string(dir.join("frame1.csv")).unwrap();
+        assert!(text.contains("SYNTHETIC"));
+        let scene: Scene =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("swallowing.json")).unwrap()).unwrap();
+        let (a, _) = motion(&scene).unwrap();
+        let (b, _) = motion(&default_scene()).unwrap();
+        let d = a.contour(0.2).iter().zip(&b.contour(0.2)).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+        assert!(d < 1e-6, "{d}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn wall_velocities_integrate_to_the_wall_positions() {
+        let (m, _) = motion(&default_scene()).unwrap();
+        let m = Arc::new(m);
+        let dx = default_scene().numerics.dx;
+        let mut w = ContourWalls::new(m.clone(), 4, dx, 1.0).unwrap();
+        let mut out = BoundaryParticles::default();
+        w.particles(0.0, &[], &[], &[], &mut out).unwrap();
+        let mut x = out.pos.clone();
+        let steps = 2000;
+        let dt = m.span().1 / steps as f64;
+        let mut vel = |t: f64| {
+            w.particles(t, &[], &[], &[], &mut out).unwrap();
+            out.vel.clone()
+        };
+        for s in 0..steps {
+            let t = s as f64 * dt;
+            let (k1, k2, k3) = (vel(t), vel(t + 0.5 * dt), vel(t + dt));
+            for i in 0..x.len() {
+                x[i] += (k1[i] + k2[i] * 4.0 + k3[i]) * (dt / 6.0);
+            }
+        }
+        w.particles(m.span().1, &[], &[], &[], &mut out).unwrap();
+        let drift = x.iter().zip(&out.pos).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        assert!(drift < 0.01 * dx, "wall particles drift {drift} m = {} dx", drift / dx);
+    }
+}
