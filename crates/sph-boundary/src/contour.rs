@@ -135,7 +135,7 @@ pub fn check_simple(p: &[Point], what: &str) -> Result<()> {
     }
     let area = signed_area(p);
     let scale = perimeter(p);
-    if !(area.abs() > 1e-12 * scale * scale) {
+    if area.abs().partial_cmp(&(1e-12 * scale * scale)) != Some(std::cmp::Ordering::Greater) {
         return Err(SphError::InvalidGeometry(format!("{what}: the contour encloses no area")));
     }
     Ok(())

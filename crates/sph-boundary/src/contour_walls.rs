@@ -42,12 +42,12 @@ impl ContourMotion {
             )));
         }
         if let Some(i) = times.iter().position(|t| !t.is_finite()) {
-            return Err(SphError::invalid(&format!("keyframe {i} time"), times[i], "must be finite"));
+            return Err(SphError::invalid(format!("keyframe {i} time"), times[i], "must be finite"));
         }
         for (i, w) in times.windows(2).enumerate() {
             if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
                 return Err(SphError::invalid(
-                    &format!("keyframe {} time", i + 1),
+                    format!("keyframe {} time", i + 1),
                     w[1],
                     format!("must be later than keyframe {i} (t = {})", w[0]),
                 ));
@@ -316,6 +316,13 @@ impl Boundary<2> for ContourWalls {
     }
 
     fn rigid(&self) -> bool {
+        false
+    }
+
+    /// The masses follow the local spacing (fixed mass per length), so the
+    /// re-spacing of the wall as it deforms must not compress its
+    /// continuity density: only the fluid moves it.
+    fn wall_pairs_in_continuity(&self) -> bool {
         false
     }
 }

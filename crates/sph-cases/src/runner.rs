@@ -115,7 +115,13 @@ pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
                 ));
             }
             // the case's c0 is 10 x its reference speed; ISPH takes the speed
-            AnyEos::Isph(Box::new(Isph::new(n.rho0, c0 / 10.0)?))
+            {
+                let mut isph = Isph::new(n.rho0, c0 / 10.0)?;
+                if let Some(t) = scene.methods.isph_surface_threshold {
+                    isph.surface_threshold = t;
+                }
+                AnyEos::Isph(Box::new(isph))
+            }
         }
         other => return Err(SphError::invalid("methods.eos", other, "unknown")),
     })

@@ -88,6 +88,10 @@ pub struct Methods {
     pub shifting: f64,
     /// Lennard-Jones strength D (m^2/s^2); `null`: 5 g H of the case.
     pub lj_strength: Option<f64>,
+    /// ISPH free-surface threshold on div(r) as a fraction of D (`null`:
+    /// 0.75); 0 declares the fluid enclosed (no free surface).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub isph_surface_threshold: Option<f64>,
 }
 
 impl Default for Methods {
@@ -109,6 +113,7 @@ impl Default for Methods {
             density_diffusion: 0.0,
             shifting: 0.0,
             lj_strength: None,
+            isph_surface_threshold: None,
         }
     }
 }
@@ -266,6 +271,9 @@ impl Scene {
             100.0,
             "particle-shifting coefficient (0 off, 1 to 6 usual)",
         )?;
+        if let Some(t) = m.isph_surface_threshold {
+            in_range("methods.isph_surface_threshold", t, 0.0, 1.0, "a fraction of D in [0, 1]")?;
+        }
         if let Some(d) = m.lj_strength {
             positive("methods.lj_strength", d)?;
         }

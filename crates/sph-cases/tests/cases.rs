@@ -177,3 +177,35 @@ fn particle_shifting_tames_the_taylor_green_breakdown() {
     assert!(e1 < 0.3 && e1 < e0 / 3.0, "decay-rate error {e0} without shifting, {e1} with");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn swallowing_coarse_keeps_the_fluid_inside_moving_walls_with_the_area_conserved() {
+    // 4 px (1.6 mm) spacing, the first 0.1 s of the built-in keyframes
+    let s = scene("swallowing", &["dx=0.0016", "t_end=0.1", "output_every=0.005", "snapshot_every=0.05"]);
+    let dir = tempdir("swallowing");
+    let sum = run_in(&s, &dir);
+    assert_eq!(metric(&sum, "max_outside_count"), 0.0);
+    assert!(metric(&sum, "max_area_error") <= 0.01);
+    assert!(metric(&sum, "max_void_fraction") < 0.05, "{}", metric(&sum, "max_void_fraction"));
+    // the walls push: the fluid moves at wall-like speeds (m/s, SI units)
+    let v = metric(&sum, "max_mean_speed");
+    assert!(v > 0.02 && v < 1.0, "mean speed {v} m/s");
+    let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    let header = diag.lines().next().unwrap();
+    for col in [
+        "enclosed_area",
+        "fluid_area",
+        "area_error",
+        "void_fraction",
+        "outside_count",
+        "max_speed",
+        "mean_speed",
+        "p_min",
+        "p_max",
+        "max_density_error",
+    ] {
+        assert!(header.split(',').any(|c| c == col), "missing column {col}: {header}");
+    }
+    assert!(dir.join("pressure_0.svg").exists() && dir.join("speed_2.svg").exists());
+    no_temporaries(&dir);
+}

@@ -93,6 +93,15 @@ pub trait Boundary<const D: usize>: Send + Sync {
     fn rigid(&self) -> bool {
         true
     }
+
+    /// True if wall-wall pairs enter the walls' continuity density. By
+    /// default only for walls that deform (for rigid walls they add
+    /// nothing). A deforming wall whose particle masses follow its local
+    /// spacing (so its mass per length is fixed) leaves them out: its
+    /// density should answer the fluid, not its own re-spacing.
+    fn wall_pairs_in_continuity(&self) -> bool {
+        !self.rigid()
+    }
 }
 
 /// No walls: free space or a fully periodic box.
@@ -142,5 +151,8 @@ impl<const D: usize> Boundary<D> for Box<dyn Boundary<D>> {
     }
     fn rigid(&self) -> bool {
         (**self).rigid()
+    }
+    fn wall_pairs_in_continuity(&self) -> bool {
+        (**self).wall_pairs_in_continuity()
     }
 }

@@ -419,12 +419,13 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.stats.t_cell_list += t0.elapsed().as_secs_f64();
         let h = self.config.h;
         // Wall rows need their wall neighbours only for a summation density
-        // or walls that deform.
-        let split = if self.config.density == DensityMode::Continuity && self.boundary.rigid() {
-            nf
-        } else {
-            usize::MAX
-        };
+        // or walls whose own re-spacing enters their continuity density.
+        let split =
+            if self.config.density == DensityMode::Continuity && !self.boundary.wall_pairs_in_continuity() {
+                nf
+            } else {
+                usize::MAX
+            };
         self.nlist.build_with_kernel(
             &all.pos,
             nf + nw,

@@ -95,8 +95,8 @@ pub fn trace(img: &GreyImage, level: f64) -> Vec<Vec<Point>> {
             // corner k sits between edges (k + 3) % 4 and k
             if idx == 5 || idx == 10 {
                 let centre = v.iter().sum::<f64>() / 4.0 > level;
-                for k in 0..4 {
-                    if inside[k] != centre {
+                for (k, &corner) in inside.iter().enumerate() {
+                    if corner != centre {
                         add((k + 3) % 4, k);
                     }
                 }

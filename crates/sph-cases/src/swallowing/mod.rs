@@ -164,8 +164,9 @@ pub struct SwallowingGeometry {
 }
 
 /// Default scene: built-in keyframes, 0.4 mm/px, dx = 1.5 px (0.6 mm, as
-/// the seed), WCSPH with summation density (as the seed), to the last
-/// keyframe (2/7 s).
+/// the seed), the default WCSPH formulation (continuity density: with
+/// summation the fluid next to the wall starts up to 30 % light), to the
+/// last keyframe (2/7 s).
 pub fn default_scene() -> Scene {
     Scene {
         case: "swallowing".into(),
@@ -184,14 +185,18 @@ pub fn default_scene() -> Scene {
             wall_layers: 4,
             background_pressure: 0.0,
         },
-        methods: Methods { density: "summation".into(), ..Methods::default() },
+        // the bolus fills its closed wall: no free surface under ISPH
+        methods: Methods { isph_surface_threshold: Some(0.0), ..Methods::default() },
         output: OutputOptions::default(),
     }
 }
 
-/// Load the keyframes named by the geometry: times, contours (pixels),
-/// names, image height.
-pub fn load_keyframes(g: &SwallowingGeometry) -> Result<(Vec<f64>, Vec<Vec<Point>>, Vec<String>, f64)> {
+/// Keyframes as loaded: times (s), contours (pixels, image axes), names,
+/// image height (px).
+pub type LoadedKeyframes = (Vec<f64>, Vec<Vec<Point>>, Vec<String>, f64);
+
+/// Load the keyframes named by the geometry.
+pub fn load_keyframes(g: &SwallowingGeometry) -> Result<LoadedKeyframes> {
     let edge = Edge::by_name(&g.edge)?;
     if !(g.frame_rate.is_finite() && g.frame_rate > 0.0) {
         return Err(SphError::invalid("geometry.frame_rate", g.frame_rate, "must be finite and > 0"));
@@ -378,7 +383,8 @@ impl Raster {
         let cell = |x: &Point| -> Option<(usize, usize)> {
             let i = ((x[0] - lo[0]) / dx).floor() + 1.0;
             let j = ((x[1] - lo[1]) / dx).floor() + 1.0;
-            (i >= 0.0 && j >= 0.0 && (i as usize) < cx && (j as usize) < cy).then(|| (i as usize, j as usize))
+            (i >= 0.0 && j >= 0.0 && (i as usize) < cx && (j as usize) < cy)
+                .then_some((i as usize, j as usize))
         };
         for x in fluid {
             if let Some((i, j)) = cell(x) {
