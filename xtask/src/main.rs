@@ -18,6 +18,8 @@ use sph_cases::output::Summary;
 use sph_cases::runner::RunOptions;
 use sph_cases::scene::{apply_sets, Scene};
 
+mod sweep;
+
 /// How a metric is judged.
 #[derive(Clone, Copy)]
 enum Tol {
@@ -57,6 +59,19 @@ struct Check {
     sets: &'static [&'static str],
     metrics: &'static [(&'static str, Tol)],
     quick: bool,
+    expect: Expect,
+}
+
+/// What a check's run must do.
+#[derive(Debug, Clone, Copy)]
+enum Expect {
+    /// Finish; its metrics are checked.
+    Finish,
+    /// Finish (metrics checked) or stop with a named error (reported, a
+    /// pass): a hard case must never panic, hang or go NaN silently.
+    FinishOrNamedError,
+    /// Be refused with an error containing this text.
+    Refused(&'static str),
 }
 
 const CHECKS: &[Check] = &[
@@ -70,6 +85,7 @@ const CHECKS: &[Check] = &[
             ("max_abs_error_df_ghost", Tol::Report),
         ],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "function-2d",
@@ -80,6 +96,7 @@ const CHECKS: &[Check] = &[
             ("max_abs_error_grad_ghost", Tol::AtMost(0.05)),
         ],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "dam-break dx=0.03",
@@ -93,6 +110,7 @@ const CHECKS: &[Check] = &[
             ("mass_relative_change", Tol::Within(0.0, 0.0)),
         ],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "dam-break dx=0.015",
@@ -104,6 +122,7 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
+        expect: Expect::Finish,
     },
     Check {
         label: "dam-break-3d coarse",
@@ -111,6 +130,7 @@ const CHECKS: &[Check] = &[
         sets: &["dx=0.125", "wall_layers=2", "snapshot_every=0.3"],
         metrics: &[("front_mean_rel_dev", Tol::Report), ("max_outside", Tol::AtMost(0.0))],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "dam-break-3d dx=0.0625",
@@ -122,6 +142,7 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
+        expect: Expect::Finish,
     },
     Check {
         label: "swallowing dx=3 px (1.2 mm)",
@@ -136,6 +157,7 @@ const CHECKS: &[Check] = &[
             ("max_density_error", Tol::Report),
         ],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "swallowing dx=1.5 px (0.6 mm, default)",
@@ -150,6 +172,7 @@ const CHECKS: &[Check] = &[
             ("max_density_error", Tol::Report),
         ],
         quick: false,
+        expect: Expect::Finish,
     },
     Check {
         label: "hydrostatic dx=0.05, 1 s",
@@ -160,6 +183,7 @@ const CHECKS: &[Check] = &[
             ("final_max_speed_over_sqrt_gH", Tol::AtMost(0.01)),
         ],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "hydrostatic dx=0.025, 2 s",
@@ -170,6 +194,7 @@ const CHECKS: &[Check] = &[
             ("final_max_speed_over_sqrt_gH", Tol::AtMost(0.01)),
         ],
         quick: false,
+        expect: Expect::Finish,
     },
     Check {
         label: "poiseuille 20 across, to 0.225 s",
@@ -177,6 +202,7 @@ const CHECKS: &[Check] = &[
         sets: &["dx=5e-5", "t_end=0.23", "snapshot_every=1"],
         metrics: &[("l2_rel_error_t0.225", Tol::AtMost(0.05)), ("l2_rel_error_t0.0225", Tol::AtMost(0.05))],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "poiseuille 10 across",
@@ -184,6 +210,7 @@ const CHECKS: &[Check] = &[
         sets: &["dx=1e-4", "snapshot_every=1"],
         metrics: &[("l2_rel_error_max", Tol::Report)],
         quick: false,
+        expect: Expect::Finish,
     },
     Check {
         label: "poiseuille 40 across",
@@ -191,6 +218,7 @@ const CHECKS: &[Check] = &[
         sets: &["snapshot_every=1"],
         metrics: &[("l2_rel_error_max", Tol::AtMost(0.05)), ("l2_rel_error_t1", Tol::AtMost(0.05))],
         quick: false,
+        expect: Expect::Finish,
     },
     Check {
         label: "taylor-green 25^2, to 0.1 s",
@@ -198,6 +226,7 @@ const CHECKS: &[Check] = &[
         sets: &["dx=0.04", "t_end=0.1", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::AtMost(0.2))],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "taylor-green 25^2, shifting A=20, 1 s",
@@ -205,6 +234,7 @@ const CHECKS: &[Check] = &[
         sets: &["dx=0.04", "shifting=20", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::AtMost(0.3))],
         quick: true,
+        expect: Expect::Finish,
     },
     Check {
         label: "taylor-green 50^2, shifting A=20, 1 s",
@@ -212,6 +242,7 @@ const CHECKS: &[Check] = &[
         sets: &["shifting=20", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::Report)],
         quick: false,
+        expect: Expect::Finish,
     },
     Check {
         label: "taylor-green 25^2, 1 s",
@@ -219,6 +250,7 @@ const CHECKS: &[Check] = &[
         sets: &["dx=0.04", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::Report)],
         quick: false,
+        expect: Expect::Finish,
     },
     Check {
         label: "taylor-green 50^2, 1 s",
@@ -226,6 +258,82 @@ const CHECKS: &[Check] = &[
         sets: &["snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::Report)],
         quick: false,
+        expect: Expect::Finish,
+    },
+    // stability on hard cases: stable with its figures, or stopped by a
+    // named error; never a panic, a hang or a silent NaN
+    Check {
+        label: "stability: dam-break to t = 5 s",
+        case: "dam-break",
+        sets: &["t_end=5", "snapshot_every=1"],
+        metrics: &[
+            ("max_outside", Tol::AtMost(0.0)),
+            ("kinetic_energy_final_over_max", Tol::AtMost(0.1)),
+            ("max_in_wall", Tol::Report),
+            ("max_density_error", Tol::Report),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "stability: column 4x taller (8 m), dx=0.05",
+        case: "dam-break",
+        sets: &["column_height=8", "tank_height=10", "dx=0.05", "t_end=1.5", "snapshot_every=0.5"],
+        metrics: &[
+            ("max_outside", Tol::AtMost(0.0)),
+            ("max_in_wall", Tol::Report),
+            ("max_density_error", Tol::Report),
+        ],
+        quick: false,
+        expect: Expect::FinishOrNamedError,
+    },
+    Check {
+        label: "stability: still water 10 s, dx=0.05",
+        case: "hydrostatic",
+        sets: &["dx=0.05", "t_end=10", "snapshot_every=5"],
+        metrics: &[
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.01)),
+            ("pressure_l2_rel_error", Tol::Report),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "stability: dt above the CFL limit",
+        case: "dam-break",
+        sets: &["dt=0.01"],
+        metrics: &[],
+        quick: true,
+        expect: Expect::Refused("time step"),
+    },
+    Check {
+        label: "stability: taylor-green Re=1000 (tensile), plain",
+        case: "taylor-green",
+        sets: &["dx=0.04", "nu=0.001", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        quick: true,
+        expect: Expect::FinishOrNamedError,
+    },
+    Check {
+        label: "stability: taylor-green Re=1000, shifting A=20",
+        case: "taylor-green",
+        sets: &["dx=0.04", "nu=0.001", "shifting=20", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        quick: true,
+        expect: Expect::FinishOrNamedError,
+    },
+    Check {
+        label: "stability: swallowing, walls 3x faster",
+        case: "swallowing",
+        sets: &["dx=0.0012", "frame_rate=21", "t_end=0.0952", "snapshot_every=1"],
+        metrics: &[
+            ("max_outside_count", Tol::AtMost(0.0)),
+            ("max_area_error", Tol::AtMost(0.01)),
+            ("max_void_fraction", Tol::Report),
+            ("max_speed", Tol::Report),
+        ],
+        quick: true,
+        expect: Expect::FinishOrNamedError,
     },
 ];
 
@@ -257,34 +365,75 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
     for check in CHECKS.iter().filter(|c| c.quick || !quick) {
         let dir = out.join(slug(check.label));
         let start = Instant::now();
-        let outcome: Result<Summary, String> = scene_for(check)
-            .and_then(|s| run(&s, &dir, &RunOptions { quiet: true }).map_err(|e| e.to_string()));
+        let outcome: Result<Summary, String> = scene_for(check).and_then(|s| {
+            // a panic is a failed check, not a crashed suite
+            match std::panic::catch_unwind(|| run(&s, &dir, &RunOptions { quiet: true })) {
+                Ok(r) => r.map_err(|e| e.to_string()),
+                Err(_) => Err("PANIC".to_string()),
+            }
+        });
         let seconds = start.elapsed().as_secs_f64();
-        for (k, &(metric, tol)) in check.metrics.iter().enumerate() {
-            let (value, note) = match &outcome {
-                Ok(s) => (s.metrics.get(metric).copied(), String::new()),
-                Err(e) => (None, e.clone()),
-            };
-            let pass = value.is_some_and(|v| tol.passes(v));
-            rows.push(Row {
-                label: check.label.into(),
-                metric: metric.into(),
-                value,
-                tol,
-                pass,
-                seconds: if k == 0 { seconds } else { 0.0 },
-                dir: dir.clone(),
-                note,
-            });
-        }
-        let ok = rows.iter().rev().take(check.metrics.len()).all(|r| r.pass);
+        let n_rows = match check.expect {
+            Expect::Refused(text) => {
+                let (pass, note) = match &outcome {
+                    Ok(_) => (false, "ran, but should have been refused".to_string()),
+                    Err(e) => (e.contains(text) && e != "PANIC", e.clone()),
+                };
+                rows.push(Row {
+                    label: check.label.into(),
+                    metric: format!("refused (\"{text}\")"),
+                    value: None,
+                    tol: Tol::Report,
+                    pass,
+                    seconds,
+                    dir: dir.clone(),
+                    note,
+                });
+                1
+            }
+            expect => {
+                for (k, &(metric, tol)) in check.metrics.iter().enumerate() {
+                    let (value, note, pass) = match &outcome {
+                        Ok(s) => {
+                            let v = s.metrics.get(metric).copied();
+                            (v, String::new(), v.is_some_and(|v| tol.passes(v)))
+                        }
+                        Err(e) => {
+                            let named = e != "PANIC";
+                            let ok = named && matches!(expect, Expect::FinishOrNamedError);
+                            let tol_note =
+                                if ok { format!("stopped with a named error: {e}") } else { e.clone() };
+                            (None, tol_note, ok)
+                        }
+                    };
+                    rows.push(Row {
+                        label: check.label.into(),
+                        metric: metric.into(),
+                        value,
+                        tol,
+                        pass,
+                        seconds: if k == 0 { seconds } else { 0.0 },
+                        dir: dir.clone(),
+                        note,
+                    });
+                }
+                check.metrics.len()
+            }
+        };
+        let ok = rows.iter().rev().take(n_rows).all(|r| r.pass);
         eprintln!("{:<34} {:>7.1} s  {}", check.label, seconds, if ok { "ok" } else { "FAIL" });
     }
     let mut table = String::new();
     let _ = writeln!(table, "| case | metric | value | tolerance | result | wall time (s) |");
     let _ = writeln!(table, "|---|---|---|---|---|---|");
     for r in &rows {
-        let value = r.value.map(|v| format!("{v:.4e}")).unwrap_or_else(|| format!("error: {}", r.note));
+        let value = r.value.map(|v| format!("{v:.4e}")).unwrap_or_else(|| {
+            if r.note.starts_with("stopped with") {
+                r.note.clone()
+            } else {
+                format!("error: {}", r.note)
+            }
+        });
         let result = match (r.pass, r.tol) {
             (true, Tol::Report) => "reported",
             (true, _) => "pass",
@@ -331,6 +480,81 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
             let links: Vec<String> = plots.iter().map(|p| format!("[{p}]({rel}/{p})")).collect();
             let _ = writeln!(report, "- **{}**: {}", r.label, links.join(", "));
         }
+    }
+    // speed against error
+    let _ = writeln!(report, "\n## Speed against error\n");
+    let _ = writeln!(
+        report,
+        "Each formulation differs from the case's default in one choice; every run's wall time (the whole run) against its error. Failed runs are listed with their error. Data: [sweep.json](sweep.json).\n"
+    );
+    let sweeps: [(sweep::SweepCase, &[&str]); 2] = [
+        (
+            sweep::SweepCase {
+                case: "dam-break",
+                error_metric: "front_mean_rel_dev",
+                error_label: "surge-front mean relative deviation from Martin & Moyce",
+                resolutions: if quick { &[0.1, 0.08, 0.06] } else { &[0.06, 0.04, 0.03] },
+                common: &["snapshot_every=10", "output.vtk=false"],
+            },
+            if quick {
+                &["default", "wendland_c2", "rk4"]
+            } else {
+                &[
+                    "default",
+                    "quintic_spline",
+                    "wendland_c2",
+                    "wendland_c4",
+                    "gaussian",
+                    "rk4",
+                    "euler",
+                    "summation",
+                    "delta-sph 0.1",
+                    "isph",
+                ]
+            },
+        ),
+        (
+            sweep::SweepCase {
+                case: "poiseuille",
+                error_metric: "l2_rel_error_t0.1125",
+                error_label: "velocity-profile L2 relative error at t = 0.1125 s",
+                resolutions: &[1e-4, 6.666666666666667e-5, 5e-5],
+                common: &["t_end=0.115", "snapshot_every=10", "output.vtk=false"],
+            },
+            if quick {
+                &["default", "wendland_c2"]
+            } else {
+                &[
+                    "default",
+                    "cubic_spline",
+                    "wendland_c2",
+                    "wendland_c4",
+                    "gaussian",
+                    "rk4",
+                    "euler",
+                    "summation",
+                    "delta-sph 0.1",
+                    "isph",
+                ]
+            },
+        ),
+    ];
+    let mut all_rows = Vec::new();
+    for (case, forms) in &sweeps {
+        let rows = sweep::sweep_case(case, forms, &out.join("sweep"));
+        let cmd = format!("cargo xtask validate{}", if quick { " --quick" } else { "" });
+        report.push_str(&sweep::markdown(case, &rows, &cmd));
+        let svg = format!("sweep_{}.svg", case.case);
+        match sweep::plot(case, &rows, &out.join(&svg)) {
+            Ok(()) => {
+                let _ = writeln!(report, "![{svg}]({svg})\n");
+            }
+            Err(e) => eprintln!("warning: sweep plot: {e}"),
+        }
+        all_rows.extend(rows);
+    }
+    if let Ok(json) = serde_json::to_string_pretty(&all_rows) {
+        let _ = std::fs::create_dir_all(out).and_then(|_| std::fs::write(out.join("sweep.json"), json));
     }
     if let Err(e) = std::fs::create_dir_all(out).and_then(|_| std::fs::write(out.join("report.md"), &report))
     {

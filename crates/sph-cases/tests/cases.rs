@@ -50,7 +50,9 @@ fn dam_break_coarse_runs_writes_outputs_and_tracks_the_front() {
     assert!(metric(&sum, "max_density_error") < 0.05);
     let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
     assert!(
-        diag.starts_with("step,time,T,front_X,tau,height_H,mass,max_density_error,kinetic_energy,outside\n"),
+        diag.starts_with(
+            "step,time,T,front_X,tau,height_H,mass,max_density_error,kinetic_energy,outside,in_wall\n"
+        ),
         "{}",
         &diag[..100]
     );

@@ -7,8 +7,12 @@
 //! of a tank 4 m x 4 m (no lid); at t = 0 it collapses under gravity.
 //! Observables: surge front `X = x_front / a` against `T = t sqrt(2 g / a)`,
 //! residual column height at the back wall `H = h / (2a)` against
-//! `tau = t sqrt(g / a)`, total mass, max |rho/rho0 - 1|, kinetic energy and
-//! the count of fluid particles outside the tank. `x_front` is the largest
+//! `tau = t sqrt(g / a)`, total mass, max |rho/rho0 - 1|, kinetic energy,
+//! the count of fluid particles outside the tank (centre past the first
+//! wall-particle layer, at dx/2 beyond a wall surface; the open top does not
+//! count: a splash above the walls is still over the tank, and one that falls
+//! beside it is past a side wall) and the count whose centre has crossed a
+//! wall surface without passing the first layer (`in_wall`). `x_front` is the largest
 //! `x_i + dx/2` of the fluid (the edge of the particle volumes, so X(0) = 1),
 //! `h` the largest `y_i + dx/2` of the fluid particles in the column next to
 //! the back wall; `a` is the particle column width `n_x dx`.
@@ -98,20 +102,36 @@ struct DamObserver {
 
 impl<const D: usize> Observer<D> for DamObserver {
     fn columns(&self) -> Vec<String> {
-        ["T", "front_X", "tau", "height_H", "mass", "max_density_error", "kinetic_energy", "outside"]
-            .map(String::from)
-            .to_vec()
+        [
+            "T",
+            "front_X",
+            "tau",
+            "height_H",
+            "mass",
+            "max_density_error",
+            "kinetic_energy",
+            "outside",
+            "in_wall",
+        ]
+        .map(String::from)
+        .to_vec()
     }
 
     fn row(&mut self, t: f64, p: &Particles<D>, n: usize) -> Vec<f64> {
-        let (mut front, mut height, mut outside) = (f64::NEG_INFINITY, f64::NEG_INFINITY, 0usize);
+        let (mut front, mut height, mut outside, mut in_wall) =
+            (f64::NEG_INFINITY, f64::NEG_INFINITY, 0usize, 0usize);
+        let layer = 0.5 * self.dx;
         for x in &p.pos[..n] {
             front = front.max(x[0] + 0.5 * self.dx);
             if x[0] < self.dx {
                 height = height.max(x[D - 1] + 0.5 * self.dx);
             }
-            if (0..D).any(|k| x[k] < 0.0 || x[k] > self.tank_hi[k]) {
+            // lateral walls on axes 0..D-1, the floor on axis D-1, no lid
+            let past = |off: f64| (0..D).any(|k| x[k] < -off || (k + 1 < D && x[k] > self.tank_hi[k] + off));
+            if past(layer) {
                 outside += 1;
+            } else if past(0.0) {
+                in_wall += 1;
             }
         }
         let (mass, err, ke) = fluid_totals(p, n, self.rho0);
@@ -124,6 +144,7 @@ impl<const D: usize> Observer<D> for DamObserver {
             err,
             ke,
             outside as f64,
+            in_wall as f64,
         ]
     }
 
@@ -290,6 +311,13 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     summary.metric("max_density_error", max_err)?;
     summary.metric("mass_relative_change", (mass[mass.len() - 1].1 - mass[0].1) / mass[0].1)?;
     summary.metric("max_outside", outside)?;
+    summary.metric("max_in_wall", result.column("in_wall").iter().fold(0.0f64, |m, p| m.max(p.1)))?;
+    // the surge's energy is dissipated: final kinetic energy over its peak
+    let ke = result.column("kinetic_energy");
+    let ke_max = ke.iter().fold(0.0f64, |m, p| m.max(p.1));
+    if ke_max > 0.0 {
+        summary.metric("kinetic_energy_final_over_max", ke[ke.len() - 1].1 / ke_max)?;
+    }
     let label = if three_d { "dam-break-3d" } else { "dam-break" };
     let mut fig = Figure::new(
         &format!("{label}: surge front, dx = {dx} (mean deviation {:.1} %)", 100.0 * dev),

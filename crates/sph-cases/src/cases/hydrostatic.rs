@@ -158,6 +158,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     summary.metric("max_speed_over_run", max_v)?;
     let scale = (scene.numerics.gravity * surface).sqrt();
     summary.metric("final_max_speed_over_sqrt_gH", final_v / scale)?;
+    summary.metric("max_speed_over_run_over_sqrt_gH", max_v / scale)?;
     let err = result.column("max_density_error").iter().fold(0.0f64, |m, p| m.max(p.1));
     summary.metric("max_density_error", err)?;
     let exact: Vec<(f64, f64)> = (0..=20)

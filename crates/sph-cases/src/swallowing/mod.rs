@@ -163,6 +163,12 @@ pub struct SwallowingGeometry {
     pub plot_times: Vec<f64>,
 }
 
+impl Default for SwallowingGeometry {
+    fn default() -> Self {
+        serde_json::from_value(json!({})).expect("every field has a default")
+    }
+}
+
 /// Default scene: built-in keyframes, 0.4 mm/px, dx = 1.5 px (0.6 mm, as
 /// the seed), the default WCSPH formulation (continuity density: with
 /// summation the fluid next to the wall starts up to 30 % light), to the
@@ -170,7 +176,7 @@ pub struct SwallowingGeometry {
 pub fn default_scene() -> Scene {
     Scene {
         case: "swallowing".into(),
-        geometry: json!({"keyframes": "builtin", "pixel_size": DEFAULT_PIXEL_SIZE}),
+        geometry: serde_json::to_value(SwallowingGeometry::default()).expect("serialisable"),
         numerics: Numerics {
             dx: 1.5 * DEFAULT_PIXEL_SIZE,
             h_over_dx: 1.3,
