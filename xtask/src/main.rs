@@ -29,6 +29,8 @@ enum Tol {
     AtLeast(f64),
     /// |value - target| <= width
     Within(f64, f64),
+    /// the run must be refused (judged by the check, not a value)
+    Refusal,
     /// reported only
     Report,
 }
@@ -39,7 +41,7 @@ impl Tol {
             Tol::AtMost(b) => v <= b,
             Tol::AtLeast(b) => v >= b,
             Tol::Within(t, w) => (v - t).abs() <= w,
-            Tol::Report => true,
+            Tol::Report | Tol::Refusal => true,
         }
     }
     fn describe(self) -> String {
@@ -48,6 +50,7 @@ impl Tol {
             Tol::AtLeast(b) => format!(">= {b}"),
             Tol::Within(t, w) => format!("{t} +- {w}"),
             Tol::Report => "reported".into(),
+            Tol::Refusal => "refused".into(),
         }
     }
 }
@@ -377,13 +380,13 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
             Expect::Refused(text) => {
                 let (pass, note) = match &outcome {
                     Ok(_) => (false, "ran, but should have been refused".to_string()),
-                    Err(e) => (e.contains(text) && e != "PANIC", e.clone()),
+                    Err(e) => (e.contains(text) && e != "PANIC", format!("refused: {e}")),
                 };
                 rows.push(Row {
                     label: check.label.into(),
                     metric: format!("refused (\"{text}\")"),
                     value: None,
-                    tol: Tol::Report,
+                    tol: Tol::Refusal,
                     pass,
                     seconds,
                     dir: dir.clone(),
@@ -428,7 +431,7 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
     let _ = writeln!(table, "|---|---|---|---|---|---|");
     for r in &rows {
         let value = r.value.map(|v| format!("{v:.4e}")).unwrap_or_else(|| {
-            if r.note.starts_with("stopped with") {
+            if r.note.starts_with("stopped with") || r.note.starts_with("refused") {
                 r.note.clone()
             } else {
                 format!("error: {}", r.note)
@@ -518,7 +521,11 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
                 case: "poiseuille",
                 error_metric: "l2_rel_error_t0.1125",
                 error_label: "velocity-profile L2 relative error at t = 0.1125 s",
-                resolutions: &[1e-4, 6.666666666666667e-5, 5e-5],
+                resolutions: if quick {
+                    &[1e-4, 6.666666666666667e-5, 5e-5]
+                } else {
+                    &[1e-4, 6.666666666666667e-5, 5e-5, 2.5e-5]
+                },
                 common: &["t_end=0.115", "snapshot_every=10", "output.vtk=false"],
             },
             if quick {
