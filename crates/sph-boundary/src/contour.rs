@@ -46,6 +46,15 @@ pub fn centroid(p: &[Point]) -> Point {
     Point::new(cx / (3.0 * a), cy / (3.0 * a))
 }
 
+/// Lower and upper corners of the box around `points` (infinite for none).
+pub fn bounding_box<'a>(points: impl IntoIterator<Item = &'a Point>) -> (Point, Point) {
+    points
+        .into_iter()
+        .fold((Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY)), |(lo, hi), p| {
+            (lo.inf(p), hi.sup(p))
+        })
+}
+
 /// True if `x` is inside the polygon (crossing-number rule; points on an
 /// edge may go either way).
 pub fn contains(p: &[Point], x: Point) -> bool {

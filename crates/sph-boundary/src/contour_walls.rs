@@ -231,6 +231,15 @@ impl ContourWalls {
         Ok(w)
     }
 
+    /// The same walls with particle mass `mass` at regular spacing (the
+    /// speed bound is kept, not sampled again).
+    pub fn with_mass(&self, mass: f64) -> Result<Self> {
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(SphError::invalid("wall mass", mass, "must be finite and > 0"));
+        }
+        Ok(Self { mass, ..self.clone() })
+    }
+
     /// The motion followed.
     pub fn motion(&self) -> &ContourMotion {
         &self.motion

@@ -288,3 +288,32 @@ impl FieldPlot {
         Ok(())
     }
 }
+
+/// A snapshot for plots: time, fluid (x, y, p, |v|), walls (x, y).
+pub type PlotSnapshot = (f64, Vec<(f64, f64, f64, f64)>, Vec<(f64, f64)>);
+
+/// `pressure_k.svg` and `speed_k.svg` for each snapshot `k`, titled
+/// "`label` pressure at t = ..."; returns the file names written into `out`.
+pub fn write_pressure_speed_plots(
+    label: &str,
+    snapshots: &[PlotSnapshot],
+    range: Option<(f64, f64, f64, f64)>,
+    out: &Path,
+) -> Result<Vec<String>> {
+    let mut files = Vec::new();
+    for (k, (t, fluid, walls)) in snapshots.iter().enumerate() {
+        for (name, idx, unit) in [("pressure", 0usize, "p (Pa)"), ("speed", 1, "|v| (m/s)")] {
+            let file = format!("{name}_{k}.svg");
+            FieldPlot {
+                title: format!("{label} {name} at t = {t:.3} s"),
+                field: unit.into(),
+                points: fluid.iter().map(|p| (p.0, p.1, if idx == 0 { p.2 } else { p.3 })).collect(),
+                walls: walls.clone(),
+                range,
+            }
+            .write(&out.join(&file))?;
+            files.push(file);
+        }
+    }
+    Ok(files)
+}

@@ -26,7 +26,7 @@ use sph_core::{ParticleKind, Particles, Result, SphError, Vector};
 
 use super::reference::{martin_moyce_front, martin_moyce_height, mean_relative_deviation};
 use crate::output::Summary;
-use crate::plot::{FieldPlot, Figure, Series};
+use crate::plot::{write_pressure_speed_plots, Figure, PlotSnapshot, Series};
 use crate::runner::{
     fluid_totals, hydrostatic_density, make_config, make_eos, make_tank_boundary, run_scene, Observer,
     RunOptions, RunOutput, Setup,
@@ -86,9 +86,6 @@ pub fn default_scene(three_d: bool) -> Scene {
         output: OutputOptions::default(),
     }
 }
-
-/// A snapshot for plots: time, fluid (x, y, p, |v|), walls (x, y).
-type PlotSnapshot = (f64, Vec<(f64, f64, f64, f64)>, Vec<(f64, f64)>);
 
 struct DamObserver {
     a: f64,
@@ -336,20 +333,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
         ))
         .write(&out.join("height.svg"))?;
     summary.files.extend(["front.svg", "height.svg"].map(String::from));
-    for (k, (t, fluid, walls)) in obs.snapshots.iter().enumerate() {
-        let range = Some((-0.2, geom.tank_width + 0.2, -0.2, geom.column_height.max(1.0) + 0.3));
-        for (name, idx, unit) in [("pressure", 0usize, "p (Pa)"), ("speed", 1, "|v| (m/s)")] {
-            let file = format!("{name}_{k}.svg");
-            FieldPlot {
-                title: format!("{label} {name} at t = {t:.3} s"),
-                field: unit.into(),
-                points: fluid.iter().map(|p| (p.0, p.1, if idx == 0 { p.2 } else { p.3 })).collect(),
-                walls: walls.clone(),
-                range,
-            }
-            .write(&out.join(&file))?;
-            summary.files.push(file);
-        }
-    }
+    let range = Some((-0.2, geom.tank_width + 0.2, -0.2, geom.column_height.max(1.0) + 0.3));
+    summary.files.extend(write_pressure_speed_plots(label, &obs.snapshots, range, out)?);
     Ok(result)
 }

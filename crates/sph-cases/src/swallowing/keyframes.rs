@@ -347,10 +347,7 @@ fn densify(
             motion = ContourMotion::new(times.clone(), frames.clone())?;
         }
     }
-    report.max_area_error = times.windows(2).map(|w| worst_in(&motion, w[0], w[1])).fold(0.0, f64::max).max(
-        // a single frame: no motion
-        0.0,
-    );
+    report.max_area_error = times.windows(2).map(|w| worst_in(&motion, w[0], w[1])).fold(0.0, f64::max);
     Ok((motion, report))
 }
 

@@ -34,12 +34,12 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_boundary::contour::{contains, distance, signed_area, Point};
+use sph_boundary::contour::{bounding_box, contains, distance, signed_area, Point};
 use sph_boundary::{ContourMotion, ContourWalls};
 use sph_core::{Boundary, Particles, Result, SphError, Vector};
 
 use crate::output::Summary;
-use crate::plot::{FieldPlot, Figure, Series};
+use crate::plot::{write_pressure_speed_plots, Figure, PlotSnapshot, Series};
 use crate::runner::{make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
 use crate::scene::{Methods, Numerics, OutputOptions, Scene};
 use keyframes::{build_motion, synthetic_frames, PipelineParams, PipelineReport};
@@ -292,11 +292,7 @@ pub fn motion(scene: &Scene) -> Result<(ContourMotion, PipelineReport)> {
 /// Fluid lattice at spacing `dx` inside contour `c`, no closer than
 /// `dx/2` to it.
 pub fn fill(c: &[Point], dx: f64) -> Result<Vec<Point>> {
-    let (mut lo, mut hi) = (Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY));
-    for p in c {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
+    let (lo, hi) = bounding_box(c.iter());
     let ([nx, ny], _) = crate::runner::lattice_counts([hi[0] - lo[0], hi[1] - lo[1]], dx)?;
     let cand: Vec<Point> = (0..(nx + 1) * (ny + 1))
         .map(|k| {
@@ -318,11 +314,7 @@ impl Raster {
     /// Void fraction: share of raster points inside `c` and at least `dx/2`
     /// from it that have no fluid particle within `dx`.
     fn void_fraction(c: &[Point], fluid: &[Vector<2>], dx: f64) -> f64 {
-        let (mut lo, mut hi) = (Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY));
-        for p in c {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
+        let (lo, hi) = bounding_box(c.iter());
         let s = dx / 3.0;
         let r = Raster {
             x0: lo[0],
@@ -433,9 +425,6 @@ impl Raster {
     }
 }
 
-/// Snapshot of the fluid (x, y, p, |v|) and the walls.
-type Snap = (f64, Vec<(f64, f64, f64, f64)>, Vec<(f64, f64)>);
-
 struct SwallowObserver {
     motion: Arc<ContourMotion>,
     rho0: f64,
@@ -444,7 +433,7 @@ struct SwallowObserver {
     plot_times: Vec<f64>,
     half_interval: f64,
     done: Vec<bool>,
-    snapshots: Vec<Snap>,
+    snapshots: Vec<PlotSnapshot>,
 }
 
 impl Observer<2> for SwallowObserver {
@@ -505,7 +494,9 @@ impl Observer<2> for SwallowObserver {
     }
 }
 
-fn build(scene: &Scene, motion: Arc<ContourMotion>, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
+/// `walls` built with unit mass (their speed bound sampled once); the
+/// kernel's particle mass is set here.
+fn build(scene: &Scene, walls: &ContourWalls, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
     let n = &scene.numerics;
     let dx = n.dx;
     if scene.methods.boundary != "fixed_layers" {
@@ -515,14 +506,12 @@ fn build(scene: &Scene, motion: Arc<ContourMotion>, k: &dyn KernelInfo<2>) -> Re
             "the swallowing case has moving contour walls: fixed_layers only",
         ));
     }
+    let motion = walls.motion();
     let (t0, _) = motion.span();
     let c0 = motion.contour(t0);
     let pos = fill(&c0, dx)?;
     let mass = k.mass();
-    let mut walls = ContourWalls::new(motion.clone(), n.wall_layers, dx, mass)?;
-    for &t in motion.times() {
-        walls.check(t)?;
-    }
+    let walls = walls.with_mass(mass)?;
     let v_wall = Boundary::<2>::max_wall_speed(&walls, 0.0);
     let height = {
         let ys = c0.iter().map(|p| p[1]);
@@ -534,13 +523,7 @@ fn build(scene: &Scene, motion: Arc<ContourMotion>, k: &dyn KernelInfo<2>) -> Re
     let c0 = n.c0.unwrap_or(10.0 * (2.0 * v_wall).max((2.0 * n.gravity * height).sqrt()));
     let eos = make_eos(scene, c0)?;
     let mut config = make_config::<2>(scene)?;
-    let (mut lo, mut hi) = (Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY));
-    for f in motion.frames() {
-        for p in f {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-    }
+    let (lo, hi) = bounding_box(motion.frames().iter().flatten());
     let m = (n.wall_layers as f64 + 2.0) * dx;
     config.bounds = Some((lo - Point::repeat(m), hi + Point::repeat(m)));
     let rho = vec![n.rho0; pos.len()];
@@ -575,7 +558,11 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
         done: vec![false; g.plot_times.len()],
         snapshots: Vec::new(),
     };
-    let result = run_scene::<2>(scene, |k| build(scene, motion.clone(), k), &mut obs, out, opts)?;
+    let mut walls = ContourWalls::new(motion.clone(), scene.numerics.wall_layers, scene.numerics.dx, 1.0)?;
+    for &t in motion.times() {
+        walls.check(t)?;
+    }
+    let result = run_scene::<2>(scene, |k| build(scene, &walls, k), &mut obs, out, opts)?;
     summary.metric("keyframes", motion.times().len() as f64 - report.added_frames as f64)?;
     summary.metric("area_correction_frames_added", report.added_frames as f64)?;
     summary.metric("contour_points", report.n_points as f64)?;
@@ -594,7 +581,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     summary.metric("max_density_error", max_abs("max_density_error"))?;
     summary.metric("p_min", col("p_min").iter().fold(f64::INFINITY, |m, p| m.min(p.1)))?;
     summary.metric("p_max", col("p_max").iter().fold(f64::NEG_INFINITY, |m, p| m.max(p.1)))?;
-    summary.metric("wall_speed_bound", result_wall_speed(&motion, scene)?)?;
+    summary.metric("wall_speed_bound", Boundary::<2>::max_wall_speed(&walls, 0.0))?;
     Figure::new("swallowing: area and void", "t (s)", "relative")
         .with(Series::line("area error A(t)/A(0) - 1", col("area_error")))
         .with(Series::line("void fraction", col("void_fraction")))
@@ -604,35 +591,11 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
         .with(Series::line("mean speed", col("mean_speed")))
         .write(&out.join("speed.svg"))?;
     summary.files.extend(["area.svg", "speed.svg"].map(String::from));
-    let (mut lo, mut hi) = (Point::repeat(f64::INFINITY), Point::repeat(f64::NEG_INFINITY));
-    for f in motion.frames() {
-        for p in f {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-    }
+    let (lo, hi) = bounding_box(motion.frames().iter().flatten());
     let pad = 0.1 * (hi - lo).max();
     let range = Some((lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad));
-    for (k, (t, fluid, walls)) in obs.snapshots.iter().enumerate() {
-        for (name, idx, unit) in [("pressure", 0usize, "p (Pa)"), ("speed", 1, "|v| (m/s)")] {
-            let file = format!("{name}_{k}.svg");
-            FieldPlot {
-                title: format!("swallowing {name} at t = {t:.3} s"),
-                field: unit.into(),
-                points: fluid.iter().map(|p| (p.0, p.1, if idx == 0 { p.2 } else { p.3 })).collect(),
-                walls: walls.clone(),
-                range,
-            }
-            .write(&out.join(&file))?;
-            summary.files.push(file);
-        }
-    }
+    summary.files.extend(write_pressure_speed_plots("swallowing", &obs.snapshots, range, out)?);
     Ok(result)
-}
-
-fn result_wall_speed(motion: &Arc<ContourMotion>, scene: &Scene) -> Result<f64> {
-    let w = ContourWalls::new(motion.clone(), scene.numerics.wall_layers, scene.numerics.dx, 1.0)?;
-    Ok(Boundary::<2>::max_wall_speed(&w, 0.0))
 }
 
 /// Write the built-in keyframes as contour CSV files (frame 0 traced from
