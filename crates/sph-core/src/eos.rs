@@ -36,6 +36,8 @@ pub struct PressureContext<'a, const D: usize> {
     /// (all particles; boundary particles carry their own velocity). `None`
     /// unless `needs_predicted_velocity()`.
     pub predicted_velocity: Option<&'a [Vector<D>]>,
+    /// The kernel's self-contribution `W(0, h)` (for summation densities).
+    pub self_kernel: f64,
     /// Current time step.
     pub dt: f64,
     /// Current step number.
@@ -64,6 +66,15 @@ pub trait EquationOfState: Send + Sync {
     /// True for models that need the predicted velocity (projections).
     fn needs_predicted_velocity(&self) -> bool {
         false
+    }
+
+    /// For a projection (incompressible: the solver keeps every density at
+    /// `rho0`), the density it measured in the last solve for each row of
+    /// the neighbour list: a summation density where that is meaningful,
+    /// `rho0` elsewhere. The solver reports it (outputs, the density guard).
+    /// Default `None`.
+    fn measured_density(&self) -> Option<&[f64]> {
+        None
     }
 
     /// Fill `p` for all particles. Default: the pointwise `p(rho)`.

@@ -444,7 +444,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let nf = self.n_fluid();
         let nw = self.boundary.n_wall_particles();
         let rho0 = self.eos.rest_density();
+        let projection = self.eos.needs_predicted_velocity();
         match self.config.density {
+            // a projection is incompressible: every density is rho0 (it
+            // reports the compression it measures instead, see `evaluate`)
+            _ if projection => self.all.rho[..nf + nw].fill(rho0),
             DensityMode::Continuity => self.all.rho[..nf + nw].copy_from_slice(&s.rho),
             DensityMode::Summation => {
                 // seed eq. (13) with the kernel values of the neighbour list
@@ -490,6 +494,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             } else {
                 None
             },
+            self_kernel: self.kernel.w(0.0, self.config.h),
             dt,
             step: self.step,
         };
@@ -737,6 +742,16 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let t2 = Instant::now();
         self.pair_loop(r, Terms { forces: true, pressure: true, drift });
         self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
+        if self.eos.needs_predicted_velocity() {
+            // incompressible: no density evolves; report the measured one
+            r.rho.iter_mut().for_each(|d| *d = 0.0);
+            let nf = self.n_fluid();
+            if let Some(m) = self.eos.measured_density() {
+                if m.len() >= nf {
+                    self.all.rho[..nf].copy_from_slice(&m[..nf]);
+                }
+            }
+        }
         let t3 = Instant::now();
         self.stats.t_neighbours += (t1 - t0).as_secs_f64();
         self.stats.t_density_pressure += (t2 - t1).as_secs_f64();
@@ -746,8 +761,13 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     }
 
     /// Fluid densities as the guard sees them: integrated, or summed in the
-    /// last evaluation (`None` before the first one).
+    /// last evaluation (`None` before the first one); for a projection the
+    /// density it measured.
     fn fluid_density(&self, s: &SphState<D>, i: usize) -> Option<f64> {
+        if self.eos.needs_predicted_velocity() {
+            // a projection's measured (summation) density of interior particles
+            return self.all.rho.get(i).copied();
+        }
         match self.config.density {
             DensityMode::Continuity => Some(s.rho[i]),
             DensityMode::Summation => self.all.rho.get(i).copied(),
@@ -865,6 +885,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
         }
         let t0 = Instant::now();
         self.pair_loop(r, Terms { forces: false, pressure: false, drift: true });
+        if self.eos.needs_predicted_velocity() {
+            r.rho.iter_mut().for_each(|d| *d = 0.0);
+        }
         self.stats.t_drift += t0.elapsed().as_secs_f64();
         Ok(())
     }

@@ -57,7 +57,7 @@ pub struct ProjectionStats {
 /// the pressure Poisson equation
 ///
 /// ```text
-/// div( grad p / rho )_i = div(u*)_i / dt + gamma (rho0 - rho_i) / (rho0 dt^2)
+/// div( grad p / rho )_i = div(u*)_i / dt + gamma (rho0 - rho*_i) / (rho0 dt^2)
 /// ```
 ///
 /// with the SPH Laplacian of Shao & Lo (2003, eq. 13; Cummins & Rudman's
@@ -69,11 +69,17 @@ pub struct ProjectionStats {
 ///
 /// (`m_ij` the pair-mean mass, so the matrix is symmetric) and the
 /// divergence `div(u*)_i = -(1/rho_i) sum_j m_j (u*_i - u*_j) . grad W_ij`.
-/// The source combines the divergence-free condition (Cummins & Rudman)
-/// with a weak density-invariant term (Shao & Lo; `gamma`, default 0.05),
-/// which keeps the integrated density from drifting over long runs. The
-/// solver then applies the symmetric pressure force (seed eq. 15), which
-/// makes the velocity (nearly) divergence free.
+/// The fluid is incompressible: the solver keeps every density at `rho0`
+/// (none is integrated), and `rho*_i = sum_j m_j W_ij` (self included) is
+/// the summation density of *interior* particles, those with no
+/// free-surface particle in their support, where the kernel sum is not cut
+/// by the surface. The source combines the divergence-free condition
+/// (Cummins & Rudman) with a weak density-invariant term on interior
+/// particles (Shao & Lo; `gamma`, default 0.05), which pulls a compressed or
+/// dilated particle arrangement back over long runs. `rho*` (or `rho0`
+/// where it is not measured) is what [`EquationOfState::measured_density`]
+/// returns and the solver reports and guards. The solver then applies the
+/// pressure force, which makes the velocity (nearly) divergence free.
 ///
 /// Free surface: a fluid particle whose divergence of position
 /// `div(r)_i = -sum_j (m_j/rho_j) r_ij . grad W_ij` is below
@@ -104,6 +110,7 @@ pub struct Isph {
     unknown_of: Vec<usize>,
     triplets: Vec<Triplet<usize, usize, f64>>,
     rhs: Vec<f64>,
+    measured: Vec<f64>,
 }
 
 impl Isph {
@@ -122,6 +129,7 @@ impl Isph {
             unknown_of: Vec::new(),
             triplets: Vec::new(),
             rhs: Vec::new(),
+            measured: Vec::new(),
         })
     }
 
@@ -204,6 +212,25 @@ impl Isph {
                 div_r < threshold
             })
             .collect();
+        // summation density of interior fluid particles: no free-surface
+        // particle in their support, so the kernel sum is not truncated
+        let w0 = ctx.self_kernel;
+        let measured: Vec<f64> = (0..rows)
+            .into_par_iter()
+            .map(|i| {
+                if i >= nf
+                    || free[i]
+                    || nl.neighbours(i).iter().any(|&j| (j as usize) < nf && free[j as usize])
+                {
+                    return f64::NAN;
+                }
+                let mut s = mass[i] * w0;
+                for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                    s += mass[j as usize] * w;
+                }
+                s
+            })
+            .collect();
         self.unknown_of.clear();
         let mut n_unknowns = 0usize;
         for &f in &free {
@@ -225,6 +252,7 @@ impl Isph {
         let gamma = self.density_relaxation;
         let rho0 = self.rho0;
         let unknown_of = &self.unknown_of;
+        let measured_ref = &measured;
         let per_row: Vec<Row> = (0..rows)
             .into_par_iter()
             .filter(|&i| is_unknown(i))
@@ -248,7 +276,12 @@ impl Isph {
                     }
                 }
                 let div = -div / rho[i];
-                let source = div / dt + gamma * (rho0 - rho[i]) / (rho0 * dt * dt);
+                // density invariance where the summation density is a
+                // measure of compression (interior fluid); elsewhere the
+                // divergence alone
+                let rs = measured_ref[i];
+                let relax = if rs.is_finite() { gamma * (rho0 - rs) / (rho0 * dt * dt) } else { 0.0 };
+                let source = div / dt + relax;
                 (diag, -source, off)
             })
             .collect();
@@ -333,6 +366,8 @@ impl Isph {
         }
         self.last_p.clear();
         self.last_p.extend_from_slice(&p[..rows]);
+        self.measured.clear();
+        self.measured.extend(measured.iter().map(|&r| if r.is_finite() { r } else { rho0 }));
         self.stats.solves += 1;
         self.stats.unknowns = n_unknowns;
         self.stats.free_surface = n_free;
@@ -446,6 +481,10 @@ impl EquationOfState for Isph {
 
     fn needs_predicted_velocity(&self) -> bool {
         true
+    }
+
+    fn measured_density(&self) -> Option<&[f64]> {
+        Some(&self.measured)
     }
 
     fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {

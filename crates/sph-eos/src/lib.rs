@@ -82,6 +82,12 @@ impl EquationOfState for AnyEos {
     fn needs_predicted_velocity(&self) -> bool {
         matches!(self, AnyEos::Isph(_))
     }
+    fn measured_density(&self) -> Option<&[f64]> {
+        match self {
+            AnyEos::Isph(e) => e.measured_density(),
+            _ => None,
+        }
+    }
     fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
         match self {
             AnyEos::Isph(e) => e.update_pressure(ctx, p),
