@@ -70,10 +70,14 @@ pub struct ProjectionStats {
 /// (`m_ij` the pair-mean mass, so the matrix is symmetric) and the
 /// divergence `div(u*)_i = -(1/rho_i) sum_j m_j (u*_i - u*_j) . grad W_ij`.
 /// The fluid is incompressible: the solver keeps every density at `rho0`
-/// (none is integrated), and `rho*_i = sum_j m_j W_ij` (self included) is
-/// the summation density of *interior* particles, those with no
-/// free-surface particle in their support, where the kernel sum is not cut
-/// by the surface. The source combines the divergence-free condition
+/// (none is integrated), and `rho*_i = rho0 S_i / S_i^0` measures the
+/// compression of *interior* particles (no free-surface particle in their
+/// support, so the kernel sum is not cut by the surface), with
+/// `S_i = sum_j m_j W_ij` (self included) and `S_i^0` the particle's own
+/// `S` in the first projection that saw it interior (the mean of the first
+/// solve's for particles that become interior later): relative to the
+/// start, so that neither the lattice's kernel sum nor gaps next to the
+/// walls read as compression. The source combines the divergence-free condition
 /// (Cummins & Rudman) with a weak density-invariant term on interior
 /// particles (Shao & Lo; `gamma`, default 0.05), which pulls a compressed or
 /// dilated particle arrangement back over long runs. `rho*` (or `rho0`
@@ -111,6 +115,11 @@ pub struct Isph {
     triplets: Vec<Triplet<usize, usize, f64>>,
     rhs: Vec<f64>,
     measured: Vec<f64>,
+    /// Summation density of each fluid particle in the first projection
+    /// that saw it interior (NaN: not yet), and the mean of the first
+    /// solve's (for particles that become interior later).
+    reference: Vec<f64>,
+    reference_mean: f64,
 }
 
 impl Isph {
@@ -130,6 +139,8 @@ impl Isph {
             triplets: Vec::new(),
             rhs: Vec::new(),
             measured: Vec::new(),
+            reference: Vec::new(),
+            reference_mean: f64::NAN,
         })
     }
 
@@ -231,6 +242,24 @@ impl Isph {
                 s
             })
             .collect();
+        // compression relative to the particle's own first summation density
+        // (removes the kernel-sum and wall-gap bias of the initial lattice)
+        if self.reference.len() != nf {
+            self.reference = measured[..nf.min(rows)].to_vec();
+            self.reference.resize(nf, f64::NAN);
+            let known: Vec<f64> = self.reference.iter().copied().filter(|r| r.is_finite()).collect();
+            self.reference_mean =
+                if known.is_empty() { self.rho0 } else { known.iter().sum::<f64>() / known.len() as f64 };
+        }
+        let mut measured = measured;
+        for (i, r) in measured.iter_mut().enumerate().take(nf.min(rows)) {
+            if r.is_finite() {
+                if !self.reference[i].is_finite() {
+                    self.reference[i] = self.reference_mean;
+                }
+                *r *= self.rho0 / self.reference[i];
+            }
+        }
         self.unknown_of.clear();
         let mut n_unknowns = 0usize;
         for &f in &free {

@@ -101,44 +101,51 @@ fn projection_on_a_rougher_lattice() {
 }
 
 /// Under a projection no density evolves (the rate is zero), and the
-/// density the system reports is the summation density `sum_j m_j W_ij`
-/// measured by the projection (here: a full periodic lattice, so every
-/// particle is interior).
+/// density the system reports is `rho0 S / S0`, the kernel sum
+/// `S = sum_j m_j W_ij` relative to that of the first projection (here: a
+/// full periodic lattice, every particle interior).
 #[test]
-fn a_projection_keeps_densities_and_reports_the_summation_density() {
+fn a_projection_keeps_densities_and_reports_the_compression() {
     let dx = 1.0 / N as f64;
     let h = 1.3 * dx;
     let rho0 = 1000.0;
     let m = rho0 * dx * dx;
-    let mut pos = Vec::new();
-    for j in 0..N {
-        for i in 0..N {
-            // every other column squeezed by 5 %: a compressed lattice
-            let x = (i as f64 + 0.5 + if i % 2 == 0 { 0.025 } else { -0.025 }) * dx;
-            pos.push(Vector::<2>::new(x, (j as f64 + 0.5) * dx));
+    let lattice = |squeeze: f64| -> Vec<Vector<2>> {
+        let mut pos = Vec::new();
+        for j in 0..N {
+            for i in 0..N {
+                // every other column shifted: pairs of columns closer together
+                let x = (i as f64 + 0.5 + if i % 2 == 0 { squeeze } else { -squeeze }) * dx;
+                pos.push(Vector::<2>::new(x, (j as f64 + 0.5) * dx));
+            }
         }
-    }
-    let vel: Vec<Vector<2>> = pos.iter().map(|x| Vector::<2>::new(0.05 * (6.0 * x[1]).sin(), 0.0)).collect();
+        pos
+    };
     let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
     let mut cfg = SphConfig::new(h);
     cfg.domain = domain;
+    let n = N * N;
     let mut sys =
-        SphSystem::new(CubicSpline, Isph::new(rho0, 1.0).unwrap(), NoBoundary, cfg, vec![m; pos.len()])
-            .unwrap();
-    let state = sys.initial_state(pos.clone(), vel).unwrap();
-    let mut r = state.zeros_like();
-    sys.rate(0.0, 1e-3, &state, &mut r).unwrap();
+        SphSystem::new(CubicSpline, Isph::new(rho0, 1.0).unwrap(), NoBoundary, cfg, vec![m; n]).unwrap();
+    let sum = |pos: &[Vector<2>], i: usize| -> f64 {
+        let k = CubicSpline;
+        let cells = CellList::build(pos, Kernel::<2>::support(&k, h), &domain).unwrap();
+        let mut nl = NeighbourList::new();
+        nl.build_with_kernel(pos, pos.len(), &k, h, &domain, &cells, usize::MAX);
+        m * Kernel::<2>::w(&k, 0.0, h) + nl.kernel_values(i).iter().map(|w| m * w).sum::<f64>()
+    };
+    let vel = vec![Vector::<2>::new(0.01, 0.0); n];
+    let (regular, squeezed) = (lattice(0.0), lattice(0.1));
+    let mut r = sys.initial_state(regular.clone(), vel.clone()).unwrap().zeros_like();
+    sys.rate(0.0, 1e-3, &sys.initial_state(regular.clone(), vel.clone()).unwrap(), &mut r).unwrap();
     assert!(r.rho.iter().all(|&d| d == 0.0), "a projection must not evolve densities");
-    // the reported density is the kernel sum over the particle's neighbours
-    let k = CubicSpline;
-    let cells = CellList::build(&pos, Kernel::<2>::support(&k, h), &domain).unwrap();
-    let mut nl = NeighbourList::new();
-    nl.build_with_kernel(&pos, pos.len(), &k, h, &domain, &cells, usize::MAX);
+    assert!(sys.particles().rho[..n].iter().all(|&d| (d / rho0 - 1.0).abs() < 1e-12));
+    let state = sys.initial_state(squeezed.clone(), vel).unwrap();
+    sys.rate(1e-3, 1e-3, &state, &mut r).unwrap();
     for i in [0, 7, 300] {
-        let sum: f64 =
-            m * Kernel::<2>::w(&k, 0.0, h) + nl.kernel_values(i).iter().map(|w| m * w).sum::<f64>();
+        let expect = rho0 * sum(&squeezed, i) / sum(&regular, i);
         let reported = sys.particles().rho[i];
-        assert!((reported / sum - 1.0).abs() < 1e-12, "particle {i}: {reported} vs {sum}");
-        assert!(reported != rho0);
+        assert!((reported / expect - 1.0).abs() < 1e-12, "particle {i}: {reported} vs {expect}");
+        assert!((reported / rho0 - 1.0).abs() > 1e-3, "the squeeze must show: {reported}");
     }
 }
