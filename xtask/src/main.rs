@@ -5,7 +5,8 @@
 //! `target/validation/`), and exits non-zero if a check fails.
 //!
 //! `cargo xtask bench [--out DIR] [--dx LIST]`: WCSPH dam-break throughput
-//! at several sizes with 1 and 2 threads, with the time split; writes
+//! at several sizes with 1 and 2 threads, with the time split, and the ISPH
+//! pressure solve time per step (CG, Cholesky) at the same sizes; writes
 //! `bench.json` and `bench.md` (default `target/bench/`).
 
 use std::fmt::Write as _;
@@ -581,6 +582,8 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
 #[derive(serde::Serialize)]
 struct BenchRecord {
     case: String,
+    /// `tait` (WCSPH), `isph-cg` or `isph-cholesky`.
+    eos: String,
     dx: f64,
     particles: usize,
     threads: usize,
@@ -593,6 +596,9 @@ struct BenchRecord {
     forces_s: f64,
     drift_s: f64,
     other_s: f64,
+    /// Density and pressure phase per step: for ISPH the predicted velocity,
+    /// assembly and solve of the pressure equation.
+    pressure_s_per_step: f64,
 }
 
 /// WCSPH dam break (the default formulation: Tait, cubic spline, artificial
@@ -600,92 +606,122 @@ struct BenchRecord {
 /// each dx, with 1 and 2 threads; fluid and wall particles counted, one
 /// force evaluation per step. The time loop includes two output
 /// evaluations (start and end) and no file output besides the summary.
+/// The same scene with the ISPH projection (CG at every size, sparse
+/// Cholesky below ~1 M particles) gives the pressure solve time per step.
 fn bench(sizes: &[f64], out: &Path) -> ExitCode {
     let mut records = Vec::new();
+    // (label, scene edits, time step of the formulation)
+    let c0 = 10.0 * (2.0f64 * 9.81 * 2.0).sqrt();
+    type Variant = (&'static str, &'static [&'static str], f64);
+    let variants: [Variant; 3] = [
+        ("tait", &[], c0),
+        // ISPH: the velocity CFL with the reference speed c0 / 10
+        ("isph-cg", &["eos=isph", "isph_solver=cg"], c0 / 10.0),
+        ("isph-cholesky", &["eos=isph", "isph_solver=cholesky"], c0 / 10.0),
+    ];
     for &dx in sizes {
-        // about 40 steps per run, fewer for the largest
-        let c0 = 10.0 * (2.0f64 * 9.81 * 2.0).sqrt();
-        let dt = 0.25 * 1.3 * dx / c0;
-        let steps = if dx < 0.003 { 10.0 } else { 40.0 };
-        for threads in [1usize, 2] {
-            let mut v =
-                match default_scene("dam-break").map(|s| serde_json::to_value(s).expect("serialisable")) {
+        for &(eos, extra, speed) in &variants {
+            if eos == "isph-cholesky" && dx < 0.004 {
+                continue; // the factorisation's fill-in at ~1 M unknowns
+            }
+            let dt = 0.25 * 1.3 * dx / speed;
+            // about 40 WCSPH steps per run (10 ISPH), fewer for the largest
+            let steps = match (eos, dx < 0.003) {
+                ("tait", false) => 40.0,
+                ("tait", true) => 10.0,
+                (_, false) => 10.0,
+                (_, true) => 4.0,
+            };
+            for threads in [1usize, 2] {
+                let mut v = match default_scene("dam-break")
+                    .map(|s| serde_json::to_value(s).expect("serialisable"))
+                {
                     Ok(v) => v,
                     Err(e) => {
                         eprintln!("error: {e}");
                         return ExitCode::FAILURE;
                     }
                 };
-            let sets = vec![
-                format!("dx={dx}"),
-                format!("t_end={}", steps * dt),
-                format!("output_every={}", steps * dt),
-                format!("snapshot_every={}", 10.0 * steps * dt),
-                "output.vtk=false".to_string(),
-            ];
-            let scene = match apply_sets(&mut v, &sets).and_then(|_| Scene::from_value(v)) {
-                Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::FAILURE;
-                }
-            };
-            let dir = out.join(format!("dam-break_dx{dx}_t{threads}"));
-            let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-                Ok(p) => p,
-                Err(e) => {
-                    eprintln!("error: thread pool: {e}");
-                    return ExitCode::FAILURE;
-                }
-            };
-            let summary = match pool.install(|| run(&scene, &dir, &RunOptions { quiet: true })) {
-                Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: dx = {dx}, {threads} threads: {e}");
-                    return ExitCode::FAILURE;
-                }
-            };
-            let m = |k: &str| summary.metrics.get(k).copied().unwrap_or(f64::NAN);
-            let (steps, secs, particles, pairs) =
-                (m("steps"), m("time_loop_s"), m("particles"), m("neighbour_pairs"));
-            let split =
-                [m("time_neighbours_s"), m("time_density_pressure_s"), m("time_forces_s"), m("time_drift_s")];
-            let rec = BenchRecord {
-                case: "dam-break".into(),
-                dx,
-                particles: particles as usize,
-                threads,
-                steps: steps as u64,
-                seconds: secs,
-                particle_steps_per_s: particles * steps / secs,
-                interactions_per_s: pairs * steps / secs,
-                neighbour_search_s: split[0],
-                density_pressure_s: split[1],
-                forces_s: split[2],
-                drift_s: split[3],
-                other_s: secs - split.iter().sum::<f64>(),
-            };
-            eprintln!(
-                "dx {dx}: {} particles, {threads} thread(s): {:.3e} particle-steps/s",
-                rec.particles, rec.particle_steps_per_s
+                let mut sets = vec![
+                    format!("dx={dx}"),
+                    format!("t_end={}", steps * dt),
+                    format!("output_every={}", steps * dt),
+                    format!("snapshot_every={}", 10.0 * steps * dt),
+                    "output.vtk=false".to_string(),
+                ];
+                sets.extend(extra.iter().map(|s| s.to_string()));
+                let scene = match apply_sets(&mut v, &sets).and_then(|_| Scene::from_value(v)) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+                let dir = out.join(format!("dam-break_{eos}_dx{dx}_t{threads}"));
+                let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                    Ok(p) => p,
+                    Err(e) => {
+                        eprintln!("error: thread pool: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+                let summary = match pool.install(|| run(&scene, &dir, &RunOptions { quiet: true })) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        eprintln!("error: {eos}, dx = {dx}, {threads} threads: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+                let m = |k: &str| summary.metrics.get(k).copied().unwrap_or(f64::NAN);
+                let (steps, secs, particles, pairs) =
+                    (m("steps"), m("time_loop_s"), m("particles"), m("neighbour_pairs"));
+                let split = [
+                    m("time_neighbours_s"),
+                    m("time_density_pressure_s"),
+                    m("time_forces_s"),
+                    m("time_drift_s"),
+                ];
+                let rec = BenchRecord {
+                    case: "dam-break".into(),
+                    eos: eos.into(),
+                    dx,
+                    particles: particles as usize,
+                    threads,
+                    steps: steps as u64,
+                    seconds: secs,
+                    particle_steps_per_s: particles * steps / secs,
+                    interactions_per_s: pairs * steps / secs,
+                    neighbour_search_s: split[0],
+                    density_pressure_s: split[1],
+                    forces_s: split[2],
+                    drift_s: split[3],
+                    other_s: secs - split.iter().sum::<f64>(),
+                    pressure_s_per_step: split[1] / steps,
+                };
+                eprintln!(
+                "{eos} dx {dx}: {} particles, {threads} thread(s): {:.3e} particle-steps/s, pressure {:.3e} s/step",
+                rec.particles, rec.particle_steps_per_s, rec.pressure_s_per_step
             );
-            records.push(rec);
+                records.push(rec);
+            }
         }
     }
     let mut md = String::from(
-        "| dx | particles | threads | steps | particle-steps/s | interactions/s | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| eos | dx | particles | threads | steps | particle-steps/s | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &records {
         let pct = |x: f64| format!("{:.0} %", 100.0 * x / r.seconds);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
+            r.eos,
             r.dx,
             r.particles,
             r.threads,
             r.steps,
             r.particle_steps_per_s,
             r.interactions_per_s,
+            r.pressure_s_per_step,
             pct(r.neighbour_search_s),
             pct(r.density_pressure_s),
             pct(r.forces_s),
@@ -696,7 +732,8 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
     // Targets of issue 7: >= 4.5 M particle-steps/s on one thread at about
     // 25 k particles, >= 1.8x that on two, cost per particle-step at 1 M
     // within 1.5x of that at 25 k.
-    let find = |pred: &dyn Fn(&BenchRecord) -> bool| records.iter().find(|r| pred(r));
+    let find =
+        |pred: &dyn Fn(&BenchRecord) -> bool| records.iter().filter(|r| r.eos == "tait").find(|r| pred(r));
     let _ = writeln!(md, "\nTargets (issue 7):\n");
     if let Some(small) = find(&|r| r.threads == 1 && (15_000..40_000).contains(&r.particles)) {
         let t = 4.5e6;

@@ -11,7 +11,7 @@ use sph_core::{
     Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, Result,
     Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
 };
-use sph_eos::{AnyEos, Desbrun, Isph, Tait};
+use sph_eos::{AnyEos, Desbrun, Isph, PressureSolver, Tait};
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{with_kernel, KernelVisitor};
 
@@ -117,6 +117,12 @@ pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
             // the case's c0 is 10 x its reference speed; ISPH takes the speed
             {
                 let mut isph = Isph::new(n.rho0, c0 / 10.0)?;
+                if scene.methods.isph_solver.as_deref() == Some("cg") {
+                    isph = isph.with_solver(PressureSolver::ConjugateGradient {
+                        tolerance: 1e-8,
+                        max_iterations: 5000,
+                    })?;
+                }
                 if let Some(t) = scene.methods.isph_surface_threshold {
                     isph.surface_threshold = t;
                 }

@@ -90,8 +90,12 @@ pub struct Methods {
     pub lj_strength: Option<f64>,
     /// ISPH free-surface threshold on div(r) as a fraction of D (`null`:
     /// 0.75); 0 declares the fluid enclosed (no free surface).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub isph_surface_threshold: Option<f64>,
+    /// ISPH linear solver: `cholesky` (sparse, faer; the default, `null`)
+    /// or `cg` (Jacobi-preconditioned conjugate gradients, warm-started).
+    #[serde(default)]
+    pub isph_solver: Option<String>,
 }
 
 impl Default for Methods {
@@ -114,6 +118,7 @@ impl Default for Methods {
             shifting: 0.0,
             lj_strength: None,
             isph_surface_threshold: None,
+            isph_solver: None,
         }
     }
 }
@@ -271,6 +276,11 @@ impl Scene {
             100.0,
             "particle-shifting coefficient (0 off, 1 to 6 usual)",
         )?;
+        if let Some(sv) = &m.isph_solver {
+            if sv != "cg" && sv != "cholesky" {
+                return Err(SphError::invalid("methods.isph_solver", sv, "must be \"cg\" or \"cholesky\""));
+            }
+        }
         if let Some(t) = m.isph_surface_threshold {
             in_range("methods.isph_surface_threshold", t, 0.0, 1.0, "a fraction of D in [0, 1]")?;
         }

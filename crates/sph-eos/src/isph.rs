@@ -20,7 +20,7 @@ type Row = (f64, f64, Vec<(usize, f64)>);
 pub enum PressureSolver {
     /// Sparse Cholesky factorisation with faer (the matrix is symmetric
     /// positive definite); symbolic analysis redone each step, since the
-    /// neighbour pattern changes.
+    /// neighbour pattern changes. The default.
     Cholesky,
     /// Jacobi-preconditioned conjugate gradients over the same matrix (a
     /// faer sparse matrix), started from the last step's pressure.
@@ -132,7 +132,10 @@ impl Isph {
             v_ref,
             density_relaxation: 0.05,
             surface_threshold: 0.75,
-            solver: PressureSolver::ConjugateGradient { tolerance: 1e-8, max_iterations: 5000 },
+            // faster than CG here: 0.137 vs 0.249 s/step at 25 k particles,
+            // 0.80 vs 1.91 s/step at 90 k (dam break, one thread; `cargo
+            // xtask bench --dx 0.01,0.005`)
+            solver: PressureSolver::Cholesky,
             stats: ProjectionStats::default(),
             last_p: Vec::new(),
             unknown_of: Vec::new(),
