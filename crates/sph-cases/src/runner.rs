@@ -8,10 +8,10 @@ use std::time::{Duration, Instant};
 
 use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Slip, TankBox};
 use sph_core::{
-    Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, Result,
-    Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
+    Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, PressureGradient,
+    Result, Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
 };
-use sph_eos::{AnyEos, Desbrun, Isph, PressureSolver, Tait};
+use sph_eos::{AnyEos, Desbrun, Isph, PressureSolver, Tait, WallPressure};
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{with_kernel, KernelVisitor};
 
@@ -123,6 +123,12 @@ pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
                         max_iterations: 5000,
                     })?;
                 }
+                if scene.methods.isph_walls.as_deref() == Some("extrapolated") {
+                    isph = isph.with_walls(WallPressure::Extrapolated)?;
+                }
+                if let Some(g) = scene.methods.isph_density_relaxation {
+                    isph = isph.with_density_relaxation(g)?;
+                }
                 if let Some(t) = scene.methods.isph_surface_threshold {
                     isph.surface_threshold = t;
                 }
@@ -147,6 +153,11 @@ pub fn make_config<const D: usize>(scene: &Scene) -> Result<SphConfig<D>> {
     cfg.xsph = (m.xsph > 0.0).then_some(m.xsph);
     cfg.density_diffusion = (m.density_diffusion > 0.0).then_some(m.density_diffusion);
     cfg.shifting = (m.shifting > 0.0).then_some(m.shifting);
+    cfg.pressure_gradient = match m.pressure_gradient.as_deref() {
+        Some("symmetric") => Some(PressureGradient::Symmetric),
+        Some("difference") => Some(PressureGradient::CorrectedDifference),
+        _ => None,
+    };
     cfg.max_density_error = scene.numerics.max_density_error;
     cfg.validate()?;
     Ok(cfg)

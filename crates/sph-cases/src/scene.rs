@@ -83,9 +83,13 @@ pub struct Methods {
     /// delta-SPH coefficient; 0 switches it off.
     pub density_diffusion: f64,
     /// Particle-shifting coefficient A (Lind et al. 2012); 0 switches it off.
-    /// Not for free-surface flows.
+    /// Off at the free surface (div r < 0.75 D).
     #[serde(default)]
     pub shifting: f64,
+    /// Pressure gradient: `symmetric` or `difference` (Bonet-Lok corrected);
+    /// `null`: symmetric for an EOS, difference for ISPH.
+    #[serde(default)]
+    pub pressure_gradient: Option<String>,
     /// Lennard-Jones strength D (m^2/s^2); `null`: 5 g H of the case.
     pub lj_strength: Option<f64>,
     /// ISPH free-surface threshold on div(r) as a fraction of D (`null`:
@@ -96,6 +100,14 @@ pub struct Methods {
     /// or `cg` (Jacobi-preconditioned conjugate gradients, warm-started).
     #[serde(default)]
     pub isph_solver: Option<String>,
+    /// ISPH wall pressure: `unknowns` (wall particles solved with the fluid,
+    /// the default, `null`) or `extrapolated` (Adami 2012; walls at rest
+    /// and a free surface needed; direct solver only).
+    #[serde(default)]
+    pub isph_walls: Option<String>,
+    /// ISPH density-invariant weight gamma (`null`: 0.05).
+    #[serde(default)]
+    pub isph_density_relaxation: Option<f64>,
 }
 
 impl Default for Methods {
@@ -117,8 +129,11 @@ impl Default for Methods {
             density_diffusion: 0.0,
             shifting: 0.0,
             lj_strength: None,
+            pressure_gradient: None,
             isph_surface_threshold: None,
             isph_solver: None,
+            isph_walls: None,
+            isph_density_relaxation: None,
         }
     }
 }
@@ -280,6 +295,40 @@ impl Scene {
             if sv != "cg" && sv != "cholesky" {
                 return Err(SphError::invalid("methods.isph_solver", sv, "must be \"cg\" or \"cholesky\""));
             }
+        }
+        if let Some(g) = &m.pressure_gradient {
+            if g != "symmetric" && g != "difference" {
+                return Err(SphError::invalid(
+                    "methods.pressure_gradient",
+                    g,
+                    "must be \"symmetric\" or \"difference\"",
+                ));
+            }
+        }
+        if let Some(w) = &m.isph_walls {
+            if w != "unknowns" && w != "extrapolated" {
+                return Err(SphError::invalid(
+                    "methods.isph_walls",
+                    w,
+                    "must be \"unknowns\" or \"extrapolated\"",
+                ));
+            }
+            if w == "extrapolated" && m.isph_solver.as_deref() == Some("cg") {
+                return Err(SphError::invalid(
+                    "methods.isph_walls",
+                    w,
+                    "the extrapolated wall rows make the system unsymmetric: isph_solver must be cholesky",
+                ));
+            }
+        }
+        if let Some(g) = m.isph_density_relaxation {
+            in_range(
+                "methods.isph_density_relaxation",
+                g,
+                0.0,
+                10.0,
+                "density-invariant weight (0.05 usual)",
+            )?;
         }
         if let Some(t) = m.isph_surface_threshold {
             in_range("methods.isph_surface_threshold", t, 0.0, 1.0, "a fraction of D in [0, 1]")?;

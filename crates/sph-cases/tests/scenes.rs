@@ -95,6 +95,9 @@ fn out_of_range_numbers_name_field_value_and_reason() {
         ("numerics", "wall_layers", json!(0), "numerics.wall_layers` = 0"),
         ("methods", "xsph", json!(2.0), "methods.xsph` = 2"),
         ("methods", "alpha", json!(-0.1), "methods.alpha"),
+        ("methods", "pressure_gradient", json!("sym"), "methods.pressure_gradient` = sym"),
+        ("methods", "isph_walls", json!("mirror"), "methods.isph_walls` = mirror"),
+        ("methods", "isph_density_relaxation", json!(-1.0), "methods.isph_density_relaxation` = -1"),
         // a tiny interval once stalled the snapshot schedule (found by the property test)
         ("numerics", "snapshot_every", json!(1e-300), "more than 1e5 snapshots"),
         ("numerics", "output_every", json!(1e-12), "more than 1e6 diagnostics rows"),
@@ -208,4 +211,14 @@ proptest! {
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
+}
+
+#[test]
+fn extrapolated_isph_walls_refuse_the_cg_solver() {
+    let mut v = scene_value("dam-break");
+    v["methods"]["eos"] = json!("isph");
+    v["methods"]["isph_walls"] = json!("extrapolated");
+    v["methods"]["isph_solver"] = json!("cg");
+    let e = error_of(v);
+    assert!(e.contains("methods.isph_walls") && e.contains("unsymmetric"), "{e}");
 }

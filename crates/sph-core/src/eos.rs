@@ -38,6 +38,8 @@ pub struct PressureContext<'a, const D: usize> {
     pub predicted_velocity: Option<&'a [Vector<D>]>,
     /// The kernel's self-contribution `W(0, h)` (for summation densities).
     pub self_kernel: f64,
+    /// Body force per unit mass (gravity), for wall-pressure extrapolation.
+    pub gravity: Vector<D>,
     /// Current time step.
     pub dt: f64,
     /// Current step number.

@@ -74,7 +74,8 @@ pub use neighbour::{brute_force_neighbours, CellList, NeighbourList};
 pub use operators::PairGeometry;
 pub use particles::{ParticleKind, Particles};
 pub use solver::{
-    DensityMode, OutputReason, Simulation, SphConfig, SphState, SphSystem, TimeStepLimits, Viscosity,
+    DensityMode, OutputReason, PressureGradient, Simulation, SphConfig, SphState, SphSystem, TimeStepLimits,
+    Viscosity, SHIFTING_SURFACE_ZONE,
 };
 
 /// A `D`-dimensional column vector of `f64`.

@@ -38,6 +38,22 @@ pub enum DensityMode {
     Continuity,
 }
 
+/// The discrete pressure gradient of the momentum equation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PressureGradient {
+    /// `-sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij` (seed eq. 15;
+    /// Monaghan 1992): conserves momentum exactly, and repels any two
+    /// particles under positive pressure, which resists clumping; not exact
+    /// for a uniform pressure on a disordered arrangement.
+    Symmetric,
+    /// `-(1/rho_i) L_i sum_j (m_j/rho_j) (p_j - p_i) grad W_ij` with the
+    /// Bonet & Lok (1999) correction `L_i` (see the solver): exact for a
+    /// linear pressure field, also where the support is cut, but no
+    /// repulsion between particles at equal pressure, and momentum is not
+    /// conserved exactly.
+    CorrectedDifference,
+}
+
 /// The viscosity term.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Viscosity {
@@ -57,6 +73,20 @@ pub enum Viscosity {
     },
 }
 
+/// Free-surface zone of particle shifting, as a fraction of the dimension
+/// `D`: a fluid particle whose divergence of position
+/// `div r_i = -sum_j (m_j/rho_j) r_ij . grad W_ij` is below
+/// `SHIFTING_SURFACE_ZONE * D` is not shifted (Lind et al. 2012 restrict the
+/// shift to the surface's tangent there; a truncated support makes the
+/// normal taken from `grad C` cancel the whole shift, so none is applied).
+/// Interior particles have `div r` close to `D`, surface ones about `D/2`;
+/// 0.75 is the free-surface threshold of the ISPH projection (Lee et al.
+/// 2008). A wider zone (0.9 D) also stops the shifting in the voids of a
+/// disordered interior, where it is needed: the Taylor-Green decay-rate
+/// error with A = 20 went from 0.16 to 0.51 (`cases` test
+/// `particle_shifting_tames_the_taylor_green_breakdown`).
+pub const SHIFTING_SURFACE_ZONE: f64 = 0.75;
+
 /// The terms and parameters of an SPH system.
 #[derive(Debug, Clone)]
 pub struct SphConfig<const D: usize> {
@@ -72,9 +102,15 @@ pub struct SphConfig<const D: usize> {
     pub xsph: Option<f64>,
     /// delta-SPH coefficient (typically 0.1), or `None`.
     pub density_diffusion: Option<f64>,
-    /// Particle-shifting coefficient A (typically 1 to 6), or `None`. Not
-    /// for free surfaces (it pushes surface particles outwards).
+    /// Particle-shifting coefficient A (typically 1 to 6), or `None`.
+    /// Switched off at the free surface (`div r < 0.75 D`, see
+    /// [`SHIFTING_SURFACE_ZONE`]), where the concentration gradient is the
+    /// surface's own and would push particles out of the fluid.
     pub shifting: Option<f64>,
+    /// The pressure gradient; `None` picks by the pressure model:
+    /// [`PressureGradient::Symmetric`] for an equation of state,
+    /// [`PressureGradient::CorrectedDifference`] for a projection.
+    pub pressure_gradient: Option<PressureGradient>,
     /// Periodicity.
     pub domain: Domain<D>,
     /// Fluid particles must stay inside this box (non-periodic axes only),
@@ -97,6 +133,7 @@ impl<const D: usize> SphConfig<D> {
             xsph: None,
             density_diffusion: None,
             shifting: None,
+            pressure_gradient: None,
             domain: Domain::open(),
             bounds: None,
             max_density_error: 0.1,
@@ -420,12 +457,14 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let h = self.config.h;
         // Wall rows need their wall neighbours only for a summation density
         // or walls whose own re-spacing enters their continuity density.
-        let split =
-            if self.config.density == DensityMode::Continuity && !self.boundary.wall_pairs_in_continuity() {
-                nf
-            } else {
-                usize::MAX
-            };
+        let split = if self.config.density == DensityMode::Continuity
+            && !self.boundary.wall_pairs_in_continuity()
+            && std::env::var("ISPH_EXP").map(|v| !v.contains('W')).unwrap_or(true)
+        {
+            nf
+        } else {
+            usize::MAX
+        };
         self.nlist.build_with_kernel(
             &all.pos,
             nf + nw,
@@ -495,11 +534,12 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 None
             },
             self_kernel: self.kernel.w(0.0, self.config.h),
+            gravity: self.config.gravity,
             dt,
             step: self.step,
         };
         self.eos.update_pressure(&ctx, &mut self.all.p)?;
-        if self.eos.needs_predicted_velocity() {
+        if self.difference_gradient() {
             self.gradient_correction();
         }
         for (k, &src) in self.source.iter().enumerate().skip(nw) {
@@ -546,6 +586,14 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             let vw = all.vel[i];
             *out = if den > 0.0 { vw * 2.0 - num / den } else { vw };
         });
+    }
+
+    /// True where the pressure gradient is the corrected difference form.
+    fn difference_gradient(&self) -> bool {
+        match self.config.pressure_gradient {
+            Some(g) => g == PressureGradient::CorrectedDifference,
+            None => self.eos.needs_predicted_velocity(),
+        }
     }
 
     /// Kernel-gradient correction for the projection's pressure gradient,
@@ -616,10 +664,10 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let nl = &self.nlist;
         let Terms { forces, pressure, drift } = terms;
         let pressure = pressure && forces;
-        // Projections: the difference form, exact for a uniform pressure
-        // (the symmetric form's zeroth-order error on disordered particles is
-        // as large as the correction itself).
-        let difference = self.eos.needs_predicted_velocity() && pressure;
+        // Projections default to the difference form, exact for a uniform
+        // pressure (the symmetric form's zeroth-order error on disordered
+        // particles is as large as the correction itself).
+        let difference = self.difference_gradient() && pressure;
         let p_all = &all.p;
         let correction = &self.grad_correction;
         let continuity = drift && cfg.density == DensityMode::Continuity;
@@ -640,6 +688,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 let mut rate = 0.0;
                 let mut corr = Vector::<D>::zeros();
                 let mut grad_c = Vector::<D>::zeros();
+                let mut div_r = 0.0;
                 let (nbrs, ws, facs) = (nl.neighbours(i), nl.kernel_values(i), nl.grad_factors(i));
                 for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
                     let j = j as usize;
@@ -693,11 +742,17 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                         }
                     }
                     if shifting.is_some() {
-                        grad_c += grad * (m_j / all.rho[j]);
+                        let v_j = m_j / all.rho[j];
+                        grad_c += grad * v_j;
+                        div_r -= v_j * r2 * fac;
                     }
                 }
                 if let Some(a) = shifting {
-                    corr += particle_shifting_velocity(a, h, &vi, &grad_c);
+                    // none in the free-surface zone, where grad C is the
+                    // surface's and would push particles out of the fluid
+                    if div_r >= SHIFTING_SURFACE_ZONE * D as f64 {
+                        corr += particle_shifting_velocity(a, h, &vi, &grad_c);
+                    }
                 }
                 if difference {
                     acc += correction[i] * pgrad;

@@ -32,6 +32,36 @@ pub enum PressureSolver {
     },
 }
 
+/// How fixed wall particles get their pressure in the projection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WallPressure {
+    /// Wall particles are unknowns of the pressure equation, with their own
+    /// velocity in the divergence (Shao & Lo 2003): a symmetric system
+    /// (Cholesky or CG). Wall particles see only fluid neighbours, so a wall
+    /// particle under a thin or sparse flow has few equations behind its
+    /// pressure, which turns noisy there. The default.
+    Unknowns,
+    /// Wall particles take the fluid pressure extrapolated to them, Adami,
+    /// Hu & Adams (2012), J. Comput. Phys. 231:7057, eq. (27):
+    ///
+    /// ```text
+    /// p_w sum_f W_wf = sum_f p_f W_wf + g . sum_f rho_f (x_w - x_f) W_wf
+    /// ```
+    ///
+    /// one row per wet wall particle (dry ones: `p = 0`), solved together
+    /// with the fluid rows. Eq. (27) already holds gravity (the Neumann
+    /// condition `dp/dn = rho g . n`), so in the divergence of the fluid rows
+    /// a wall pair sees the relative velocity `u*_f - dt g - v_w`: a fluid
+    /// at rest gives no wall source (the gravity part would otherwise count
+    /// twice: 46 % pressure error after one projection instead of 2.6 %),
+    /// while fluid moving into the wall still does. Smooth wall pressures; the system is not
+    /// symmetric (sparse LU; CG is refused). Walls at rest only (the
+    /// formula needs the wall acceleration otherwise), and the fluid needs a
+    /// free surface (an enclosed fluid with these Neumann walls is
+    /// singular).
+    Extrapolated,
+}
+
 /// Counters of the projections so far.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ProjectionStats {
@@ -88,9 +118,11 @@ pub struct ProjectionStats {
 /// Free surface: a fluid particle whose divergence of position
 /// `div(r)_i = -sum_j (m_j/rho_j) r_ij . grad W_ij` is below
 /// `surface_threshold * D` (default 0.75 D: 1.5 in 2D, as Lee et al. 2008,
-/// J. Comput. Phys. 227:8417) gets `p = 0` (Dirichlet). Walls: fixed wall
-/// layers are unknowns of the same equation (their own velocity in the
-/// divergence), so they push the fluid back through the pressure force;
+/// J. Comput. Phys. 227:8417) gets `p = 0` (Dirichlet). Walls (see
+/// [`WallPressure`]): by default fixed wall layers are unknowns of the same
+/// equation (their own velocity in the divergence), so they push the fluid
+/// back through the pressure force; or they take the fluid pressure
+/// extrapolated to them (Adami et al. 2012), solved together with it;
 /// mirror ghosts take their source particle's pressure (the column of the
 /// source); Lennard-Jones walls add no unknowns and push by their force.
 /// A fluid region without any free surface gets its pressure level fixed at
@@ -109,6 +141,8 @@ pub struct Isph {
     pub surface_threshold: f64,
     /// The linear solver.
     pub solver: PressureSolver,
+    /// Wall pressure treatment.
+    pub walls: WallPressure,
     stats: ProjectionStats,
     last_p: Vec<f64>,
     unknown_of: Vec<usize>,
@@ -136,6 +170,7 @@ impl Isph {
             // 0.80 vs 1.91 s/step at 90 k (dam break, one thread; `cargo
             // xtask bench --dx 0.01,0.005`)
             solver: PressureSolver::Cholesky,
+            walls: WallPressure::Unknowns,
             stats: ProjectionStats::default(),
             last_p: Vec::new(),
             unknown_of: Vec::new(),
@@ -155,7 +190,29 @@ impl Isph {
                 return Err(SphError::invalid("isph max_iterations", 0, "must be > 0"));
             }
         }
+        if self.walls == WallPressure::Extrapolated && solver != PressureSolver::Cholesky {
+            return Err(SphError::invalid(
+                "isph solver",
+                "cg",
+                "the extrapolated wall rows make the system unsymmetric: use the direct solver",
+            ));
+        }
         self.solver = solver;
+        Ok(self)
+    }
+
+    /// The same projection with another wall-pressure treatment.
+    /// [`WallPressure::Extrapolated`] with the conjugate-gradient solver is
+    /// refused (the system is not symmetric).
+    pub fn with_walls(mut self, walls: WallPressure) -> Result<Self> {
+        if walls == WallPressure::Extrapolated && self.solver != PressureSolver::Cholesky {
+            return Err(SphError::invalid(
+                "isph walls",
+                "extrapolated",
+                "the extrapolated wall rows make the system unsymmetric: use the direct solver, not CG",
+            ));
+        }
+        self.walls = walls;
         Ok(self)
     }
 
@@ -263,6 +320,29 @@ impl Isph {
                 *r *= self.rho0 / self.reference[i];
             }
         }
+        let extrapolated = self.walls == WallPressure::Extrapolated;
+        let mut free = free;
+        if extrapolated {
+            for i in nf..rows {
+                if ctx.kind[i] != ParticleKind::Wall {
+                    continue;
+                }
+                if u[i].norm_squared() > 0.0 {
+                    return Err(SphError::SolverFailed {
+                        step: ctx.step,
+                        reason: format!(
+                            "extrapolated wall pressure needs walls at rest; wall particle {} moves",
+                            i - nf
+                        ),
+                        residual: f64::NAN,
+                    });
+                }
+                // dry: no fluid in its support (so none sees it)
+                if !nl.neighbours(i).iter().any(|&j| (j as usize) < nf) {
+                    free[i] = true;
+                }
+            }
+        }
         self.unknown_of.clear();
         let mut n_unknowns = 0usize;
         for &f in &free {
@@ -271,7 +351,15 @@ impl Isph {
                 n_unknowns += 1;
             }
         }
-        let n_free = free.iter().filter(|&&f| f).count();
+        let n_free = (0..nf.min(rows)).filter(|&i| free[i]).count();
+        if extrapolated && n_free == 0 && nf > 0 {
+            return Err(SphError::SolverFailed {
+                step: ctx.step,
+                reason: "extrapolated wall pressure needs a free surface (enclosed fluid: use wall unknowns)"
+                    .into(),
+                residual: f64::NAN,
+            });
+        }
         if n_free == 0 && n_unknowns > 0 {
             // enclosed fluid: fix the pressure level at the first particle
             self.unknown_of.iter_mut().for_each(|k| *k = k.wrapping_sub(1));
@@ -291,11 +379,31 @@ impl Isph {
             .map(|i| {
                 let (mut diag, mut div) = (0.0, 0.0);
                 let mut off = Vec::new();
+                if extrapolated && i >= nf && ctx.kind[i] == ParticleKind::Wall {
+                    // Adami et al. (2012) eq. (27), a row of the system
+                    let mut b = 0.0;
+                    for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                        let j = j as usize;
+                        if j >= nf {
+                            continue;
+                        }
+                        diag += w;
+                        if unknown_of[j] != usize::MAX {
+                            off.push((unknown_of[j], -w));
+                        }
+                        b += rho[j] * ctx.gravity.dot(&domain.min_image(pos[i] - pos[j])) * w;
+                    }
+                    return (diag, b, off);
+                }
                 for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
                     let j = j as usize;
                     let d = domain.min_image(pos[i] - pos[j]);
                     let r2 = d.norm_squared();
-                    div += mass[j] * (u[i] - u[j]).dot(&d) * fac;
+                    if extrapolated && j >= nf {
+                        div += mass[j] * (u[i] - ctx.gravity * dt - u[j]).dot(&d) * fac;
+                    } else {
+                        div += mass[j] * (u[i] - u[j]).dot(&d) * fac;
+                    }
                     let Some(col) = column(j) else { continue };
                     if col == i {
                         continue; // a particle's own mirror: no pressure difference
@@ -346,6 +454,17 @@ impl Isph {
                     residual: f64::NAN,
                 })?;
             match self.solver {
+                PressureSolver::Cholesky if extrapolated => {
+                    let lu = a.sp_lu().map_err(|e| SphError::SolverFailed {
+                        step: ctx.step,
+                        reason: format!("LU factorisation failed: {e:?} (singular pressure system)"),
+                        residual: f64::NAN,
+                    })?;
+                    let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| self.rhs[i]);
+                    lu.solve_in_place(b.as_mut());
+                    self.stats.iterations = 0;
+                    (0..n_unknowns).map(|i| b[(i, 0)]).collect()
+                }
                 PressureSolver::Cholesky => {
                     let llt = a.sp_cholesky(Side::Lower).map_err(|e| SphError::SolverFailed {
                         step: ctx.step,

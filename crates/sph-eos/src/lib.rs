@@ -22,7 +22,7 @@ mod isph;
 mod tait;
 
 pub use desbrun::Desbrun;
-pub use isph::{Isph, PressureSolver, ProjectionStats};
+pub use isph::{Isph, PressureSolver, ProjectionStats, WallPressure};
 pub use tait::Tait;
 
 use sph_core::{EquationOfState, PressureContext, Result};
