@@ -457,14 +457,12 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let h = self.config.h;
         // Wall rows need their wall neighbours only for a summation density
         // or walls whose own re-spacing enters their continuity density.
-        let split = if self.config.density == DensityMode::Continuity
-            && !self.boundary.wall_pairs_in_continuity()
-            && std::env::var("ISPH_EXP").map(|v| !v.contains('W')).unwrap_or(true)
-        {
-            nf
-        } else {
-            usize::MAX
-        };
+        let split =
+            if self.config.density == DensityMode::Continuity && !self.boundary.wall_pairs_in_continuity() {
+                nf
+            } else {
+                usize::MAX
+            };
         self.nlist.build_with_kernel(
             &all.pos,
             nf + nw,
