@@ -971,8 +971,12 @@ pub struct Simulation<const D: usize, K, E, B, I> {
     pub time: f64,
     /// Steps taken.
     pub step: u64,
-    /// Time step (s).
+    /// Time step (s): the last one taken (see `adaptive`).
     pub dt: f64,
+    /// Re-evaluate `dt` from the stability limits before every step (set
+    /// for a projection without a user dt: its velocity CFL follows the
+    /// flow speed, which a WCSPH sound speed dwarfs).
+    pub adaptive: bool,
     last_good: SphState<D>,
 }
 
@@ -984,7 +988,13 @@ where
     I: Integrator<SphState<D>>,
 {
     /// Set up a run. `dt = None` takes the smallest stability limit; a
-    /// given `dt` above it is refused with an error naming the limit.
+    /// given `dt` above it is refused with an error naming the limit. For a
+    /// projection (ISPH) with `dt = None` the limit is taken again before
+    /// every step, with the current largest speed (`adaptive`): the
+    /// velocity CFL `0.25 h / (v_ref + |v|max)` at the start would be
+    /// exceeded twice over once the dam-break surge runs at 2 sqrt(g H).
+    /// The step then depends on the state only (a maximum over particles),
+    /// so runs stay the same for any thread count.
     pub fn new(
         system: SphSystem<D, K, E, B>,
         integrator: I,
@@ -992,6 +1002,7 @@ where
         dt: Option<f64>,
     ) -> Result<Self> {
         let (max, limit) = system.time_step_limits(0.0, &state).min();
+        let adaptive = dt.is_none() && system.eos.needs_predicted_velocity();
         let dt = match dt {
             None => max,
             Some(dt) => {
@@ -1011,12 +1022,18 @@ where
         }
         system.check(0.0, 0, &state)?;
         let last_good = state.clone();
-        Ok(Self { system, integrator, state, time: 0.0, step: 0, dt, last_good })
+        Ok(Self { system, integrator, state, time: 0.0, step: 0, dt, adaptive, last_good })
     }
 
     /// One step. On a bad state the state is rolled back to the last good
     /// one and the error returned.
     pub fn advance(&mut self) -> Result<()> {
+        if self.adaptive {
+            let (max, _) = self.system.time_step_limits(self.time, &self.state).min();
+            if max.is_finite() && max > 0.0 {
+                self.dt = max;
+            }
+        }
         self.last_good.assign(&self.state);
         self.system.step = self.step + 1;
         let t = self.time;

@@ -91,3 +91,51 @@ fn shifting_leaves_the_free_surface_zone_alone() {
     assert_eq!(edge_max, 0.0, "surface particles shifted");
     assert!(inner_max > 1e-3, "interior particles not shifted: {inner_max}");
 }
+
+/// A projection without a user dt re-takes the velocity CFL
+/// `0.25 h / (v_ref + |v|max)` before every step; a user dt stays.
+#[test]
+fn a_projection_adapts_its_time_step_to_the_flow_speed() {
+    use sph_core::Simulation;
+    use sph_eos::Isph;
+    use sph_integrate::Leapfrog;
+    let dx = 1.0 / N as f64;
+    let h = 1.3 * dx;
+    let v_ref = 0.5;
+    let make = |dt: Option<f64>| {
+        let mut cfg = SphConfig::new(h);
+        cfg.domain =
+            Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
+        let pos = jittered(N, dx, 0.0);
+        let n = pos.len();
+        let sys = SphSystem::new(
+            CubicSpline,
+            Isph::new(RHO0, v_ref).unwrap(),
+            NoBoundary,
+            cfg,
+            vec![RHO0 * dx * dx; n],
+        )
+        .unwrap();
+        let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+        Simulation::new(sys, Leapfrog::default(), state, dt).unwrap()
+    };
+    let mut sim = make(None);
+    assert!(sim.adaptive);
+    let dt0 = sim.dt;
+    assert!((dt0 - 0.25 * h / v_ref).abs() < 1e-15 * dt0, "dt0 = {dt0}");
+    // a shear flow at twice the reference speed
+    let tau = 2.0 * std::f64::consts::PI;
+    for (v, x) in sim.state.vel.iter_mut().zip(&sim.state.pos) {
+        *v = Vector::<2>::new(2.0 * v_ref * (tau * x[1]).sin(), 0.0);
+    }
+    let vmax = sim.state.vel.iter().fold(0.0f64, |a, v| a.max(v.norm()));
+    sim.advance().unwrap();
+    let expect = 0.25 * h / (v_ref + vmax);
+    assert!((sim.dt - expect).abs() < 1e-12 * expect, "dt {} vs {expect}", sim.dt);
+    assert!(sim.dt < 0.4 * dt0);
+    let mut fixed = make(Some(0.5 * dt0));
+    assert!(!fixed.adaptive);
+    fixed.state.vel.iter_mut().for_each(|v| *v = Vector::<2>::new(2.0 * v_ref, 0.0));
+    fixed.advance().unwrap();
+    assert_eq!(fixed.dt, 0.5 * dt0);
+}
