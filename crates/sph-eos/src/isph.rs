@@ -125,8 +125,10 @@ pub struct ProjectionStats {
 /// extrapolated to them (Adami et al. 2012), solved together with it;
 /// mirror ghosts take their source particle's pressure (the column of the
 /// source); Lennard-Jones walls add no unknowns and push by their force.
-/// A fluid region without any free surface gets its pressure level fixed at
-/// one particle (p = 0 there).
+/// A fluid region without any free surface (enclosed) has a pure Neumann
+/// problem: the mean of its sources is removed (they must sum to zero for a
+/// solution to exist; wall motion and discretisation leave a remainder),
+/// then the level is fixed at one particle and the zero-mean level taken.
 ///
 /// `sound_speed` returns the reference speed `v_ref` (the largest expected
 /// flow speed): the acoustic CFL of the solver then becomes the velocity CFL
@@ -360,12 +362,9 @@ impl Isph {
                 residual: f64::NAN,
             });
         }
-        if n_free == 0 && n_unknowns > 0 {
-            // enclosed fluid: fix the pressure level at the first particle
-            self.unknown_of.iter_mut().for_each(|k| *k = k.wrapping_sub(1));
-            self.unknown_of[0] = usize::MAX;
-            n_unknowns -= 1;
-        }
+        // enclosed fluid (no free surface): the equation fixes p only up to
+        // a constant; handled after assembly
+        let enclosed = n_free == 0 && n_unknowns > 1;
         let is_unknown = |i: usize| self.unknown_of[i] != usize::MAX;
         // 2. matrix and right-hand side
         let eta2 = 0.01 * h * h;
@@ -425,6 +424,38 @@ impl Isph {
                 (diag, -source, off)
             })
             .collect();
+        let mut per_row = per_row;
+        if enclosed {
+            // Pure Neumann problem: the rows sum to zero, so a solution exists
+            // only if the sources do. Their sum is the discrete net volume
+            // change (wall motion, discretisation error), which a pinned
+            // level alone would pile up next to the pinned particle: remove
+            // its mean, then fix the level at the first unknown (p = 0
+            // there; the zero-mean level is taken after the solve).
+            let connected: Vec<usize> = (0..per_row.len()).filter(|&k| per_row[k].0 > 0.0).collect();
+            if !connected.is_empty() {
+                let mean = connected.iter().map(|&k| per_row[k].1).sum::<f64>() / connected.len() as f64;
+                for &k in &connected {
+                    per_row[k].1 -= mean;
+                }
+            }
+            per_row.remove(0);
+            for row in &mut per_row {
+                row.2.retain(|&(c, _)| c != 0);
+                row.2.iter_mut().for_each(|(c, _)| *c -= 1);
+            }
+            let pinned = self.unknown_of.iter().position(|&k| k == 0);
+            self.unknown_of.iter_mut().for_each(|k| {
+                if *k != usize::MAX {
+                    *k = k.wrapping_sub(1);
+                }
+            });
+            if let Some(i) = pinned {
+                self.unknown_of[i] = usize::MAX;
+            }
+            n_unknowns -= 1;
+        }
+        let unknown_of = &self.unknown_of;
         self.triplets.clear();
         self.rhs.clear();
         for (k, (diag, b, off)) in per_row.iter().enumerate() {

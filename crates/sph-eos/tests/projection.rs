@@ -149,3 +149,46 @@ fn a_projection_keeps_densities_and_reports_the_compression() {
         assert!((reported / rho0 - 1.0).abs() > 1e-3, "the squeeze must show: {reported}");
     }
 }
+
+/// An enclosed (here periodic) fluid fixes the pressure only up to a
+/// constant, and its sources must sum to zero. Squeezing pairs of columns
+/// changes every particle's summation density by the same amount (by
+/// symmetry), so the density-invariant sources are uniform with a net sum:
+/// once that mean is removed the pressure must be uniform. Pinning the
+/// level without removing it piled 3.1 MPa up next to the pinned particle.
+#[test]
+fn an_enclosed_fluid_with_a_uniform_net_source_keeps_a_uniform_pressure() {
+    let dx = 1.0 / N as f64;
+    let h = 1.3 * dx;
+    let rho0 = 1000.0;
+    let m = rho0 * dx * dx;
+    let lattice = |squeeze: f64| -> Vec<Vector<2>> {
+        let mut pos = Vec::new();
+        for j in 0..N {
+            for i in 0..N {
+                let x = (i as f64 + 0.5 + if i % 2 == 0 { squeeze } else { -squeeze }) * dx;
+                pos.push(Vector::<2>::new(x, (j as f64 + 0.5) * dx));
+            }
+        }
+        pos
+    };
+    let mut cfg = SphConfig::new(h);
+    cfg.domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
+    let n = N * N;
+    let isph = Isph::new(rho0, 1.0).unwrap().with_density_relaxation(0.5).unwrap();
+    let mut sys = SphSystem::new(CubicSpline, isph, NoBoundary, cfg, vec![m; n]).unwrap();
+    let vel = vec![Vector::<2>::zeros(); n];
+    let first = sys.initial_state(lattice(0.0), vel.clone()).unwrap();
+    let mut r = first.zeros_like();
+    sys.rate(0.0, 1e-3, &first, &mut r).unwrap();
+    let squeezed = sys.initial_state(lattice(0.1), vel).unwrap();
+    sys.rate(1e-3, 1e-3, &squeezed, &mut r).unwrap();
+    let rho = &sys.particles().rho[..n];
+    let net: f64 = rho.iter().map(|r| rho0 - r).sum::<f64>() / n as f64;
+    let p = &sys.particles().p[..n];
+    let range =
+        p.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v)) - p.iter().fold(f64::INFINITY, |a, &v| a.min(v));
+    println!("net source {net:.3e} kg/m^2 per particle; pressure range {range:.3e} Pa");
+    assert!(net.abs() > 1e-3, "the squeeze must give a net source: {net}");
+    assert!(range < 1e-3, "non-uniform pressure: range {range} Pa");
+}
