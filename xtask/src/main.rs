@@ -164,6 +164,21 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        label: "swallowing isph dx=1.2 mm, shifting 2",
+        case: "swallowing",
+        sets: &["dx=0.0012", "eos=isph", "shifting=2", "snapshot_every=0.1"],
+        metrics: &[
+            ("max_outside_count", Tol::AtMost(0.0)),
+            ("max_area_error", Tol::AtMost(0.01)),
+            ("max_void_fraction", Tol::Report),
+            ("max_speed", Tol::Report),
+            ("max_mean_speed", Tol::Report),
+            ("max_density_error", Tol::Report),
+        ],
+        quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "swallowing dx=1.5 px (0.6 mm, default)",
         case: "swallowing",
         sets: &["snapshot_every=0.1"],

@@ -180,6 +180,25 @@ fn particle_shifting_tames_the_taylor_green_breakdown() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The same under ISPH (enclosed bolus, wall unknowns, shifting A = 2;
+/// the wall-conforming fill: with the plain lattice ISPH stops within
+/// 20 ms, see README).
+#[test]
+fn swallowing_coarse_under_isph_keeps_the_fluid_inside_and_filled() {
+    let s = scene(
+        "swallowing",
+        &["dx=0.0016", "t_end=0.1", "output_every=0.005", "snapshot_every=0.05", "eos=isph", "shifting=2"],
+    );
+    let dir = tempdir("swallowing-isph");
+    let sum = run_in(&s, &dir);
+    assert_eq!(metric(&sum, "max_outside_count"), 0.0);
+    assert!(metric(&sum, "max_area_error") <= 0.01);
+    assert!(metric(&sum, "max_void_fraction") < 0.05, "{}", metric(&sum, "max_void_fraction"));
+    let v = metric(&sum, "max_mean_speed");
+    assert!(v > 0.02 && v < 1.0, "mean speed {v} m/s");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn swallowing_coarse_keeps_the_fluid_inside_moving_walls_with_the_area_conserved() {
     // 4 px (1.6 mm) spacing, the first 0.1 s of the built-in keyframes

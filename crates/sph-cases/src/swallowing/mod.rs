@@ -10,8 +10,8 @@
 //! back), and interpolated in time by a C2 spline of the descriptors
 //! ([`sph_boundary::ContourMotion`]); the walls are 4 layers outside the
 //! contour, regenerated every evaluation ([`sph_boundary::ContourWalls`]);
-//! the fluid fills the first contour at spacing `dx`, no closer than `dx/2`
-//! to the wall.
+//! the fluid fills the first contour at spacing `dx` in layers that follow
+//! the wall, no closer than `dx/2` to it, and a lattice inside.
 //!
 //! The built-in keyframes are the one real processed frame of the report
 //! (data/reference/vfss/frame0_mask.png, its Fig. 10a) followed by
@@ -34,7 +34,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_boundary::contour::{bounding_box, contains, distance, signed_area, Point};
+use sph_boundary::contour::{bounding_box, contains, distance, perimeter, resample, signed_area, Point};
 use sph_boundary::{ContourMotion, ContourWalls};
 use sph_core::{Boundary, Particles, Result, SphError, Vector};
 
@@ -161,6 +161,17 @@ pub struct SwallowingGeometry {
     /// Times of the pressure and speed plots (s).
     #[serde(default = "d_plot_times")]
     pub plot_times: Vec<f64>,
+    /// Initial fluid: `conforming` (the default: layers following the wall
+    /// at (k + 1/2) dx, then the lattice inside; see [`fill_conforming`]) or
+    /// `lattice` (a square lattice, no particle closer than dx/2 to the
+    /// wall; gaps up to ~2 dx along a slanted wall, which a projection
+    /// cannot close: ISPH then stops within 20 ms).
+    #[serde(default = "d_fill")]
+    pub fill: String,
+}
+
+fn d_fill() -> String {
+    "conforming".into()
 }
 
 impl Default for SwallowingGeometry {
@@ -300,6 +311,124 @@ pub fn fill(c: &[Point], dx: f64) -> Result<Vec<Point>> {
         })
         .collect();
     Ok(cand.into_par_iter().filter(|x| contains(c, *x) && distance(c, *x) >= 0.5 * dx).collect())
+}
+
+/// Number of wall-following layers of [`fill_conforming`].
+pub const CONFORMING_LAYERS: usize = 2;
+
+/// Fluid that follows the wall: [`CONFORMING_LAYERS`] layers along the
+/// contour `c`, at distances `1.01 (k + 1/2) dx` inside it,
+/// each resampled at arc-length spacing `dx` from the offset polyline
+/// (points of a fold, nearer the wall than their layer's distance, dropped;
+/// points nearer than `0.75 dx` to one already placed skipped), then the
+/// lattice of [`fill`] inside, kept only at least `(L + 1/4) dx` from the
+/// wall and `0.75 dx` from every layer particle. Nothing is closer than
+/// `dx/2` to the wall; the layers close the lattice's gaps along slanted and
+/// curved walls, which a projection (ISPH) cannot fill later.
+pub fn fill_conforming(c: &[Point], dx: f64) -> Result<Vec<Point>> {
+    let mut ccw = c.to_vec();
+    if signed_area(&ccw) < 0.0 {
+        ccw.reverse();
+    }
+    let c = &ccw[..];
+    let per = perimeter(c);
+    if !(per.is_finite() && per > 0.0 && dx > 0.0) {
+        return Err(SphError::InvalidGeometry("conforming fill: empty contour".into()));
+    }
+    // a fine resampling for the offsets (dx/4 along the wall)
+    let fine = resample(c, ((4.0 * per / dx).ceil() as usize).max(16), 0.0);
+    let n = fine.len();
+    let mut placed: Vec<Point> = Vec::new();
+    let too_close =
+        |placed: &[Point], x: Point, r: f64| placed.iter().any(|q| (q - x).norm_squared() < r * r);
+    for k in 0..CONFORMING_LAYERS {
+        // 1 % further in, so that the vertex offsets of a convex part (a
+        // little nearer the chords than `off`) stay at least dx/2 away
+        let off = 1.01 * (k as f64 + 0.5) * dx;
+        let offset: Vec<Option<Point>> = (0..n)
+            .map(|i| {
+                let t = fine[(i + 1) % n] - fine[(i + n - 1) % n];
+                let len = t.norm();
+                if len == 0.0 {
+                    return None;
+                }
+                // inward normal of a counter-clockwise contour: the left one
+                let x = fine[i] + Point::new(-t[1], t[0]) * (off / len);
+                // a fold (nearer the wall than the layer) or outside: dropped
+                (contains(c, x) && distance(c, x) >= (off - 0.05 * dx).max(0.5 * dx)).then_some(x)
+            })
+            .collect();
+        for run in valid_runs(&offset) {
+            for x in evenly_spaced(&run.points, run.closed, dx) {
+                if !too_close(&placed, x, 0.75 * dx) {
+                    placed.push(x);
+                }
+            }
+        }
+    }
+    let layers = placed.len();
+    let inner = (CONFORMING_LAYERS as f64 + 0.25) * dx;
+    let lattice: Vec<Point> = fill(c, dx)?
+        .into_par_iter()
+        .filter(|x| distance(c, *x) >= inner && !too_close(&placed[..layers], *x, 0.75 * dx))
+        .collect();
+    placed.extend(lattice);
+    Ok(placed)
+}
+
+/// A stretch of consecutive valid offset points (the whole curve if
+/// `closed`).
+struct Run {
+    points: Vec<Point>,
+    closed: bool,
+}
+
+/// The maximal cyclic runs of `Some` points.
+fn valid_runs(p: &[Option<Point>]) -> Vec<Run> {
+    let n = p.len();
+    let Some(gap) = p.iter().position(|x| x.is_none()) else {
+        return vec![Run { points: p.iter().flatten().copied().collect(), closed: true }];
+    };
+    let mut runs = Vec::new();
+    let mut cur = Vec::new();
+    for k in 1..=n {
+        match p[(gap + k) % n] {
+            Some(x) => cur.push(x),
+            None if !cur.is_empty() => runs.push(Run { points: std::mem::take(&mut cur), closed: false }),
+            None => {}
+        }
+    }
+    if !cur.is_empty() {
+        runs.push(Run { points: cur, closed: false });
+    }
+    runs
+}
+
+/// Points at equal arc-length spacing close to `dx` along a polyline (a
+/// closed one divided evenly, so that no gap is left where it closes; an
+/// open one from end to end).
+fn evenly_spaced(p: &[Point], closed: bool, dx: f64) -> Vec<Point> {
+    if p.len() < 2 {
+        return p.to_vec();
+    }
+    let m = if closed { p.len() } else { p.len() - 1 };
+    let seg: Vec<f64> = (0..m).map(|i| (p[(i + 1) % p.len()] - p[i]).norm()).collect();
+    let total: f64 = seg.iter().sum();
+    let count = (total / dx).round().max(1.0) as usize;
+    let step = total / count as f64;
+    let n_out = if closed { count } else { count + 1 };
+    let mut out = Vec::with_capacity(n_out);
+    let (mut i, mut acc) = (0usize, 0.0);
+    for q in 0..n_out {
+        let s = q as f64 * step;
+        while i + 1 < m && acc + seg[i] < s {
+            acc += seg[i];
+            i += 1;
+        }
+        let f = if seg[i] > 0.0 { ((s - acc) / seg[i]).clamp(0.0, 1.0) } else { 0.0 };
+        out.push(p[i] + (p[(i + 1) % p.len()] - p[i]) * f);
+    }
+    out
 }
 
 /// Inside/outside and coverage on a raster of the region inside a contour.
@@ -509,7 +638,12 @@ fn build(scene: &Scene, walls: &ContourWalls, k: &dyn KernelInfo<2>) -> Result<S
     let motion = walls.motion();
     let (t0, _) = motion.span();
     let c0 = motion.contour(t0);
-    let pos = fill(&c0, dx)?;
+    let g: SwallowingGeometry = scene.geometry()?;
+    let pos = match g.fill.as_str() {
+        "lattice" => fill(&c0, dx)?,
+        "conforming" => fill_conforming(&c0, dx)?,
+        other => return Err(SphError::invalid("geometry.fill", other, "must be lattice or conforming")),
+    };
     let mass = k.mass();
     let walls = walls.with_mass(mass)?;
     let v_wall = Boundary::<2>::max_wall_speed(&walls, 0.0);
@@ -664,6 +798,56 @@ mod tests {
         // the count is the area of the disc shrunk by about dx/2 over dx^2
         let expect = PI * (1.0 - 0.5 * dx).powi(2) / (dx * dx);
         assert!((f.len() as f64 / expect - 1.0).abs() < 0.03, "{} vs {expect}", f.len());
+    }
+
+    #[test]
+    fn a_conforming_fill_follows_the_wall_of_a_circle_and_a_kidney() {
+        let dx = 0.05;
+        let circle: Vec<Point> = (0..400)
+            .map(|k| {
+                let t = 2.0 * PI * k as f64 / 400.0;
+                Point::new(t.cos(), t.sin())
+            })
+            .collect();
+        // a concave kidney: r = 1 + 0.3 cos(2 t), dented on two sides
+        let kidney: Vec<Point> = (0..600)
+            .map(|k| {
+                let t = 2.0 * PI * k as f64 / 600.0;
+                let r = 1.0 + 0.3 * (2.0 * t).cos();
+                Point::new(r * t.cos(), 0.7 * r * t.sin())
+            })
+            .collect();
+        for (name, c) in [("circle", &circle), ("kidney", &kidney)] {
+            let f = fill_conforming(c, dx).unwrap();
+            let lattice = fill(c, dx).unwrap();
+            // nothing outside or within dx/2 of the wall, no pair closer than 0.75 dx
+            assert!(f.iter().all(|x| contains(c, *x) && distance(c, *x) >= 0.5 * dx - 1e-9), "{name}");
+            let mut dmin = f64::INFINITY;
+            for i in 0..f.len() {
+                for j in 0..i {
+                    dmin = dmin.min((f[i] - f[j]).norm());
+                }
+            }
+            assert!(dmin >= 0.75 * dx - 1e-9, "{name}: closest pair {dmin}");
+            // the first layer lines the wall: every wall point has a fluid
+            // particle within dx
+            let wall = resample(c, (perimeter(c) / (0.5 * dx)) as usize, 0.0);
+            let gap = |fl: &[Point]| {
+                wall.iter()
+                    .map(|w| fl.iter().map(|x| (x - w).norm()).fold(f64::INFINITY, f64::min))
+                    .fold(0.0, f64::max)
+            };
+            let (g_conf, g_lat) = (gap(&f), gap(&lattice));
+            assert!(g_conf <= 0.8 * dx, "{name}: a wall point {g_conf} from the fluid");
+            // about the area over dx^2 (the lattice's count for comparison)
+            let area = signed_area(c).abs();
+            let ratio = f.len() as f64 * dx * dx / area;
+            assert!((0.9..=1.03).contains(&ratio), "{name}: {} particles, {ratio} of area / dx^2", f.len());
+            // and the void fraction is no larger than the lattice's
+            let (v_conf, v_lat) = (Raster::void_fraction(c, &f, dx), Raster::void_fraction(c, &lattice, dx));
+            println!("{name}: wall gap {g_conf:.3} vs {g_lat:.3} (lattice), void {v_conf:.4} vs {v_lat:.4}, {ratio:.3} area");
+            assert!(v_conf <= v_lat + 1e-3, "{name}: void {v_conf} vs lattice {v_lat}");
+        }
     }
 
     #[test]
