@@ -18,9 +18,10 @@ type Row = (f64, f64, Vec<(usize, f64)>);
 /// How the pressure Poisson equation is solved.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PressureSolver {
-    /// Sparse Cholesky factorisation with faer (the matrix is symmetric
-    /// positive definite); symbolic analysis redone each step, since the
-    /// neighbour pattern changes. The default.
+    /// Sparse direct factorisation with faer: Cholesky (the matrix is
+    /// symmetric positive definite with wall unknowns), or LU with
+    /// [`WallPressure::Extrapolated`] (unsymmetric rows); symbolic analysis
+    /// redone each step, since the neighbour pattern changes. The default.
     Cholesky,
     /// Jacobi-preconditioned conjugate gradients over the same matrix (a
     /// faer sparse matrix), started from the last step's pressure.
@@ -54,11 +55,11 @@ pub enum WallPressure {
     /// a wall pair sees the relative velocity `u*_f - dt g - v_w`: a fluid
     /// at rest gives no wall source (the gravity part would otherwise count
     /// twice: 46 % pressure error after one projection instead of 2.6 %),
-    /// while fluid moving into the wall still does. Smooth wall pressures; the system is not
-    /// symmetric (sparse LU; CG is refused). Walls at rest only (the
-    /// formula needs the wall acceleration otherwise), and the fluid needs a
-    /// free surface (an enclosed fluid with these Neumann walls is
-    /// singular).
+    /// while fluid moving into the wall still does. Smooth wall pressures;
+    /// the system is not symmetric (sparse LU; CG is refused). Walls at rest
+    /// only (the formula needs the wall acceleration otherwise), and the
+    /// fluid needs a free surface (an enclosed fluid with these Neumann
+    /// walls is singular).
     Extrapolated,
 }
 
