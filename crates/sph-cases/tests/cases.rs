@@ -180,7 +180,18 @@ fn particle_shifting_tames_the_taylor_green_breakdown() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The same under ISPH (enclosed bolus, wall unknowns, shifting A = 2;
+/// What the coarse swallowing runs must show: no fluid outside, the area
+/// kept within 1 %, no void over 5 %, and the walls pushing the fluid at
+/// wall-like speeds (m/s, SI units).
+fn assert_swallowing_holds(sum: &Summary) {
+    assert_eq!(metric(sum, "max_outside_count"), 0.0);
+    assert!(metric(sum, "max_area_error") <= 0.01);
+    assert!(metric(sum, "max_void_fraction") < 0.05, "{}", metric(sum, "max_void_fraction"));
+    let v = metric(sum, "max_mean_speed");
+    assert!(v > 0.02 && v < 1.0, "mean speed {v} m/s");
+}
+
+/// The coarse swallowing run below, under ISPH (enclosed bolus, wall unknowns, shifting A = 2;
 /// the wall-conforming fill: with the plain lattice ISPH stops within
 /// 20 ms, see README).
 #[test]
@@ -191,11 +202,7 @@ fn swallowing_coarse_under_isph_keeps_the_fluid_inside_and_filled() {
     );
     let dir = tempdir("swallowing-isph");
     let sum = run_in(&s, &dir);
-    assert_eq!(metric(&sum, "max_outside_count"), 0.0);
-    assert!(metric(&sum, "max_area_error") <= 0.01);
-    assert!(metric(&sum, "max_void_fraction") < 0.05, "{}", metric(&sum, "max_void_fraction"));
-    let v = metric(&sum, "max_mean_speed");
-    assert!(v > 0.02 && v < 1.0, "mean speed {v} m/s");
+    assert_swallowing_holds(&sum);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -205,12 +212,7 @@ fn swallowing_coarse_keeps_the_fluid_inside_moving_walls_with_the_area_conserved
     let s = scene("swallowing", &["dx=0.0016", "t_end=0.1", "output_every=0.005", "snapshot_every=0.05"]);
     let dir = tempdir("swallowing");
     let sum = run_in(&s, &dir);
-    assert_eq!(metric(&sum, "max_outside_count"), 0.0);
-    assert!(metric(&sum, "max_area_error") <= 0.01);
-    assert!(metric(&sum, "max_void_fraction") < 0.05, "{}", metric(&sum, "max_void_fraction"));
-    // the walls push: the fluid moves at wall-like speeds (m/s, SI units)
-    let v = metric(&sum, "max_mean_speed");
-    assert!(v > 0.02 && v < 1.0, "mean speed {v} m/s");
+    assert_swallowing_holds(&sum);
     let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
     let header = diag.lines().next().unwrap();
     for col in [

@@ -193,13 +193,7 @@ impl Isph {
                 return Err(SphError::invalid("isph max_iterations", 0, "must be > 0"));
             }
         }
-        if self.walls == WallPressure::Extrapolated && solver != PressureSolver::Cholesky {
-            return Err(SphError::invalid(
-                "isph solver",
-                "cg",
-                "the extrapolated wall rows make the system unsymmetric: use the direct solver",
-            ));
-        }
+        check_solver_walls(solver, self.walls)?;
         self.solver = solver;
         Ok(self)
     }
@@ -208,13 +202,7 @@ impl Isph {
     /// [`WallPressure::Extrapolated`] with the conjugate-gradient solver is
     /// refused (the system is not symmetric).
     pub fn with_walls(mut self, walls: WallPressure) -> Result<Self> {
-        if walls == WallPressure::Extrapolated && self.solver != PressureSolver::Cholesky {
-            return Err(SphError::invalid(
-                "isph walls",
-                "extrapolated",
-                "the extrapolated wall rows make the system unsymmetric: use the direct solver, not CG",
-            ));
-        }
+        check_solver_walls(self.solver, walls)?;
         self.walls = walls;
         Ok(self)
     }
@@ -558,6 +546,19 @@ impl Isph {
         self.stats.seconds += start.elapsed().as_secs_f64();
         Ok(())
     }
+}
+
+/// CG needs the symmetric system of wall unknowns; extrapolated wall rows
+/// are unsymmetric.
+fn check_solver_walls(solver: PressureSolver, walls: WallPressure) -> Result<()> {
+    if walls == WallPressure::Extrapolated && solver != PressureSolver::Cholesky {
+        return Err(SphError::invalid(
+            "isph walls",
+            "extrapolated",
+            "the extrapolated wall rows make the system unsymmetric: use the direct solver, not CG",
+        ));
+    }
+    Ok(())
 }
 
 /// `||A x - b|| / ||b||` over triplets.

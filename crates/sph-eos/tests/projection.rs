@@ -100,6 +100,19 @@ fn projection_on_a_rougher_lattice() {
     assert!(ratio >= 5.0, "divergence reduced only {ratio}x");
 }
 
+/// An N x N lattice at spacing `dx` with every other column shifted by
+/// `squeeze dx` (pairs of columns closer together).
+fn paired_columns(dx: f64, squeeze: f64) -> Vec<Vector<2>> {
+    let mut pos = Vec::new();
+    for j in 0..N {
+        for i in 0..N {
+            let x = (i as f64 + 0.5 + if i % 2 == 0 { squeeze } else { -squeeze }) * dx;
+            pos.push(Vector::<2>::new(x, (j as f64 + 0.5) * dx));
+        }
+    }
+    pos
+}
+
 /// Under a projection no density evolves (the rate is zero), and the
 /// density the system reports is `rho0 S / S0`, the kernel sum
 /// `S = sum_j m_j W_ij` relative to that of the first projection (here: a
@@ -110,17 +123,7 @@ fn a_projection_keeps_densities_and_reports_the_compression() {
     let h = 1.3 * dx;
     let rho0 = 1000.0;
     let m = rho0 * dx * dx;
-    let lattice = |squeeze: f64| -> Vec<Vector<2>> {
-        let mut pos = Vec::new();
-        for j in 0..N {
-            for i in 0..N {
-                // every other column shifted: pairs of columns closer together
-                let x = (i as f64 + 0.5 + if i % 2 == 0 { squeeze } else { -squeeze }) * dx;
-                pos.push(Vector::<2>::new(x, (j as f64 + 0.5) * dx));
-            }
-        }
-        pos
-    };
+    let lattice = |squeeze: f64| paired_columns(dx, squeeze);
     let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
     let mut cfg = SphConfig::new(h);
     cfg.domain = domain;
@@ -162,16 +165,7 @@ fn an_enclosed_fluid_with_a_uniform_net_source_keeps_a_uniform_pressure() {
     let h = 1.3 * dx;
     let rho0 = 1000.0;
     let m = rho0 * dx * dx;
-    let lattice = |squeeze: f64| -> Vec<Vector<2>> {
-        let mut pos = Vec::new();
-        for j in 0..N {
-            for i in 0..N {
-                let x = (i as f64 + 0.5 + if i % 2 == 0 { squeeze } else { -squeeze }) * dx;
-                pos.push(Vector::<2>::new(x, (j as f64 + 0.5) * dx));
-            }
-        }
-        pos
-    };
+    let lattice = |squeeze: f64| paired_columns(dx, squeeze);
     let mut cfg = SphConfig::new(h);
     cfg.domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
     let n = N * N;

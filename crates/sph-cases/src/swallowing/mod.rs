@@ -784,14 +784,19 @@ mod tests {
     use sph_core::BoundaryParticles;
     use std::f64::consts::PI;
 
-    #[test]
-    fn a_circle_is_filled_at_dx_and_away_from_the_wall() {
-        let c: Vec<Point> = (0..400)
+    /// The unit circle as an `n`-gon, counter-clockwise.
+    fn unit_circle(n: usize) -> Vec<Point> {
+        (0..n)
             .map(|k| {
-                let t = 2.0 * PI * k as f64 / 400.0;
+                let t = 2.0 * PI * k as f64 / n as f64;
                 Point::new(t.cos(), t.sin())
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn a_circle_is_filled_at_dx_and_away_from_the_wall() {
+        let c = unit_circle(400);
         let dx = 0.05;
         let f = fill(&c, dx).unwrap();
         assert!(f.iter().all(|x| x.norm() <= 1.0 - 0.5 * dx + 1e-9));
@@ -803,12 +808,7 @@ mod tests {
     #[test]
     fn a_conforming_fill_follows_the_wall_of_a_circle_and_a_kidney() {
         let dx = 0.05;
-        let circle: Vec<Point> = (0..400)
-            .map(|k| {
-                let t = 2.0 * PI * k as f64 / 400.0;
-                Point::new(t.cos(), t.sin())
-            })
-            .collect();
+        let circle = unit_circle(400);
         // a concave kidney: r = 1 + 0.3 cos(2 t), dented on two sides
         let kidney: Vec<Point> = (0..600)
             .map(|k| {
@@ -852,12 +852,7 @@ mod tests {
 
     #[test]
     fn void_fraction_sees_a_missing_patch() {
-        let c: Vec<Point> = (0..400)
-            .map(|k| {
-                let t = 2.0 * PI * k as f64 / 400.0;
-                Point::new(t.cos(), t.sin())
-            })
-            .collect();
+        let c = unit_circle(400);
         let dx = 0.05;
         let full = fill(&c, dx).unwrap();
         assert!(Raster::void_fraction(&c, &full, dx) < 0.005);
