@@ -159,6 +159,7 @@ pub fn make_config<const D: usize>(scene: &Scene) -> Result<SphConfig<D>> {
         _ => None,
     };
     cfg.max_density_error = scene.numerics.max_density_error;
+    cfg.neighbour_skin = scene.numerics.neighbour_skin;
     cfg.validate()?;
     Ok(cfg)
 }

@@ -54,6 +54,15 @@ pub struct Numerics {
     pub wall_layers: usize,
     /// Background pressure added to the EOS (Pa), a remedy against tensile instability.
     pub background_pressure: f64,
+    /// Verlet skin of the neighbour lists as a fraction of the kernel
+    /// support (0: search the cell list every evaluation); results differ
+    /// only in round-off. Optional in scene files (default 0.2).
+    #[serde(default = "default_neighbour_skin")]
+    pub neighbour_skin: f64,
+}
+
+fn default_neighbour_skin() -> f64 {
+    sph_core::DEFAULT_NEIGHBOUR_SKIN
 }
 
 /// Methods, chosen by name.
@@ -262,6 +271,7 @@ impl Scene {
             return Err(SphError::invalid("numerics.wall_layers", n.wall_layers, "must be 1 to 10"));
         }
         in_range("numerics.background_pressure", n.background_pressure, 0.0, 1e12, "Pa, >= 0")?;
+        in_range("numerics.neighbour_skin", n.neighbour_skin, 0.0, 1.0, "a fraction of the kernel support")?;
         let m = &self.methods;
         check_name("methods.kernel", &m.kernel, sph_kernels::KERNEL_NAMES)?;
         check_name("methods.eos", &m.eos, sph_eos::EOS_NAMES)?;

@@ -28,6 +28,28 @@ pub trait Kernel<const D: usize>: Send + Sync + Clone + std::fmt::Debug + 'stati
     /// Derivative `f'(q)` for `0 <= q < kappa`.
     fn shape_derivative(&self, q: f64) -> f64;
 
+    /// `(f(q), f'(q))` together, for `0 <= q < kappa`; a kernel overrides
+    /// it where the two share work.
+    #[inline]
+    fn shape_and_derivative(&self, q: f64) -> (f64, f64) {
+        (self.shape(q), self.shape_derivative(q))
+    }
+
+    /// `(W(r, h), (dW/dr)(r, h) / r)`, given also `inv_h = 1/h` (hoisted
+    /// by the caller: one multiplication instead of two divisions), both
+    /// zero for `r >= kappa h`: what a neighbour list keeps per pair (the
+    /// gradient is `r_ij` times the second). `r` must be `> 0`.
+    #[inline]
+    fn w_and_grad_factor(&self, r: f64, h: f64, inv_h: f64) -> (f64, f64) {
+        if r >= self.support_factor() * h {
+            return (0.0, 0.0);
+        }
+        let q = r * inv_h;
+        let (f, df) = self.shape_and_derivative(q);
+        let s = self.sigma() * inv_h.powi(D as i32);
+        (s * f, s * inv_h * df / r)
+    }
+
     /// Support radius `kappa h`.
     #[inline]
     fn support(&self, h: f64) -> f64 {

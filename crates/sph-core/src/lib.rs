@@ -75,7 +75,7 @@ pub use operators::PairGeometry;
 pub use particles::{ParticleKind, Particles};
 pub use solver::{
     DensityMode, OutputReason, PressureGradient, Simulation, SphConfig, SphState, SphSystem, TimeStepLimits,
-    Viscosity, SHIFTING_SURFACE_ZONE,
+    Viscosity, DEFAULT_NEIGHBOUR_SKIN, SHIFTING_SURFACE_ZONE,
 };
 
 /// A `D`-dimensional column vector of `f64`.

@@ -210,29 +210,58 @@ impl<const D: usize> CellList<D> {
     }
 }
 
-/// Compressed (CSR) neighbour list: the neighbours of row `i` are
+/// Neighbour lists of a set of rows: the neighbours of row `i` are
 /// `neighbours(i)`, every `j != i` with `|x_i - x_j| < radius`
-/// (minimum-image distance along periodic axes), in cell order.
+/// (minimum-image distance along periodic axes), in a fixed order (the cell
+/// order of the search), so that every pair loop over them gives the same
+/// result whatever the number of threads.
 ///
-/// Built with [`NeighbourList::build_with_kernel`] it also keeps, per pair,
-/// the kernel value `W_ij` and the gradient factor `(dW/dr)/r` (so that
+/// Built with [`NeighbourList::build_with_kernel`] or
+/// [`NeighbourList::filter_with_kernel`] it also keeps, per pair, the kernel
+/// value `W_ij` and the gradient factor `(dW/dr)/r` (so that
 /// `grad W_ij = r_ij (dW/dr)/r`): the pair loops of a step then evaluate the
 /// kernel once per pair, here.
+///
+/// **Verlet lists.** [`NeighbourList::build_candidates`] keeps, per row,
+/// the candidates within a larger radius `kappa h + skin` (Verlet 1967,
+/// Phys. Rev. 159:98); [`NeighbourList::filter_with_kernel`] then takes the
+/// pairs within `kappa h` from those candidates alone, without the cell
+/// list, and stays exact as long as no particle has moved more than
+/// `skin / 2` since the candidates were built (two particles closing in on
+/// each other then close the gap by at most `skin`). The caller tracks the
+/// displacements (the solver does, see `SphConfig::neighbour_skin`).
+///
+/// Rows are stored in blocks of 256, each filled by one parallel task and
+/// kept where it was written (no gather into one array).
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourList {
-    start: Vec<usize>,
-    idx: Vec<u32>,
-    w: Vec<f64>,
-    fac: Vec<f64>,
     blocks: Vec<Block>,
+    rows: usize,
+    pairs: usize,
+    with_kernel: bool,
+    /// Number of positions the candidates were built on (`None`: no
+    /// candidate lists).
+    candidates_for: Option<usize>,
 }
 
 #[derive(Debug, Clone, Default)]
 struct Block {
+    /// `start[l]..start[l + 1]` indexes `idx`, `w`, `fac` for local row `l`.
+    start: Vec<u32>,
     idx: Vec<u32>,
     w: Vec<f64>,
     fac: Vec<f64>,
-    counts: Vec<u32>,
+    /// Verlet candidates: `cand_start[l]..cand_start[l + 1]` indexes `cand`.
+    cand_start: Vec<u32>,
+    cand: Vec<u32>,
+}
+
+/// `(W_ij, (dW/dr)/r)` of a pair at distance `r` (zero gradient for
+/// coincident particles).
+#[inline(always)]
+fn pair_values<const D: usize, K: Kernel<D>>(kernel: &K, r: f64, h: f64, inv_h: f64) -> (f64, f64) {
+    let (w, fac) = kernel.w_and_grad_factor(r, h, inv_h);
+    (w, if r > 1e-12 * h { fac } else { 0.0 })
 }
 
 impl NeighbourList {
@@ -251,7 +280,7 @@ impl NeighbourList {
         domain: &Domain<D>,
         cells: &CellList<D>,
     ) {
-        self.build_impl(pos, rows, radius, domain, cells, usize::MAX, None::<(&NoKernel, f64)>);
+        self.build_from_cells(pos, rows, radius, domain, cells, usize::MAX, None::<(&NoKernel, f64)>);
     }
 
     /// As [`NeighbourList::build`] with the search radius `kappa h` of
@@ -269,11 +298,118 @@ impl NeighbourList {
         cells: &CellList<D>,
         split: usize,
     ) {
-        self.build_impl(pos, rows, kernel.support(h), domain, cells, split, Some((kernel, h)));
+        self.build_from_cells(pos, rows, kernel.support(h), domain, cells, split, Some((kernel, h)));
+    }
+
+    /// Verlet candidate lists: for each of the first `rows` particles of
+    /// `pos`, every `j != i` within `radius` (the kernel support plus a
+    /// skin), with the `split` rule of [`NeighbourList::build_with_kernel`].
+    /// `cells` must be built on `pos` with a cell size of at least
+    /// `radius`. The neighbour lists themselves are empty until
+    /// [`NeighbourList::filter_with_kernel`].
+    pub fn build_candidates<const D: usize>(
+        &mut self,
+        pos: &[Vector<D>],
+        rows: usize,
+        radius: f64,
+        domain: &Domain<D>,
+        cells: &CellList<D>,
+        split: usize,
+    ) {
+        let rows = rows.min(pos.len());
+        let r2max = radius * radius;
+        let periodic = domain.any_periodic();
+        self.blocks.resize_with(rows.div_ceil(BLOCK), Block::default);
+        self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
+            blk.cand.clear();
+            blk.cand_start.clear();
+            blk.cand_start.push(0);
+            blk.start.clear();
+            blk.start.push(0);
+            for i in b * BLOCK..((b + 1) * BLOCK).min(rows) {
+                let xi = pos[i];
+                let max_j = if i >= split { split } else { usize::MAX };
+                cells.for_each_candidate(&xi, |j| {
+                    if j != i && j < max_j {
+                        let mut d = xi - pos[j];
+                        if periodic {
+                            d = domain.min_image(d);
+                        }
+                        if d.norm_squared() < r2max {
+                            blk.cand.push(j as u32);
+                        }
+                    }
+                });
+                blk.cand_start.push(blk.cand.len() as u32);
+                blk.start.push(0);
+            }
+        });
+        self.rows = rows;
+        self.pairs = 0;
+        self.with_kernel = false;
+        self.candidates_for = Some(pos.len());
+    }
+
+    /// The neighbour lists (within the support `kappa h` of `kernel`, with
+    /// `W_ij` and `(dW/dr)/r`) taken from the candidate lists of the last
+    /// [`NeighbourList::build_candidates`], at the positions `pos` (the same
+    /// particles, moved by at most half the skin). An error if there are no
+    /// candidate lists for this many particles.
+    pub fn filter_with_kernel<const D: usize, K: Kernel<D>>(
+        &mut self,
+        pos: &[Vector<D>],
+        kernel: &K,
+        h: f64,
+        domain: &Domain<D>,
+    ) -> Result<()> {
+        if self.candidates_for != Some(pos.len()) {
+            return Err(SphError::InvalidGeometry(format!(
+                "neighbour candidates were built for {:?} particles, not {}",
+                self.candidates_for,
+                pos.len()
+            )));
+        }
+        let radius = kernel.support(h);
+        let r2max = radius * radius;
+        let inv_h = 1.0 / h;
+        let periodic = domain.any_periodic();
+        let rows = self.rows;
+        self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
+            let cap = blk.cand.len();
+            if blk.idx.len() < cap {
+                blk.idx.resize(cap, 0);
+                blk.w.resize(cap, 0.0);
+                blk.fac.resize(cap, 0.0);
+            }
+            let mut n = 0usize;
+            let first = b * BLOCK;
+            for l in 0..(((b + 1) * BLOCK).min(rows) - first) {
+                let xi = pos[first + l];
+                let (c0, c1) = (blk.cand_start[l] as usize, blk.cand_start[l + 1] as usize);
+                for &j in &blk.cand[c0..c1] {
+                    let mut d = xi - pos[j as usize];
+                    if periodic {
+                        d = domain.min_image(d);
+                    }
+                    let r2 = d.norm_squared();
+                    if r2 < r2max {
+                        let (w, fac) = pair_values(kernel, r2.sqrt(), h, inv_h);
+                        blk.idx[n] = j;
+                        blk.w[n] = w;
+                        blk.fac[n] = fac;
+                        n += 1;
+                    }
+                }
+                blk.start[l + 1] = n as u32;
+            }
+        });
+        self.pairs = self.blocks.iter().map(|b| *b.start.last().unwrap_or(&0) as usize).sum();
+        self.with_kernel = true;
+        Ok(())
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn build_impl<const D: usize, K: Kernel<D>>(
+    fn build_from_cells<const D: usize, K: Kernel<D>>(
         &mut self,
         pos: &[Vector<D>],
         rows: usize,
@@ -285,18 +421,18 @@ impl NeighbourList {
     ) {
         let rows = rows.min(pos.len());
         let r2max = radius * radius;
-        let n_blocks = rows.div_ceil(BLOCK);
-        self.blocks.resize_with(n_blocks, Block::default);
         let periodic = domain.any_periodic();
+        self.blocks.resize_with(rows.div_ceil(BLOCK), Block::default);
         self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
             blk.idx.clear();
             blk.w.clear();
             blk.fac.clear();
-            blk.counts.clear();
-            let end = ((b + 1) * BLOCK).min(rows);
-            for i in b * BLOCK..end {
+            blk.start.clear();
+            blk.start.push(0);
+            blk.cand.clear();
+            blk.cand_start.clear();
+            for i in b * BLOCK..((b + 1) * BLOCK).min(rows) {
                 let xi = pos[i];
-                let before = blk.idx.len();
                 let max_j = if i >= split { split } else { usize::MAX };
                 cells.for_each_candidate(&xi, |j| {
                     if j != i && j < max_j {
@@ -308,66 +444,80 @@ impl NeighbourList {
                         if r2 < r2max {
                             blk.idx.push(j as u32);
                             if let Some((k, h)) = kernel {
-                                let r = r2.sqrt();
-                                blk.w.push(k.w(r, h));
-                                // coincident particles: no gradient
-                                blk.fac.push(if r > 1e-12 * h { k.dw_dr(r, h) / r } else { 0.0 });
+                                let (w, fac) = pair_values(k, r2.sqrt(), h, 1.0 / h);
+                                blk.w.push(w);
+                                blk.fac.push(fac);
                             }
                         }
                     }
                 });
-                blk.counts.push((blk.idx.len() - before) as u32);
+                blk.start.push(blk.idx.len() as u32);
             }
         });
-        self.start.clear();
-        self.start.reserve(rows + 1);
-        self.start.push(0);
-        self.idx.clear();
-        self.w.clear();
-        self.fac.clear();
-        let mut s = 0usize;
-        for blk in &self.blocks {
-            for &c in &blk.counts {
-                s += c as usize;
-                self.start.push(s);
-            }
-            self.idx.extend_from_slice(&blk.idx);
-            self.w.extend_from_slice(&blk.w);
-            self.fac.extend_from_slice(&blk.fac);
-        }
+        self.rows = rows;
+        self.pairs = self.blocks.iter().map(|b| b.idx.len()).sum();
+        self.with_kernel = kernel.is_some();
+        self.candidates_for = None;
     }
 
     /// Number of rows.
     pub fn rows(&self) -> usize {
-        self.start.len().saturating_sub(1)
+        self.rows
+    }
+
+    #[inline]
+    fn range(&self, i: usize) -> (&Block, std::ops::Range<usize>) {
+        let b = &self.blocks[i / BLOCK];
+        let l = i % BLOCK;
+        (b, b.start[l] as usize..b.start[l + 1] as usize)
     }
 
     /// Neighbours of row `i`.
     #[inline]
     pub fn neighbours(&self, i: usize) -> &[u32] {
-        &self.idx[self.start[i]..self.start[i + 1]]
+        let (b, r) = self.range(i);
+        &b.idx[r]
     }
 
     /// Kernel values `W_ij` of row `i` (lists built with a kernel).
     #[inline]
     pub fn kernel_values(&self, i: usize) -> &[f64] {
-        &self.w[self.start[i]..self.start[i + 1]]
+        let (b, r) = self.range(i);
+        &b.w[r]
     }
 
     /// Gradient factors `(dW/dr)/r` of row `i` (lists built with a kernel).
     #[inline]
     pub fn grad_factors(&self, i: usize) -> &[f64] {
-        &self.fac[self.start[i]..self.start[i + 1]]
+        let (b, r) = self.range(i);
+        &b.fac[r]
+    }
+
+    /// Row `i` at once: neighbours, `W_ij` and `(dW/dr)/r` (lists built with
+    /// a kernel).
+    #[inline]
+    pub fn row(&self, i: usize) -> (&[u32], &[f64], &[f64]) {
+        let (b, r) = self.range(i);
+        (&b.idx[r.clone()], &b.w[r.clone()], &b.fac[r])
     }
 
     /// True if the per-pair kernel values are stored.
     pub fn has_kernel_values(&self) -> bool {
-        self.w.len() == self.idx.len() && self.fac.len() == self.idx.len()
+        self.with_kernel
     }
 
     /// Total number of (directed) neighbour pairs.
     pub fn n_pairs(&self) -> usize {
-        self.idx.len()
+        self.pairs
+    }
+
+    /// Total number of (directed) Verlet candidate pairs (0 without
+    /// candidate lists).
+    pub fn n_candidates(&self) -> usize {
+        if self.candidates_for.is_none() {
+            return 0;
+        }
+        self.blocks.iter().map(|b| b.cand.len()).sum()
     }
 }
 

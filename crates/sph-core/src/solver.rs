@@ -119,7 +119,20 @@ pub struct SphConfig<const D: usize> {
     /// The run stops when `|rho / rho0 - 1|` of a fluid particle exceeds
     /// this.
     pub max_density_error: f64,
+    /// Verlet skin of the neighbour lists, as a fraction of the kernel
+    /// support `kappa h`: candidates within `(1 + skin) kappa h` are kept
+    /// and re-used until some particle has moved more than half the skin
+    /// since they were found (see [`NeighbourList`]); 0 searches the cell
+    /// list at every evaluation. Either way the lists hold exactly the
+    /// pairs within `kappa h`; only the order of a row (and so the last
+    /// bits of its sums) can differ. Along a periodic axis the skin is cut
+    /// so that the axis still holds three search radii.
+    pub neighbour_skin: f64,
 }
+
+/// Default [`SphConfig::neighbour_skin`]: 0.2 of the support (candidate
+/// lists 1.44x the neighbours in 2D; `cargo xtask bench` for the trade-off).
+pub const DEFAULT_NEIGHBOUR_SKIN: f64 = 0.2;
 
 impl<const D: usize> SphConfig<D> {
     /// Defaults: no gravity, continuity density, no viscosity, no XSPH, no
@@ -137,6 +150,7 @@ impl<const D: usize> SphConfig<D> {
             domain: Domain::open(),
             bounds: None,
             max_density_error: 0.1,
+            neighbour_skin: DEFAULT_NEIGHBOUR_SKIN,
         }
     }
 
@@ -175,6 +189,14 @@ impl<const D: usize> SphConfig<D> {
             require_non_negative("shifting", a)?;
         }
         require_positive("max_density_error", self.max_density_error)?;
+        require_non_negative("neighbour_skin", self.neighbour_skin)?;
+        if self.neighbour_skin > 1.0 {
+            return Err(SphError::invalid(
+                "neighbour_skin",
+                self.neighbour_skin,
+                "a fraction of the kernel support: 0 to 1 (0.2 usual)",
+            ));
+        }
         if let Some((lo, hi)) = &self.bounds {
             for k in 0..D {
                 if lo[k].partial_cmp(&hi[k]) != Some(std::cmp::Ordering::Less) {
@@ -282,6 +304,24 @@ pub struct EvalStats {
     pub t_forces: f64,
     /// Drift rates (continuity, delta-SPH, XSPH).
     pub t_drift: f64,
+    /// Cell-list searches (all of them without a Verlet skin; with one,
+    /// the evaluations whose candidate lists were out of date).
+    pub neighbour_searches: u64,
+    /// Verlet candidate pairs (directed) of the last search (0 without a
+    /// skin).
+    pub candidate_pairs: usize,
+}
+
+/// Where the Verlet candidate lists were built.
+#[derive(Debug, Clone, Default)]
+struct VerletState<const D: usize> {
+    /// Positions of all particles at the last search (empty: none valid).
+    pos: Vec<Vector<D>>,
+    /// Boundary sources at the last search (the ghost set must not change).
+    source: Vec<u32>,
+    /// Rows and split of that search.
+    rows: usize,
+    split: usize,
 }
 
 /// Which parts of the pair loop to compute.
@@ -310,6 +350,7 @@ pub struct SphSystem<const D: usize, K, E, B> {
     source: Vec<u32>,
     cells: CellList<D>,
     nlist: NeighbourList,
+    verlet: VerletState<D>,
     p_over_rho2: Vec<f64>,
     sound: Vec<f64>,
     wall_visc_vel: Vec<Vector<D>>,
@@ -341,6 +382,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             source: Vec::new(),
             cells: CellList::default(),
             nlist: NeighbourList::new(),
+            verlet: VerletState::default(),
             p_over_rho2: Vec::new(),
             sound: Vec::new(),
             wall_visc_vel: Vec::new(),
@@ -391,7 +433,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// Zero the counters and phase timings (e.g. after the set-up
     /// evaluations, before a timed loop).
     pub fn reset_stats(&mut self) {
-        self.stats = EvalStats { pairs: self.stats.pairs, ..EvalStats::default() };
+        self.stats = EvalStats {
+            pairs: self.stats.pairs,
+            candidate_pairs: self.stats.candidate_pairs,
+            ..EvalStats::default()
+        };
     }
 
     /// The time-step limits for state `s` at time `t`.
@@ -451,10 +497,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         all.p.resize(n, 0.0);
         self.source.clear();
         self.source.extend_from_slice(&b.source);
-        let radius = self.kernel.support(self.config.h);
-        self.cells.rebuild(&all.pos, radius, &self.config.domain)?;
-        self.stats.t_cell_list += t0.elapsed().as_secs_f64();
         let h = self.config.h;
+        let radius = self.kernel.support(h);
+        let domain = &self.config.domain;
         // Wall rows need their wall neighbours only for a summation density
         // or walls whose own re-spacing enters their continuity density.
         let split =
@@ -463,15 +508,41 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             } else {
                 usize::MAX
             };
-        self.nlist.build_with_kernel(
-            &all.pos,
-            nf + nw,
-            &self.kernel,
-            h,
-            &self.config.domain,
-            &self.cells,
-            split,
-        );
+        let mut skin = self.config.neighbour_skin * radius;
+        for k in 0..D {
+            if domain.periodic[k] {
+                // three cells of the skinned radius along the axis
+                skin = skin.min(domain.length(k) / 3.0 - radius).max(0.0);
+            }
+        }
+        if skin == 0.0 {
+            self.cells.rebuild(&all.pos, radius, domain)?;
+            self.stats.t_cell_list += t0.elapsed().as_secs_f64();
+            self.nlist.build_with_kernel(&all.pos, nf + nw, &self.kernel, h, domain, &self.cells, split);
+            self.stats.neighbour_searches += 1;
+            self.verlet.pos.clear();
+        } else {
+            let v = &self.verlet;
+            let half2 = 0.25 * skin * skin;
+            let stale = v.pos.len() != all.pos.len()
+                || v.rows != nf + nw
+                || v.split != split
+                || v.source != self.source
+                || all.pos.par_iter().zip(v.pos.par_iter()).any(|(x, x0)| (x - x0).norm_squared() > half2);
+            if stale {
+                self.cells.rebuild(&all.pos, radius + skin, domain)?;
+                self.nlist.build_candidates(&all.pos, nf + nw, radius + skin, domain, &self.cells, split);
+                let v = &mut self.verlet;
+                v.pos.clone_from(&all.pos);
+                v.source.clone_from(&self.source);
+                v.rows = nf + nw;
+                v.split = split;
+                self.stats.neighbour_searches += 1;
+                self.stats.candidate_pairs = self.nlist.n_candidates();
+            }
+            self.stats.t_cell_list += t0.elapsed().as_secs_f64();
+            self.nlist.filter_with_kernel(&all.pos, &self.kernel, h, domain)?;
+        }
         self.stats.pairs = self.nlist.n_pairs();
         Ok(())
     }

@@ -221,3 +221,33 @@ fn linear_momentum_conserved_in_3d_with_wendland() {
         prev = now;
     }
 }
+
+/// Verlet lists change nothing but the order of each row's sum: 400 steps
+/// of a churning cloud (velocities 0.5 m/s, particles crossing a thin
+/// skin many times) with a skin and with none agree to round-off, and the
+/// skinned run searches the cell list less often.
+#[rstest]
+fn verlet_skin_matches_a_search_every_step(#[values(0.01, sph_core::DEFAULT_NEIGHBOUR_SKIN)] skin: f64) {
+    let run = |skin: f64| {
+        let mut sim = simulation(9, "leapfrog", Some(0.5));
+        sim.system.config.neighbour_skin = skin;
+        for _ in 0..400 {
+            sim.advance().unwrap();
+        }
+        let searches = sim.system.stats().neighbour_searches;
+        (sim.state, searches, sim.system.stats().evaluations)
+    };
+    let (a, searches_a, evals) = run(skin);
+    let (b, searches_b, _) = run(0.0);
+    assert_eq!(searches_b, evals, "without a skin every evaluation searches");
+    assert!(searches_a >= 2 && searches_a < evals / 2, "{searches_a} searches in {evals} evaluations");
+    let worst = a.pos.iter().zip(&b.pos).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
+    let worst_v = a.vel.iter().zip(&b.vel).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
+    println!(
+        "skin {skin}: {searches_a} searches in {evals} evaluations; |dx| <= {worst:e}, |dv| <= {worst_v:e}"
+    );
+    assert!(
+        worst <= 1e-9 * DX && worst_v <= 1e-9,
+        "skinned and unskinned runs differ: {worst:e} m, {worst_v:e} m/s"
+    );
+}

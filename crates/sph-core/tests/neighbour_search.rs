@@ -96,3 +96,99 @@ fn neighbour_order_is_independent_of_thread_count() {
     };
     assert_eq!(build(1), build(2));
 }
+
+/// Verlet lists: candidates within `kappa h + skin`, filtered at positions
+/// moved by up to half the skin, give exactly the brute-force neighbours
+/// within `kappa h` at the moved positions, with the kernel values of the
+/// direct build.
+fn check_verlet<const D: usize>(pos: &[Vector<D>], moves: &[f64], h: f64, skin: f64, domain: &Domain<D>) {
+    use sph_core::Kernel;
+    let k = sph_kernels_free::Cubic;
+    let radius = Kernel::<D>::support(&k, h);
+    let cells = CellList::build(pos, radius + skin, domain).expect("valid input");
+    let mut nl = NeighbourList::new();
+    nl.build_candidates(pos, pos.len(), radius + skin, domain, &cells, usize::MAX);
+    // move every particle by less than skin / 2 in a pseudo-random direction
+    let moved: Vec<Vector<D>> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, x)| {
+            let dir = Vector::<D>::from_fn(|c, _| moves[(i * D + c) % moves.len()] - 0.5);
+            let n = dir.norm();
+            let step = if n > 0.0 { dir * (0.499 * skin * moves[i % moves.len()] / n) } else { dir };
+            domain.wrap(x + step)
+        })
+        .collect();
+    nl.filter_with_kernel(&moved, &k, h, domain).expect("candidates exist");
+    let direct_cells = CellList::build(&moved, radius, domain).expect("valid input");
+    let mut direct = NeighbourList::new();
+    direct.build_with_kernel(&moved, moved.len(), &k, h, domain, &direct_cells, usize::MAX);
+    assert_eq!(nl.n_pairs(), direct.n_pairs());
+    for i in 0..moved.len() {
+        let (idx, w, fac) = nl.row(i);
+        let mut got: Vec<(u32, f64, f64)> =
+            idx.iter().zip(w).zip(fac).map(|((&j, &w), &f)| (j, w, f)).collect();
+        got.sort_by_key(|x| x.0);
+        let want = brute_force_neighbours(&moved, i, radius, domain);
+        assert_eq!(got.iter().map(|x| x.0 as usize).collect::<Vec<_>>(), want, "particle {i}");
+        let (didx, dw, dfac) = direct.row(i);
+        for &(j, w, f) in &got {
+            let p = didx.iter().position(|&d| d == j).expect("same pairs");
+            assert_eq!((w, f), (dw[p], dfac[p]), "kernel values of pair ({i}, {j})");
+        }
+    }
+}
+
+/// A cubic spline for the Verlet test (sph-core cannot depend on
+/// sph-kernels).
+mod sph_kernels_free {
+    #[derive(Debug, Clone, Copy)]
+    pub struct Cubic;
+    impl<const D: usize> sph_core::Kernel<D> for Cubic {
+        fn name(&self) -> &'static str {
+            "cubic"
+        }
+        fn support_factor(&self) -> f64 {
+            2.0
+        }
+        fn sigma(&self) -> f64 {
+            [2.0 / 3.0, 10.0 / (7.0 * std::f64::consts::PI), 1.0 / std::f64::consts::PI][D - 1]
+        }
+        fn shape(&self, q: f64) -> f64 {
+            if q < 1.0 {
+                1.0 - 1.5 * q * q + 0.75 * q * q * q
+            } else {
+                0.25 * (2.0 - q).powi(3)
+            }
+        }
+        fn shape_derivative(&self, q: f64) -> f64 {
+            if q < 1.0 {
+                -3.0 * q + 2.25 * q * q
+            } else {
+                -0.75 * (2.0 - q).powi(2)
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn verlet_open_2d(coords in prop::collection::vec(-1.0f64..1.0, 2..800), moves in prop::collection::vec(0.0f64..1.0, 7..50), h in 0.02f64..0.15, skin in 0.0f64..0.1) {
+        check_verlet::<2>(&cloud::<2>(&coords, 1.0), &moves, h, skin, &Domain::open());
+    }
+
+    #[test]
+    fn verlet_periodic_3d(coords in prop::collection::vec(0.0f64..1.0, 3..900), moves in prop::collection::vec(0.0f64..1.0, 7..50), h in 0.03f64..0.1, skin in 0.0f64..0.1) {
+        check_verlet::<3>(&cloud::<3>(&coords, 1.0), &moves, h, skin, &periodic_box(1.0, [true, false, true]));
+    }
+}
+
+#[test]
+fn filtering_without_candidates_is_an_error() {
+    let pos = vec![Vector::<2>::new(0.1, 0.1), Vector::<2>::new(0.2, 0.1)];
+    let mut nl = NeighbourList::new();
+    let err = nl.filter_with_kernel(&pos, &sph_kernels_free::Cubic, 0.1, &Domain::open()).unwrap_err();
+    assert!(err.to_string().contains("candidates"), "{err}");
+}

@@ -55,4 +55,15 @@ impl<const D: usize> Kernel<D> for CubicSpline {
             -0.75 * t * t
         }
     }
+
+    #[inline]
+    fn shape_and_derivative(&self, q: f64) -> (f64, f64) {
+        if q < 1.0 {
+            (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q)
+        } else {
+            let t = 2.0 - q;
+            let t2 = t * t;
+            (0.25 * t2 * t, -0.75 * t2)
+        }
+    }
 }

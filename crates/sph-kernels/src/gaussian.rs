@@ -56,4 +56,10 @@ impl<const D: usize> Kernel<D> for Gaussian {
     fn shape_derivative(&self, q: f64) -> f64 {
         -2.0 * q * (-q * q).exp()
     }
+
+    #[inline]
+    fn shape_and_derivative(&self, q: f64) -> (f64, f64) {
+        let e = (-q * q).exp();
+        (e, -2.0 * q * e)
+    }
 }

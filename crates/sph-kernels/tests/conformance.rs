@@ -106,6 +106,32 @@ pub fn check_gradient<K: Kernel<D>, const D: usize>(k: K) {
     assert_eq!(k.grad_w(&Vector::<D>::zeros(), 0.0, h), Vector::<D>::zeros());
 }
 
+/// The fused pair evaluation of the neighbour lists, `w_and_grad_factor`,
+/// agrees with `w` and `dw_dr / r` everywhere in and beyond the support.
+pub fn check_fused_pair_values<K: Kernel<D>, const D: usize>(k: K) {
+    let h = 0.7;
+    let kappa = k.support_factor();
+    let scale_w = k.w(0.0, h);
+    let scale_f = (1..1000).map(|i| k.dw_dr(kappa * h * i as f64 / 1000.0, h).abs()).fold(0.0, f64::max) / h;
+    for i in 1..=1200 {
+        let r = 1.2 * kappa * h * i as f64 / 1200.0;
+        if (r - kappa * h).abs() <= 1e-12 * h {
+            continue; // at the cut, r / h and r * (1/h) may round to either side
+        }
+        let (w, fac) = k.w_and_grad_factor(r, h, 1.0 / h);
+        let (w_ref, fac_ref) = (k.w(r, h), k.dw_dr(r, h) / r);
+        assert!((w - w_ref).abs() <= 1e-13 * scale_w, "{} {D}D: W at r = {r}: {w} vs {w_ref}", k.name());
+        assert!(
+            (fac - fac_ref).abs() <= 1e-12 * scale_f.max(fac_ref.abs()),
+            "{} {D}D: (dW/dr)/r at r = {r}: {fac} vs {fac_ref}",
+            k.name()
+        );
+        if r >= kappa * h {
+            assert_eq!((w, fac), (0.0, 0.0), "{} {D}D: nonzero beyond the support at r = {r}", k.name());
+        }
+    }
+}
+
 pub fn check_derivative_fd<K: Kernel<D>, const D: usize>(k: K) {
     let h = 1.1;
     let kappa = k.support_factor();
@@ -217,6 +243,7 @@ macro_rules! conformance {
             #[test] fn normalisation() { check_normalisation::<_, $d>($kernel) }
             #[test] fn positive_and_compact() { check_positive_and_compact::<_, $d>($kernel) }
             #[test] fn gradient_antisymmetric_and_radial() { check_gradient::<_, $d>($kernel) }
+            #[test] fn fused_pair_values() { check_fused_pair_values::<_, $d>($kernel) }
             #[test] fn derivative_matches_finite_difference() { check_derivative_fd::<_, $d>($kernel) }
             #[test] fn gradient_integrates_to_zero() { check_gradient_integral::<_, $d>($kernel) }
             #[test] fn lattice_sum() { check_lattice_sum::<_, $d>($kernel) }

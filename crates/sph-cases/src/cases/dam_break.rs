@@ -81,6 +81,7 @@ pub fn default_scene(three_d: bool) -> Scene {
             max_density_error: 0.2,
             wall_layers: if three_d { 3 } else { 4 },
             background_pressure: 0.0,
+            neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
         },
         methods: Methods { ..Methods::default() },
         output: OutputOptions::default(),

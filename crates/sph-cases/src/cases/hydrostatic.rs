@@ -52,6 +52,7 @@ pub fn default_scene() -> Scene {
             max_density_error: 0.1,
             wall_layers: 4,
             background_pressure: 0.0,
+            neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
         },
         methods: Methods { xsph: 0.0, ..Methods::default() },
         output: OutputOptions::default(),

@@ -113,6 +113,8 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
         summary.metric("time_density_pressure_s", r.stats.t_density_pressure)?;
         summary.metric("time_forces_s", r.stats.t_forces)?;
         summary.metric("time_drift_s", r.stats.t_drift)?;
+        summary.metric("neighbour_searches", r.stats.neighbour_searches as f64)?;
+        summary.metric("verlet_candidate_pairs", r.stats.candidate_pairs as f64)?;
         if r.wall_time_s > 0.0 {
             summary.metric("particle_steps_per_s", r.particles as f64 * r.steps as f64 / r.wall_time_s)?;
         }

@@ -54,6 +54,7 @@ pub fn default_scene() -> Scene {
             max_density_error: 0.2,
             wall_layers: 1,
             background_pressure: 0.0,
+            neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
         },
         methods: Methods {
             kernel: "quintic_spline".into(),

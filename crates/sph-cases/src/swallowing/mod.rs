@@ -201,6 +201,7 @@ pub fn default_scene() -> Scene {
             max_density_error: 0.2,
             wall_layers: 4,
             background_pressure: 0.0,
+            neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
         },
         // the bolus fills its closed wall: no free surface under ISPH
         methods: Methods { isph_surface_threshold: Some(0.0), ..Methods::default() },
