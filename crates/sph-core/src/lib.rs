@@ -61,6 +61,7 @@ pub mod integrate;
 pub mod kernel;
 pub mod neighbour;
 pub mod operators;
+mod pair_loops;
 pub mod particles;
 pub mod solver;
 

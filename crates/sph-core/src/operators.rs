@@ -167,12 +167,13 @@ pub fn artificial_viscosity_pi<const D: usize>(
     r_ij: &Vector<D>,
     r2: f64,
 ) -> f64 {
-    let vr = v_ij.dot(r_ij);
-    if vr >= 0.0 {
-        return 0.0;
-    }
-    let mu = h * vr / (r2 + 0.01 * h * h);
-    (-alpha * c_mean * mu + beta * mu * mu) / rho_mean
+    // branch-free (the sign of v.r is a coin toss per pair in a calm
+    // fluid): a receding pair gets mu = 0 and so Pi = 0
+    let vr = v_ij.dot(r_ij).min(0.0);
+    // one division: t = mu / rho_mean
+    let t = h * vr / ((r2 + 0.01 * h * h) * rho_mean);
+    let mu = t * rho_mean;
+    (-alpha * c_mean + beta * mu) * t
 }
 
 /// Laminar viscosity pair term of Morris, Fox & Zhu (1997), J. Comput. Phys.

@@ -20,9 +20,9 @@ use rayon::prelude::*;
 use crate::boundary::{Boundary, BoundaryParticles, NO_SOURCE};
 use crate::eos::{EquationOfState, PressureContext};
 use crate::integrate::{DynamicalSystem, Integrator, OdeState};
-use crate::operators::{
-    artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair,
-    particle_shifting_velocity, pressure_difference_pair, pressure_pair, xsph_pair,
+use crate::pair_loops::{
+    drift_dispatch, forces_dispatch, wall_continuity, DriftParams, ForceParams, PairData, P_DIFFERENCE,
+    P_NONE, P_SYMMETRIC, V_ARTIFICIAL, V_LAMINAR, V_NONE,
 };
 use crate::{
     require_non_negative, require_positive, CellList, Domain, Kernel, NeighbourList, PairGeometry,
@@ -324,14 +324,6 @@ struct VerletState<const D: usize> {
     split: usize,
 }
 
-/// Which parts of the pair loop to compute.
-#[derive(Debug, Clone, Copy)]
-struct Terms {
-    forces: bool,
-    pressure: bool,
-    drift: bool,
-}
-
 /// An SPH particle system: kernel + EOS + boundary + the terms of
 /// [`SphConfig`], with the fluid's masses. Implements [`DynamicalSystem`].
 pub struct SphSystem<const D: usize, K, E, B> {
@@ -351,8 +343,7 @@ pub struct SphSystem<const D: usize, K, E, B> {
     cells: CellList<D>,
     nlist: NeighbourList,
     verlet: VerletState<D>,
-    p_over_rho2: Vec<f64>,
-    sound: Vec<f64>,
+    pair_data: Vec<PairData<D>>,
     wall_visc_vel: Vec<Vector<D>>,
     grad_correction: Vec<nalgebra::SMatrix<f64, D, D>>,
     predicted: Vec<Vector<D>>,
@@ -383,8 +374,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             cells: CellList::default(),
             nlist: NeighbourList::new(),
             verlet: VerletState::default(),
-            p_over_rho2: Vec::new(),
-            sound: Vec::new(),
+            pair_data: Vec::new(),
             wall_visc_vel: Vec::new(),
             grad_correction: Vec::new(),
             predicted: Vec::new(),
@@ -614,20 +604,6 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         for (k, &src) in self.source.iter().enumerate().skip(nw) {
             self.all.p[nf + k] = self.all.p[src as usize];
         }
-        let eos = &self.eos;
-        let n = self.all.len();
-        self.p_over_rho2.resize(n, 0.0);
-        self.p_over_rho2
-            .par_iter_mut()
-            .zip(self.all.p.par_iter().zip(self.all.rho.par_iter()))
-            .for_each(|(q, (&p, &rho))| *q = p / (rho * rho));
-        if matches!(self.config.viscosity, Viscosity::Artificial { .. }) {
-            self.sound.resize(n, 0.0);
-            self.sound
-                .par_iter_mut()
-                .zip(self.all.rho.par_iter())
-                .for_each(|(c, &rho)| *c = eos.sound_speed(rho));
-        }
         Ok(())
     }
 
@@ -696,18 +672,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         if r.vel.len() != s.vel.len() {
             r = s.zeros_like();
         }
-        let n = self.all.len();
-        self.p_over_rho2.clear();
-        self.p_over_rho2.resize(n, 0.0);
-        if matches!(self.config.viscosity, Viscosity::Artificial { .. }) {
-            self.sound.resize(n, 0.0);
-            let eos = &self.eos;
-            self.sound
-                .par_iter_mut()
-                .zip(self.all.rho.par_iter())
-                .for_each(|(c, &rho)| *c = eos.sound_speed(rho));
-        }
-        self.pair_loop(&mut r, Terms { forces: true, pressure: false, drift: false });
+        self.force_pass(&mut r.vel, false);
         self.predicted.clear();
         self.predicted.extend_from_slice(&self.all.vel);
         for (u, a) in self.predicted.iter_mut().zip(&r.vel) {
@@ -717,143 +682,77 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         Ok(())
     }
 
-    /// The fused pair loop over the terms in `terms`: accelerations
-    /// (`forces`, with the pressure term if `pressure`) into `r.vel`, and the
-    /// drift part (`drift`: continuity, delta-SPH, XSPH) into `r.pos` and
-    /// `r.rho`. Parts not asked for are left untouched.
-    fn pair_loop(&self, r: &mut SphState<D>, terms: Terms) {
+    /// Gather what the loops read of each particle into `pair_data`: for
+    /// the force loop (`Some(pressure term)`) or the drift loop (`None`).
+    fn gather(&mut self, force: Option<u8>) {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        let all = &self.all;
+        let eos = &self.eos;
+        let artificial = force.is_some() && matches!(self.config.viscosity, Viscosity::Artificial { .. });
+        let laminar = force.is_some() && matches!(self.config.viscosity, Viscosity::Laminar { .. });
+        let wall_visc = &self.wall_visc_vel;
+        let n = all.len();
+        self.pair_data.resize(n, PairData::default());
+        self.pair_data.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, g)| {
+            let rho = all.rho[i];
+            let v = if laminar && i >= nf && i < nf + nw { wall_visc[i - nf] } else { all.vel[i] };
+            let pq = match force {
+                Some(P_SYMMETRIC) => all.p[i] / (rho * rho),
+                Some(P_DIFFERENCE) => all.p[i],
+                _ => 0.0,
+            };
+            let c = if artificial { eos.sound_speed(rho) } else { 0.0 };
+            *g = PairData { x: all.pos[i], v, m: all.mass[i], rho, pq, c };
+        });
+    }
+
+    /// Accelerations of the fluid into `out`, with the pressure term if
+    /// `pressure` (the projection's prediction leaves it out).
+    fn force_pass(&mut self, out: &mut [Vector<D>], pressure: bool) {
+        let p = match (pressure, self.difference_gradient()) {
+            (false, _) => P_NONE,
+            (true, false) => P_SYMMETRIC,
+            (true, true) => P_DIFFERENCE,
+        };
+        self.gather(Some(p));
+        let (v, alpha, beta, nu) = match self.config.viscosity {
+            Viscosity::None => (V_NONE, 0.0, 0.0, 0.0),
+            Viscosity::Artificial { alpha, beta } => (V_ARTIFICIAL, alpha, beta, 0.0),
+            Viscosity::Laminar { nu } => (V_LAMINAR, 0.0, 0.0, nu),
+        };
+        let prm = ForceParams {
+            gravity: self.config.gravity,
+            h: self.config.h,
+            alpha,
+            beta,
+            nu,
+            domain: &self.config.domain,
+            correction: &self.grad_correction,
+        };
+        forces_dispatch(p, v, &self.nlist, &self.pair_data, &prm, out);
+    }
+
+    /// The drift rates (continuity with delta-SPH, XSPH, shifting) into
+    /// `r.pos` and `r.rho`, at the velocities and densities in `all`.
+    fn drift_pass(&mut self, r: &mut SphState<D>) {
+        self.gather(None);
         let nf = self.n_fluid();
         let cfg = &self.config;
-        let h = cfg.h;
-        let all = &self.all;
-        let pr2 = &self.p_over_rho2;
-        let sound = &self.sound;
-        let domain = &cfg.domain;
-        let periodic = domain.any_periodic();
-        let nl = &self.nlist;
-        let Terms { forces, pressure, drift } = terms;
-        let pressure = pressure && forces;
-        // Projections default to the difference form, exact for a uniform
-        // pressure (the symmetric form's zeroth-order error on disordered
-        // particles is as large as the correction itself).
-        let difference = self.difference_gradient() && pressure;
-        let p_all = &all.p;
-        let correction = &self.grad_correction;
-        let continuity = drift && cfg.density == DensityMode::Continuity;
-        let c0 = self.eos.sound_speed(self.eos.rest_density());
-        let delta = cfg.density_diffusion.filter(|_| continuity);
-        let xsph = cfg.xsph.filter(|_| drift);
-        let shifting = cfg.shifting.filter(|_| drift);
-        let g = cfg.gravity;
-        let visc = if forces { cfg.viscosity } else { Viscosity::None };
-        let nw = self.boundary.n_wall_particles();
-        let wall_visc = &self.wall_visc_vel;
+        let continuity = cfg.density == DensityMode::Continuity;
+        let prm = DriftParams {
+            h: cfg.h,
+            n_fluid: nf,
+            c0: self.eos.sound_speed(self.eos.rest_density()),
+            continuity,
+            xsph: cfg.xsph,
+            delta: cfg.density_diffusion,
+            shifting: cfg.shifting,
+            domain: &cfg.domain,
+        };
         let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
-        r.pos.par_iter_mut().zip(r.vel.par_iter_mut()).zip(rho_fluid.par_iter_mut()).enumerate().for_each(
-            |(i, ((dx, dv), drho))| {
-                let (xi, vi, rho_i) = (all.pos[i], all.vel[i], all.rho[i]);
-                let mut acc = g;
-                let mut pgrad = Vector::<D>::zeros();
-                let mut rate = 0.0;
-                let mut corr = Vector::<D>::zeros();
-                let mut grad_c = Vector::<D>::zeros();
-                let mut div_r = 0.0;
-                let (nbrs, ws, facs) = (nl.neighbours(i), nl.kernel_values(i), nl.grad_factors(i));
-                for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
-                    let j = j as usize;
-                    let mut d = xi - all.pos[j];
-                    if periodic {
-                        d = domain.min_image(d);
-                    }
-                    let r2 = d.norm_squared();
-                    let m_j = all.mass[j];
-                    let grad = d * fac;
-                    let v_ij = vi - all.vel[j];
-                    if pressure {
-                        if difference {
-                            pgrad +=
-                                pressure_difference_pair(m_j, all.rho[j], rho_i, p_all[i], p_all[j], &grad);
-                        } else {
-                            acc += pressure_pair(m_j, pr2[i], pr2[j], &grad);
-                        }
-                    }
-                    match visc {
-                        Viscosity::None => {}
-                        Viscosity::Artificial { alpha, beta } => {
-                            let pi = artificial_viscosity_pi(
-                                alpha,
-                                beta,
-                                h,
-                                0.5 * (sound[i] + sound[j]),
-                                0.5 * (rho_i + all.rho[j]),
-                                &v_ij,
-                                &d,
-                                r2,
-                            );
-                            acc -= grad * (m_j * pi);
-                        }
-                        Viscosity::Laminar { nu } => {
-                            let v_ij = if j >= nf && j < nf + nw { vi - wall_visc[j - nf] } else { v_ij };
-                            acc +=
-                                laminar_viscosity_pair(m_j, nu, rho_i, all.rho[j], &d, r2, h, &grad, &v_ij);
-                        }
-                    }
-                    if continuity {
-                        rate += continuity_pair(m_j, &v_ij, &grad);
-                        if let Some(delta) = delta {
-                            rate +=
-                                density_diffusion_pair(delta, h, c0, m_j, rho_i, all.rho[j], &d, r2, &grad);
-                        }
-                    }
-                    if let Some(eps) = xsph {
-                        if j < nf {
-                            corr += xsph_pair(eps, m_j, 0.5 * (rho_i + all.rho[j]), &v_ij, w);
-                        }
-                    }
-                    if shifting.is_some() {
-                        let v_j = m_j / all.rho[j];
-                        grad_c += grad * v_j;
-                        div_r -= v_j * r2 * fac;
-                    }
-                }
-                if let Some(a) = shifting {
-                    // none in the free-surface zone, where grad C is the
-                    // surface's and would push particles out of the fluid
-                    if div_r >= SHIFTING_SURFACE_ZONE * D as f64 {
-                        corr += particle_shifting_velocity(a, h, &vi, &grad_c);
-                    }
-                }
-                if difference {
-                    acc += correction[i] * pgrad;
-                }
-                if forces {
-                    *dv = acc;
-                }
-                if drift {
-                    *drho = rate;
-                    *dx = vi + corr;
-                }
-            },
-        );
-        if !drift {
-            return;
-        }
-        rho_wall.par_iter_mut().enumerate().for_each(|(k, drho)| {
-            let i = nf + k;
-            let mut rate = 0.0;
-            if continuity {
-                let (xi, vi) = (all.pos[i], all.vel[i]);
-                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
-                    let j = j as usize;
-                    let mut d = xi - all.pos[j];
-                    if periodic {
-                        d = domain.min_image(d);
-                    }
-                    rate += continuity_pair(all.mass[j], &(vi - all.vel[j]), &(d * fac));
-                }
-            }
-            *drho = rate;
-        });
+        drift_dispatch(&self.nlist, &self.pair_data, &prm, &mut r.pos, rho_fluid);
+        wall_continuity(&self.nlist, &self.pair_data, nf, continuity, &cfg.domain, rho_wall);
     }
 
     /// One evaluation at `(t, s)`: the accelerations, and the drift part
@@ -864,7 +763,10 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let t1 = Instant::now();
         self.densities_and_pressures(s, dt)?;
         let t2 = Instant::now();
-        self.pair_loop(r, Terms { forces: true, pressure: true, drift });
+        self.force_pass(&mut r.vel, true);
+        if drift {
+            self.drift_pass(r);
+        }
         self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
         if self.eos.needs_predicted_velocity() {
             // incompressible: no density evolves; report the measured one
@@ -1008,7 +910,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
             self.all.rho[..nf + nw].copy_from_slice(&s.rho);
         }
         let t0 = Instant::now();
-        self.pair_loop(r, Terms { forces: false, pressure: false, drift: true });
+        self.drift_pass(r);
         if self.eos.needs_predicted_velocity() {
             r.rho.iter_mut().for_each(|d| *d = 0.0);
         }

@@ -1,0 +1,282 @@
+//! The pair loops of a rate evaluation, one specialised loop per
+//! combination of terms.
+//!
+//! A step runs two kinds of loop over the neighbour lists: the forces
+//! (pressure, viscosity, gravity) and the drift rates (continuity,
+//! delta-SPH, XSPH, particle shifting). Each is a free function generic over
+//! the terms it contains (const parameters), so a term that is off is not in
+//! the compiled loop at all: one loop over every term with run-time switches
+//! kept so many values live that its accumulators went to the stack.
+//! The neighbour data a pair needs is gathered into one [`PairData`] record
+//! per particle (one cache line in 2D) before each loop, instead of six
+//! arrays.
+//!
+//! The loops are gather-style (each row sums over its own list, in the list
+//! order), so results are the same for any thread count.
+
+use rayon::prelude::*;
+
+use crate::operators::{
+    artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair,
+    particle_shifting_velocity, pressure_difference_pair, pressure_pair, xsph_pair,
+};
+use crate::{Domain, NeighbourList, Vector, SHIFTING_SURFACE_ZONE};
+
+/// What a pair loop reads of a neighbour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+pub(crate) struct PairData<const D: usize> {
+    /// Position.
+    pub x: Vector<D>,
+    /// Velocity (in the force loop with laminar viscosity: the no-slip
+    /// velocity of a wall particle, Adami et al. 2012).
+    pub v: Vector<D>,
+    /// Mass.
+    pub m: f64,
+    /// Density.
+    pub rho: f64,
+    /// Pressure term: `p / rho^2` for the symmetric gradient, `p` for the
+    /// difference form (0 in loops without pressure).
+    pub pq: f64,
+    /// Sound speed (artificial viscosity only, else 0).
+    pub c: f64,
+}
+
+impl<const D: usize> Default for PairData<D> {
+    fn default() -> Self {
+        Self { x: Vector::<D>::zeros(), v: Vector::<D>::zeros(), m: 0.0, rho: 0.0, pq: 0.0, c: 0.0 }
+    }
+}
+
+/// Pressure term of the force loop.
+pub(crate) const P_NONE: u8 = 0;
+/// Symmetric pressure gradient (seed eq. 15).
+pub(crate) const P_SYMMETRIC: u8 = 1;
+/// Corrected difference gradient (Bonet & Lok 1999).
+pub(crate) const P_DIFFERENCE: u8 = 2;
+/// Viscosity term of the force loop: none.
+pub(crate) const V_NONE: u8 = 0;
+/// Monaghan artificial viscosity (seed eqs. 16-19).
+pub(crate) const V_ARTIFICIAL: u8 = 1;
+/// Morris laminar viscosity.
+pub(crate) const V_LAMINAR: u8 = 2;
+
+/// Parameters of the force loop.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ForceParams<'a, const D: usize> {
+    pub gravity: Vector<D>,
+    pub h: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    pub nu: f64,
+    pub domain: &'a Domain<D>,
+    /// Bonet-Lok matrices of the fluid rows (difference form only).
+    pub correction: &'a [nalgebra::SMatrix<f64, D, D>],
+}
+
+/// Accelerations of the fluid rows `0..out.len()` into `out`: gravity plus
+/// the pressure term `P` and the viscosity term `V` (the `P_*`, `V_*`
+/// constants).
+pub(crate) fn forces<const D: usize, const P: u8, const V: u8>(
+    nl: &NeighbourList,
+    data: &[PairData<D>],
+    prm: &ForceParams<'_, D>,
+    out: &mut [Vector<D>],
+) {
+    let periodic = prm.domain.any_periodic();
+    let (h, alpha, beta, nu) = (prm.h, prm.alpha, prm.beta, prm.nu);
+    out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, out)| {
+        let a = &data[i];
+        let mut acc = prm.gravity;
+        let mut pgrad = Vector::<D>::zeros();
+        let (nbrs, _, facs) = nl.row(i);
+        for (&j, &fac) in nbrs.iter().zip(facs) {
+            let b = &data[j as usize];
+            let mut d = a.x - b.x;
+            if periodic {
+                d = prm.domain.min_image(d);
+            }
+            let grad = d * fac;
+            match P {
+                P_SYMMETRIC => acc += pressure_pair(b.m, a.pq, b.pq, &grad),
+                P_DIFFERENCE => pgrad += pressure_difference_pair(b.m, b.rho, a.rho, a.pq, b.pq, &grad),
+                _ => {}
+            }
+            match V {
+                V_ARTIFICIAL => {
+                    let v_ij = a.v - b.v;
+                    let pi = artificial_viscosity_pi(
+                        alpha,
+                        beta,
+                        h,
+                        0.5 * (a.c + b.c),
+                        0.5 * (a.rho + b.rho),
+                        &v_ij,
+                        &d,
+                        d.norm_squared(),
+                    );
+                    acc -= grad * (b.m * pi);
+                }
+                V_LAMINAR => {
+                    let v_ij = a.v - b.v;
+                    acc +=
+                        laminar_viscosity_pair(b.m, nu, a.rho, b.rho, &d, d.norm_squared(), h, &grad, &v_ij);
+                }
+                _ => {}
+            }
+        }
+        if P == P_DIFFERENCE {
+            acc += prm.correction[i] * pgrad;
+        }
+        *out = acc;
+    });
+}
+
+/// Pick the [`forces`] instance for run-time choices.
+pub(crate) fn forces_dispatch<const D: usize>(
+    pressure: u8,
+    viscosity: u8,
+    nl: &NeighbourList,
+    data: &[PairData<D>],
+    prm: &ForceParams<'_, D>,
+    out: &mut [Vector<D>],
+) {
+    match (pressure, viscosity) {
+        (P_NONE, V_NONE) => forces::<D, P_NONE, V_NONE>(nl, data, prm, out),
+        (P_NONE, V_ARTIFICIAL) => forces::<D, P_NONE, V_ARTIFICIAL>(nl, data, prm, out),
+        (P_NONE, _) => forces::<D, P_NONE, V_LAMINAR>(nl, data, prm, out),
+        (P_SYMMETRIC, V_NONE) => forces::<D, P_SYMMETRIC, V_NONE>(nl, data, prm, out),
+        (P_SYMMETRIC, V_ARTIFICIAL) => forces::<D, P_SYMMETRIC, V_ARTIFICIAL>(nl, data, prm, out),
+        (P_SYMMETRIC, _) => forces::<D, P_SYMMETRIC, V_LAMINAR>(nl, data, prm, out),
+        (_, V_NONE) => forces::<D, P_DIFFERENCE, V_NONE>(nl, data, prm, out),
+        (_, V_ARTIFICIAL) => forces::<D, P_DIFFERENCE, V_ARTIFICIAL>(nl, data, prm, out),
+        (_, _) => forces::<D, P_DIFFERENCE, V_LAMINAR>(nl, data, prm, out),
+    }
+}
+
+/// Parameters of the drift loop; `None` for a term that is off.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DriftParams<'a, const D: usize> {
+    pub h: f64,
+    /// Fluid particles (XSPH averages over fluid neighbours only).
+    pub n_fluid: usize,
+    /// Reference sound speed of delta-SPH.
+    pub c0: f64,
+    pub continuity: bool,
+    pub xsph: Option<f64>,
+    pub delta: Option<f64>,
+    pub shifting: Option<f64>,
+    pub domain: &'a Domain<D>,
+}
+
+/// Drift rates of the fluid rows: `dx/dt` (velocity, XSPH, shifting) into
+/// `dx` and the continuity rate (with delta-SPH) into `drho` (0 without
+/// continuity). `CONT`, `XSPH`: those terms; `EXTRA`: delta-SPH or
+/// shifting (read from `prm`).
+fn drift<const D: usize, const CONT: bool, const XSPH: bool, const EXTRA: bool>(
+    nl: &NeighbourList,
+    data: &[PairData<D>],
+    prm: &DriftParams<'_, D>,
+    dx: &mut [Vector<D>],
+    drho: &mut [f64],
+) {
+    let periodic = prm.domain.any_periodic();
+    let (h, nf, c0) = (prm.h, prm.n_fluid, prm.c0);
+    let eps = prm.xsph.unwrap_or(0.0);
+    let delta = prm.delta.filter(|_| CONT);
+    let shifting = prm.shifting;
+    dx.par_iter_mut().zip(drho.par_iter_mut()).enumerate().with_min_len(64).for_each(|(i, (dx, drho))| {
+        let a = &data[i];
+        let mut rate = 0.0;
+        let mut corr = Vector::<D>::zeros();
+        let mut grad_c = Vector::<D>::zeros();
+        let mut div_r = 0.0;
+        let (nbrs, ws, facs) = nl.row(i);
+        for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
+            let b = &data[j as usize];
+            let mut d = a.x - b.x;
+            if periodic {
+                d = prm.domain.min_image(d);
+            }
+            let grad = d * fac;
+            let v_ij = a.v - b.v;
+            if CONT {
+                rate += continuity_pair(b.m, &v_ij, &grad);
+            }
+            if XSPH && (j as usize) < nf {
+                corr += xsph_pair(eps, b.m, 0.5 * (a.rho + b.rho), &v_ij, w);
+            }
+            if EXTRA {
+                let r2 = d.norm_squared();
+                if let Some(delta) = delta {
+                    rate += density_diffusion_pair(delta, h, c0, b.m, a.rho, b.rho, &d, r2, &grad);
+                }
+                if shifting.is_some() {
+                    let v_j = b.m / b.rho;
+                    grad_c += grad * v_j;
+                    div_r -= v_j * r2 * fac;
+                }
+            }
+        }
+        if let (true, Some(a_shift)) = (EXTRA, shifting) {
+            // none in the free-surface zone, where grad C is the surface's
+            // and would push particles out of the fluid
+            if div_r >= SHIFTING_SURFACE_ZONE * D as f64 {
+                corr += particle_shifting_velocity(a_shift, h, &a.v, &grad_c);
+            }
+        }
+        *drho = rate;
+        *dx = a.v + corr;
+    });
+}
+
+/// Pick the [`drift`] instance for `prm`.
+pub(crate) fn drift_dispatch<const D: usize>(
+    nl: &NeighbourList,
+    data: &[PairData<D>],
+    prm: &DriftParams<'_, D>,
+    dx: &mut [Vector<D>],
+    drho: &mut [f64],
+) {
+    let extra = (prm.delta.is_some() && prm.continuity) || prm.shifting.is_some();
+    match (prm.continuity, prm.xsph.is_some(), extra) {
+        (false, false, false) => drift::<D, false, false, false>(nl, data, prm, dx, drho),
+        (false, false, true) => drift::<D, false, false, true>(nl, data, prm, dx, drho),
+        (false, true, false) => drift::<D, false, true, false>(nl, data, prm, dx, drho),
+        (false, true, true) => drift::<D, false, true, true>(nl, data, prm, dx, drho),
+        (true, false, false) => drift::<D, true, false, false>(nl, data, prm, dx, drho),
+        (true, false, true) => drift::<D, true, false, true>(nl, data, prm, dx, drho),
+        (true, true, false) => drift::<D, true, true, false>(nl, data, prm, dx, drho),
+        (true, true, true) => drift::<D, true, true, true>(nl, data, prm, dx, drho),
+    }
+}
+
+/// Continuity rates of the wall rows `first..first + drho.len()` (zero
+/// without continuity).
+pub(crate) fn wall_continuity<const D: usize>(
+    nl: &NeighbourList,
+    data: &[PairData<D>],
+    first: usize,
+    continuity: bool,
+    domain: &Domain<D>,
+    drho: &mut [f64],
+) {
+    let periodic = domain.any_periodic();
+    drho.par_iter_mut().enumerate().with_min_len(64).for_each(|(k, drho)| {
+        let i = first + k;
+        let mut rate = 0.0;
+        if continuity {
+            let a = &data[i];
+            let (nbrs, _, facs) = nl.row(i);
+            for (&j, &fac) in nbrs.iter().zip(facs) {
+                let b = &data[j as usize];
+                let mut d = a.x - b.x;
+                if periodic {
+                    d = domain.min_image(d);
+                }
+                rate += continuity_pair(b.m, &(a.v - b.v), &(d * fac));
+            }
+        }
+        *drho = rate;
+    });
+}
