@@ -70,6 +70,10 @@ pub struct RunOutput {
     pub dt: f64,
     /// Wall-clock seconds of the time loop.
     pub wall_time_s: f64,
+    /// Median over the stretches between outputs of the wall-clock seconds
+    /// per step (outputs excluded): a step cost that brief interruptions of
+    /// the machine do not move (NaN with no full stretch).
+    pub step_time_median_s: f64,
     /// Fluid and boundary particle count at the end.
     pub particles: usize,
     /// Neighbour pairs in the last evaluation.
@@ -336,8 +340,15 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let start = Instant::now();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let show_bar = !opts.quiet && std::io::stderr().is_terminal();
+    // wall time per step of each stretch between outputs (outputs excluded)
+    let mut stretch_times = Vec::new();
+    let mut last_exit = (sim.step, Instant::now());
     let result = sim.run_until(t_end, scene.numerics.output_every, |sim, reason| {
+        let entered = Instant::now();
         let step = sim.step;
+        if step > last_exit.0 {
+            stretch_times.push((entered - last_exit.1).as_secs_f64() / (step - last_exit.0) as f64);
+        }
         let t = sim.time;
         let parts = sim.refresh()?;
         let values = observer.row(t, parts, n);
@@ -371,8 +382,11 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
             b.set_position((1000.0 * t / t_end).min(1000.0) as u64);
             b.set_message(format!("t = {t:.4} / {t_end} s, {rate:.0} steps/s"));
         }
+        last_exit = (step, Instant::now());
         Ok(())
     });
+    stretch_times.sort_by(f64::total_cmp);
+    let step_time_median_s = stretch_times.get(stretch_times.len() / 2).copied().unwrap_or(f64::NAN);
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -399,6 +413,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         steps: sim.step,
         dt: sim.dt,
         wall_time_s,
+        step_time_median_s,
         particles: sim.system.particles().len(),
         pairs: sim.system.stats().pairs,
         stats: sim.system.stats(),

@@ -260,8 +260,9 @@ struct Block {
 /// coincident particles).
 #[inline(always)]
 fn pair_values<const D: usize, K: Kernel<D>>(kernel: &K, r: f64, h: f64, inv_h: f64) -> (f64, f64) {
-    let (w, fac) = kernel.w_and_grad_factor(r, h, inv_h);
-    (w, if r > 1e-12 * h { fac } else { 0.0 })
+    let tiny = 1e-12 * h;
+    let (w, fac) = kernel.w_and_grad_factor(r.max(tiny), h, inv_h);
+    (w, if r > tiny { fac } else { 0.0 })
 }
 
 impl NeighbourList {
@@ -372,6 +373,10 @@ impl NeighbourList {
         let radius = kernel.support(h);
         let r2max = radius * radius;
         let inv_h = 1.0 / h;
+        let kappa = kernel.support_factor();
+        let s_w = kernel.sigma() * inv_h.powi(D as i32);
+        let s_dw = s_w * inv_h;
+        let tiny = 1e-12 * h;
         let periodic = domain.any_periodic();
         let rows = self.rows;
         self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
@@ -393,14 +398,24 @@ impl NeighbourList {
                     }
                     let r2 = d.norm_squared();
                     if r2 < r2max {
-                        let (w, fac) = pair_values(kernel, r2.sqrt(), h, inv_h);
                         blk.idx[n] = j;
-                        blk.w[n] = w;
-                        blk.fac[n] = fac;
+                        blk.fac[n] = r2;
                         n += 1;
                     }
                 }
                 blk.start[l + 1] = n as u32;
+            }
+            // The kernel values of the whole block in a second, branch-free
+            // loop over contiguous arrays, which the compiler vectorises
+            // (square roots and divisions two or four at a time).
+            // Every pair here is inside the support (up to rounding, hence
+            // the clamp of q to kappa, where the shapes vanish or are cut).
+            for (w, fac) in blk.w[..n].iter_mut().zip(blk.fac[..n].iter_mut()) {
+                let r = fac.sqrt();
+                let (f, df) = kernel.shape_and_derivative((r * inv_h).min(kappa));
+                *w = s_w * f;
+                let g = s_dw * df / r.max(tiny);
+                *fac = if r > tiny { g } else { 0.0 };
             }
         });
         self.pairs = self.blocks.iter().map(|b| *b.start.last().unwrap_or(&0) as usize).sum();
@@ -465,7 +480,7 @@ impl NeighbourList {
         self.rows
     }
 
-    #[inline]
+    #[inline(always)]
     fn range(&self, i: usize) -> (&Block, std::ops::Range<usize>) {
         let b = &self.blocks[i / BLOCK];
         let l = i % BLOCK;
@@ -495,7 +510,7 @@ impl NeighbourList {
 
     /// Row `i` at once: neighbours, `W_ij` and `(dW/dr)/r` (lists built with
     /// a kernel).
-    #[inline]
+    #[inline(always)]
     pub fn row(&self, i: usize) -> (&[u32], &[f64], &[f64]) {
         let (b, r) = self.range(i);
         (&b.idx[r.clone()], &b.w[r.clone()], &b.fac[r])
