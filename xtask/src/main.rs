@@ -647,7 +647,11 @@ struct BenchRecord {
     threads: usize,
     steps: u64,
     seconds: f64,
+    /// Over all steps, the output evaluations between them excluded.
     particle_steps_per_s: f64,
+    /// From the median step time of the stretches between outputs: less
+    /// moved by other load on the machine.
+    particle_steps_per_s_median: f64,
     interactions_per_s: f64,
     neighbour_search_s: f64,
     density_pressure_s: f64,
@@ -662,8 +666,9 @@ struct BenchRecord {
 /// WCSPH dam break (the default formulation: Tait, cubic spline, artificial
 /// viscosity, XSPH, continuity density, leapfrog, 4 fixed wall layers) at
 /// each dx, with 1 and 2 threads; fluid and wall particles counted, one
-/// force evaluation per step. The time loop includes two output
-/// evaluations (start and end) and no file output besides the summary.
+/// force evaluation per step. The rates are over the stretches between
+/// outputs (11 output evaluations for WCSPH, 2 for ISPH, not counted), the
+/// phase split over the whole loop; no file output besides the summary.
 /// The same scene with the ISPH projection (CG at every size, sparse
 /// Cholesky below ~1 M particles) gives the pressure solve time per step.
 fn bench(sizes: &[f64], out: &Path) -> ExitCode {
@@ -683,9 +688,9 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
                 continue; // the factorisation's fill-in at ~1 M unknowns
             }
             let dt = 0.25 * 1.3 * dx / speed;
-            // about 40 WCSPH steps per run (10 ISPH), fewer for the largest
+            // 200 WCSPH steps per run (10 ISPH), fewer for the largest
             let steps = match (eos, dx < 0.003) {
-                ("tait", false) => 40.0,
+                ("tait", false) => 200.0,
                 ("tait", true) => 10.0,
                 (_, false) => 10.0,
                 (_, true) => 4.0,
@@ -703,7 +708,9 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
                 let mut sets = vec![
                     format!("dx={dx}"),
                     format!("t_end={}", steps * dt),
-                    format!("output_every={}", steps * dt),
+                    // WCSPH: 10 stretches between outputs, whose step times
+                    // give the rates (outputs excluded) and their median
+                    format!("output_every={}", if eos == "tait" { steps * dt / 10.0 } else { steps * dt }),
                     format!("snapshot_every={}", 10.0 * steps * dt),
                     "output.vtk=false".to_string(),
                 ];
@@ -733,6 +740,7 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
                 let m = |k: &str| summary.metrics.get(k).copied().unwrap_or(f64::NAN);
                 let (steps, secs, particles, pairs) =
                     (m("steps"), m("time_loop_s"), m("particles"), m("neighbour_pairs"));
+                let (step_mean, step_median) = (m("time_step_mean_s"), m("time_step_median_s"));
                 let split = [
                     m("time_neighbours_s"),
                     m("time_density_pressure_s"),
@@ -747,8 +755,9 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
                     threads,
                     steps: steps as u64,
                     seconds: secs,
-                    particle_steps_per_s: particles * steps / secs,
-                    interactions_per_s: pairs * steps / secs,
+                    particle_steps_per_s: particles / step_mean,
+                    particle_steps_per_s_median: particles / step_median,
+                    interactions_per_s: pairs / step_mean,
                     neighbour_search_s: split[0],
                     density_pressure_s: split[1],
                     forces_s: split[2],
@@ -765,19 +774,20 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
         }
     }
     let mut md = String::from(
-        "| eos | dx | particles | threads | steps | particle-steps/s | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| eos | dx | particles | threads | steps | particle-steps/s | (median) | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &records {
         let pct = |x: f64| format!("{:.0} %", 100.0 * x / r.seconds);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
             r.eos,
             r.dx,
             r.particles,
             r.threads,
             r.steps,
             r.particle_steps_per_s,
+            r.particle_steps_per_s_median,
             r.interactions_per_s,
             r.pressure_s_per_step,
             pct(r.neighbour_search_s),

@@ -102,7 +102,10 @@ fn main() -> ExitCode {
                 scene.output.csv_snapshots = true;
             }
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.case));
-            let outcome = run(&scene, &out, &RunOptions { quiet });
+            // Run on a worker of the global pool (RAYON_NUM_THREADS threads),
+            // so that the parallel loops of a step start from a worker and
+            // do not each hand their work across threads and wait.
+            let outcome = rayon::scope(|_| run(&scene, &out, &RunOptions { quiet }));
             let summary_path = out.join("summary.json");
             if let Ok(s) = &outcome {
                 println!("{}: {:.2} s", s.case, s.wall_time_s);

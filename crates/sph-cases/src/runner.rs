@@ -74,6 +74,8 @@ pub struct RunOutput {
     /// per step (outputs excluded): a step cost that brief interruptions of
     /// the machine do not move (NaN with no full stretch).
     pub step_time_median_s: f64,
+    /// Wall-clock seconds per step over the whole run, outputs excluded.
+    pub step_time_mean_s: f64,
     /// Fluid and boundary particle count at the end.
     pub particles: usize,
     /// Neighbour pairs in the last evaluation.
@@ -343,11 +345,15 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     // wall time per step of each stretch between outputs (outputs excluded)
     let mut stretch_times = Vec::new();
     let mut last_exit = (sim.step, Instant::now());
+    // (seconds, steps) of the stretches between outputs
+    let mut stepping = (0.0f64, 0u64);
     let result = sim.run_until(t_end, scene.numerics.output_every, |sim, reason| {
         let entered = Instant::now();
         let step = sim.step;
         if step > last_exit.0 {
-            stretch_times.push((entered - last_exit.1).as_secs_f64() / (step - last_exit.0) as f64);
+            let secs = (entered - last_exit.1).as_secs_f64();
+            stretch_times.push(secs / (step - last_exit.0) as f64);
+            stepping = (stepping.0 + secs, stepping.1 + (step - last_exit.0));
         }
         let t = sim.time;
         let parts = sim.refresh()?;
@@ -387,6 +393,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     });
     stretch_times.sort_by(f64::total_cmp);
     let step_time_median_s = stretch_times.get(stretch_times.len() / 2).copied().unwrap_or(f64::NAN);
+    let step_time_mean_s = if stepping.1 > 0 { stepping.0 / stepping.1 as f64 } else { f64::NAN };
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -414,6 +421,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         dt: sim.dt,
         wall_time_s,
         step_time_median_s,
+        step_time_mean_s,
         particles: sim.system.particles().len(),
         pairs: sim.system.stats().pairs,
         stats: sim.system.stats(),

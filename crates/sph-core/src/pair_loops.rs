@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use crate::operators::{
     artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair,
-    particle_shifting_velocity, pressure_difference_pair, pressure_pair, xsph_pair,
+    particle_shifting_velocity, pressure_difference_pair, xsph_pair,
 };
 use crate::{Domain, NeighbourList, Vector, SHIFTING_SURFACE_ZONE};
 
@@ -74,61 +74,82 @@ pub(crate) struct ForceParams<'a, const D: usize> {
     pub correction: &'a [nalgebra::SMatrix<f64, D, D>],
 }
 
-/// Accelerations of the fluid rows `0..out.len()` into `out`: gravity plus
-/// the pressure term `P` and the viscosity term `V` (the `P_*`, `V_*`
-/// constants).
+/// The acceleration of fluid row `i` from its neighbours `nbrs` with
+/// gradient factors `facs`: gravity plus the pressure term `P` and the
+/// viscosity term `V` (the `P_*`, `V_*` constants).
+#[inline(always)]
+fn force_row<const D: usize, const P: u8, const V: u8>(
+    i: usize,
+    nbrs: &[u32],
+    facs: &[f64],
+    data: &[PairData<D>],
+    prm: &ForceParams<'_, D>,
+) -> Vector<D> {
+    let periodic = prm.domain.any_periodic();
+    let (h, alpha, beta, nu) = (prm.h, prm.alpha, prm.beta, prm.nu);
+    let a = &data[i];
+    let mut acc = prm.gravity;
+    let mut pgrad = Vector::<D>::zeros();
+    for (&j, &fac) in nbrs.iter().zip(facs) {
+        let b = &data[j as usize];
+        let mut d = a.x - b.x;
+        if periodic {
+            d = prm.domain.min_image(d);
+        }
+        // The symmetric pressure term and artificial viscosity are both
+        // a scalar times grad W_ij = r_ij (dW/dr)/r: summed as one
+        // scalar `coef` and applied to r_ij once (the pair terms of
+        // seed eqs. 15-16 as `pressure_pair` and
+        // `artificial_viscosity_pi` write them).
+        let grad = d * fac;
+        let mut coef = 0.0;
+        match P {
+            P_SYMMETRIC => coef -= b.m * (a.pq + b.pq),
+            P_DIFFERENCE => pgrad += pressure_difference_pair(b.m, b.rho, a.rho, a.pq, b.pq, &grad),
+            _ => {}
+        }
+        match V {
+            V_ARTIFICIAL => {
+                let v_ij = a.v - b.v;
+                let pi = artificial_viscosity_pi(
+                    alpha,
+                    beta,
+                    h,
+                    0.5 * (a.c + b.c),
+                    0.5 * (a.rho + b.rho),
+                    &v_ij,
+                    &d,
+                    d.norm_squared(),
+                );
+                coef -= b.m * pi;
+            }
+            V_LAMINAR => {
+                let v_ij = a.v - b.v;
+                acc += laminar_viscosity_pair(b.m, nu, a.rho, b.rho, &d, d.norm_squared(), h, &grad, &v_ij);
+            }
+            _ => {}
+        }
+        if P == P_SYMMETRIC || V == V_ARTIFICIAL {
+            acc += d * (coef * fac);
+        }
+    }
+    if P == P_DIFFERENCE {
+        acc += prm.correction[i] * pgrad;
+    }
+    acc
+}
+
+/// Accelerations of the fluid rows `0..out.len()` into `out` (see
+/// [`force_row`]).
 pub(crate) fn forces<const D: usize, const P: u8, const V: u8>(
     nl: &NeighbourList,
     data: &[PairData<D>],
     prm: &ForceParams<'_, D>,
     out: &mut [Vector<D>],
 ) {
-    let periodic = prm.domain.any_periodic();
-    let (h, alpha, beta, nu) = (prm.h, prm.alpha, prm.beta, prm.nu);
     out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, out)| {
-        let a = &data[i];
-        let mut acc = prm.gravity;
-        let mut pgrad = Vector::<D>::zeros();
         let (nbrs, _, facs) = nl.row(i);
-        for (&j, &fac) in nbrs.iter().zip(facs) {
-            let b = &data[j as usize];
-            let mut d = a.x - b.x;
-            if periodic {
-                d = prm.domain.min_image(d);
-            }
-            let grad = d * fac;
-            match P {
-                P_SYMMETRIC => acc += pressure_pair(b.m, a.pq, b.pq, &grad),
-                P_DIFFERENCE => pgrad += pressure_difference_pair(b.m, b.rho, a.rho, a.pq, b.pq, &grad),
-                _ => {}
-            }
-            match V {
-                V_ARTIFICIAL => {
-                    let v_ij = a.v - b.v;
-                    let pi = artificial_viscosity_pi(
-                        alpha,
-                        beta,
-                        h,
-                        0.5 * (a.c + b.c),
-                        0.5 * (a.rho + b.rho),
-                        &v_ij,
-                        &d,
-                        d.norm_squared(),
-                    );
-                    acc -= grad * (b.m * pi);
-                }
-                V_LAMINAR => {
-                    let v_ij = a.v - b.v;
-                    acc +=
-                        laminar_viscosity_pair(b.m, nu, a.rho, b.rho, &d, d.norm_squared(), h, &grad, &v_ij);
-                }
-                _ => {}
-            }
-        }
-        if P == P_DIFFERENCE {
-            acc += prm.correction[i] * pgrad;
-        }
-        *out = acc;
+        *out = force_row::<D, P, V>(i, nbrs, facs, data, prm);
     });
 }
 
@@ -198,15 +219,16 @@ fn drift<const D: usize, const CONT: bool, const XSPH: bool, const EXTRA: bool>(
             if periodic {
                 d = prm.domain.min_image(d);
             }
-            let grad = d * fac;
             let v_ij = a.v - b.v;
             if CONT {
-                rate += continuity_pair(b.m, &v_ij, &grad);
+                // continuity_pair(m_j, v_ij, grad W_ij), grad W_ij = r_ij fac
+                rate += b.m * fac * v_ij.dot(&d);
             }
             if XSPH && (j as usize) < nf {
                 corr += xsph_pair(eps, b.m, 0.5 * (a.rho + b.rho), &v_ij, w);
             }
             if EXTRA {
+                let grad = d * fac;
                 let r2 = d.norm_squared();
                 if let Some(delta) = delta {
                     rate += density_diffusion_pair(delta, h, c0, b.m, a.rho, b.rho, &d, r2, &grad);

@@ -117,6 +117,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
         summary.metric("verlet_candidate_pairs", r.stats.candidate_pairs as f64)?;
         if r.step_time_median_s.is_finite() {
             summary.metric("time_step_median_s", r.step_time_median_s)?;
+            summary.metric("time_step_mean_s", r.step_time_mean_s)?;
         }
         if r.wall_time_s > 0.0 {
             summary.metric("particle_steps_per_s", r.particles as f64 * r.steps as f64 / r.wall_time_s)?;
