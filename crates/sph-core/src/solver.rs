@@ -5,13 +5,17 @@
 //!
 //! One rate evaluation does, in order: boundary particles at time t (wall
 //! layers at their prescribed positions, mirror ghosts regenerated), the
-//! cell list and neighbour lists, densities (summation, seed eq. 13, or the
-//! integrated ones, eq. 14), pressures (the EOS; a projection gets the
-//! predicted velocity), then one fused pair loop over each fluid and wall
-//! particle for the terms switched on: pressure (eq. 15), artificial
-//! (eqs. 16-19) or laminar (Morris 1997) viscosity, continuity (eq. 14),
-//! delta-SPH diffusion, and XSPH (eq. 29) for the drift. A term that is off is
-//! a loop-invariant branch never taken.
+//! neighbour lists (Verlet lists: the cell list is searched only when some
+//! particle has moved half the skin since the last search, see
+//! [`SphConfig::neighbour_skin`]; otherwise the candidates are filtered),
+//! densities (summation, seed eq. 13, or the integrated ones, eq. 14),
+//! pressures (the EOS; a projection gets the predicted velocity), then the
+//! force loop over the fluid rows: pressure (eq. 15), artificial
+//! (eqs. 16-19) or laminar (Morris 1997) viscosity. The drift rates
+//! (continuity, eq. 14, with delta-SPH; XSPH, eq. 29; shifting) are a
+//! second loop, which the leapfrog runs at the half-step velocities. Each
+//! loop is compiled once per set of terms (`pair_loops`): a term that is
+//! off is not in it.
 
 use std::time::Instant;
 
