@@ -265,6 +265,36 @@ fn pair_values<const D: usize, K: Kernel<D>>(kernel: &K, r: f64, h: f64, inv_h: 
     (w, if r > tiny { fac } else { 0.0 })
 }
 
+/// Call `f(j, r_ij^2)` for every particle `j != i` of the cells around
+/// particle `i` within `sqrt(r2max)` (only `j < split` for rows
+/// `i >= split`), in the cell list's order.
+#[inline(always)]
+fn search_row<const D: usize>(
+    pos: &[Vector<D>],
+    i: usize,
+    split: usize,
+    r2max: f64,
+    domain: &Domain<D>,
+    cells: &CellList<D>,
+    mut f: impl FnMut(u32, f64),
+) {
+    let xi = pos[i];
+    let max_j = if i >= split { split } else { usize::MAX };
+    let periodic = domain.any_periodic();
+    cells.for_each_candidate(&xi, |j| {
+        if j != i && j < max_j {
+            let mut d = xi - pos[j];
+            if periodic {
+                d = domain.min_image(d);
+            }
+            let r2 = d.norm_squared();
+            if r2 < r2max {
+                f(j as u32, r2);
+            }
+        }
+    });
+}
+
 impl NeighbourList {
     /// An empty list.
     pub fn new() -> Self {
@@ -319,7 +349,6 @@ impl NeighbourList {
     ) {
         let rows = rows.min(pos.len());
         let r2max = radius * radius;
-        let periodic = domain.any_periodic();
         self.blocks.resize_with(rows.div_ceil(BLOCK), Block::default);
         self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
             blk.cand.clear();
@@ -328,19 +357,7 @@ impl NeighbourList {
             blk.start.clear();
             blk.start.push(0);
             for i in b * BLOCK..((b + 1) * BLOCK).min(rows) {
-                let xi = pos[i];
-                let max_j = if i >= split { split } else { usize::MAX };
-                cells.for_each_candidate(&xi, |j| {
-                    if j != i && j < max_j {
-                        let mut d = xi - pos[j];
-                        if periodic {
-                            d = domain.min_image(d);
-                        }
-                        if d.norm_squared() < r2max {
-                            blk.cand.push(j as u32);
-                        }
-                    }
-                });
+                search_row(pos, i, split, r2max, domain, cells, |j, _| blk.cand.push(j));
                 blk.cand_start.push(blk.cand.len() as u32);
                 blk.start.push(0);
             }
@@ -436,7 +453,6 @@ impl NeighbourList {
     ) {
         let rows = rows.min(pos.len());
         let r2max = radius * radius;
-        let periodic = domain.any_periodic();
         self.blocks.resize_with(rows.div_ceil(BLOCK), Block::default);
         self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
             blk.idx.clear();
@@ -447,23 +463,12 @@ impl NeighbourList {
             blk.cand.clear();
             blk.cand_start.clear();
             for i in b * BLOCK..((b + 1) * BLOCK).min(rows) {
-                let xi = pos[i];
-                let max_j = if i >= split { split } else { usize::MAX };
-                cells.for_each_candidate(&xi, |j| {
-                    if j != i && j < max_j {
-                        let mut d = xi - pos[j];
-                        if periodic {
-                            d = domain.min_image(d);
-                        }
-                        let r2 = d.norm_squared();
-                        if r2 < r2max {
-                            blk.idx.push(j as u32);
-                            if let Some((k, h)) = kernel {
-                                let (w, fac) = pair_values(k, r2.sqrt(), h, 1.0 / h);
-                                blk.w.push(w);
-                                blk.fac.push(fac);
-                            }
-                        }
+                search_row(pos, i, split, r2max, domain, cells, |j, r2| {
+                    blk.idx.push(j);
+                    if let Some((k, h)) = kernel {
+                        let (w, fac) = pair_values(k, r2.sqrt(), h, 1.0 / h);
+                        blk.w.push(w);
+                        blk.fac.push(fac);
                     }
                 });
                 blk.start.push(blk.idx.len() as u32);
