@@ -48,6 +48,14 @@ fn dam_break_coarse_runs_writes_outputs_and_tracks_the_front() {
     assert_eq!(metric(&sum, "max_outside"), 0.0);
     assert_eq!(metric(&sum, "mass_relative_change"), 0.0);
     assert!(metric(&sum, "max_density_error") < 0.05);
+    // step costs between outputs (what the bench reports): the median
+    // stretch and the mean lie between the fastest and the whole loop
+    let (mean, median) = (metric(&sum, "time_step_mean_s"), metric(&sum, "time_step_median_s"));
+    let whole = metric(&sum, "time_loop_s") / metric(&sum, "steps");
+    assert!(mean > 0.0 && median > 0.0 && mean <= whole, "mean {mean}, median {median}, loop/steps {whole}");
+    // Verlet lists: fewer cell-list searches than evaluations
+    assert!(metric(&sum, "neighbour_searches") < metric(&sum, "steps") / 2.0);
+    assert!(metric(&sum, "verlet_candidate_pairs") > metric(&sum, "neighbour_pairs"));
     let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
     assert!(
         diag.starts_with(
