@@ -147,10 +147,118 @@ pub(crate) fn forces<const D: usize, const P: u8, const V: u8>(
     prm: &ForceParams<'_, D>,
     out: &mut [Vector<D>],
 ) {
+    if (P == P_SYMMETRIC || V == V_ARTIFICIAL) && P != P_DIFFERENCE && V != V_LAMINAR {
+        // every pair term a scalar times r_ij: the staged row
+        out.par_iter_mut().enumerate().with_min_len(64).for_each_init(Stage::default, |st, (i, out)| {
+            let (nbrs, _, facs) = nl.row(i);
+            *out = force_row_staged::<D, P, V>(i, nbrs, facs, data, prm, st);
+        });
+        return;
+    }
     out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, out)| {
         let (nbrs, _, facs) = nl.row(i);
         *out = force_row::<D, P, V>(i, nbrs, facs, data, prm);
     });
+}
+
+/// Scratch of [`force_row_staged`]: one row's pair inputs, one array each.
+#[derive(Default)]
+struct Stage {
+    vr: Vec<f64>,
+    r2: Vec<f64>,
+    m: Vec<f64>,
+    pq: Vec<f64>,
+    c: Vec<f64>,
+    rho: Vec<f64>,
+    coef: Vec<f64>,
+}
+
+impl Stage {
+    fn resize(&mut self, n: usize) {
+        if self.vr.len() < n {
+            for v in [
+                &mut self.vr,
+                &mut self.r2,
+                &mut self.m,
+                &mut self.pq,
+                &mut self.c,
+                &mut self.rho,
+                &mut self.coef,
+            ] {
+                v.resize(n, 0.0);
+            }
+        }
+    }
+}
+
+/// [`force_row`] for the terms that are a scalar times `r_ij` (symmetric
+/// pressure, artificial viscosity) in three stages: gather each pair's
+/// inputs into arrays, compute every pair's scalar in a loop over those
+/// arrays (no dependence between pairs, so the compiler vectorises it,
+/// division included), then sum `r_ij fac coef` in the list order. The same
+/// arithmetic as [`force_row`] per pair; the stages only let the
+/// long chain of one pair (a division in the middle) overlap with the
+/// next ones.
+#[inline(always)]
+fn force_row_staged<const D: usize, const P: u8, const V: u8>(
+    i: usize,
+    nbrs: &[u32],
+    facs: &[f64],
+    data: &[PairData<D>],
+    prm: &ForceParams<'_, D>,
+    st: &mut Stage,
+) -> Vector<D> {
+    let periodic = prm.domain.any_periodic();
+    let (h, alpha, beta) = (prm.h, prm.alpha, prm.beta);
+    let eta2 = 0.01 * h * h;
+    let a = &data[i];
+    let n = nbrs.len();
+    st.resize(n);
+    let (vr, r2, m, pq, c, rho, coef) = (
+        &mut st.vr[..n],
+        &mut st.r2[..n],
+        &mut st.m[..n],
+        &mut st.pq[..n],
+        &mut st.c[..n],
+        &mut st.rho[..n],
+        &mut st.coef[..n],
+    );
+    for (k, &j) in nbrs.iter().enumerate() {
+        let b = &data[j as usize];
+        let mut d = a.x - b.x;
+        if periodic {
+            d = prm.domain.min_image(d);
+        }
+        vr[k] = (a.v - b.v).dot(&d);
+        r2[k] = d.norm_squared();
+        m[k] = b.m;
+        pq[k] = b.pq;
+        c[k] = b.c;
+        rho[k] = b.rho;
+    }
+    for k in 0..n {
+        let mut s = 0.0;
+        if P == P_SYMMETRIC {
+            s -= m[k] * (a.pq + pq[k]);
+        }
+        if V == V_ARTIFICIAL {
+            // artificial_viscosity_pi, inlined over the arrays
+            let rho_mean = 0.5 * (a.rho + rho[k]);
+            let t = h * vr[k].min(0.0) / ((r2[k] + eta2) * rho_mean);
+            let mu = t * rho_mean;
+            s -= m[k] * ((-alpha * (0.5 * (a.c + c[k])) + beta * mu) * t);
+        }
+        coef[k] = s;
+    }
+    let mut acc = prm.gravity;
+    for ((&j, &fac), &s) in nbrs.iter().zip(facs).zip(coef.iter()) {
+        let mut d = a.x - data[j as usize].x;
+        if periodic {
+            d = prm.domain.min_image(d);
+        }
+        acc += d * (s * fac);
+    }
+    acc
 }
 
 /// Pick the [`forces`] instance for run-time choices.
