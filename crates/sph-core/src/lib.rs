@@ -63,6 +63,7 @@ pub mod neighbour;
 pub mod operators;
 mod pair_loops;
 pub mod particles;
+pub mod simd;
 pub mod solver;
 
 pub use boundary::{Boundary, BoundaryParticles, NoBoundary, NO_SOURCE};

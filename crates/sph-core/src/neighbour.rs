@@ -295,6 +295,82 @@ fn search_row<const D: usize>(
     });
 }
 
+/// Loop-invariant values of the filter.
+struct FilterConsts {
+    r2max: f64,
+    inv_h: f64,
+    kappa: f64,
+    s_w: f64,
+    s_dw: f64,
+    tiny: f64,
+}
+
+/// Filter the candidates of the `rows` rows from `first` held by `blk`:
+/// the pairs within the support, then their kernel values.
+#[inline(always)]
+fn filter_block<const D: usize, K: Kernel<D>>(
+    blk: &mut Block,
+    first: usize,
+    rows: usize,
+    pos: &[Vector<D>],
+    kernel: &K,
+    domain: &Domain<D>,
+    fc: &FilterConsts,
+) {
+    let periodic = domain.any_periodic();
+    let cap = blk.cand.len();
+    if blk.idx.len() < cap {
+        blk.idx.resize(cap, 0);
+        blk.w.resize(cap, 0.0);
+        blk.fac.resize(cap, 0.0);
+    }
+    let mut n = 0usize;
+    for l in 0..rows {
+        let xi = pos[first + l];
+        let (c0, c1) = (blk.cand_start[l] as usize, blk.cand_start[l + 1] as usize);
+        for &j in &blk.cand[c0..c1] {
+            let mut d = xi - pos[j as usize];
+            if periodic {
+                d = domain.min_image(d);
+            }
+            let r2 = d.norm_squared();
+            if r2 < fc.r2max {
+                blk.idx[n] = j;
+                blk.fac[n] = r2;
+                n += 1;
+            }
+        }
+        blk.start[l + 1] = n as u32;
+    }
+    // The kernel values of the whole block in a second, branch-free loop
+    // over contiguous arrays, which the compiler vectorises (square roots
+    // and divisions two or four at a time). Every pair here is inside the
+    // support (up to rounding, hence the clamp of q to kappa, where the
+    // shapes vanish or are cut).
+    for (w, fac) in blk.w[..n].iter_mut().zip(blk.fac[..n].iter_mut()) {
+        let r = fac.sqrt();
+        let (f, df) = kernel.shape_and_derivative((r * fc.inv_h).min(fc.kappa));
+        *w = fc.s_w * f;
+        let g = fc.s_dw * df / r.max(fc.tiny);
+        *fac = if r > fc.tiny { g } else { 0.0 };
+    }
+}
+
+/// [`filter_block`] compiled with AVX2 (see [`crate::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn filter_block_avx2<const D: usize, K: Kernel<D>>(
+    blk: &mut Block,
+    first: usize,
+    rows: usize,
+    pos: &[Vector<D>],
+    kernel: &K,
+    domain: &Domain<D>,
+    fc: &FilterConsts,
+) {
+    filter_block(blk, first, rows, pos, kernel, domain, fc)
+}
+
 impl NeighbourList {
     /// An empty list.
     pub fn new() -> Self {
@@ -388,52 +464,29 @@ impl NeighbourList {
             )));
         }
         let radius = kernel.support(h);
-        let r2max = radius * radius;
         let inv_h = 1.0 / h;
-        let kappa = kernel.support_factor();
         let s_w = kernel.sigma() * inv_h.powi(D as i32);
-        let s_dw = s_w * inv_h;
-        let tiny = 1e-12 * h;
-        let periodic = domain.any_periodic();
+        let fc = FilterConsts {
+            r2max: radius * radius,
+            inv_h,
+            kappa: kernel.support_factor(),
+            s_w,
+            s_dw: s_w * inv_h,
+            tiny: 1e-12 * h,
+        };
         let rows = self.rows;
+        let avx2 = crate::simd::use_avx2();
         self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
-            let cap = blk.cand.len();
-            if blk.idx.len() < cap {
-                blk.idx.resize(cap, 0);
-                blk.w.resize(cap, 0.0);
-                blk.fac.resize(cap, 0.0);
+            let rows_here = ((b + 1) * BLOCK).min(rows) - b * BLOCK;
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: `use_avx2` checked that this CPU has AVX2; the
+                // twin is the same function compiled with it enabled.
+                unsafe { filter_block_avx2(blk, b * BLOCK, rows_here, pos, kernel, domain, &fc) };
+                return;
             }
-            let mut n = 0usize;
-            let first = b * BLOCK;
-            for l in 0..(((b + 1) * BLOCK).min(rows) - first) {
-                let xi = pos[first + l];
-                let (c0, c1) = (blk.cand_start[l] as usize, blk.cand_start[l + 1] as usize);
-                for &j in &blk.cand[c0..c1] {
-                    let mut d = xi - pos[j as usize];
-                    if periodic {
-                        d = domain.min_image(d);
-                    }
-                    let r2 = d.norm_squared();
-                    if r2 < r2max {
-                        blk.idx[n] = j;
-                        blk.fac[n] = r2;
-                        n += 1;
-                    }
-                }
-                blk.start[l + 1] = n as u32;
-            }
-            // The kernel values of the whole block in a second, branch-free
-            // loop over contiguous arrays, which the compiler vectorises
-            // (square roots and divisions two or four at a time).
-            // Every pair here is inside the support (up to rounding, hence
-            // the clamp of q to kappa, where the shapes vanish or are cut).
-            for (w, fac) in blk.w[..n].iter_mut().zip(blk.fac[..n].iter_mut()) {
-                let r = fac.sqrt();
-                let (f, df) = kernel.shape_and_derivative((r * inv_h).min(kappa));
-                *w = s_w * f;
-                let g = s_dw * df / r.max(tiny);
-                *fac = if r > tiny { g } else { 0.0 };
-            }
+            let _ = avx2;
+            filter_block(blk, b * BLOCK, rows_here, pos, kernel, domain, &fc);
         });
         self.pairs = self.blocks.iter().map(|b| *b.start.last().unwrap_or(&0) as usize).sum();
         self.with_kernel = true;

@@ -149,8 +149,17 @@ pub(crate) fn forces<const D: usize, const P: u8, const V: u8>(
 ) {
     if (P == P_SYMMETRIC || V == V_ARTIFICIAL) && P != P_DIFFERENCE && V != V_LAMINAR {
         // every pair term a scalar times r_ij: the staged row
+        let avx2 = crate::simd::use_avx2();
         out.par_iter_mut().enumerate().with_min_len(64).for_each_init(Stage::default, |st, (i, out)| {
             let (nbrs, _, facs) = nl.row(i);
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: `use_avx2` checked that this CPU has AVX2; the
+                // twin is the same function compiled with it enabled.
+                *out = unsafe { force_row_staged_avx2::<D, P, V>(i, nbrs, facs, data, prm, st) };
+                return;
+            }
+            let _ = avx2;
             *out = force_row_staged::<D, P, V>(i, nbrs, facs, data, prm, st);
         });
         return;
@@ -261,6 +270,20 @@ fn force_row_staged<const D: usize, const P: u8, const V: u8>(
     acc
 }
 
+/// [`force_row_staged`] compiled with AVX2 (see [`crate::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn force_row_staged_avx2<const D: usize, const P: u8, const V: u8>(
+    i: usize,
+    nbrs: &[u32],
+    facs: &[f64],
+    data: &[PairData<D>],
+    prm: &ForceParams<'_, D>,
+    st: &mut Stage,
+) -> Vector<D> {
+    force_row_staged::<D, P, V>(i, nbrs, facs, data, prm, st)
+}
+
 /// Pick the [`forces`] instance for run-time choices.
 pub(crate) fn forces_dispatch<const D: usize>(
     pressure: u8,
@@ -309,55 +332,90 @@ fn drift<const D: usize, const CONT: bool, const XSPH: bool, const EXTRA: bool>(
     dx: &mut [Vector<D>],
     drho: &mut [f64],
 ) {
+    let avx2 = crate::simd::use_avx2();
+    dx.par_iter_mut().zip(drho.par_iter_mut()).enumerate().with_min_len(64).for_each(|(i, (dx, drho))| {
+        let (nbrs, ws, facs) = nl.row(i);
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: `use_avx2` checked that this CPU has AVX2; the twin
+            // is the same function compiled with it enabled.
+            (*drho, *dx) = unsafe { drift_row_avx2::<D, CONT, XSPH, EXTRA>(i, nbrs, ws, facs, data, prm) };
+            return;
+        }
+        let _ = avx2;
+        (*drho, *dx) = drift_row::<D, CONT, XSPH, EXTRA>(i, nbrs, ws, facs, data, prm);
+    });
+}
+
+/// The drift rates of fluid row `i`: `(drho/dt, dx/dt)` (see [`drift`]).
+#[inline(always)]
+fn drift_row<const D: usize, const CONT: bool, const XSPH: bool, const EXTRA: bool>(
+    i: usize,
+    nbrs: &[u32],
+    ws: &[f64],
+    facs: &[f64],
+    data: &[PairData<D>],
+    prm: &DriftParams<'_, D>,
+) -> (f64, Vector<D>) {
     let periodic = prm.domain.any_periodic();
     let (h, nf, c0) = (prm.h, prm.n_fluid, prm.c0);
     let eps = prm.xsph.unwrap_or(0.0);
     let delta = prm.delta.filter(|_| CONT);
     let shifting = prm.shifting;
-    dx.par_iter_mut().zip(drho.par_iter_mut()).enumerate().with_min_len(64).for_each(|(i, (dx, drho))| {
-        let a = &data[i];
-        let mut rate = 0.0;
-        let mut corr = Vector::<D>::zeros();
-        let mut grad_c = Vector::<D>::zeros();
-        let mut div_r = 0.0;
-        let (nbrs, ws, facs) = nl.row(i);
-        for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
-            let b = &data[j as usize];
-            let mut d = a.x - b.x;
-            if periodic {
-                d = prm.domain.min_image(d);
+    let a = &data[i];
+    let mut rate = 0.0;
+    let mut corr = Vector::<D>::zeros();
+    let mut grad_c = Vector::<D>::zeros();
+    let mut div_r = 0.0;
+    for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
+        let b = &data[j as usize];
+        let mut d = a.x - b.x;
+        if periodic {
+            d = prm.domain.min_image(d);
+        }
+        let v_ij = a.v - b.v;
+        if CONT {
+            // continuity_pair(m_j, v_ij, grad W_ij), grad W_ij = r_ij fac
+            rate += b.m * fac * v_ij.dot(&d);
+        }
+        if XSPH && (j as usize) < nf {
+            corr += xsph_pair(eps, b.m, 0.5 * (a.rho + b.rho), &v_ij, w);
+        }
+        if EXTRA {
+            let grad = d * fac;
+            let r2 = d.norm_squared();
+            if let Some(delta) = delta {
+                rate += density_diffusion_pair(delta, h, c0, b.m, a.rho, b.rho, &d, r2, &grad);
             }
-            let v_ij = a.v - b.v;
-            if CONT {
-                // continuity_pair(m_j, v_ij, grad W_ij), grad W_ij = r_ij fac
-                rate += b.m * fac * v_ij.dot(&d);
-            }
-            if XSPH && (j as usize) < nf {
-                corr += xsph_pair(eps, b.m, 0.5 * (a.rho + b.rho), &v_ij, w);
-            }
-            if EXTRA {
-                let grad = d * fac;
-                let r2 = d.norm_squared();
-                if let Some(delta) = delta {
-                    rate += density_diffusion_pair(delta, h, c0, b.m, a.rho, b.rho, &d, r2, &grad);
-                }
-                if shifting.is_some() {
-                    let v_j = b.m / b.rho;
-                    grad_c += grad * v_j;
-                    div_r -= v_j * r2 * fac;
-                }
+            if shifting.is_some() {
+                let v_j = b.m / b.rho;
+                grad_c += grad * v_j;
+                div_r -= v_j * r2 * fac;
             }
         }
-        if let (true, Some(a_shift)) = (EXTRA, shifting) {
-            // none in the free-surface zone, where grad C is the surface's
-            // and would push particles out of the fluid
-            if div_r >= SHIFTING_SURFACE_ZONE * D as f64 {
-                corr += particle_shifting_velocity(a_shift, h, &a.v, &grad_c);
-            }
+    }
+    if let (true, Some(a_shift)) = (EXTRA, shifting) {
+        // none in the free-surface zone, where grad C is the surface's
+        // and would push particles out of the fluid
+        if div_r >= SHIFTING_SURFACE_ZONE * D as f64 {
+            corr += particle_shifting_velocity(a_shift, h, &a.v, &grad_c);
         }
-        *drho = rate;
-        *dx = a.v + corr;
-    });
+    }
+    (rate, a.v + corr)
+}
+
+/// [`drift_row`] compiled with AVX2 (see [`crate::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn drift_row_avx2<const D: usize, const CONT: bool, const XSPH: bool, const EXTRA: bool>(
+    i: usize,
+    nbrs: &[u32],
+    ws: &[f64],
+    facs: &[f64],
+    data: &[PairData<D>],
+    prm: &DriftParams<'_, D>,
+) -> (f64, Vector<D>) {
+    drift_row::<D, CONT, XSPH, EXTRA>(i, nbrs, ws, facs, data, prm)
 }
 
 /// Pick the [`drift`] instance for `prm`.

@@ -251,3 +251,25 @@ fn verlet_skin_matches_a_search_every_step(#[values(0.01, sph_core::DEFAULT_NEIG
         "skinned and unskinned runs differ: {worst:e} m, {worst_v:e} m/s"
     );
 }
+
+/// The AVX2 twins of the hot loops (taken when the CPU has AVX2, see
+/// `sph_core::simd`) and the baseline loops give bitwise the same states:
+/// the same operations in the same order, only other instructions. (On a
+/// CPU without AVX2 both runs take the baseline path.)
+#[test]
+fn avx2_and_baseline_loops_agree_bitwise() {
+    let run = |baseline: bool, shifting: Option<f64>| {
+        sph_core::simd::force_baseline(baseline);
+        let mut sim = simulation_with(13, "leapfrog", Some(0.5), shifting);
+        for _ in 0..150 {
+            sim.advance().unwrap();
+        }
+        sph_core::simd::force_baseline(false);
+        sim.state
+    };
+    for shifting in [None, Some(20.0)] {
+        let (a, b) = (run(true, shifting), run(false, shifting));
+        assert!(a == b, "baseline and AVX2 loops differ (shifting {shifting:?})");
+    }
+    println!("AVX2 available: {}", sph_core::simd::use_avx2());
+}
