@@ -12,7 +12,9 @@
 //! arrays.
 //!
 //! The loops are gather-style (each row sums over its own list, in the list
-//! order), so results are the same for any thread count.
+//! order), so results are the same for any thread count. The force loop
+//! for scalar pair terms is staged (see `force_row_staged`), and the row
+//! functions have AVX2 twins chosen at run time ([`crate::simd`]).
 
 use rayon::prelude::*;
 
