@@ -78,6 +78,18 @@ enum Expect {
     Refused(&'static str),
 }
 
+/// The gated and reported metrics of the swallowing runs: no particle
+/// outside the walls, the enclosed area kept within 1 %; the void
+/// fraction, speeds and density error reported.
+const SWALLOWING_METRICS: &[(&str, Tol)] = &[
+    ("max_outside_count", Tol::AtMost(0.0)),
+    ("max_area_error", Tol::AtMost(0.01)),
+    ("max_void_fraction", Tol::Report),
+    ("max_speed", Tol::Report),
+    ("max_mean_speed", Tol::Report),
+    ("max_density_error", Tol::Report),
+];
+
 const CHECKS: &[Check] = &[
     Check {
         label: "function-1d",
@@ -152,14 +164,7 @@ const CHECKS: &[Check] = &[
         label: "swallowing dx=3 px (1.2 mm)",
         case: "swallowing",
         sets: &["dx=0.0012", "snapshot_every=0.1"],
-        metrics: &[
-            ("max_outside_count", Tol::AtMost(0.0)),
-            ("max_area_error", Tol::AtMost(0.01)),
-            ("max_void_fraction", Tol::Report),
-            ("max_speed", Tol::Report),
-            ("max_mean_speed", Tol::Report),
-            ("max_density_error", Tol::Report),
-        ],
+        metrics: SWALLOWING_METRICS,
         quick: true,
         expect: Expect::Finish,
     },
@@ -167,14 +172,7 @@ const CHECKS: &[Check] = &[
         label: "swallowing isph dx=1.2 mm, shifting 2",
         case: "swallowing",
         sets: &["dx=0.0012", "eos=isph", "shifting=2", "snapshot_every=0.1"],
-        metrics: &[
-            ("max_outside_count", Tol::AtMost(0.0)),
-            ("max_area_error", Tol::AtMost(0.01)),
-            ("max_void_fraction", Tol::Report),
-            ("max_speed", Tol::Report),
-            ("max_mean_speed", Tol::Report),
-            ("max_density_error", Tol::Report),
-        ],
+        metrics: SWALLOWING_METRICS,
         quick: true,
         expect: Expect::Finish,
     },
@@ -182,14 +180,7 @@ const CHECKS: &[Check] = &[
         label: "swallowing dx=1.5 px (0.6 mm, default)",
         case: "swallowing",
         sets: &["snapshot_every=0.1"],
-        metrics: &[
-            ("max_outside_count", Tol::AtMost(0.0)),
-            ("max_area_error", Tol::AtMost(0.01)),
-            ("max_void_fraction", Tol::Report),
-            ("max_speed", Tol::Report),
-            ("max_mean_speed", Tol::Report),
-            ("max_density_error", Tol::Report),
-        ],
+        metrics: SWALLOWING_METRICS,
         quick: false,
         expect: Expect::Finish,
     },

@@ -152,17 +152,21 @@ pub(crate) fn forces<const D: usize, const P: u8, const V: u8>(
     if (P == P_SYMMETRIC || V == V_ARTIFICIAL) && P != P_DIFFERENCE && V != V_LAMINAR {
         // every pair term a scalar times r_ij: the staged row
         let avx2 = crate::simd::use_avx2();
-        out.par_iter_mut().enumerate().with_min_len(64).for_each_init(Stage::default, |st, (i, out)| {
+        out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, out)| {
             let (nbrs, _, facs) = nl.row(i);
-            #[cfg(target_arch = "x86_64")]
-            if avx2 {
-                // SAFETY: `use_avx2` checked that this CPU has AVX2; the
-                // twin is the same function compiled with it enabled.
-                *out = unsafe { force_row_staged_avx2::<D, P, V>(i, nbrs, facs, data, prm, st) };
-                return;
-            }
-            let _ = avx2;
-            *out = force_row_staged::<D, P, V>(i, nbrs, facs, data, prm, st);
+            // the scratch of each worker thread lives as long as the thread:
+            // no allocation in a time step once it has grown
+            STAGE.with_borrow_mut(|st| {
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: `use_avx2` checked that this CPU has AVX2; the
+                    // twin is the same function compiled with it enabled.
+                    *out = unsafe { force_row_staged_avx2::<D, P, V>(i, nbrs, facs, data, prm, st) };
+                    return;
+                }
+                let _ = avx2;
+                *out = force_row_staged::<D, P, V>(i, nbrs, facs, data, prm, st);
+            })
         });
         return;
     }
@@ -170,6 +174,11 @@ pub(crate) fn forces<const D: usize, const P: u8, const V: u8>(
         let (nbrs, _, facs) = nl.row(i);
         *out = force_row::<D, P, V>(i, nbrs, facs, data, prm);
     });
+}
+
+thread_local! {
+    /// Per-thread scratch of [`force_row_staged`].
+    static STAGE: std::cell::RefCell<Stage> = std::cell::RefCell::new(Stage::default());
 }
 
 /// Scratch of [`force_row_staged`]: one row's pair inputs, one array each.
