@@ -222,3 +222,23 @@ fn extrapolated_isph_walls_refuse_the_cg_solver() {
     let e = error_of(v);
     assert!(e.contains("methods.isph_walls") && e.contains("unsymmetric"), "{e}");
 }
+
+/// A swallowing contour that would need more wall points than memory holds
+/// (a tiny dx, or a pixel size of metres making the perimeter kilometres)
+/// is a clean error naming dx, not an allocation failure (found by
+/// `mutated_scenes_never_panic`: a capacity-overflow panic).
+#[test]
+fn a_swallowing_contour_with_too_many_points_is_an_error() {
+    for (field, value) in [("dx", json!(1e-12)), ("pixel_size", json!(10.0))] {
+        let mut v = scene_value("swallowing");
+        v["numerics"]["t_end"] = json!(1e-4);
+        v["output"]["vtk"] = json!(false);
+        if field == "dx" {
+            v["numerics"]["dx"] = value;
+        } else {
+            v["geometry"]["pixel_size"] = value;
+        }
+        let e = error_of(v);
+        assert!(e.contains("numerics.dx") && e.contains("points"), "{field}: {e}");
+    }
+}

@@ -252,18 +252,40 @@ pub fn build_motion(
         si.push(q);
     }
     // n from the longest perimeter (corrected frames are longer: two passes)
-    let mut n = (perimeter(&si[0]) / p.dx).round().max(16.0) as usize;
+    let mut n = contour_points(perimeter(&si[0]), p.dx, f64::round)?;
     let mut pass = 0;
     loop {
         let (frames, report) = prepare(&si, n, names, p)?;
         let longest = frames.iter().map(|c| perimeter(c)).fold(0.0, f64::max);
-        let n_new = (longest / p.dx).ceil().max(16.0) as usize;
+        let n_new = contour_points(longest, p.dx, f64::ceil)?;
         pass += 1;
         if n_new <= n || pass == 2 {
             return densify(times, frames, report, p);
         }
         n = n_new;
     }
+}
+
+/// Most wall points a contour may be resampled to.
+const MAX_CONTOUR_POINTS: f64 = 1e6;
+
+/// Points for a contour of length `perimeter` (m) at spacing `dx`,
+/// `perimeter / dx` rounded by `round` (at least 16); an error naming `numerics.dx` if there would be more than
+/// [`MAX_CONTOUR_POINTS`] (or the perimeter is not finite, from an extreme
+/// `geometry.pixel_size`).
+fn contour_points(perimeter: f64, dx: f64, round: fn(f64) -> f64) -> Result<usize> {
+    let n = round(perimeter / dx);
+    if !(n.is_finite() && n <= MAX_CONTOUR_POINTS) {
+        return Err(SphError::invalid(
+            "numerics.dx",
+            dx,
+            format!(
+                "the wall contour ({perimeter:.4e} m long) would need {n:.3e} points at this spacing, at most \
+                 {MAX_CONTOUR_POINTS:e}: use a larger dx or a smaller geometry.pixel_size"
+            ),
+        ));
+    }
+    Ok((n as usize).max(16))
 }
 
 fn prepare(
