@@ -1,5 +1,6 @@
 //! Fixed wall-particle layers.
 
+use rayon::prelude::*;
 use sph_core::{Boundary, BoundaryParticles, Result, SphError, Vector, NO_SOURCE};
 
 use crate::geometry::TankBox;
@@ -67,11 +68,23 @@ impl<const D: usize> Boundary<D> for FixedLayers<D> {
         _fluid_mass: &[f64],
         out: &mut BoundaryParticles<D>,
     ) -> Result<()> {
-        out.clear();
-        for (k, x0) in self.x0.iter().enumerate() {
-            let (x, v) = self.motion.state(k, x0, t);
-            out.push(x, v, self.mass, NO_SOURCE);
-        }
+        let n = self.x0.len();
+        out.pos.resize(n, Vector::<D>::zeros());
+        out.vel.resize(n, Vector::<D>::zeros());
+        out.mass.clear();
+        out.mass.resize(n, self.mass);
+        out.source.clear();
+        out.source.resize(n, NO_SOURCE);
+        let motion = &self.motion;
+        out.pos
+            .par_iter_mut()
+            .zip(out.vel.par_iter_mut())
+            .zip(self.x0.par_iter())
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(k, ((x, v), x0))| {
+                (*x, *v) = motion.state(k, x0, t);
+            });
         Ok(())
     }
 

@@ -815,31 +815,37 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             quantity,
             value,
         };
-        for i in 0..s.pos.len() {
+        // in parallel, in chunks; the first bad particle (lowest index) is
+        // reported, so the error is the same for any thread count
+        let particle = |i: usize| -> Option<SphError> {
             let (x, v) = (&s.pos[i], &s.vel[i]);
             if x.iter().any(|c| !c.is_finite()) {
-                return Err(bad(i, "position", format!("{:?}", x.as_slice())));
+                return Some(bad(i, "position", format!("{:?}", x.as_slice())));
             }
             if v.iter().any(|c| !c.is_finite()) {
-                return Err(bad(i, "velocity", format!("{:?}", v.as_slice())));
+                return Some(bad(i, "velocity", format!("{:?}", v.as_slice())));
             }
             if let Some(rho) = self.fluid_density(s, i) {
                 if !rho.is_finite() || rho <= 0.0 {
-                    return Err(bad(i, "density", format!("{rho}")));
+                    return Some(bad(i, "density", format!("{rho}")));
                 }
                 let err = (rho / rho0 - 1.0).abs();
                 if err > self.config.max_density_error {
-                    return Err(bad(
+                    return Some(bad(
                         i,
                         "density error |rho/rho0 - 1|",
-                        format!("{err:.4} (limit {})", self.config.max_density_error),
+                        format!(
+                            "{err:.4} ({}, limit {})",
+                            if rho > rho0 { "compressed" } else { "dilated" },
+                            self.config.max_density_error
+                        ),
                     ));
                 }
             }
             if let Some((lo, hi)) = &self.config.bounds {
                 for k in 0..D {
                     if !self.config.domain.periodic[k] && (x[k] < lo[k] || x[k] > hi[k]) {
-                        return Err(bad(
+                        return Some(bad(
                             i,
                             "position outside the domain",
                             format!("{:?} (bounds {:?} to {:?})", x.as_slice(), lo.as_slice(), hi.as_slice()),
@@ -847,6 +853,15 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                     }
                 }
             }
+            None
+        };
+        const CHUNK: usize = 4096;
+        let first = (0..s.pos.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .filter_map(|c| (c * CHUNK..((c + 1) * CHUNK).min(s.pos.len())).find(|&i| particle(i).is_some()))
+            .min();
+        if let Some(e) = first.and_then(particle) {
+            return Err(e);
         }
         for (k, rho) in s.rho.iter().enumerate().skip(s.pos.len()) {
             if !rho.is_finite() {

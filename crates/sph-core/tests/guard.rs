@@ -124,3 +124,33 @@ fn bad_configuration_names_the_field() {
     .to_string();
     assert!(e.contains("mass[0]"), "{e}");
 }
+
+/// The guard runs in parallel chunks; it must still report the bad
+/// particle of lowest index (here two, in different chunks), whatever the
+/// thread count.
+#[test]
+fn the_guard_reports_the_first_bad_particle_for_any_thread_count() {
+    let dx = 0.01;
+    let pos = block(100, dx);
+    let n = pos.len();
+    let mut cfg = SphConfig::new(1.3 * dx);
+    cfg.bounds = Some((Vector::<2>::new(-1.0, -1.0), Vector::<2>::new(2.0, 2.0)));
+    let eos = Tait::new(1000.0, 30.0).unwrap();
+    let sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![0.1; n]).unwrap();
+    let mut state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+    state.vel[9001] = Vector::<2>::new(f64::NAN, 0.0);
+    state.pos[5003] = Vector::<2>::new(5.0, 0.5);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let err = pool.install(|| sys.check(0.1, 7, &state)).unwrap_err();
+        let SphError::Unstable { particle, quantity, .. } = &err else { panic!("wrong error {err}") };
+        assert_eq!(*particle, 5003, "{threads} threads: {err}");
+        assert!(quantity.contains("outside"), "{err}");
+    }
+    // a compressed particle: the message says so
+    state.pos[5003] = Vector::<2>::new(0.5, 0.5);
+    state.vel[9001] = Vector::<2>::zeros();
+    state.rho[42] = 1300.0;
+    let err = sys.check(0.1, 7, &state).unwrap_err().to_string();
+    assert!(err.contains("particle 42") && err.contains("compressed"), "{err}");
+}
