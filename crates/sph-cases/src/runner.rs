@@ -400,7 +400,10 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let wall_time_s = start.elapsed().as_secs_f64();
     let error = match result {
         Ok(()) => None,
-        Err(e @ SphError::Unstable { .. }) => Some(e),
+        // a run stopped by the guard or by the pressure solver after its
+        // first output keeps what it wrote and gets its diagnostics and
+        // summary; set-up errors return as they are
+        Err(e @ (SphError::Unstable { .. } | SphError::SolverFailed { .. })) if !rows.is_empty() => Some(e),
         Err(e) => return Err(e),
     };
     let mut csv = Csv::new(&columns.iter().map(String::as_str).collect::<Vec<_>>());

@@ -174,6 +174,28 @@ fn a_run_stopped_by_the_guard_writes_its_outputs_then_fails() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A pressure solve that fails (extrapolated ISPH walls need a free
+/// surface; threshold 0 declares the fluid enclosed), here in the first
+/// evaluation, leaves a `summary.json` that names the error and lists only
+/// itself (a failure after the first output also gets its diagnostics, as
+/// a guard stop does).
+#[test]
+fn a_run_stopped_by_the_pressure_solver_writes_its_summary_then_fails() {
+    let dir = tempdir("solver-failed");
+    let s = scene(
+        "dam-break",
+        &["dx=0.1", "t_end=0.1", "eos=isph", "isph_walls=extrapolated", "isph_surface_threshold=0"],
+    );
+    let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
+    assert!(err.contains("free surface"), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!(json["error"].as_str().unwrap().contains("free surface"), "{json}");
+    assert_eq!(json["files"], serde_json::json!(["summary.json"]), "{json}");
+    no_temporaries(&dir);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn particle_shifting_tames_the_taylor_green_breakdown() {
     let dir = tempdir("tg-shift");

@@ -78,29 +78,35 @@ pub fn default_scene(name: &str) -> Result<Scene> {
 }
 
 /// Run `scene`, writing its files and `summary.json` into `out`. A run
-/// stopped by the stability guard writes its outputs and summary (with the
-/// error) and then returns the error.
+/// stopped by the stability guard or by a failed pressure solve writes its
+/// outputs and summary (with the error) and then returns the error.
 pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
     scene.validate()?;
     let start = Instant::now();
     let mut summary = Summary::new(&scene.case);
     std::fs::create_dir_all(out).map_err(|e| SphError::io(out, e))?;
     let sim: Option<RunOutput> = match scene.case.as_str() {
-        "function-1d" => {
-            function_1d::Function1d::from_scene(scene)?.run(out, &mut summary)?;
-            None
-        }
-        "function-2d" => {
-            function_2d::Function2d::from_scene(scene)?.run(out, &mut summary)?;
-            None
-        }
-        "dam-break" | "dam-break-3d" => Some(dam_break::run(scene, out, opts, &mut summary)?),
-        "hydrostatic" => Some(hydrostatic::run(scene, out, opts, &mut summary)?),
-        "poiseuille" => Some(poiseuille::run(scene, out, opts, &mut summary)?),
-        "taylor-green" => Some(taylor_green::run(scene, out, opts, &mut summary)?),
-        "swallowing" => Some(crate::swallowing::run(scene, out, opts, &mut summary)?),
+        "function-1d" => function_1d::Function1d::from_scene(scene)?.run(out, &mut summary).map(|_| None),
+        "function-2d" => function_2d::Function2d::from_scene(scene)?.run(out, &mut summary).map(|_| None),
+        "dam-break" | "dam-break-3d" => dam_break::run(scene, out, opts, &mut summary).map(Some),
+        "hydrostatic" => hydrostatic::run(scene, out, opts, &mut summary).map(Some),
+        "poiseuille" => poiseuille::run(scene, out, opts, &mut summary).map(Some),
+        "taylor-green" => taylor_green::run(scene, out, opts, &mut summary).map(Some),
+        "swallowing" => crate::swallowing::run(scene, out, opts, &mut summary).map(Some),
         other => return Err(unknown_case(other)),
-    };
+    }
+    .or_else(|e| match e {
+        // a pressure solve that failed before the first output (later ones
+        // come back as `RunOutput::error`): the summary names it
+        SphError::SolverFailed { .. } => {
+            summary.error = Some(e.to_string());
+            summary.wall_time_s = start.elapsed().as_secs_f64();
+            summary.files = vec!["summary.json".into()];
+            summary.write(out)?;
+            Err(e)
+        }
+        e => Err(e),
+    })?;
     let mut error = None;
     if let Some(r) = sim {
         summary.metric("steps", r.steps as f64)?;
