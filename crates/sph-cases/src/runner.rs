@@ -323,11 +323,20 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     }
     let t_end = scene.numerics.t_end;
     let steps_estimate = t_end / sim.dt;
-    if steps_estimate > 1e9 {
+    let max_steps = scene.numerics.max_steps;
+    if steps_estimate > max_steps as f64 {
         return Err(SphError::invalid(
             "numerics.t_end",
             t_end,
-            format!("needs {steps_estimate:.2e} steps of dt = {:e} s", sim.dt),
+            format!(
+                "needs {steps_estimate:.2e} steps of dt = {:e} s ({}), more than numerics.max_steps = {max_steps}: \
+                 check what sets dt, or raise max_steps to run it",
+                sim.dt,
+                match scene.numerics.dt {
+                    Some(_) => "numerics.dt".to_string(),
+                    None => format!("the {} limit", sim.system.time_step_limits(0.0, &sim.state).min().1),
+                }
+            ),
         ));
     }
     let mut columns = vec!["step".to_string(), "time".to_string()];

@@ -59,10 +59,25 @@ pub struct Numerics {
     /// only in round-off. Optional in scene files (default 0.2).
     #[serde(default = "default_neighbour_skin")]
     pub neighbour_skin: f64,
+    /// Largest number of time steps the run may need (`t_end / dt` at the
+    /// start): a scene needing more is refused before it starts, naming
+    /// this field, instead of running for hours (a mistyped viscosity can
+    /// make the viscous time step 1e-10 s). Optional in scene files
+    /// (default [`DEFAULT_MAX_STEPS`]).
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u64,
 }
+
+/// Default of [`Numerics::max_steps`]: ten times the longest run of `cargo
+/// xtask validate` and then some.
+pub const DEFAULT_MAX_STEPS: u64 = 1_000_000;
 
 fn default_neighbour_skin() -> f64 {
     sph_core::DEFAULT_NEIGHBOUR_SKIN
+}
+
+fn default_max_steps() -> u64 {
+    DEFAULT_MAX_STEPS
 }
 
 /// Methods, chosen by name.
@@ -272,6 +287,9 @@ impl Scene {
         }
         in_range("numerics.background_pressure", n.background_pressure, 0.0, 1e12, "Pa, >= 0")?;
         in_range("numerics.neighbour_skin", n.neighbour_skin, 0.0, 1.0, "a fraction of the kernel support")?;
+        if n.max_steps == 0 {
+            return Err(SphError::invalid("numerics.max_steps", 0, "must be > 0"));
+        }
         let m = &self.methods;
         check_name("methods.kernel", &m.kernel, sph_kernels::KERNEL_NAMES)?;
         check_name("methods.eos", &m.eos, sph_eos::EOS_NAMES)?;

@@ -199,32 +199,77 @@ fn mutation_config() -> ProptestConfig {
     ProptestConfig { cases: 64, rng_seed, ..default }
 }
 
+fn odd_number() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        Just(json!(0)),
+        Just(json!(-1)),
+        Just(json!(1e300)),
+        Just(json!(1e-300)),
+        Just(json!(-0.0)),
+        (-10.0f64..10.0).prop_map(|x| json!(x)),
+        (0.0f64..2.0).prop_map(|x| json!(x)),
+        (0u64..100).prop_map(|x| json!(x)),
+    ]
+}
+
+/// Run a mutated scene, if it parses, with its end time and step count kept
+/// small (a mutated end time or viscosity runs the same code for longer):
+/// it must finish or end with a clean error.
+fn run_mutated(v: Value) {
+    if let Ok(mut scene) = Scene::from_value(v) {
+        scene.numerics.t_end = scene.numerics.t_end.min(1e-4);
+        scene.numerics.max_steps = scene.numerics.max_steps.min(10_000);
+        let dir = tempdir("prop");
+        let _ = run(&scene, &dir, &RunOptions { quiet: true });
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// A case's default scene, small and short, with its leaf paths.
+fn small_scene(case: &str) -> (Value, Vec<Vec<String>>) {
+    let mut v = scene_value(case);
+    v["numerics"]["t_end"] = json!(1e-4);
+    v["output"]["vtk"] = json!(false);
+    if case.starts_with("dam-break") {
+        v["numerics"]["dx"] = json!(0.1);
+    }
+    let mut paths = Vec::new();
+    leaves(&v, &mut Vec::new(), &mut paths);
+    (v, paths)
+}
+
+fn is_number_at(v: &Value, path: &[String]) -> bool {
+    path.iter().fold(v, |node, k| &node[k.as_str()]).is_number()
+}
+
 proptest! {
     #![proptest_config(mutation_config())]
+
+    /// Numeric fields set to odd numbers: the types stay valid, so these
+    /// scenes parse and reach validation and the run (of the mutations
+    /// below, which also change types, nearly all are refused by the
+    /// parser: 2 of 64 reached a run). Ok or a clean error, never a panic.
+    #[test]
+    fn scenes_with_odd_numbers_never_panic(case_idx in 0usize..7, pick in any::<prop::sample::Index>(), new in odd_number(), pick2 in any::<prop::sample::Index>(), new2 in odd_number()) {
+        let case = CASES[case_idx].name;
+        let (mut v, paths) = small_scene(case);
+        let numeric: Vec<&Vec<String>> = paths.iter().filter(|p| is_number_at(&v, p)).collect();
+        let (a, b) = (numeric[pick.index(numeric.len())].clone(), numeric[pick2.index(numeric.len())].clone());
+        set_path(&mut v, &a, new);
+        set_path(&mut v, &b, new2);
+        run_mutated(v);
+    }
 
     /// Random mutations of valid scenes give Ok or a clean error, never a
     /// panic. Scenes that parse are run for one short step.
     #[test]
     fn mutated_scenes_never_panic(case_idx in 0usize..7, pick in any::<prop::sample::Index>(), new in odd_value(), pick2 in any::<prop::sample::Index>(), new2 in odd_value()) {
         let case = CASES[case_idx].name;
-        let mut v = scene_value(case);
         // keep the runs short and small where the mutation leaves them alone
-        v["numerics"]["t_end"] = json!(1e-4);
-        v["output"]["vtk"] = json!(false);
-        if case.starts_with("dam-break") {
-            v["numerics"]["dx"] = json!(0.1);
-        }
-        let mut paths = Vec::new();
-        leaves(&v, &mut Vec::new(), &mut paths);
+        let (mut v, paths) = small_scene(case);
         set_path(&mut v, &paths[pick.index(paths.len())], new);
         set_path(&mut v, &paths[pick2.index(paths.len())], new2);
-        if let Ok(mut scene) = Scene::from_value(v) {
-            // a mutated end time runs the same code for longer: keep it short
-            scene.numerics.t_end = scene.numerics.t_end.min(1e-4);
-            let dir = tempdir("prop");
-            let _ = run(&scene, &dir, &RunOptions { quiet: true });
-            let _ = std::fs::remove_dir_all(&dir);
-        }
+        run_mutated(v);
     }
 }
 
@@ -256,4 +301,29 @@ fn a_swallowing_contour_with_too_many_points_is_an_error() {
         let e = error_of(v);
         assert!(e.contains("numerics.dx") && e.contains("points"), "{field}: {e}");
     }
+}
+
+/// A run needing more steps than `numerics.max_steps` is refused before it
+/// starts, naming the field and what sets dt; a zero limit is refused.
+#[test]
+fn a_run_needing_more_than_max_steps_is_refused() {
+    let mut v = scene_value("dam-break");
+    v["numerics"]["dx"] = json!(0.1);
+    v["numerics"]["dt"] = json!(1e-4);
+    v["numerics"]["t_end"] = json!(1.0);
+    v["numerics"]["max_steps"] = json!(1000);
+    let e = error_of(v.clone());
+    assert!(
+        e.contains("numerics.max_steps = 1000") && e.contains("numerics.dt") && e.contains("1.00e4"),
+        "{e}"
+    );
+    v["numerics"]["dt"] = json!(null);
+    let e = error_of(v.clone());
+    assert!(e.contains("numerics.max_steps") && e.contains("acoustic"), "{e}");
+    v["numerics"]["max_steps"] = json!(0);
+    assert!(error_of(v).contains("numerics.max_steps"));
+    // optional in scene files: a scene without it takes the default
+    let mut v = scene_value("dam-break");
+    v["numerics"].as_object_mut().unwrap().remove("max_steps");
+    assert_eq!(Scene::from_value(v).unwrap().numerics.max_steps, sph_cases::scene::DEFAULT_MAX_STEPS);
 }

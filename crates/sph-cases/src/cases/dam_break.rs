@@ -82,6 +82,7 @@ pub fn default_scene(three_d: bool) -> Scene {
             wall_layers: if three_d { 3 } else { 4 },
             background_pressure: 0.0,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
+            max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         methods: Methods { ..Methods::default() },
         output: OutputOptions::default(),

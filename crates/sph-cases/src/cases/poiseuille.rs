@@ -74,6 +74,7 @@ pub fn default_scene() -> Scene {
             wall_layers: 4,
             background_pressure: 0.0,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
+            max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         methods: Methods {
             kernel: "quintic_spline".into(),

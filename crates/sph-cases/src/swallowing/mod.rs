@@ -202,6 +202,7 @@ pub fn default_scene() -> Scene {
             wall_layers: 4,
             background_pressure: 0.0,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
+            max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         // the bolus fills its closed wall: no free surface under ISPH
         methods: Methods { isph_surface_threshold: Some(0.0), ..Methods::default() },
