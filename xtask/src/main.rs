@@ -333,9 +333,22 @@ const CHECKS: &[Check] = &[
         expect: Expect::FinishOrNamedError,
     },
     Check {
-        label: "isph: hydrostatic, dt=5e-4",
+        label: "isph: hydrostatic, 2 s",
         case: "hydrostatic",
-        sets: &["eos=isph", "dt=5e-4", "snapshot_every=1"],
+        sets: &["eos=isph", "snapshot_every=1"],
+        metrics: &[
+            ("pressure_l2_rel_error", Tol::AtMost(0.02)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::Report),
+            ("final_max_speed_over_sqrt_gH", Tol::Report),
+            ("max_density_error", Tol::Report),
+        ],
+        quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "isph projection: hydrostatic, dt=5e-4",
+        case: "hydrostatic",
+        sets: &["eos=isph", "isph_scheme=projection", "dt=5e-4", "snapshot_every=1"],
         metrics: &[
             ("pressure_l2_rel_error", Tol::AtMost(0.02)),
             ("max_speed_over_run_over_sqrt_gH", Tol::Report),
@@ -351,16 +364,39 @@ const CHECKS: &[Check] = &[
         metrics: &[
             ("max_density_error", Tol::Report),
             ("front_mean_rel_dev", Tol::Report),
+            ("height_mean_rel_dev", Tol::Report),
+            ("max_outside", Tol::AtMost(0.0)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "stability: isph dam-break dx=0.03, to 3 s, half-last start",
+        case: "dam-break",
+        sets: &["eos=isph", "isph_initial_guess=last", "t_end=3", "snapshot_every=1"],
+        metrics: &[
+            ("max_density_error", Tol::Report),
+            ("front_mean_rel_dev", Tol::Report),
+            ("height_mean_rel_dev", Tol::Report),
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "stability: isph projection dam-break dx=0.03, to 3 s",
+        case: "dam-break",
+        sets: &["eos=isph", "isph_scheme=projection", "t_end=3", "snapshot_every=1"],
+        metrics: &[("max_density_error", Tol::Report), ("max_outside", Tol::AtMost(0.0))],
+        quick: false,
         expect: Expect::FinishOrNamedError,
     },
     Check {
-        label: "stability: isph dam-break, Adami walls+sym+shift",
+        label: "stability: isph projection dam-break, Adami walls+sym+shift",
         case: "dam-break",
         sets: &[
             "eos=isph",
+            "isph_scheme=projection",
             "isph_walls=extrapolated",
             "pressure_gradient=symmetric",
             "shifting=2",
@@ -631,7 +667,7 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
 #[derive(serde::Serialize)]
 struct BenchRecord {
     case: String,
-    /// `tait` (WCSPH), `isph-cg` or `isph-cholesky`.
+    /// `tait` (WCSPH), `isph-cg` or `isph-cholesky` (the projection), `isph-implicit`.
     eos: String,
     dx: f64,
     particles: usize,
@@ -667,11 +703,13 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
     // (label, scene edits, time step of the formulation)
     let c0 = 10.0 * (2.0f64 * 9.81 * 2.0).sqrt();
     type Variant = (&'static str, &'static [&'static str], f64);
-    let variants: [Variant; 3] = [
+    let variants: [Variant; 4] = [
         ("tait", &[], c0),
         // ISPH: the velocity CFL with the reference speed c0 / 10
-        ("isph-cg", &["eos=isph", "isph_solver=cg"], c0 / 10.0),
-        ("isph-cholesky", &["eos=isph", "isph_solver=cholesky"], c0 / 10.0),
+        ("isph-cg", &["eos=isph", "isph_scheme=projection", "isph_solver=cg"], c0 / 10.0),
+        ("isph-cholesky", &["eos=isph", "isph_scheme=projection", "isph_solver=cholesky"], c0 / 10.0),
+        // the implicit scheme's own cost (no projection start)
+        ("isph-implicit", &["eos=isph", "isph_initial_guess=last"], c0 / 10.0),
     ];
     for &dx in sizes {
         for &(eos, extra, speed) in &variants {

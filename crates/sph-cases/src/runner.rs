@@ -11,7 +11,7 @@ use sph_core::{
     Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, PressureGradient,
     Result, Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
 };
-use sph_eos::{AnyEos, Desbrun, Isph, PressureSolver, Tait, WallPressure};
+use sph_eos::{AnyEos, Desbrun, Implicit, InitialGuess, Isph, IsphScheme, PressureSolver, Tait, WallPressure};
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{with_kernel, KernelVisitor};
 
@@ -123,6 +123,13 @@ pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
             // the case's c0 is 10 x its reference speed; ISPH takes the speed
             {
                 let mut isph = Isph::new(n.rho0, c0 / 10.0)?;
+                if scene.methods.isph_scheme.as_deref() != Some("projection") {
+                    let mut settings = Implicit::DEFAULT;
+                    if scene.methods.isph_initial_guess.as_deref() == Some("last") {
+                        settings.initial_guess = InitialGuess::HalfLast;
+                    }
+                    isph = isph.with_scheme(IsphScheme::Implicit(settings))?;
+                }
                 if scene.methods.isph_solver.as_deref() == Some("cg") {
                     isph = isph.with_solver(PressureSolver::ConjugateGradient {
                         tolerance: 1e-8,

@@ -111,11 +111,23 @@ pub struct Methods {
     #[serde(default)]
     pub shifting: f64,
     /// Pressure gradient: `symmetric` or `difference` (Bonet-Lok corrected);
-    /// `null`: symmetric for an EOS, difference for ISPH.
+    /// `null`: symmetric, except difference for the ISPH projection scheme
+    /// (the implicit one needs symmetric).
     #[serde(default)]
     pub pressure_gradient: Option<String>,
     /// Lennard-Jones strength D (m^2/s^2); `null`: 5 g H of the case.
     pub lj_strength: Option<f64>,
+    /// ISPH scheme: `implicit` (IISPH, Ihmsen et al. 2014; the default,
+    /// `null`) or `projection` (Cummins & Rudman / Shao & Lo, SPH
+    /// Laplacian). The `isph_solver`, `isph_walls`, `isph_surface_threshold`
+    /// and `isph_density_relaxation` fields set the projection, which the
+    /// implicit scheme also solves for its initial guess.
+    #[serde(default)]
+    pub isph_scheme: Option<String>,
+    /// Initial iterate of the implicit scheme: `projection` (the default,
+    /// `null`) or `last` (half the last step's pressure, no direct solve).
+    #[serde(default)]
+    pub isph_initial_guess: Option<String>,
     /// ISPH free-surface threshold on div(r) as a fraction of D (`null`:
     /// 0.75); 0 declares the fluid enclosed (no free surface).
     #[serde(default)]
@@ -154,6 +166,8 @@ impl Default for Methods {
             shifting: 0.0,
             lj_strength: None,
             pressure_gradient: None,
+            isph_scheme: None,
+            isph_initial_guess: None,
             isph_surface_threshold: None,
             isph_solver: None,
             isph_walls: None,
@@ -319,6 +333,29 @@ impl Scene {
             100.0,
             "particle-shifting coefficient (0 off, 1 to 6 usual)",
         )?;
+        if let Some(sc) = &m.isph_scheme {
+            if sc != "implicit" && sc != "projection" {
+                return Err(SphError::invalid("methods.isph_scheme", sc, "must be \"implicit\" or \"projection\""));
+            }
+        }
+        if let Some(g) = &m.isph_initial_guess {
+            if g != "projection" && g != "last" {
+                return Err(SphError::invalid(
+                    "methods.isph_initial_guess",
+                    g,
+                    "must be \"projection\" or \"last\"",
+                ));
+            }
+        }
+        if m.eos == "isph" && m.isph_scheme.as_deref() != Some("projection") {
+            if m.pressure_gradient.as_deref() == Some("difference") {
+                return Err(SphError::invalid(
+                    "methods.pressure_gradient",
+                    "difference",
+                    "the implicit ISPH scheme solves for the symmetric pressure force: use \"symmetric\" or null",
+                ));
+            }
+        }
         if let Some(sv) = &m.isph_solver {
             if sv != "cg" && sv != "cholesky" {
                 return Err(SphError::invalid("methods.isph_solver", sv, "must be \"cg\" or \"cholesky\""));

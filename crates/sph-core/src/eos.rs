@@ -40,6 +40,9 @@ pub struct PressureContext<'a, const D: usize> {
     pub self_kernel: f64,
     /// Body force per unit mass (gravity), for wall-pressure extrapolation.
     pub gravity: Vector<D>,
+    /// True when the solver applies the corrected difference pressure
+    /// gradient, false for the symmetric one.
+    pub difference_gradient: bool,
     /// Current time step.
     pub dt: f64,
     /// Current step number.
@@ -61,12 +64,28 @@ pub trait EquationOfState: Send + Sync {
     /// and the artificial viscosity.
     fn sound_speed(&self, rho: f64) -> f64;
 
+    /// The speed `c` in the artificial viscosity (Monaghan 1992,
+    /// `Pi_ij = -alpha c h mu_ij / rho_ij`). Default: the sound speed. An
+    /// incompressible model, whose `sound_speed` is a flow speed, returns
+    /// the sound speed a weakly compressible run of the case would use, so
+    /// that one `alpha` means one viscosity under every model.
+    fn viscosity_speed(&self, rho: f64) -> f64 {
+        self.sound_speed(rho)
+    }
+
     /// Inverse of `p(rho)`: the density at pressure `p`, used to start a
     /// column in hydrostatic balance.
     fn density_from_pressure(&self, p: f64) -> f64;
 
     /// True for models that need the predicted velocity (projections).
     fn needs_predicted_velocity(&self) -> bool {
+        false
+    }
+
+    /// True if the pressure gradient defaults to the corrected difference
+    /// form for this model (when the configuration names none). Default:
+    /// false, the symmetric form.
+    fn difference_gradient_by_default(&self) -> bool {
         false
     }
 

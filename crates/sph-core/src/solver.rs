@@ -598,6 +598,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             },
             self_kernel: self.kernel.w(0.0, self.config.h),
             gravity: self.config.gravity,
+            difference_gradient: self.difference_gradient(),
             dt,
             step: self.step,
         };
@@ -641,7 +642,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     fn difference_gradient(&self) -> bool {
         match self.config.pressure_gradient {
             Some(g) => g == PressureGradient::CorrectedDifference,
-            None => self.eos.needs_predicted_velocity(),
+            None => self.eos.difference_gradient_by_default(),
         }
     }
 
@@ -706,7 +707,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 Some(P_DIFFERENCE) => all.p[i],
                 _ => 0.0,
             };
-            let c = if artificial { eos.sound_speed(rho) } else { 0.0 };
+            let c = if artificial { eos.viscosity_speed(rho) } else { 0.0 };
             *g = PairData { x: all.pos[i], v, m: all.mass[i], rho, pq, c };
         });
     }

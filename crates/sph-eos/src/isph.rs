@@ -6,6 +6,7 @@ use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, Side};
 use rayon::prelude::*;
+use crate::implicit::ImplicitWork;
 use sph_core::{
     require_non_negative, require_positive, EquationOfState, ParticleKind, PressureContext, Result, SphError,
     NO_SOURCE,
@@ -31,6 +32,101 @@ pub enum PressureSolver {
         /// Iteration limit (then an error).
         max_iterations: usize,
     },
+}
+
+/// Which incompressible scheme [`Isph`] runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IsphScheme {
+    /// Implicit incompressible SPH, Ihmsen, Cornelis, Solenthaler, Horvath
+    /// & Teschner (2014), IEEE TVCG 20(3):426. The pressure makes the
+    /// density after the step equal `rho0` (a density-invariant source,
+    /// eq. 4) through the very pressure force the solver applies, the
+    /// symmetric `a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij`:
+    ///
+    /// ```text
+    /// rho0 = rho_i + dt sum_j m_j (u*_i - u*_j) . grad W_ij
+    ///              + dt^2 sum_j m_j (a_i(p) - a_j(p)) . grad W_ij
+    /// ```
+    ///
+    /// with `rho_i = rho0 S_i / S_ref` the summation density (fluid, walls and
+    /// mirrors; `S_ref` the mean interior kernel sum of the first solve) and
+    /// `a_j = 0` for walls and mirrors. The operator is assembled as faer
+    /// sparse matrices (gradient, divergence, wall extrapolation) and the
+    /// equation is solved by relaxed Jacobi (eq. 13, weight `omega`) with
+    /// `p >= 0` enforced at every iteration: that clamp *is* the free-surface
+    /// condition (no detection threshold) and lets no particle pull. Wall
+    /// particles take the fluid pressure extrapolated to them, Adami, Hu &
+    /// Adams (2012) eq. (27) with the wall acceleration left out, clamped at
+    /// 0, inside each iteration (as Band et al. 2018, Comput. Graph. 76:37),
+    /// so walls push exactly as hard as the fluid next to them needs;
+    /// mirror ghosts take their source's pressure. The iteration stops once
+    /// the density error (compression, or any deviation where `p > 0`) is
+    /// below both tolerances, mean and max over the fluid, after at least two
+    /// iterations, from the initial iterate of [`InitialGuess`]. Needs the
+    /// symmetric pressure gradient. The measured density it reports is the
+    /// summation density, except where the clamp holds `p = 0` on a density
+    /// deficit (this scheme's free surface: a truncated support, not a
+    /// compression). See [`Implicit`] for the settings.
+    Implicit(Implicit),
+    /// The pressure projection of Cummins & Rudman (1999) and Shao & Lo
+    /// (2003) with the SPH Laplacian (see [`Isph`]), free surface by the
+    /// divergence of position.
+    Projection,
+}
+
+impl IsphScheme {
+    /// The implicit scheme with its default settings ([`Implicit::DEFAULT`]).
+    pub const IMPLICIT: IsphScheme = IsphScheme::Implicit(Implicit::DEFAULT);
+}
+
+/// Settings of the implicit scheme.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Implicit {
+    /// Relaxation weight of the Jacobi update (0.5 in the paper).
+    pub omega: f64,
+    /// Mean relative density error (over the fluid) at which the
+    /// iteration may stop.
+    pub mean_tolerance: f64,
+    /// Largest relative density error of any fluid particle at which the
+    /// iteration may stop (both must hold).
+    pub max_tolerance: f64,
+    /// Iteration limit (then an error naming the errors reached).
+    pub max_iterations: usize,
+    /// Where the iteration starts.
+    pub initial_guess: InitialGuess,
+}
+
+impl Implicit {
+    /// `omega = 0.5`, mean error 0.1 % (the paper's), max error 0.3 %, at most
+    /// 1000 iterations, started from the projection. Dam break dx = 0.03 to
+    /// 3 s: measured max error 1.6 % with the half-last start and these
+    /// tolerances, 3.7 % with the mean alone, 4.0 % with a max of 0.1 %
+    /// (`cargo run --release -- run dam-break --set eos=isph --set t_end=3`).
+    pub const DEFAULT: Implicit = Implicit {
+        omega: 0.5,
+        mean_tolerance: 1e-3,
+        max_tolerance: 3e-3,
+        max_iterations: 1000,
+        initial_guess: InitialGuess::Projection,
+    };
+}
+
+/// The first iterate of the implicit scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InitialGuess {
+    /// The pressure of the projection ([`IsphScheme::Projection`] with this
+    /// model's projection settings, solved directly): the smooth, global
+    /// part of the field (a hydrostatic column), which Jacobi builds only
+    /// over many steps; the iteration then adds the clamp and the exact
+    /// operator. Still tank, dx = 0.025, 2 s: pressure error 1.65 %, max
+    /// speed 1.4 % of sqrt(g H) (half-last: 7.4 %, 11 %). Costs a direct
+    /// solve per step. The default.
+    Projection,
+    /// Half the last step's pressure (Ihmsen et al. 2014, sec. 3.2): no
+    /// direct solve, about half the cost of a violent flow (dam break to
+    /// 3 s: 23 s against 57 s), but a column at rest builds its pressure
+    /// only over ~2 s.
+    HalfLast,
 }
 
 /// How fixed wall particles get their pressure in the projection.
@@ -133,11 +229,16 @@ pub struct ProjectionStats {
 ///
 /// `sound_speed` returns the reference speed `v_ref` (the largest expected
 /// flow speed): the acoustic CFL of the solver then becomes the velocity CFL
-/// `dt <= 0.25 h / (v_ref + |v|max)`, and the artificial viscosity uses it.
+/// `dt <= 0.25 h / (v_ref + |v|max)`. The artificial viscosity takes
+/// `10 v_ref`, the sound speed a WCSPH run would have, so that one `alpha`
+/// is one viscosity under Tait and ISPH (with `v_ref` it was 10x weaker, and
+/// the implicit dam break's spray left the tank).
 #[derive(Debug, Clone)]
 pub struct Isph {
-    rho0: f64,
+    pub(crate) rho0: f64,
     v_ref: f64,
+    /// The incompressible scheme.
+    pub scheme: IsphScheme,
     /// Weight of the density-invariant source term.
     pub density_relaxation: f64,
     /// Free-surface threshold on div(r), as a fraction of D.
@@ -146,17 +247,18 @@ pub struct Isph {
     pub solver: PressureSolver,
     /// Wall pressure treatment.
     pub walls: WallPressure,
-    stats: ProjectionStats,
-    last_p: Vec<f64>,
+    pub(crate) stats: ProjectionStats,
+    pub(crate) last_p: Vec<f64>,
     unknown_of: Vec<usize>,
     triplets: Vec<Triplet<usize, usize, f64>>,
     rhs: Vec<f64>,
-    measured: Vec<f64>,
+    pub(crate) measured: Vec<f64>,
+    pub(crate) work: ImplicitWork,
     /// Summation density of each fluid particle in the first projection
     /// that saw it interior (NaN: not yet), and the mean of the first
     /// solve's (for particles that become interior later).
     reference: Vec<f64>,
-    reference_mean: f64,
+    pub(crate) reference_mean: f64,
 }
 
 impl Isph {
@@ -167,6 +269,7 @@ impl Isph {
         Ok(Self {
             rho0,
             v_ref,
+            scheme: IsphScheme::Projection,
             density_relaxation: 0.05,
             surface_threshold: 0.75,
             // faster than CG here: 0.137 vs 0.249 s/step at 25 k particles,
@@ -180,6 +283,7 @@ impl Isph {
             triplets: Vec::new(),
             rhs: Vec::new(),
             measured: Vec::new(),
+            work: ImplicitWork::default(),
             reference: Vec::new(),
             reference_mean: f64::NAN,
         })
@@ -195,6 +299,24 @@ impl Isph {
         }
         check_solver_walls(solver, self.walls)?;
         self.solver = solver;
+        Ok(self)
+    }
+
+    /// The same model with another scheme; the implicit one's `omega` must
+    /// lie in (0, 1], its tolerance be positive and its iteration limit
+    /// above 0.
+    pub fn with_scheme(mut self, scheme: IsphScheme) -> Result<Self> {
+        if let IsphScheme::Implicit(Implicit { omega, mean_tolerance, max_tolerance, max_iterations, .. }) = scheme {
+            if !(omega > 0.0 && omega <= 1.0) {
+                return Err(SphError::invalid("isph omega", omega, "must lie in (0, 1]"));
+            }
+            require_positive("isph mean_tolerance", mean_tolerance)?;
+            require_positive("isph max_tolerance", max_tolerance)?;
+            if max_iterations == 0 {
+                return Err(SphError::invalid("isph max_iterations", 0, "must be > 0"));
+            }
+        }
+        self.scheme = scheme;
         Ok(self)
     }
 
@@ -219,44 +341,41 @@ impl Isph {
         self.stats
     }
 
-    fn project<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
-        let start = Instant::now();
-        let nl = ctx.geom.neighbours;
-        let rows = nl.rows();
-        let nf = ctx.n_fluid;
-        let h = ctx.geom.h;
-        let dt = ctx.dt;
+    /// The predicted velocity, after checking what every scheme needs.
+    pub(crate) fn check_inputs<'a, const D: usize>(
+        &self,
+        ctx: &PressureContext<'a, D>,
+    ) -> Result<&'a [sph_core::Vector<D>]> {
         let u = ctx.predicted_velocity.ok_or_else(|| SphError::SolverFailed {
             step: ctx.step,
             reason: "the projection needs the predicted velocity".into(),
             residual: f64::NAN,
         })?;
-        if !(dt.is_finite() && dt > 0.0) {
+        if !(ctx.dt.is_finite() && ctx.dt > 0.0) {
             return Err(SphError::SolverFailed {
                 step: ctx.step,
-                reason: format!("time step {dt}"),
+                reason: format!("time step {}", ctx.dt),
                 residual: f64::NAN,
             });
         }
-        if !nl.has_kernel_values() {
+        if !ctx.geom.neighbours.has_kernel_values() {
             return Err(SphError::SolverFailed {
                 step: ctx.step,
                 reason: "the neighbour list carries no kernel values".into(),
                 residual: f64::NAN,
             });
         }
+        Ok(u)
+    }
+
+    /// Free-surface flags (by the divergence of position) of the rows, and
+    /// the measured density of interior fluid particles relative to their
+    /// own first one (NaN elsewhere); sets the references on first use.
+    pub(crate) fn measure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>) -> (Vec<bool>, Vec<f64>) {
+        let nl = ctx.geom.neighbours;
+        let rows = nl.rows();
+        let nf = ctx.n_fluid;
         let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
-        // Column of neighbour j: itself for rows, the source for mirrors.
-        let column = |j: usize| -> Option<usize> {
-            if j < rows {
-                Some(j)
-            } else {
-                match ctx.source.get(j - nf) {
-                    Some(&s) if s != NO_SOURCE => Some(s as usize),
-                    _ => None,
-                }
-            }
-        };
         // 1. free surface (fluid rows only), by the divergence of position
         let threshold = self.surface_threshold * D as f64;
         let free: Vec<bool> = (0..rows)
@@ -311,6 +430,30 @@ impl Isph {
                 *r *= self.rho0 / self.reference[i];
             }
         }
+        (free, measured)
+    }
+
+    pub(crate) fn project<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+        let start = Instant::now();
+        let u = self.check_inputs(ctx)?;
+        let (free, measured) = self.measure(ctx);
+        let nl = ctx.geom.neighbours;
+        let rows = nl.rows();
+        let nf = ctx.n_fluid;
+        let h = ctx.geom.h;
+        let dt = ctx.dt;
+        let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
+        // Column of neighbour j: itself for rows, the source for mirrors.
+        let column = |j: usize| -> Option<usize> {
+            if j < rows {
+                Some(j)
+            } else {
+                match ctx.source.get(j - nf) {
+                    Some(&s) if s != NO_SOURCE => Some(s as usize),
+                    _ => None,
+                }
+            }
+        };
         let extrapolated = self.walls == WallPressure::Extrapolated;
         let mut free = free;
         if extrapolated {
@@ -663,8 +806,21 @@ impl EquationOfState for Isph {
         self.v_ref
     }
 
+    /// `10 v_ref`: the sound speed of the weakly compressible rule
+    /// (`c0 = 10 v_ref`), so that the artificial viscosity's `alpha` gives
+    /// the same viscosity `alpha c0 h / 8` as under Tait.
+    fn viscosity_speed(&self, _rho: f64) -> f64 {
+        10.0 * self.v_ref
+    }
+
     fn needs_predicted_velocity(&self) -> bool {
         true
+    }
+
+    /// The projection applies the corrected difference gradient by
+    /// default; the implicit scheme needs the symmetric one.
+    fn difference_gradient_by_default(&self) -> bool {
+        self.scheme == IsphScheme::Projection
     }
 
     fn measured_density(&self) -> Option<&[f64]> {
@@ -672,6 +828,9 @@ impl EquationOfState for Isph {
     }
 
     fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
-        self.project(ctx, p)
+        match self.scheme {
+            IsphScheme::Projection => self.project(ctx, p),
+            IsphScheme::Implicit(settings) => self.implicit(ctx, p, settings),
+        }
     }
 }

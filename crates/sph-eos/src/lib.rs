@@ -18,11 +18,12 @@
 #![warn(missing_docs)]
 
 mod desbrun;
+mod implicit;
 mod isph;
 mod tait;
 
 pub use desbrun::Desbrun;
-pub use isph::{Isph, PressureSolver, ProjectionStats, WallPressure};
+pub use isph::{Implicit, InitialGuess, Isph, IsphScheme, PressureSolver, ProjectionStats, WallPressure};
 pub use tait::Tait;
 
 use sph_core::{EquationOfState, PressureContext, Result};
@@ -79,8 +80,22 @@ impl EquationOfState for AnyEos {
             AnyEos::Isph(e) => e.sound_speed(rho),
         }
     }
+    #[inline]
+    fn viscosity_speed(&self, rho: f64) -> f64 {
+        match self {
+            AnyEos::Tait(e) => e.viscosity_speed(rho),
+            AnyEos::Desbrun(e) => e.viscosity_speed(rho),
+            AnyEos::Isph(e) => e.viscosity_speed(rho),
+        }
+    }
     fn needs_predicted_velocity(&self) -> bool {
         matches!(self, AnyEos::Isph(_))
+    }
+    fn difference_gradient_by_default(&self) -> bool {
+        match self {
+            AnyEos::Isph(e) => e.difference_gradient_by_default(),
+            _ => false,
+        }
     }
     fn measured_density(&self) -> Option<&[f64]> {
         match self {

@@ -1,0 +1,163 @@
+//! The implicit ISPH scheme (IISPH): one solve removes the compression a
+//! converging velocity field would cause, never with a negative pressure,
+//! and its failures are named errors.
+
+use sph_core::{
+    CellList, DensityMode, Domain, DynamicalSystem, Kernel, NeighbourList, NoBoundary, OdeState,
+    PressureGradient, SphConfig, SphError, SphSystem, Vector,
+};
+use sph_eos::{Implicit, InitialGuess, Isph, IsphScheme};
+use sph_kernels::CubicSpline;
+
+const N: usize = 24;
+const RHO0: f64 = 1000.0;
+
+/// Summation densities `sum_j m W_ij` (self included) in the unit periodic box.
+fn densities(pos: &[Vector<2>], m: f64, h: f64, domain: &Domain<2>) -> Vec<f64> {
+    let k = CubicSpline;
+    let cells = CellList::build(pos, Kernel::<2>::support(&k, h), domain).unwrap();
+    let mut nl = NeighbourList::new();
+    nl.build_with_kernel(pos, pos.len(), &k, h, domain, &cells, usize::MAX);
+    (0..pos.len())
+        .map(|i| m * Kernel::<2>::w(&k, 0.0, h) + nl.kernel_values(i).iter().map(|w| m * w).sum::<f64>())
+        .collect()
+}
+
+struct Setup {
+    pos: Vec<Vector<2>>,
+    vel: Vec<Vector<2>>,
+    m: f64,
+    h: f64,
+    domain: Domain<2>,
+}
+
+/// A jittered lattice in a periodic box with a converging and diverging
+/// velocity field `u = -0.2 (sin 2 pi x, sin 2 pi y)`.
+fn setup(jitter: f64) -> Setup {
+    let dx = 1.0 / N as f64;
+    let mut seed = 2024u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    let mut pos = Vec::new();
+    for j in 0..N {
+        for i in 0..N {
+            pos.push(Vector::<2>::new(
+                (i as f64 + 0.5 + jitter * rnd()) * dx,
+                (j as f64 + 0.5 + jitter * rnd()) * dx,
+            ));
+        }
+    }
+    let tau = 2.0 * std::f64::consts::PI;
+    let vel = pos.iter().map(|x| -0.2 * Vector::<2>::new((tau * x[0]).sin(), (tau * x[1]).sin())).collect();
+    let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
+    Setup { pos, vel, m: RHO0 * dx * dx, h: 1.3 * dx, domain }
+}
+
+fn system(s: &Setup, settings: Implicit, gradient: Option<PressureGradient>) -> SphSystem<2, CubicSpline, Isph, NoBoundary> {
+    let mut cfg = SphConfig::new(s.h);
+    cfg.domain = s.domain;
+    cfg.density = DensityMode::Continuity;
+    cfg.pressure_gradient = gradient;
+    let isph = Isph::new(RHO0, 1.0).unwrap().with_scheme(IsphScheme::Implicit(settings)).unwrap();
+    SphSystem::new(CubicSpline, isph, NoBoundary, cfg, vec![s.m; s.pos.len()]).unwrap()
+}
+
+/// Largest relative compression after one step of `dt` from `pos` with
+/// velocities `vel`, against the mean density at `pos` (what the scheme
+/// calls `rho0`: the jittered lattice starts with particles above it).
+fn max_compression(s: &Setup, vel: &[Vector<2>], dt: f64) -> f64 {
+    let before = densities(&s.pos, s.m, s.h, &s.domain);
+    let mean = before.iter().sum::<f64>() / before.len() as f64;
+    let moved: Vec<Vector<2>> = s.pos.iter().zip(vel).map(|(x, v)| x + v * dt).collect();
+    let after = densities(&moved, s.m, s.h, &s.domain);
+    after.iter().map(|a| a / mean - 1.0).fold(0.0, f64::max)
+}
+
+fn one_solve(jitter: f64, initial_guess: InitialGuess, max_tolerance: f64) -> (f64, f64, f64) {
+    let s = setup(jitter);
+    let settings = Implicit { initial_guess, max_tolerance, mean_tolerance: max_tolerance, ..Implicit::DEFAULT };
+    let mut sys = system(&s, settings, None);
+    let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
+    let dt = 4e-3;
+    let mut r = state.zeros_like();
+    sys.rate(0.0, dt, &state, &mut r).unwrap();
+    let pmin = sys.particles().p.iter().copied().fold(f64::INFINITY, f64::min);
+    let corrected: Vec<Vector<2>> = s.vel.iter().zip(&r.vel).map(|(v, a)| v + a * dt).collect();
+    (max_compression(&s, &s.vel, dt), max_compression(&s, &corrected, dt), pmin)
+}
+
+/// The field compresses particles near the box corners by ~1 % per step;
+/// on a regular lattice, after the solve the step compresses none of them
+/// by more than the tolerance asked for (the default 0.3 %, and 0.01 %; a
+/// 20 % margin for the linearised density prediction); on a jittered one
+/// (0.1 dx) the compression drops at least tenfold; from either initial
+/// guess. No pressure is negative (the clamp
+/// is the scheme's free surface and lets nothing pull).
+#[test]
+fn one_implicit_solve_removes_the_compression_of_a_converging_flow() {
+    for jitter in [0.0, 0.1] {
+        for guess in [InitialGuess::Projection, InitialGuess::HalfLast] {
+            for tol in [Implicit::DEFAULT.max_tolerance, 1e-4] {
+                let (before, after, pmin) = one_solve(jitter, guess, tol);
+                println!(
+                    "jitter {jitter}, {guess:?}, tolerance {tol:e}: max compression {before:.3e} -> {after:.3e}, min p {pmin}"
+                );
+                assert!(before > 3.0 * Implicit::DEFAULT.max_tolerance, "the field compresses too little: {before}");
+                // the regular lattice: within the tolerance; the jittered one
+                // starts up to 4.5 % above rho0, which one linearised step
+                // corrects only to 0.25-0.4 %: at least tenfold
+                let bound = if jitter == 0.0 { 1.2 * tol } else { before / 10.0 };
+                assert!(after <= bound, "jitter {jitter} {guess:?} tolerance {tol}: {before:.3e} -> {after:.3e}");
+                assert!(pmin >= 0.0, "negative pressure {pmin}");
+            }
+        }
+    }
+}
+
+#[test]
+fn an_iteration_limit_too_low_is_a_named_solver_error() {
+    let s = setup(0.2);
+    let settings = Implicit {
+        max_iterations: 1,
+        max_tolerance: 1e-9,
+        initial_guess: InitialGuess::HalfLast,
+        ..Implicit::DEFAULT
+    };
+    let mut sys = system(&s, settings, None);
+    let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
+    let mut r = state.zeros_like();
+    match sys.rate(0.0, 4e-3, &state, &mut r) {
+        Err(SphError::SolverFailed { step, reason, residual }) => {
+            assert_eq!(step, 0);
+            assert!(reason.contains("1 iterations") && reason.contains("max"), "{reason}");
+            assert!(residual.is_finite() && residual > 0.0, "{residual}");
+        }
+        other => panic!("expected a solver error, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_implicit_scheme_refuses_the_difference_gradient() {
+    let s = setup(0.0);
+    let mut sys = system(&s, Implicit::DEFAULT, Some(PressureGradient::CorrectedDifference));
+    let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
+    let mut r = state.zeros_like();
+    let e = sys.rate(0.0, 2e-3, &state, &mut r).unwrap_err().to_string();
+    assert!(e.contains("pressure_gradient") && e.contains("symmetric"), "{e}");
+}
+
+#[test]
+fn bad_implicit_settings_are_refused_by_name() {
+    for (settings, field) in [
+        (Implicit { omega: 0.0, ..Implicit::DEFAULT }, "isph omega"),
+        (Implicit { omega: 1.5, ..Implicit::DEFAULT }, "isph omega"),
+        (Implicit { mean_tolerance: 0.0, ..Implicit::DEFAULT }, "isph mean_tolerance"),
+        (Implicit { max_tolerance: -1.0, ..Implicit::DEFAULT }, "isph max_tolerance"),
+        (Implicit { max_iterations: 0, ..Implicit::DEFAULT }, "isph max_iterations"),
+    ] {
+        let e = Isph::new(RHO0, 1.0).unwrap().with_scheme(IsphScheme::Implicit(settings)).unwrap_err();
+        assert!(e.to_string().contains(field), "{e}");
+    }
+}
