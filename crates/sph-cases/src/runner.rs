@@ -11,7 +11,9 @@ use sph_core::{
     Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, PressureGradient,
     Result, Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
 };
-use sph_eos::{AnyEos, Desbrun, Implicit, InitialGuess, Isph, IsphScheme, PressureSolver, Tait, WallPressure};
+use sph_eos::{
+    AnyEos, Desbrun, Implicit, InitialGuess, Isph, IsphScheme, PressureSolver, Tait, WallPressure,
+};
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{with_kernel, KernelVisitor};
 

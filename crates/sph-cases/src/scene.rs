@@ -119,7 +119,8 @@ pub struct Methods {
     pub lj_strength: Option<f64>,
     /// ISPH scheme: `implicit` (IISPH, Ihmsen et al. 2014; the default,
     /// `null`) or `projection` (Cummins & Rudman / Shao & Lo, SPH
-    /// Laplacian). The `isph_solver`, `isph_walls`, `isph_surface_threshold`
+    /// Laplacian; the default scenes of the enclosed cases, swallowing,
+    /// Poiseuille and Taylor-Green, name it). The `isph_solver`, `isph_walls`, `isph_surface_threshold`
     /// and `isph_density_relaxation` fields set the projection, which the
     /// implicit scheme also solves for its initial guess.
     #[serde(default)]
@@ -335,7 +336,11 @@ impl Scene {
         )?;
         if let Some(sc) = &m.isph_scheme {
             if sc != "implicit" && sc != "projection" {
-                return Err(SphError::invalid("methods.isph_scheme", sc, "must be \"implicit\" or \"projection\""));
+                return Err(SphError::invalid(
+                    "methods.isph_scheme",
+                    sc,
+                    "must be \"implicit\" or \"projection\"",
+                ));
             }
         }
         if let Some(g) = &m.isph_initial_guess {

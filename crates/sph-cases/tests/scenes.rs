@@ -98,6 +98,8 @@ fn out_of_range_numbers_name_field_value_and_reason() {
         ("methods", "alpha", json!(-0.1), "methods.alpha"),
         ("methods", "pressure_gradient", json!("sym"), "methods.pressure_gradient` = sym"),
         ("methods", "isph_walls", json!("mirror"), "methods.isph_walls` = mirror"),
+        ("methods", "isph_scheme", json!("iisph"), "methods.isph_scheme` = iisph"),
+        ("methods", "isph_initial_guess", json!("zero"), "methods.isph_initial_guess` = zero"),
         ("methods", "isph_density_relaxation", json!(-1.0), "methods.isph_density_relaxation` = -1"),
         // a tiny interval once stalled the snapshot schedule (found by the property test)
         ("numerics", "snapshot_every", json!(1e-300), "more than 1e5 snapshots"),
@@ -271,6 +273,20 @@ proptest! {
         set_path(&mut v, &paths[pick2.index(paths.len())], new2);
         run_mutated(v);
     }
+}
+
+/// The implicit ISPH scheme (the default) solves for the symmetric pressure
+/// force: the difference gradient is refused with it, accepted with the
+/// projection.
+#[test]
+fn the_implicit_isph_scheme_refuses_the_difference_gradient() {
+    let mut v = scene_value("dam-break");
+    v["methods"]["eos"] = json!("isph");
+    v["methods"]["pressure_gradient"] = json!("difference");
+    let e = error_of(v.clone());
+    assert!(e.contains("methods.pressure_gradient") && e.contains("symmetric"), "{e}");
+    v["methods"]["isph_scheme"] = json!("projection");
+    Scene::from_value(v).unwrap().validate().unwrap();
 }
 
 #[test]

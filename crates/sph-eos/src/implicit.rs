@@ -47,7 +47,8 @@ impl Csr {
 
     /// The faer view (its invariants are checked: sorted, in range).
     fn matrix(&self) -> SparseRowMatRef<'_, usize, f64> {
-        let sym = SymbolicSparseRowMatRef::new_checked(self.nrows(), self.ncols, &self.row_ptr, None, &self.col);
+        let sym =
+            SymbolicSparseRowMatRef::new_checked(self.nrows(), self.ncols, &self.row_ptr, None, &self.col);
         SparseRowMatRef::new(sym, &self.val)
     }
 
@@ -88,6 +89,12 @@ fn merge<const D: usize>(e: &mut Vec<(usize, Vector<D>)>) {
     *e = out;
 }
 
+/// Iterations between the stall checks of the implicit solve.
+const STALL_WINDOW: usize = 50;
+/// Least relative drop of the mean error over [`STALL_WINDOW`] iterations;
+/// below it the iteration has stalled and stops.
+const STALL_GAIN: f64 = 0.01;
+
 /// Work buffers of the implicit solve.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ImplicitWork {
@@ -120,9 +127,21 @@ impl Isph {
                 "the implicit ISPH scheme solves for the symmetric pressure force: use the symmetric gradient",
             ));
         }
-        if !self.reference_mean.is_finite() {
-            // the first solve sets the interior kernel sum of the lattice
-            self.measure(ctx);
+        // free surface by div r (the first call also sets the lattice's
+        // interior kernel sum): an enclosed fluid is declared (threshold 0),
+        // periodic along every axis, or has no free-surface particle
+        let (free, _) = self.measure(ctx);
+        let enclosed = self.surface_threshold == 0.0
+            || ctx.geom.domain.periodic.iter().all(|&p| p)
+            || !free[..ctx.n_fluid.min(free.len())].contains(&true);
+        if enclosed {
+            // no free surface: the projection alone. In a closed volume the
+            // density target cannot be met (disorder raises the mean kernel
+            // sum: +8 % in the Taylor-Green box by t = 0.17 s; wall motion
+            // changes the volume), and without the clamp's p = 0 points the
+            // Jacobi iteration was unstable (Poiseuille 40 across blew up,
+            // swallowing stopped at step 5)
+            return self.project(ctx, p);
         }
         let nl = ctx.geom.neighbours;
         let rows = nl.rows();
@@ -158,7 +177,9 @@ impl Isph {
                 let mut own_g = Vector::<D>::zeros();
                 let mut own_b = Vector::<D>::zeros();
                 let inv_i = 1.0 / (rho[i] * rho[i]);
-                for ((&j, &w), &fac) in nl.neighbours(i).iter().zip(nl.kernel_values(i)).zip(nl.grad_factors(i)) {
+                for ((&j, &w), &fac) in
+                    nl.neighbours(i).iter().zip(nl.kernel_values(i)).zip(nl.grad_factors(i))
+                {
                     let j = j as usize;
                     let grad = domain.min_image(pos[i] - pos[j]) * fac;
                     s += mass[j] * w;
@@ -281,26 +302,29 @@ impl Isph {
         let mut next = vec![0.0; nf];
         let mut it = 0;
         let (mut mean_err, mut max_err);
+        // mean error every STALL_WINDOW iterations, to detect a stall
+        let mut checkpoint = f64::INFINITY;
+        let mut stalled = false;
         loop {
             pall[..nf].copy_from_slice(&pf);
             apply(e_m, &pf, &mut pw);
             for (k, (&v, &g)) in pw.iter().zip(&w.extrap_g).enumerate() {
                 // a wall never pulls the fluid
-                pall[nf + k] = if w.extrap.row_ptr[k + 1] > w.extrap.row_ptr[k] { (v + g).max(0.0) } else { 0.0 };
+                let wet = w.extrap.row_ptr[k + 1] > w.extrap.row_ptr[k];
+                pall[nf + k] = if wet { (v + g).max(0.0) } else { 0.0 };
             }
             apply(g_m, &pall, &mut acc);
             apply(b_m, &acc, &mut drho);
-            err.par_iter_mut()
-                .zip(next.par_iter_mut())
-                .enumerate()
-                .with_min_len(512)
-                .for_each(|(i, (e, nx))| {
+            err.par_iter_mut().zip(next.par_iter_mut()).enumerate().with_min_len(512).for_each(
+                |(i, (e, nx))| {
                     let pred = rho_adv[i] + scale * drho[i];
                     let rel = (pred - rho0) / rho0;
                     // compression, or (where p > 0) any deviation
                     *e = if pf[i] > 0.0 { rel.abs() } else { rel.max(0.0) };
-                    *nx = if diag[i] < 0.0 { (pf[i] + omega * (rho0 - pred) / diag[i]).max(0.0) } else { 0.0 };
-                });
+                    *nx =
+                        if diag[i] < 0.0 { (pf[i] + omega * (rho0 - pred) / diag[i]).max(0.0) } else { 0.0 };
+                },
+            );
             // sequential sum: the same for any thread count
             mean_err = if nf > 0 { err.iter().sum::<f64>() / nf as f64 } else { 0.0 };
             if !mean_err.is_finite() {
@@ -314,10 +338,20 @@ impl Isph {
             if (it >= 1 && mean_err <= mean_tolerance && max_err <= max_tolerance) || it >= max_iterations {
                 break;
             }
+            if it % STALL_WINDOW == 0 {
+                // the part of the density error no pressure reaches (the
+                // lattice's checkerboard: its pressure gradient vanishes)
+                // stops the iteration short of the tolerance
+                if mean_err > (1.0 - STALL_GAIN) * checkpoint {
+                    stalled = true;
+                    break;
+                }
+                checkpoint = mean_err;
+            }
             std::mem::swap(&mut pf, &mut next);
             it += 1;
         }
-        if mean_err > mean_tolerance || max_err > max_tolerance {
+        if !stalled && (mean_err > mean_tolerance || max_err > max_tolerance) {
             return Err(SphError::SolverFailed {
                 step: ctx.step,
                 reason: format!(
@@ -334,15 +368,15 @@ impl Isph {
         // holds p = 0 on a density deficit (the free surface of this
         // scheme: a truncated support, not a compression error)
         self.measured.clear();
-        self.measured.extend(
-            rho_now.iter().zip(&pall).map(|(&r, &q)| if q > 0.0 || r > rho0 { r } else { rho0 }),
-        );
+        self.measured
+            .extend(rho_now.iter().zip(&pall).map(|(&r, &q)| if q > 0.0 || r > rho0 { r } else { rho0 }));
         self.measured.resize(rows, rho0);
         self.stats.solves += 1;
         self.stats.unknowns = nf;
         self.stats.free_surface = pall[..nf].iter().filter(|&&q| q == 0.0).count();
         self.stats.residual = mean_err;
         self.stats.iterations = it;
+        self.stats.stalled += u64::from(stalled);
         self.stats.seconds += start.elapsed().as_secs_f64();
         Ok(())
     }

@@ -2,11 +2,11 @@
 
 use std::time::Instant;
 
+use crate::implicit::ImplicitWork;
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, Side};
 use rayon::prelude::*;
-use crate::implicit::ImplicitWork;
 use sph_core::{
     require_non_negative, require_positive, EquationOfState, ParticleKind, PressureContext, Result, SphError,
     NO_SOURCE,
@@ -62,7 +62,15 @@ pub enum IsphScheme {
     /// mirror ghosts take their source's pressure. The iteration stops once
     /// the density error (compression, or any deviation where `p > 0`) is
     /// below both tolerances, mean and max over the fluid, after at least two
-    /// iterations, from the initial iterate of [`InitialGuess`]. Needs the
+    /// iterations, from the initial iterate of [`InitialGuess`]; or when it
+    /// stalls (the mean error fell by less than 1 % over 50 iterations: the
+    /// part of the error no pressure gradient reaches, the lattice's
+    /// checkerboard, counted in [`ProjectionStats::stalled`]); reaching the
+    /// iteration limit while still converging is an error. An enclosed fluid
+    /// (a threshold of 0, a domain periodic along every axis, or no
+    /// free-surface particle by the divergence of position) has no clamp, the mean of the density deviation
+    /// removed (the net volume change of wall motion cannot be undone) and
+    /// the zero-mean pressure level, as in the projection. Needs the
     /// symmetric pressure gradient. The measured density it reports is the
     /// summation density, except where the clamp holds `p = 0` on a density
     /// deficit (this scheme's free surface: a truncated support, not a
@@ -172,8 +180,11 @@ pub struct ProjectionStats {
     pub free_surface: usize,
     /// Relative residual of the last solve.
     pub residual: f64,
-    /// CG iterations of the last solve (0 for Cholesky).
+    /// CG or Jacobi iterations of the last solve (0 for Cholesky).
     pub iterations: usize,
+    /// Implicit solves that stopped on a stall (the mean density error fell
+    /// by less than 1 % over 50 iterations) short of the tolerances.
+    pub stalled: u64,
 }
 
 /// Incompressible SPH pressure projection, Cummins & Rudman (1999), J.
@@ -306,7 +317,10 @@ impl Isph {
     /// lie in (0, 1], its tolerance be positive and its iteration limit
     /// above 0.
     pub fn with_scheme(mut self, scheme: IsphScheme) -> Result<Self> {
-        if let IsphScheme::Implicit(Implicit { omega, mean_tolerance, max_tolerance, max_iterations, .. }) = scheme {
+        if let IsphScheme::Implicit(Implicit {
+            omega, mean_tolerance, max_tolerance, max_iterations, ..
+        }) = scheme
+        {
             if !(omega > 0.0 && omega <= 1.0) {
                 return Err(SphError::invalid("isph omega", omega, "must lie in (0, 1]"));
             }
@@ -433,7 +447,11 @@ impl Isph {
         (free, measured)
     }
 
-    pub(crate) fn project<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+    pub(crate) fn project<const D: usize>(
+        &mut self,
+        ctx: &PressureContext<'_, D>,
+        p: &mut [f64],
+    ) -> Result<()> {
         let start = Instant::now();
         let u = self.check_inputs(ctx)?;
         let (free, measured) = self.measure(ctx);

@@ -12,7 +12,7 @@ use sph_kernels::CubicSpline;
 const N: usize = 24;
 const RHO0: f64 = 1000.0;
 
-/// Summation densities `sum_j m W_ij` (self included) in the unit periodic box.
+/// Summation densities `sum_j m W_ij` (self included).
 fn densities(pos: &[Vector<2>], m: f64, h: f64, domain: &Domain<2>) -> Vec<f64> {
     let k = CubicSpline;
     let cells = CellList::build(pos, Kernel::<2>::support(&k, h), domain).unwrap();
@@ -31,9 +31,15 @@ struct Setup {
     domain: Domain<2>,
 }
 
-/// A jittered lattice in a periodic box with a converging and diverging
-/// velocity field `u = -0.2 (sin 2 pi x, sin 2 pi y)`.
+/// A jittered square patch of fluid in open space (free surface all round:
+/// a fully periodic box would be enclosed, which the scheme hands to the
+/// projection) with the velocity field `u = 0.2 (sin 2 pi x, sin 2 pi y)`,
+/// converging at the centre.
 fn setup(jitter: f64) -> Setup {
+    setup_in(jitter, Domain::open())
+}
+
+fn setup_in(jitter: f64, domain: Domain<2>) -> Setup {
     let dx = 1.0 / N as f64;
     let mut seed = 2024u64;
     let mut rnd = || {
@@ -50,26 +56,45 @@ fn setup(jitter: f64) -> Setup {
         }
     }
     let tau = 2.0 * std::f64::consts::PI;
-    let vel = pos.iter().map(|x| -0.2 * Vector::<2>::new((tau * x[0]).sin(), (tau * x[1]).sin())).collect();
-    let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
+    let vel = pos.iter().map(|x| 0.2 * Vector::<2>::new((tau * x[0]).sin(), (tau * x[1]).sin())).collect();
     Setup { pos, vel, m: RHO0 * dx * dx, h: 1.3 * dx, domain }
 }
 
-fn system(s: &Setup, settings: Implicit, gradient: Option<PressureGradient>) -> SphSystem<2, CubicSpline, Isph, NoBoundary> {
+fn system(
+    s: &Setup,
+    settings: Implicit,
+    gradient: Option<PressureGradient>,
+) -> SphSystem<2, CubicSpline, Isph, NoBoundary> {
+    system_with(s, IsphScheme::Implicit(settings), gradient)
+}
+
+fn system_with(
+    s: &Setup,
+    scheme: IsphScheme,
+    gradient: Option<PressureGradient>,
+) -> SphSystem<2, CubicSpline, Isph, NoBoundary> {
     let mut cfg = SphConfig::new(s.h);
     cfg.domain = s.domain;
     cfg.density = DensityMode::Continuity;
     cfg.pressure_gradient = gradient;
-    let isph = Isph::new(RHO0, 1.0).unwrap().with_scheme(IsphScheme::Implicit(settings)).unwrap();
+    let isph = Isph::new(RHO0, 1.0).unwrap().with_scheme(scheme).unwrap();
     SphSystem::new(CubicSpline, isph, NoBoundary, cfg, vec![s.m; s.pos.len()]).unwrap()
 }
 
 /// Largest relative compression after one step of `dt` from `pos` with
-/// velocities `vel`, against the mean density at `pos` (what the scheme
-/// calls `rho0`: the jittered lattice starts with particles above it).
+/// velocities `vel`, against the mean density of the patch's interior at
+/// `pos` (what the scheme calls `rho0`: the jittered lattice starts with
+/// particles above it).
 fn max_compression(s: &Setup, vel: &[Vector<2>], dt: f64) -> f64 {
     let before = densities(&s.pos, s.m, s.h, &s.domain);
-    let mean = before.iter().sum::<f64>() / before.len() as f64;
+    let inner: Vec<f64> = s
+        .pos
+        .iter()
+        .zip(&before)
+        .filter(|(x, _)| x.iter().all(|c| (0.25..0.75).contains(c)))
+        .map(|(_, d)| *d)
+        .collect();
+    let mean = inner.iter().sum::<f64>() / inner.len() as f64;
     let moved: Vec<Vector<2>> = s.pos.iter().zip(vel).map(|(x, v)| x + v * dt).collect();
     let after = densities(&moved, s.m, s.h, &s.domain);
     after.iter().map(|a| a / mean - 1.0).fold(0.0, f64::max)
@@ -77,7 +102,8 @@ fn max_compression(s: &Setup, vel: &[Vector<2>], dt: f64) -> f64 {
 
 fn one_solve(jitter: f64, initial_guess: InitialGuess, max_tolerance: f64) -> (f64, f64, f64) {
     let s = setup(jitter);
-    let settings = Implicit { initial_guess, max_tolerance, mean_tolerance: max_tolerance, ..Implicit::DEFAULT };
+    let settings =
+        Implicit { initial_guess, max_tolerance, mean_tolerance: max_tolerance, ..Implicit::DEFAULT };
     let mut sys = system(&s, settings, None);
     let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
     let dt = 4e-3;
@@ -88,7 +114,7 @@ fn one_solve(jitter: f64, initial_guess: InitialGuess, max_tolerance: f64) -> (f
     (max_compression(&s, &s.vel, dt), max_compression(&s, &corrected, dt), pmin)
 }
 
-/// The field compresses particles near the box corners by ~1 % per step;
+/// The field compresses particles near the centre by ~1 % per step;
 /// on a regular lattice, after the solve the step compresses none of them
 /// by more than the tolerance asked for (the default 0.3 %, and 0.01 %; a
 /// 20 % margin for the linearised density prediction); on a jittered one
@@ -104,12 +130,18 @@ fn one_implicit_solve_removes_the_compression_of_a_converging_flow() {
                 println!(
                     "jitter {jitter}, {guess:?}, tolerance {tol:e}: max compression {before:.3e} -> {after:.3e}, min p {pmin}"
                 );
-                assert!(before > 3.0 * Implicit::DEFAULT.max_tolerance, "the field compresses too little: {before}");
+                assert!(
+                    before > 3.0 * Implicit::DEFAULT.max_tolerance,
+                    "the field compresses too little: {before}"
+                );
                 // the regular lattice: within the tolerance; the jittered one
                 // starts up to 4.5 % above rho0, which one linearised step
                 // corrects only to 0.25-0.4 %: at least tenfold
                 let bound = if jitter == 0.0 { 1.2 * tol } else { before / 10.0 };
-                assert!(after <= bound, "jitter {jitter} {guess:?} tolerance {tol}: {before:.3e} -> {after:.3e}");
+                assert!(
+                    after <= bound,
+                    "jitter {jitter} {guess:?} tolerance {tol}: {before:.3e} -> {after:.3e}"
+                );
                 assert!(pmin >= 0.0, "negative pressure {pmin}");
             }
         }
@@ -160,4 +192,25 @@ fn bad_implicit_settings_are_refused_by_name() {
         let e = Isph::new(RHO0, 1.0).unwrap().with_scheme(IsphScheme::Implicit(settings)).unwrap_err();
         assert!(e.to_string().contains(field), "{e}");
     }
+}
+
+/// A fully periodic box is enclosed: the implicit scheme hands it to the
+/// projection, whose pressures it returns unchanged.
+#[test]
+fn an_enclosed_fluid_is_solved_by_the_projection() {
+    let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
+    let s = setup_in(0.1, domain);
+    let pressures = |scheme: IsphScheme| {
+        let mut sys = system_with(&s, scheme, Some(PressureGradient::Symmetric));
+        let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
+        let mut r = state.zeros_like();
+        sys.rate(0.0, 4e-3, &state, &mut r).unwrap();
+        sys.particles().p.clone()
+    };
+    let implicit = pressures(IsphScheme::IMPLICIT);
+    let projection = pressures(IsphScheme::Projection);
+    let scale = projection.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    assert!(scale > 1.0, "the field should need a pressure: {scale}");
+    assert!(implicit.iter().any(|&p| p < 0.0), "the projection's level allows negative pressures");
+    assert_eq!(implicit, projection);
 }

@@ -82,6 +82,9 @@ pub fn default_scene() -> Scene {
             alpha: 0.0,
             nu: 1e-6,
             xsph: 0.0,
+            // enclosed (walls and a periodic axis): no free surface for the
+            // implicit scheme's clamp; ISPH runs the projection
+            isph_scheme: Some("projection".into()),
             ..Methods::default()
         },
         output: OutputOptions::default(),

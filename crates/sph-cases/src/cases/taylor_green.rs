@@ -64,6 +64,8 @@ pub fn default_scene() -> Scene {
             nu: 0.01,
             density: "summation".into(),
             xsph: 0.0,
+            // a periodic box: ISPH runs the projection (see poiseuille)
+            isph_scheme: Some("projection".into()),
             ..Methods::default()
         },
         output: OutputOptions::default(),

@@ -205,7 +205,13 @@ pub fn default_scene() -> Scene {
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         // the bolus fills its closed wall: no free surface under ISPH
-        methods: Methods { isph_surface_threshold: Some(0.0), ..Methods::default() },
+        // the bolus is enclosed: ISPH runs the projection (no free surface
+        // for the implicit scheme's clamp)
+        methods: Methods {
+            isph_surface_threshold: Some(0.0),
+            isph_scheme: Some("projection".into()),
+            ..Methods::default()
+        },
         output: OutputOptions::default(),
     }
 }
