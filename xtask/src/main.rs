@@ -358,6 +358,19 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        label: "isph dam-break dx=0.03 (T = 3)",
+        case: "dam-break",
+        sets: &["eos=isph", "snapshot_every=1"],
+        metrics: &[
+            ("max_density_error", Tol::AtMost(0.01)),
+            ("front_mean_rel_dev", Tol::AtMost(0.12)),
+            ("height_mean_rel_dev", Tol::Report),
+            ("max_outside", Tol::AtMost(0.0)),
+        ],
+        quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "stability: isph dam-break dx=0.03, to 3 s",
         case: "dam-break",
         sets: &["eos=isph", "t_end=3", "snapshot_every=1"],
@@ -380,7 +393,7 @@ const CHECKS: &[Check] = &[
             ("height_mean_rel_dev", Tol::Report),
             ("max_outside", Tol::AtMost(0.0)),
         ],
-        quick: true,
+        quick: false,
         expect: Expect::Finish,
     },
     Check {

@@ -352,14 +352,15 @@ impl Scene {
                 ));
             }
         }
-        if m.eos == "isph" && m.isph_scheme.as_deref() != Some("projection") {
-            if m.pressure_gradient.as_deref() == Some("difference") {
-                return Err(SphError::invalid(
-                    "methods.pressure_gradient",
-                    "difference",
-                    "the implicit ISPH scheme solves for the symmetric pressure force: use \"symmetric\" or null",
-                ));
-            }
+        if m.eos == "isph"
+            && m.isph_scheme.as_deref() != Some("projection")
+            && m.pressure_gradient.as_deref() == Some("difference")
+        {
+            return Err(SphError::invalid(
+                "methods.pressure_gradient",
+                "difference",
+                "the implicit ISPH scheme solves for the symmetric pressure force: use \"symmetric\" or null",
+            ));
         }
         if let Some(sv) = &m.isph_solver {
             if sv != "cg" && sv != "cholesky" {
