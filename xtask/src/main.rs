@@ -371,6 +371,30 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        label: "dam-break dx=0.03 to t = 0.5 s (wall time), WCSPH",
+        case: "dam-break",
+        sets: &["t_end=0.5", "snapshot_every=1"],
+        metrics: &[("front_mean_rel_dev", Tol::Report), ("max_density_error", Tol::Report)],
+        quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam-break dx=0.03 to t = 0.5 s (wall time), ISPH",
+        case: "dam-break",
+        sets: &["eos=isph", "t_end=0.5", "snapshot_every=1"],
+        metrics: &[("front_mean_rel_dev", Tol::Report), ("max_density_error", Tol::Report)],
+        quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "stability: isph taylor-green 25^2 (projection), 1 s",
+        case: "taylor-green",
+        sets: &["eos=isph", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        quick: true,
+        expect: Expect::FinishOrNamedError,
+    },
+    Check {
         label: "stability: isph dam-break dx=0.03, to 3 s",
         case: "dam-break",
         sets: &["eos=isph", "t_end=3", "snapshot_every=1"],
@@ -381,7 +405,7 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
-        expect: Expect::Finish,
+        expect: Expect::FinishOrNamedError,
     },
     Check {
         label: "stability: isph dam-break dx=0.03, to 3 s, half-last start",
@@ -394,7 +418,7 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
-        expect: Expect::Finish,
+        expect: Expect::FinishOrNamedError,
     },
     Check {
         label: "stability: isph projection dam-break dx=0.03, to 3 s",

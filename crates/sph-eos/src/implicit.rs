@@ -130,7 +130,7 @@ impl Isph {
         // free surface by div r (the first call also sets the lattice's
         // interior kernel sum): an enclosed fluid is declared (threshold 0),
         // periodic along every axis, or has no free-surface particle
-        let (free, _) = self.measure(ctx);
+        let (free, interior) = self.measure(ctx);
         let enclosed = self.surface_threshold == 0.0
             || ctx.geom.domain.periodic.iter().all(|&p| p)
             || !free[..ctx.n_fluid.min(free.len())].contains(&true);
@@ -246,6 +246,12 @@ impl Isph {
             w.extrap_g.push(*g);
         }
         let rho_now: Vec<f64> = per_fluid.iter().map(|(r, _, _, _)| *r).collect();
+        // target density: rho0 in the interior; where the support is cut by
+        // the free surface the summation density is no measure of
+        // compression, so there only a density above rho0 is undone and the
+        // step may not compress further
+        let target: Vec<f64> =
+            (0..nf).map(|i| if interior[i].is_finite() { rho0 } else { rho_now[i].min(rho0) }).collect();
         let rho_adv: Vec<f64> = per_fluid.iter().map(|(_, r, _, _)| *r).collect();
         drop(per_fluid);
         // 3. diagonal of the density response: d rho_i / d p_i, including
@@ -318,11 +324,14 @@ impl Isph {
             err.par_iter_mut().zip(next.par_iter_mut()).enumerate().with_min_len(512).for_each(
                 |(i, (e, nx))| {
                     let pred = rho_adv[i] + scale * drho[i];
-                    let rel = (pred - rho0) / rho0;
+                    let rel = (pred - target[i]) / rho0;
                     // compression, or (where p > 0) any deviation
                     *e = if pf[i] > 0.0 { rel.abs() } else { rel.max(0.0) };
-                    *nx =
-                        if diag[i] < 0.0 { (pf[i] + omega * (rho0 - pred) / diag[i]).max(0.0) } else { 0.0 };
+                    *nx = if diag[i] < 0.0 {
+                        (pf[i] + omega * (target[i] - pred) / diag[i]).max(0.0)
+                    } else {
+                        0.0
+                    };
                 },
             );
             // sequential sum: the same for any thread count
@@ -364,12 +373,19 @@ impl Isph {
         p[..rows].copy_from_slice(&pall);
         self.last_p.clear();
         self.last_p.extend_from_slice(&pall);
-        // measured density: the summation density, except where the clamp
-        // holds p = 0 on a density deficit (the free surface of this
-        // scheme: a truncated support, not a compression error)
+        // measured density: the summation density where it exceeds rho0, and
+        // a deficit only in the interior under pressure (where the clamp
+        // holds p = 0, or the support is cut by the free surface, a deficit
+        // is a truncated support, not an error)
         self.measured.clear();
-        self.measured
-            .extend(rho_now.iter().zip(&pall).map(|(&r, &q)| if q > 0.0 || r > rho0 { r } else { rho0 }));
+        self.measured.extend((0..nf).map(|i| {
+            let r = rho_now[i];
+            if r > rho0 || (pall[i] > 0.0 && interior[i].is_finite()) {
+                r
+            } else {
+                rho0
+            }
+        }));
         self.measured.resize(rows, rho0);
         self.stats.solves += 1;
         self.stats.unknowns = nf;

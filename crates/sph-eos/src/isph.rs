@@ -50,7 +50,15 @@ pub enum IsphScheme {
     ///
     /// with `rho_i = rho0 S_i / S_ref` the summation density (fluid, walls and
     /// mirrors; `S_ref` the mean interior kernel sum of the first solve) and
-    /// `a_j = 0` for walls and mirrors. The operator is assembled as faer
+    /// `a_j = 0` for walls and mirrors. The target is `rho0` for interior
+    /// particles (no free-surface particle, by the divergence of position,
+    /// in the support); where the support is cut by the free surface the
+    /// summation density is no measure of compression, and the target is
+    /// `min(rho0, rho_i)`: a density above `rho0` is undone, a deficit is
+    /// left alone and not compressed further. (With `rho0` there too, the
+    /// solver squeezed the rows under the surface to make their truncated
+    /// sums reach `rho0`; the pressure alternated row by row and the still
+    /// tank's top corners moved at 1.4 % of sqrt(g H): now 0.56 %.) The operator is assembled as faer
     /// sparse matrices (gradient, divergence, wall extrapolation) and the
     /// equation is solved by relaxed Jacobi (eq. 13, weight `omega`) with
     /// `p >= 0` enforced at every iteration: that clamp *is* the free-surface
@@ -72,9 +80,10 @@ pub enum IsphScheme {
     /// removed (the net volume change of wall motion cannot be undone) and
     /// the zero-mean pressure level, as in the projection. Needs the
     /// symmetric pressure gradient. The measured density it reports is the
-    /// summation density, except where the clamp holds `p = 0` on a density
-    /// deficit (this scheme's free surface: a truncated support, not a
-    /// compression). See [`Implicit`] for the settings.
+    /// summation density where it exceeds `rho0`, and a deficit only for
+    /// interior particles under pressure (where the clamp holds `p = 0` or
+    /// the support is cut, a deficit is a truncated support, not an
+    /// error). See [`Implicit`] for the settings.
     Implicit(Implicit),
     /// The pressure projection of Cummins & Rudman (1999) and Shao & Lo
     /// (2003) with the SPH Laplacian (see [`Isph`]), free surface by the
@@ -107,9 +116,9 @@ pub struct Implicit {
 impl Implicit {
     /// `omega = 0.5`, mean error 0.1 % (the paper's), max error 0.3 %, at most
     /// 1000 iterations, started from the projection. Dam break dx = 0.03 to
-    /// 3 s: measured max error 1.6 % with the half-last start and these
-    /// tolerances, 3.7 % with the mean alone, 4.0 % with a max of 0.1 %
-    /// (`cargo run --release -- run dam-break --set eos=isph --set t_end=3`).
+    /// T = 3: measured max density error 0.52 % (`cargo run --release -- run
+    /// dam-break --set eos=isph`); with the mean tolerance alone the
+    /// far-wall impact reached 3.7 % (before the near-surface target).
     pub const DEFAULT: Implicit = Implicit {
         omega: 0.5,
         mean_tolerance: 1e-3,
@@ -126,14 +135,14 @@ pub enum InitialGuess {
     /// model's projection settings, solved directly): the smooth, global
     /// part of the field (a hydrostatic column), which Jacobi builds only
     /// over many steps; the iteration then adds the clamp and the exact
-    /// operator. Still tank, dx = 0.025, 2 s: pressure error 1.65 %, max
-    /// speed 1.4 % of sqrt(g H) (half-last: 7.4 %, 11 %). Costs a direct
+    /// operator. Still tank, dx = 0.025, 2 s: pressure error 1.21 %, max
+    /// speed 0.56 % of sqrt(g H) (half-last: 4.9 %, 12 %). Costs a direct
     /// solve per step. The default.
     Projection,
     /// Half the last step's pressure (Ihmsen et al. 2014, sec. 3.2): no
-    /// direct solve, about half the cost of a violent flow (dam break to
-    /// 3 s: 23 s against 57 s), but a column at rest builds its pressure
-    /// only over ~2 s.
+    /// direct solve, about 40 % of the cost (dam break to T = 3: 3.9 s
+    /// against 10.1 s), but a column at rest builds its pressure only over
+    /// ~2 s.
     HalfLast,
 }
 
