@@ -214,3 +214,25 @@ fn an_enclosed_fluid_is_solved_by_the_projection() {
     assert!(implicit.iter().any(|&p| p < 0.0), "the projection's level allows negative pressures");
     assert_eq!(implicit, projection);
 }
+
+/// The same pressures, bit for bit, on one thread and on three (the sums of
+/// the iteration are sequential or per row).
+#[test]
+fn the_implicit_solve_is_the_same_for_any_thread_count() {
+    let s = setup(0.1);
+    let solve = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut sys = system(&s, Implicit::DEFAULT, None);
+            let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
+            let mut r = state.zeros_like();
+            sys.rate(0.0, 4e-3, &state, &mut r).unwrap();
+            (sys.particles().p.clone(), r.vel.clone())
+        })
+    };
+    let (p1, a1) = solve(1);
+    let (p3, a3) = solve(3);
+    assert!(p1.iter().any(|&p| p > 0.0));
+    assert_eq!(p1, p3);
+    assert_eq!(a1, a3);
+}
