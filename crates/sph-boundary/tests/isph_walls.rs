@@ -13,7 +13,7 @@
 use sph_boundary::motion::Oscillation;
 use sph_boundary::{FixedLayers, TankBox};
 use sph_core::{DynamicalSystem, Kernel, OdeState, ParticleKind, SphConfig, SphError, SphSystem, Vector};
-use sph_eos::{Isph, PressureSolver, WallPressure};
+use sph_eos::{Isph, IsphScheme, PressureSolver, WallPressure};
 use sph_kernels::CubicSpline;
 
 const G: f64 = 9.81;
@@ -45,8 +45,12 @@ fn config() -> SphConfig<2> {
 }
 
 fn extrapolated(threshold: Option<f64>) -> Isph {
-    let mut isph =
-        Isph::new(RHO0, (2.0 * G * DEPTH).sqrt()).unwrap().with_walls(WallPressure::Extrapolated).unwrap();
+    let mut isph = Isph::new(RHO0, (2.0 * G * DEPTH).sqrt())
+        .unwrap()
+        .with_scheme(IsphScheme::Projection)
+        .unwrap()
+        .with_walls(WallPressure::Extrapolated)
+        .unwrap();
     if let Some(t) = threshold {
         isph.surface_threshold = t;
     }

@@ -196,10 +196,14 @@ pub struct ProjectionStats {
     pub stalled: u64,
 }
 
-/// Incompressible SPH pressure projection, Cummins & Rudman (1999), J.
-/// Comput. Phys. 152:584; Shao & Lo (2003), Adv. Water Resour. 26:787.
+/// Incompressible SPH with one of two schemes ([`IsphScheme`], field
+/// `scheme`): the implicit one (IISPH, the default; see
+/// [`IsphScheme::Implicit`]) or the pressure projection of Cummins & Rudman
+/// (1999), J. Comput. Phys. 152:584, and Shao & Lo (2003), Adv. Water
+/// Resour. 26:787, described here (it also gives the implicit scheme its
+/// initial guess and solves enclosed fluids for it).
 ///
-/// Each step the solver predicts the velocity without pressure,
+/// Projection: each step the solver predicts the velocity without pressure,
 /// `u* = v + dt a*` (viscosity, gravity, wall forces), and this model solves
 /// the pressure Poisson equation
 ///
@@ -282,14 +286,17 @@ pub struct Isph {
 }
 
 impl Isph {
-    /// A projection for rest density `rho0` and reference speed `v_ref`.
+    /// The incompressible model for rest density `rho0` and reference speed
+    /// `v_ref`, with the implicit scheme ([`IsphScheme::IMPLICIT`]; the
+    /// projection's settings below set its initial guess) and the
+    /// projection's defaults.
     pub fn new(rho0: f64, v_ref: f64) -> Result<Self> {
         require_positive("rho0", rho0)?;
         require_positive("v_ref", v_ref)?;
         Ok(Self {
             rho0,
             v_ref,
-            scheme: IsphScheme::Projection,
+            scheme: IsphScheme::IMPLICIT,
             density_relaxation: 0.05,
             surface_threshold: 0.75,
             // faster than CG here: 0.137 vs 0.249 s/step at 25 k particles,

@@ -1,8 +1,9 @@
 //! # sph-eos
 //!
 //! Equations of state: [`Tait`] (WCSPH), [`Desbrun`] (linear) and the
-//! incompressible pressure projection [`Isph`] (a pressure Poisson equation
-//! solved with faer), each implementing [`sph_core::EquationOfState`];
+//! incompressible model [`Isph`] (the implicit scheme, IISPH, over faer
+//! sparse operators, or a pressure projection whose Poisson equation faer
+//! solves), each implementing [`sph_core::EquationOfState`];
 //! [`AnyEos`] holds any of them, chosen at run time.
 //!
 //! ```
