@@ -105,8 +105,11 @@ fn main() -> ExitCode {
             // Run on a worker of the global pool (RAYON_NUM_THREADS threads),
             // so that the parallel loops of a step start from a worker and
             // do not each hand their work across threads and wait.
-            let outcome = rayon::scope(|_| run(&scene, &out, &RunOptions { quiet }));
             let summary_path = out.join("summary.json");
+            // a summary.json left by an earlier run must not be taken for this one's
+            let modified = || std::fs::metadata(&summary_path).and_then(|m| m.modified()).ok();
+            let before = modified();
+            let outcome = rayon::scope(|_| run(&scene, &out, &RunOptions { quiet }));
             if let Ok(s) = &outcome {
                 println!("{}: {:.2} s", s.case, s.wall_time_s);
                 for (k, v) in &s.metrics {
@@ -124,7 +127,7 @@ fn main() -> ExitCode {
                         out.join("snapshot.pvd").display()
                     );
                 }
-            } else if summary_path.exists() {
+            } else if modified().is_some_and(|t| Some(t) != before) {
                 eprintln!("outputs up to the last good state are in {}", out.display());
             }
             outcome.map(|_| ())
