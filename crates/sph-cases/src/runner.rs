@@ -125,13 +125,16 @@ pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
             // the case's c0 is 10 x its reference speed; ISPH takes the speed
             {
                 let mut isph = Isph::new(n.rho0, c0 / 10.0)?;
-                if scene.methods.isph_scheme.as_deref() != Some("projection") {
+                let scheme = if scene.methods.isph_scheme.as_deref() == Some("projection") {
+                    IsphScheme::Projection
+                } else {
                     let mut settings = Implicit::DEFAULT;
                     if scene.methods.isph_initial_guess.as_deref() == Some("last") {
                         settings.initial_guess = InitialGuess::HalfLast;
                     }
-                    isph = isph.with_scheme(IsphScheme::Implicit(settings))?;
-                }
+                    IsphScheme::Implicit(settings)
+                };
+                isph = isph.with_scheme(scheme)?;
                 if scene.methods.isph_solver.as_deref() == Some("cg") {
                     isph = isph.with_solver(PressureSolver::ConjugateGradient {
                         tolerance: 1e-8,

@@ -343,3 +343,32 @@ fn a_run_needing_more_than_max_steps_is_refused() {
     v["numerics"].as_object_mut().unwrap().remove("max_steps");
     assert_eq!(Scene::from_value(v).unwrap().numerics.max_steps, sph_cases::scene::DEFAULT_MAX_STEPS);
 }
+
+/// `isph_scheme` and `isph_initial_guess` reach the model: null is the
+/// implicit scheme from the projection's pressure, `last` starts from half
+/// the last one, `projection` is the projection (also where the library's
+/// default is the implicit scheme).
+#[test]
+fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
+    use sph_eos::{AnyEos, Implicit, InitialGuess, IsphScheme};
+    let built = |sets: &[&str]| {
+        let mut v = scene_value("dam-break");
+        let mut all = vec!["eos=isph".to_string()];
+        all.extend(sets.iter().map(|s| s.to_string()));
+        apply_sets(&mut v, &all).unwrap();
+        let s = Scene::from_value(v).unwrap();
+        match sph_cases::runner::make_eos(&s, 10.0).unwrap() {
+            AnyEos::Isph(e) => e.scheme,
+            other => panic!("expected ISPH, got {other:?}"),
+        }
+    };
+    assert_eq!(built(&[]), IsphScheme::Implicit(Implicit::DEFAULT));
+    assert_eq!(built(&["isph_initial_guess=last"]), {
+        IsphScheme::Implicit(Implicit { initial_guess: InitialGuess::HalfLast, ..Implicit::DEFAULT })
+    });
+    assert_eq!(built(&["isph_scheme=projection"]), IsphScheme::Projection);
+    // the enclosed cases name the projection in their scenes
+    for case in ["swallowing", "poiseuille", "taylor-green"] {
+        assert_eq!(default_scene(case).unwrap().methods.isph_scheme.as_deref(), Some("projection"), "{case}");
+    }
+}
