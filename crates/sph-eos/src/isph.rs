@@ -61,8 +61,10 @@ pub enum IsphScheme {
     /// tank's top corners moved at 1.4 % of sqrt(g H): now 0.56 %.) The operator is assembled as faer
     /// sparse matrices (gradient, divergence, wall extrapolation) and the
     /// equation is solved by relaxed Jacobi (eq. 13, weight `omega`) with
-    /// `p >= 0` enforced at every iteration: that clamp *is* the free-surface
-    /// condition (no detection threshold) and lets no particle pull. Wall
+    /// `p >= 0` enforced at every iteration: that clamp is the free-surface
+    /// condition (`p = 0` wherever the fluid would have to pull; the
+    /// divergence of position only chooses the target density, below) and
+    /// lets no particle pull. Wall
     /// particles take the fluid pressure extrapolated to them, Adami, Hu &
     /// Adams (2012) eq. (27) with the wall acceleration left out, clamped at
     /// 0, inside each iteration (as Band et al. 2018, Comput. Graph. 76:37),
