@@ -335,22 +335,10 @@ impl Scene {
             "particle-shifting coefficient (0 off, 1 to 6 usual)",
         )?;
         if let Some(sc) = &m.isph_scheme {
-            if sc != "implicit" && sc != "projection" {
-                return Err(SphError::invalid(
-                    "methods.isph_scheme",
-                    sc,
-                    "must be \"implicit\" or \"projection\"",
-                ));
-            }
+            check_name("methods.isph_scheme", sc, &["implicit", "projection"])?;
         }
         if let Some(g) = &m.isph_initial_guess {
-            if g != "projection" && g != "last" {
-                return Err(SphError::invalid(
-                    "methods.isph_initial_guess",
-                    g,
-                    "must be \"projection\" or \"last\"",
-                ));
-            }
+            check_name("methods.isph_initial_guess", g, &["projection", "last"])?;
         }
         if m.eos == "isph"
             && m.isph_scheme.as_deref() != Some("projection")

@@ -98,8 +98,8 @@ fn out_of_range_numbers_name_field_value_and_reason() {
         ("methods", "alpha", json!(-0.1), "methods.alpha"),
         ("methods", "pressure_gradient", json!("sym"), "methods.pressure_gradient` = sym"),
         ("methods", "isph_walls", json!("mirror"), "methods.isph_walls` = mirror"),
-        ("methods", "isph_scheme", json!("iisph"), "methods.isph_scheme` = iisph"),
-        ("methods", "isph_initial_guess", json!("zero"), "methods.isph_initial_guess` = zero"),
+        ("methods", "isph_scheme", json!("iisph"), "methods.isph_scheme` = \"iisph\""),
+        ("methods", "isph_initial_guess", json!("zero"), "methods.isph_initial_guess` = \"zero\""),
         ("methods", "isph_density_relaxation", json!(-1.0), "methods.isph_density_relaxation` = -1"),
         // a tiny interval once stalled the snapshot schedule (found by the property test)
         ("numerics", "snapshot_every", json!(1e-300), "more than 1e5 snapshots"),

@@ -141,7 +141,7 @@ impl Isph {
             // changes the volume), and without the clamp's p = 0 points the
             // Jacobi iteration was unstable (Poiseuille 40 across blew up,
             // swallowing stopped at step 5)
-            return self.project(ctx, p);
+            return self.project_measured(ctx, p, free, interior);
         }
         let nl = ctx.geom.neighbours;
         let rows = nl.rows();
@@ -285,7 +285,7 @@ impl Isph {
                 let mut pl = vec![0.0; p.len()];
                 let kept = (std::mem::take(&mut self.last_p), std::mem::take(&mut self.measured));
                 let stats = self.stats;
-                let projected = self.project(ctx, &mut pl);
+                let projected = self.project_measured(ctx, &mut pl, free, interior.clone());
                 self.stats = stats;
                 self.last_p = kept.0;
                 self.measured = kept.1;

@@ -465,14 +465,22 @@ impl Isph {
         (free, measured)
     }
 
-    pub(crate) fn project<const D: usize>(
+    fn project<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+        let (free, measured) = self.measure(ctx);
+        self.project_measured(ctx, p, free, measured)
+    }
+
+    /// The projection, given this step's [`Isph::measure`] (the implicit
+    /// scheme has it already).
+    pub(crate) fn project_measured<const D: usize>(
         &mut self,
         ctx: &PressureContext<'_, D>,
         p: &mut [f64],
+        free: Vec<bool>,
+        measured: Vec<f64>,
     ) -> Result<()> {
         let start = Instant::now();
         let u = self.check_inputs(ctx)?;
-        let (free, measured) = self.measure(ctx);
         let nl = ctx.geom.neighbours;
         let rows = nl.rows();
         let nf = ctx.n_fluid;

@@ -2,6 +2,8 @@
 //! converging velocity field would cause, never with a negative pressure,
 //! and its failures are named errors.
 
+mod common;
+
 use sph_core::{
     CellList, DensityMode, Domain, DynamicalSystem, Kernel, NeighbourList, NoBoundary, OdeState,
     PressureGradient, SphConfig, SphError, SphSystem, Vector,
@@ -41,20 +43,7 @@ fn setup(jitter: f64) -> Setup {
 
 fn setup_in(jitter: f64, domain: Domain<2>) -> Setup {
     let dx = 1.0 / N as f64;
-    let mut seed = 2024u64;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
-    let mut pos = Vec::new();
-    for j in 0..N {
-        for i in 0..N {
-            pos.push(Vector::<2>::new(
-                (i as f64 + 0.5 + jitter * rnd()) * dx,
-                (j as f64 + 0.5 + jitter * rnd()) * dx,
-            ));
-        }
-    }
+    let pos = common::jittered_lattice(N, dx, jitter, 2024);
     let tau = 2.0 * std::f64::consts::PI;
     let vel = pos.iter().map(|x| 0.2 * Vector::<2>::new((tau * x[0]).sin(), (tau * x[1]).sin())).collect();
     Setup { pos, vel, m: RHO0 * dx * dx, h: 1.3 * dx, domain }

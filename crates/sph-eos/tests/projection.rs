@@ -1,5 +1,7 @@
 //! The ISPH projection makes a velocity field (nearly) divergence free.
 
+mod common;
+
 use sph_core::{
     CellList, DensityMode, Domain, DynamicalSystem, Kernel, NeighbourList, NoBoundary, OdeState, SphConfig,
     SphSystem, Vector,
@@ -34,20 +36,7 @@ fn check(solver: PressureSolver, jitter: f64) -> f64 {
     let rho0 = 1000.0;
     let m = rho0 * dx * dx;
     // a perturbed lattice in a periodic box
-    let mut pos = Vec::new();
-    let mut seed = 12345u64;
-    let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
-    for j in 0..N {
-        for i in 0..N {
-            pos.push(Vector::<2>::new(
-                (i as f64 + 0.5 + jitter * rnd()) * dx,
-                (j as f64 + 0.5 + jitter * rnd()) * dx,
-            ));
-        }
-    }
+    let pos = common::jittered_lattice(N, dx, jitter, 12345);
     let tau = 2.0 * std::f64::consts::PI;
     let vel: Vec<Vector<2>> =
         pos.iter().map(|x| Vector::<2>::new(0.1 * (tau * x[0]).sin(), 0.1 * (tau * x[1]).cos())).collect();

@@ -204,9 +204,8 @@ pub fn default_scene() -> Scene {
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
-        // the bolus fills its closed wall: no free surface under ISPH
-        // the bolus is enclosed: ISPH runs the projection (no free surface
-        // for the implicit scheme's clamp)
+        // the bolus fills its closed wall: no free surface under ISPH, so it
+        // runs the projection (the implicit scheme needs a free surface)
         methods: Methods {
             isph_surface_threshold: Some(0.0),
             isph_scheme: Some("projection".into()),
