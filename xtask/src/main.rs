@@ -19,6 +19,7 @@ use sph_cases::output::Summary;
 use sph_cases::runner::RunOptions;
 use sph_cases::scene::{apply_sets, Scene};
 
+mod ceiling;
 mod sweep;
 
 /// How a metric is judged.
@@ -493,7 +494,9 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
         let start = Instant::now();
         let outcome: Result<Summary, String> = scene_for(check).and_then(|s| {
             // a panic is a failed check, not a crashed suite
-            match std::panic::catch_unwind(|| run(&s, &dir, &RunOptions { quiet: true })) {
+            match std::panic::catch_unwind(|| {
+                run(&s, &dir, &RunOptions { quiet: true, ..Default::default() })
+            }) {
                 Ok(r) => r.map_err(|e| e.to_string()),
                 Err(_) => Err("PANIC".to_string()),
             }
@@ -725,6 +728,45 @@ struct BenchRecord {
     /// Density and pressure phase per step: for ISPH the predicted velocity,
     /// assembly and solve of the pressure equation.
     pressure_s_per_step: f64,
+    /// WCSPH: from the interleaved run (stretches on 1 and 2 threads in
+    /// turn), the rate from the median step time of this thread count's
+    /// stretches.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    interleaved_particle_steps_per_s: Option<f64>,
+    /// WCSPH, two threads: the interleaved run's speed-up, the median over
+    /// adjacent stretches of (step time on 1 thread) / (step time on 2).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    interleaved_speedup: Option<f64>,
+    /// WCSPH, two threads: what two threads gave a loop with no serial
+    /// part, measured just after the interleaved run (`ceiling.rs`):
+    /// register-bound and memory-streaming.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ceiling_compute: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ceiling_stream: Option<f64>,
+}
+
+/// The WCSPH scene run in stretches on one and two threads in turn: per
+/// thread count the rate from its stretches' median step time, and the
+/// median speed-up over adjacent stretches. Separate runs compare machine
+/// states seconds apart, and this machine's speed drifts by up to 2x
+/// between runs; adjacent stretches share it.
+fn interleaved(scene: &Scene, dir: &Path) -> Result<(f64, f64, f64), String> {
+    let pools = [1usize, 2]
+        .iter()
+        .map(|&t| rayon::ThreadPoolBuilder::new().num_threads(t).build().map(std::sync::Arc::new))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| format!("thread pool: {e}"))?;
+    let opts = RunOptions { quiet: true, pools };
+    let summary = run(scene, dir, &opts).map_err(|e| e.to_string())?;
+    let m =
+        |k: &str| summary.metrics.get(k).copied().ok_or_else(|| format!("no `{k}` in the interleaved run"));
+    let n = m("particles")?;
+    Ok((
+        n / m("time_step_median_s_1threads")?,
+        n / m("time_step_median_s_2threads")?,
+        m("stretch_pair_ratio_median")?,
+    ))
 }
 
 /// WCSPH dam break (the default formulation: Tait, cubic spline, artificial
@@ -735,7 +777,7 @@ struct BenchRecord {
 /// phase split over the whole loop; no file output besides the summary.
 /// The same scene with the ISPH projection (CG at every size, sparse
 /// Cholesky below ~1 M particles) gives the pressure solve time per step.
-fn bench(sizes: &[f64], out: &Path) -> ExitCode {
+fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
     let mut records = Vec::new();
     // (label, scene edits, time step of the formulation)
     let c0 = 10.0 * (2.0f64 * 9.81 * 2.0).sqrt();
@@ -750,6 +792,9 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
     ];
     for &dx in sizes {
         for &(eos, extra, speed) in &variants {
+            if !only.is_empty() && !only.iter().any(|o| o == eos) {
+                continue;
+            }
             if eos == "isph-cholesky" && dx < 0.004 {
                 continue; // the factorisation's fill-in at ~1 M unknowns
             }
@@ -796,7 +841,9 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
                         return ExitCode::FAILURE;
                     }
                 };
-                let summary = match pool.install(|| run(&scene, &dir, &RunOptions { quiet: true })) {
+                let summary = match pool
+                    .install(|| run(&scene, &dir, &RunOptions { quiet: true, ..Default::default() }))
+                {
                     Ok(s) => s,
                     Err(e) => {
                         eprintln!("error: {eos}, dx = {dx}, {threads} threads: {e}");
@@ -830,6 +877,10 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
                     drift_s: split[3],
                     other_s: secs - split.iter().sum::<f64>(),
                     pressure_s_per_step: split[1] / steps,
+                    interleaved_particle_steps_per_s: None,
+                    interleaved_speedup: None,
+                    ceiling_compute: None,
+                    ceiling_stream: None,
                 };
                 eprintln!(
                 "{eos} dx {dx}: {} particles, {threads} thread(s): {:.3e} particle-steps/s, pressure {:.3e} s/step",
@@ -837,16 +888,73 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
             );
                 records.push(rec);
             }
+            if eos == "tait" {
+                // 20 stretches, 10 on each thread count
+                let per = if dx < 0.003 { 2.0 } else { 20.0 };
+                let mut v = match default_scene("dam-break")
+                    .map(|s| serde_json::to_value(s).expect("serialisable"))
+                {
+                    Ok(v) => v,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+                let sets = [
+                    format!("dx={dx}"),
+                    format!("t_end={}", 20.0 * per * dt),
+                    format!("output_every={}", per * dt),
+                    format!("snapshot_every={}", 100.0 * per * dt),
+                    "output.vtk=false".to_string(),
+                ];
+                let scene = match apply_sets(&mut v, &sets).and_then(|_| Scene::from_value(v)) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+                match interleaved(&scene, &out.join(format!("dam-break_tait_dx{dx}_interleaved"))) {
+                    Ok((r1, r2, speedup)) => {
+                        // after the SPH run, not before: with it before,
+                        // the interleaved one-thread stretches ran 1.2-1.9x
+                        // slower than the separate one-thread run of the
+                        // same bench (four trials), without it 1.0-1.1x
+                        let ceiling = match ceiling::measure(5) {
+                            Ok(c) => c,
+                            Err(e) => {
+                                eprintln!("error: {e}");
+                                return ExitCode::FAILURE;
+                            }
+                        };
+                        eprintln!(
+                            "tait dx {dx} interleaved: {r1:.3e} (1 thread), {r2:.3e} (2 threads) particle-steps/s, \
+                             speed-up {speedup:.2}x (a loop with no serial part: {:.2}x compute, {:.2}x stream)",
+                            ceiling.compute, ceiling.stream
+                        );
+                        let k = records.len();
+                        records[k - 2].interleaved_particle_steps_per_s = Some(r1);
+                        records[k - 1].interleaved_particle_steps_per_s = Some(r2);
+                        records[k - 1].interleaved_speedup = Some(speedup);
+                        records[k - 1].ceiling_compute = Some(ceiling.compute);
+                        records[k - 1].ceiling_stream = Some(ceiling.stream);
+                    }
+                    Err(e) => {
+                        eprintln!("error: tait, dx = {dx}, interleaved run: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            }
         }
     }
     let mut md = String::from(
-        "| eos | dx | particles | threads | steps | particle-steps/s | (median) | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| eos | dx | particles | threads | steps | particle-steps/s | (median) | (interleaved) | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &records {
         let pct = |x: f64| format!("{:.0} %", 100.0 * x / r.seconds);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
             r.eos,
             r.dx,
             r.particles,
@@ -854,6 +962,7 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
             r.steps,
             r.particle_steps_per_s,
             r.particle_steps_per_s_median,
+            r.interleaved_particle_steps_per_s.map(|x| format!("{x:.3e}")).unwrap_or_default(),
             r.interactions_per_s,
             r.pressure_s_per_step,
             pct(r.neighbour_search_s),
@@ -884,11 +993,18 @@ fn bench(sizes: &[f64], out: &Path) -> ExitCode {
         );
         if let Some(two) = find(&|r| r.threads == 2 && r.particles == small.particles) {
             let s = two.particle_steps_per_s / small.particle_steps_per_s;
-            let _ = writeln!(
-                md,
-                "- two threads: {s:.2}x against 1.8x: {}",
-                if s >= 1.8 { "met" } else { "missed" }
-            );
+            let verdict = |x: f64| if x >= 1.8 { "met" } else { "missed" };
+            let _ = writeln!(md, "- two threads, separate runs: {s:.2}x against 1.8x: {}", verdict(s));
+            if let (Some(i), Some(c), Some(st)) =
+                (two.interleaved_speedup, two.ceiling_compute, two.ceiling_stream)
+            {
+                let _ = writeln!(
+                    md,
+                    "- two threads, interleaved stretches: {i:.2}x against 1.8x: {}; at the same time this machine's \
+                     two threads gave a loop with no serial part {c:.2}x (compute) and {st:.2}x (memory stream)",
+                    verdict(i)
+                );
+            }
         }
         if let Some(big) = find(&|r| r.threads == 1 && r.particles >= 500_000) {
             let c = small.particle_steps_per_s / big.particle_steps_per_s;
@@ -942,10 +1058,22 @@ fn main() -> ExitCode {
         Some("bench") => {
             let mut out = PathBuf::from("target/bench");
             let mut sizes: Vec<f64> = vec![0.01, 0.005, 0.0015];
+            let mut only: Vec<String> = Vec::new();
             let mut it = args[1..].iter();
             while let Some(a) = it.next() {
                 match (a.as_str(), it.next()) {
                     ("--out", Some(d)) => out = PathBuf::from(d),
+                    ("--eos", Some(list)) => {
+                        only = list.split(',').map(|x| x.trim().to_string()).collect();
+                        let known = ["tait", "isph-cg", "isph-cholesky", "isph-implicit"];
+                        if let Some(bad) = only.iter().find(|o| !known.contains(&o.as_str())) {
+                            eprintln!(
+                                "error: --eos: unknown variant `{bad}` (one or more of {})",
+                                known.join(",")
+                            );
+                            return ExitCode::from(2);
+                        }
+                    }
                     ("--dx", Some(list)) => {
                         match list
                             .split(',')
@@ -960,12 +1088,12 @@ fn main() -> ExitCode {
                         }
                     }
                     _ => {
-                        eprintln!("usage: cargo xtask bench [--out DIR] [--dx 0.01,0.005,0.0015]");
+                        eprintln!("usage: cargo xtask bench [--out DIR] [--dx 0.01,0.005,0.0015] [--eos tait,isph-cg,isph-cholesky,isph-implicit]");
                         return ExitCode::from(2);
                     }
                 }
             }
-            bench(&sizes, &out)
+            bench(&sizes, &only, &out)
         }
         _ => {
             eprintln!("usage: cargo xtask validate [--quick] [--out DIR] | bench [--out DIR] [--dx LIST]");

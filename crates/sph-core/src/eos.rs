@@ -8,8 +8,6 @@
 //! when [`EquationOfState::needs_predicted_velocity`] says so, so pointwise
 //! models pay nothing for the other kind.
 
-use rayon::prelude::*;
-
 use crate::{PairGeometry, ParticleKind, Result, Vector};
 
 /// What a non-pointwise pressure model may use (the pointwise ones read
@@ -103,7 +101,7 @@ pub trait EquationOfState: Send + Sync {
     where
         Self: Sized,
     {
-        p.par_iter_mut().zip(ctx.rho.par_iter()).for_each(|(p, &rho)| *p = self.pressure(rho));
+        crate::par::zip_apply(p, ctx.rho, |p, &rho| *p = self.pressure(rho));
         Ok(())
     }
 }

@@ -62,6 +62,7 @@ pub mod kernel;
 pub mod neighbour;
 pub mod operators;
 mod pair_loops;
+pub mod par;
 pub mod particles;
 pub mod simd;
 pub mod solver;

@@ -28,6 +28,7 @@ use crate::pair_loops::{
     drift_dispatch, forces_dispatch, wall_continuity, DriftParams, ForceParams, PairData, P_DIFFERENCE,
     P_NONE, P_SYMMETRIC, V_ARTIFICIAL, V_LAMINAR, V_NONE,
 };
+use crate::par;
 use crate::{
     require_non_negative, require_positive, CellList, Domain, Kernel, NeighbourList, PairGeometry,
     ParticleKind, Particles, Result, SphError, Vector,
@@ -236,7 +237,7 @@ impl<const D: usize> OdeState for SphState<D> {
     }
 
     fn kick(&mut self, a: f64, r: &Self) {
-        self.vel.par_iter_mut().zip(r.vel.par_iter()).for_each(|(v, dv)| *v += dv * a);
+        par::zip_apply(&mut self.vel, &r.vel, |v, dv| *v += dv * a);
     }
 
     /// Positions and densities drift together: both rates depend on the
@@ -245,8 +246,8 @@ impl<const D: usize> OdeState for SphState<D> {
     /// waves. (Kicking the density with the velocity makes that pair a
     /// forward-Euler step, which is unstable.)
     fn drift(&mut self, a: f64, r: &Self) {
-        self.pos.par_iter_mut().zip(r.pos.par_iter()).for_each(|(x, dx)| *x += dx * a);
-        self.rho.par_iter_mut().zip(r.rho.par_iter()).for_each(|(x, dx)| *x += a * dx);
+        par::zip_apply(&mut self.pos, &r.pos, |x, dx| *x += dx * a);
+        par::zip_apply(&mut self.rho, &r.rho, |x, dx| *x += a * dx);
     }
 
     fn zeros_like(&self) -> Self {
@@ -258,9 +259,9 @@ impl<const D: usize> OdeState for SphState<D> {
     }
 
     fn assign(&mut self, other: &Self) {
-        self.pos.clone_from(&other.pos);
-        self.vel.clone_from(&other.vel);
-        self.rho.clone_from(&other.rho);
+        par::assign(&mut self.pos, &other.pos);
+        par::assign(&mut self.vel, &other.vel);
+        par::assign(&mut self.rho, &other.rho);
     }
 }
 
@@ -328,6 +329,10 @@ struct VerletState<const D: usize> {
     split: usize,
 }
 
+/// Particles per task of the Verlet lists' staleness test (a reduction
+/// that is computed, not only copied: parallel from ~8 k particles).
+const MOVE_CHUNK: usize = 4096;
+
 /// An SPH particle system: kernel + EOS + boundary + the terms of
 /// [`SphConfig`], with the fluid's masses. Implements [`DynamicalSystem`].
 pub struct SphSystem<const D: usize, K, E, B> {
@@ -344,6 +349,8 @@ pub struct SphSystem<const D: usize, K, E, B> {
     all: Particles<D>,
     bparts: BoundaryParticles<D>,
     source: Vec<u32>,
+    /// `(fluid, wall, all)` counts `all.kind` was laid out for.
+    kind_layout: (usize, usize, usize),
     cells: CellList<D>,
     nlist: NeighbourList,
     verlet: VerletState<D>,
@@ -375,6 +382,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             all: Particles::new(),
             bparts: BoundaryParticles::default(),
             source: Vec::new(),
+            kind_layout: (0, 0, 0),
             cells: CellList::default(),
             nlist: NeighbourList::new(),
             verlet: VerletState::default(),
@@ -475,22 +483,32 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 b.len()
             )));
         }
+        // fluid then boundary particles (large arrays in parallel chunks,
+        // see `par`)
         let all = &mut self.all;
-        all.clear();
-        all.pos.extend_from_slice(&s.pos);
-        all.pos.extend_from_slice(&b.pos);
-        all.vel.extend_from_slice(&s.vel);
-        all.vel.extend_from_slice(&b.vel);
-        all.mass.extend_from_slice(&self.fluid_mass);
-        all.mass.extend_from_slice(&b.mass);
-        all.kind.resize(nf, ParticleKind::Fluid);
-        all.kind.resize(nf + nw, ParticleKind::Wall);
-        all.kind.resize(nf + b.len(), ParticleKind::Ghost);
-        let n = all.pos.len();
+        let n = nf + b.len();
+        let zero = Vector::<D>::zeros();
+        all.pos.resize(n, zero);
+        par::copy(&mut all.pos[..nf], &s.pos);
+        par::copy(&mut all.pos[nf..], &b.pos);
+        all.vel.resize(n, zero);
+        par::copy(&mut all.vel[..nf], &s.vel);
+        par::copy(&mut all.vel[nf..], &b.vel);
+        all.mass.resize(n, 0.0);
+        par::copy(&mut all.mass[..nf], &self.fluid_mass);
+        par::copy(&mut all.mass[nf..], &b.mass);
+        if self.kind_layout != (nf, nw, n) {
+            all.kind.clear();
+            all.kind.resize(nf, ParticleKind::Fluid);
+            all.kind.resize(nf + nw, ParticleKind::Wall);
+            all.kind.resize(n, ParticleKind::Ghost);
+            self.kind_layout = (nf, nw, n);
+        }
         all.rho.resize(n, 0.0);
+        par::fill(&mut all.rho, 0.0);
         all.p.resize(n, 0.0);
-        self.source.clear();
-        self.source.extend_from_slice(&b.source);
+        par::fill(&mut all.p, 0.0);
+        par::assign(&mut self.source, &b.source);
         let h = self.config.h;
         let radius = self.kernel.support(h);
         let domain = &self.config.domain;
@@ -522,7 +540,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 || v.rows != nf + nw
                 || v.split != split
                 || v.source != self.source
-                || all.pos.par_iter().zip(v.pos.par_iter()).any(|(x, x0)| (x - x0).norm_squared() > half2);
+                || all.pos.par_chunks(MOVE_CHUNK).zip(v.pos.par_chunks(MOVE_CHUNK)).any(|(x, x0)| {
+                    // the largest squared move of the chunk (a reduction
+                    // the compiler vectorises; NaN is caught by the guard)
+                    x.iter().zip(x0).fold(0.0f64, |m, (x, x0)| m.max((x - x0).norm_squared())) > half2
+                });
             if stale {
                 self.cells.rebuild(&all.pos, radius + skin, domain)?;
                 self.nlist.build_candidates(&all.pos, nf + nw, radius + skin, domain, &self.cells, split);
@@ -551,7 +573,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             // a projection is incompressible: every density is rho0 (it
             // reports the compression it measures instead, see `evaluate`)
             _ if projection => self.all.rho[..nf + nw].fill(rho0),
-            DensityMode::Continuity => self.all.rho[..nf + nw].copy_from_slice(&s.rho),
+            DensityMode::Continuity => par::copy(&mut self.all.rho[..nf + nw], &s.rho),
             DensityMode::Summation => {
                 // seed eq. (13) with the kernel values of the neighbour list
                 let (nl, mass) = (&self.nlist, &self.all.mass);
@@ -856,10 +878,47 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             }
             None
         };
+        // The same tests as a bool, with the density source and the
+        // bounded axes looked up once, not per particle; only a chunk that
+        // fails is searched again with `particle`, which builds the error.
+        // (At 25 k particles this took the check from ~0.16 to ~0.12 ms a
+        // step on one thread; the rest is reading the state, 1 MB.)
+        let densities: Option<&[f64]> = if self.eos.needs_predicted_velocity() {
+            Some(&self.all.rho)
+        } else {
+            match self.config.density {
+                DensityMode::Continuity => Some(&s.rho),
+                DensityMode::Summation => Some(&self.all.rho),
+            }
+        };
+        let max_err = self.config.max_density_error;
+        let bounds = self.config.bounds.as_ref().map(|(lo, hi)| {
+            let open: [bool; D] = std::array::from_fn(|k| !self.config.domain.periodic[k]);
+            (lo, hi, open)
+        });
+        let good = |i: usize| -> bool {
+            let (x, v) = (&s.pos[i], &s.vel[i]);
+            let mut ok = x.iter().all(|c| c.is_finite()) && v.iter().all(|c| c.is_finite());
+            if let Some(&rho) = densities.and_then(|d| d.get(i)) {
+                ok &= rho.is_finite() && rho > 0.0 && (rho / rho0 - 1.0).abs() <= max_err;
+            }
+            if let Some((lo, hi, open)) = &bounds {
+                for k in 0..D {
+                    ok &= !open[k] || (x[k] >= lo[k] && x[k] <= hi[k]);
+                }
+            }
+            ok
+        };
         const CHUNK: usize = 4096;
         let first = (0..s.pos.len().div_ceil(CHUNK))
             .into_par_iter()
-            .filter_map(|c| (c * CHUNK..((c + 1) * CHUNK).min(s.pos.len())).find(|&i| particle(i).is_some()))
+            .filter_map(|c| {
+                let range = c * CHUNK..((c + 1) * CHUNK).min(s.pos.len());
+                if range.clone().all(good) {
+                    return None;
+                }
+                range.into_iter().find(|&i| particle(i).is_some())
+            })
             .min();
         if let Some(e) = first.and_then(particle) {
             return Err(e);
@@ -911,7 +970,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
         // Positions are those of the last evaluation: reuse its neighbours,
         // with the new (half-step) fluid velocities and the densities of the
         // state.
-        self.all.vel[..nf].copy_from_slice(&s.vel);
+        par::copy(&mut self.all.vel[..nf], &s.vel);
         // Boundary velocities follow: mirrors of the new fluid velocities,
         // walls at the half-step time (their positions stay those of the
         // neighbour lists).
@@ -924,10 +983,10 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
                 self.bparts.len()
             )));
         }
-        self.all.vel[nf..].copy_from_slice(&self.bparts.vel);
+        par::copy(&mut self.all.vel[nf..], &self.bparts.vel);
         if self.config.density == DensityMode::Continuity {
             let nw = self.boundary.n_wall_particles();
-            self.all.rho[..nf + nw].copy_from_slice(&s.rho);
+            par::copy(&mut self.all.rho[..nf + nw], &s.rho);
         }
         let t0 = Instant::now();
         self.drift_pass(r);
@@ -1066,6 +1125,30 @@ where
         &mut self,
         t_end: f64,
         output_every: f64,
+        output: impl FnMut(&mut Self, OutputReason) -> Result<()>,
+    ) -> Result<()> {
+        self.run_stretches(t_end, output_every, |sim, t_stop| sim.advance_to(t_stop), output)
+    }
+
+    /// Steps until the time reaches `t_stop` (within `1e-9 dt`).
+    pub fn advance_to(&mut self, t_stop: f64) -> Result<()> {
+        let eps = 1e-9 * self.dt;
+        while self.time < t_stop - eps {
+            self.advance()?;
+        }
+        Ok(())
+    }
+
+    /// [`Simulation::run_until`] with the stepping between two outputs
+    /// handed to `stretch(sim, t_stop)`, which must bring `sim` to `t_stop`
+    /// ([`Simulation::advance_to`], run where the caller wants it: the
+    /// benchmark runs the stretches on thread pools of different sizes in
+    /// turn).
+    pub fn run_stretches(
+        &mut self,
+        t_end: f64,
+        output_every: f64,
+        mut stretch: impl FnMut(&mut Self, f64) -> Result<()>,
         mut output: impl FnMut(&mut Self, OutputReason) -> Result<()>,
     ) -> Result<()> {
         require_positive("output_every", output_every)?;
@@ -1073,11 +1156,20 @@ where
         let mut next_output = self.time + output_every;
         let eps = 1e-9 * self.dt;
         while self.time < t_end - eps {
-            if let Err(e) = self.advance() {
+            let t_stop = next_output.min(t_end);
+            if let Err(e) = stretch(self, t_stop) {
                 output(self, OutputReason::LastGood)?;
                 return Err(e);
             }
-            if self.time >= next_output - eps && self.time < t_end - eps {
+            if self.time < t_stop - eps {
+                // a stretch that does not step would loop forever
+                return Err(SphError::invalid(
+                    "stretch",
+                    self.time,
+                    format!("stopped before its end time {t_stop}"),
+                ));
+            }
+            if self.time < t_end - eps {
                 output(self, OutputReason::Scheduled)?;
                 next_output = ((self.time / output_every + 1e-9).floor() + 1.0) * output_every;
             }

@@ -154,3 +154,53 @@ fn the_guard_reports_the_first_bad_particle_for_any_thread_count() {
     let err = sys.check(0.1, 7, &state).unwrap_err().to_string();
     assert!(err.contains("particle 42") && err.contains("compressed"), "{err}");
 }
+
+#[test]
+fn a_stretch_that_does_not_step_is_an_error_not_a_hang() {
+    let dx = 0.02;
+    let pos = block(4, dx);
+    let n = pos.len();
+    let eos = Tait::new(1000.0, 30.0).unwrap();
+    let sys = SphSystem::new(CubicSpline, eos, NoBoundary, SphConfig::new(1.3 * dx), vec![0.4; n]).unwrap();
+    let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+    let mut sim = Simulation::new(sys, Leapfrog::default(), state, None).unwrap();
+    let err = sim.run_stretches(1.0, 0.1, |_, _| Ok(()), |_, _| Ok(())).unwrap_err();
+    assert!(err.to_string().contains("stretch"), "{err}");
+    assert!(err.to_string().contains("before its end time"), "{err}");
+}
+
+#[test]
+fn stretches_end_at_the_outputs_as_run_until_does() {
+    let dx = 0.02;
+    let make = || {
+        let pos = block(4, dx);
+        let n = pos.len();
+        let mut vel = vec![Vector::<2>::zeros(); n];
+        vel[5] = Vector::<2>::new(0.3, -0.2);
+        let eos = Tait::new(1000.0, 30.0).unwrap();
+        let sys =
+            SphSystem::new(CubicSpline, eos, NoBoundary, SphConfig::new(1.3 * dx), vec![0.4; n]).unwrap();
+        let state = sys.initial_state(pos, vel).unwrap();
+        Simulation::new(sys, Leapfrog::default(), state, None).unwrap()
+    };
+    let (mut a, mut b) = (make(), make());
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    a.run_until(0.01, 0.0023, |s, why| {
+        ta.push((s.step, why));
+        Ok(())
+    })
+    .unwrap();
+    b.run_stretches(
+        0.01,
+        0.0023,
+        |s, t| s.advance_to(t),
+        |s, why| {
+            tb.push((s.step, why));
+            Ok(())
+        },
+    )
+    .unwrap();
+    assert_eq!(ta, tb);
+    assert_eq!(a.state.pos, b.state.pos);
+    assert!(ta.len() >= 6, "{ta:?}");
+}

@@ -125,6 +125,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
             summary.metric("time_step_median_s", r.step_time_median_s)?;
             summary.metric("time_step_mean_s", r.step_time_mean_s)?;
         }
+        stretch_metrics(&r.stretches, &mut summary)?;
         if r.wall_time_s > 0.0 {
             summary.metric("particle_steps_per_s", r.particles as f64 * r.steps as f64 / r.wall_time_s)?;
         }
@@ -145,7 +146,45 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
     }
 }
 
+/// With stretches run on several thread counts ([`RunOptions::pools`]):
+/// `time_step_median_s_<T>threads`, the median step time of the stretches
+/// on `T` threads; with two thread counts also
+/// `stretch_pair_ratio_median`, the median over adjacent stretches (either
+/// order) of the step time on the first stretch's thread count over that on
+/// the second one's: a speed-up that the machine's drift in speed, which
+/// adjacent stretches share, moves little.
+fn stretch_metrics(stretches: &[(usize, f64)], summary: &mut Summary) -> Result<()> {
+    let mut counts: Vec<usize> = stretches.iter().map(|s| s.0).collect();
+    counts.sort_unstable();
+    counts.dedup();
+    if counts.len() < 2 {
+        return Ok(());
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    for &t in &counts {
+        let times = stretches.iter().filter(|s| s.0 == t).map(|s| s.1).collect();
+        summary.metric(&format!("time_step_median_s_{t}threads"), median(times))?;
+    }
+    if let [first, second] = counts[..] {
+        let ratios: Vec<f64> = stretches
+            .windows(2)
+            .filter_map(|w| match (w[0].0, w[1].0) {
+                (a, b) if a == first && b == second => Some(w[0].1 / w[1].1),
+                (a, b) if a == second && b == first => Some(w[1].1 / w[0].1),
+                _ => None,
+            })
+            .collect();
+        if !ratios.is_empty() {
+            summary.metric("stretch_pair_ratio_median", median(ratios))?;
+        }
+    }
+    Ok(())
+}
+
 /// Run the default scene of case `name`.
 pub fn run_case(name: &str, out: &Path) -> Result<Summary> {
-    run(&default_scene(name)?, out, &RunOptions { quiet: true })
+    run(&default_scene(name)?, out, &RunOptions { quiet: true, ..Default::default() })
 }
