@@ -737,6 +737,10 @@ struct BenchRecord {
     /// adjacent stretches of (step time on 1 thread) / (step time on 2).
     #[serde(skip_serializing_if = "Option::is_none")]
     interleaved_speedup: Option<f64>,
+    /// WCSPH: from the interleaved run, the rate of this thread count's
+    /// fastest stretch (the machine at its least disturbed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    best_particle_steps_per_s: Option<f64>,
     /// WCSPH, two threads: what two threads gave a loop with no serial
     /// part, measured just after the interleaved run (`ceiling.rs`):
     /// register-bound and memory-streaming.
@@ -751,7 +755,14 @@ struct BenchRecord {
 /// median speed-up over adjacent stretches. Separate runs compare machine
 /// states seconds apart, and this machine's speed drifts by up to 2x
 /// between runs; adjacent stretches share it.
-fn interleaved(scene: &Scene, dir: &Path) -> Result<(f64, f64, f64), String> {
+/// Rates (median and fastest stretch) per thread count, and the paired speed-up.
+struct Interleaved {
+    median: [f64; 2],
+    best: [f64; 2],
+    speedup: f64,
+}
+
+fn interleaved(scene: &Scene, dir: &Path) -> Result<Interleaved, String> {
     let pools = [1usize, 2]
         .iter()
         .map(|&t| rayon::ThreadPoolBuilder::new().num_threads(t).build().map(std::sync::Arc::new))
@@ -762,11 +773,11 @@ fn interleaved(scene: &Scene, dir: &Path) -> Result<(f64, f64, f64), String> {
     let m =
         |k: &str| summary.metrics.get(k).copied().ok_or_else(|| format!("no `{k}` in the interleaved run"));
     let n = m("particles")?;
-    Ok((
-        n / m("time_step_median_s_1threads")?,
-        n / m("time_step_median_s_2threads")?,
-        m("stretch_pair_ratio_median")?,
-    ))
+    Ok(Interleaved {
+        median: [n / m("time_step_median_s_1threads")?, n / m("time_step_median_s_2threads")?],
+        best: [n / m("time_step_min_s_1threads")?, n / m("time_step_min_s_2threads")?],
+        speedup: m("stretch_pair_ratio_median")?,
+    })
 }
 
 /// WCSPH dam break (the default formulation: Tait, cubic spline, artificial
@@ -879,6 +890,7 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
                     pressure_s_per_step: split[1] / steps,
                     interleaved_particle_steps_per_s: None,
                     interleaved_speedup: None,
+                    best_particle_steps_per_s: None,
                     ceiling_compute: None,
                     ceiling_stream: None,
                 };
@@ -889,7 +901,7 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
                 records.push(rec);
             }
             if eos == "tait" {
-                // 20 stretches, 10 on each thread count
+                // 40 stretches, 20 on each thread count
                 let per = if dx < 0.003 { 2.0 } else { 20.0 };
                 let mut v = match default_scene("dam-break")
                     .map(|s| serde_json::to_value(s).expect("serialisable"))
@@ -902,7 +914,7 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
                 };
                 let sets = [
                     format!("dx={dx}"),
-                    format!("t_end={}", 20.0 * per * dt),
+                    format!("t_end={}", 40.0 * per * dt),
                     format!("output_every={}", per * dt),
                     format!("snapshot_every={}", 100.0 * per * dt),
                     "output.vtk=false".to_string(),
@@ -915,7 +927,7 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
                     }
                 };
                 match interleaved(&scene, &out.join(format!("dam-break_tait_dx{dx}_interleaved"))) {
-                    Ok((r1, r2, speedup)) => {
+                    Ok(il) => {
                         // after the SPH run, not before: with it before,
                         // the interleaved one-thread stretches ran 1.2-1.9x
                         // slower than the separate one-thread run of the
@@ -928,14 +940,17 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
                             }
                         };
                         eprintln!(
-                            "tait dx {dx} interleaved: {r1:.3e} (1 thread), {r2:.3e} (2 threads) particle-steps/s, \
-                             speed-up {speedup:.2}x (a loop with no serial part: {:.2}x compute, {:.2}x stream)",
-                            ceiling.compute, ceiling.stream
+                            "tait dx {dx} interleaved: {:.3e} (1 thread), {:.3e} (2 threads) particle-steps/s \
+                             (fastest stretches {:.3e}, {:.3e}), speed-up {:.2}x (a loop with no serial part: \
+                             {:.2}x compute, {:.2}x stream)",
+                            il.median[0], il.median[1], il.best[0], il.best[1], il.speedup, ceiling.compute, ceiling.stream
                         );
                         let k = records.len();
-                        records[k - 2].interleaved_particle_steps_per_s = Some(r1);
-                        records[k - 1].interleaved_particle_steps_per_s = Some(r2);
-                        records[k - 1].interleaved_speedup = Some(speedup);
+                        for (r, t) in [(k - 2, 0), (k - 1, 1)] {
+                            records[r].interleaved_particle_steps_per_s = Some(il.median[t]);
+                            records[r].best_particle_steps_per_s = Some(il.best[t]);
+                        }
+                        records[k - 1].interleaved_speedup = Some(il.speedup);
                         records[k - 1].ceiling_compute = Some(ceiling.compute);
                         records[k - 1].ceiling_stream = Some(ceiling.stream);
                     }
@@ -948,13 +963,13 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
         }
     }
     let mut md = String::from(
-        "| eos | dx | particles | threads | steps | particle-steps/s | (median) | (interleaved) | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| eos | dx | particles | threads | steps | particle-steps/s | (median) | (interleaved) | (fastest) | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &records {
         let pct = |x: f64| format!("{:.0} %", 100.0 * x / r.seconds);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {} | {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
             r.eos,
             r.dx,
             r.particles,
@@ -963,6 +978,7 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
             r.particle_steps_per_s,
             r.particle_steps_per_s_median,
             r.interleaved_particle_steps_per_s.map(|x| format!("{x:.3e}")).unwrap_or_default(),
+            r.best_particle_steps_per_s.map(|x| format!("{x:.3e}")).unwrap_or_default(),
             r.interactions_per_s,
             r.pressure_s_per_step,
             pct(r.neighbour_search_s),
@@ -988,9 +1004,16 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
             if small.particle_steps_per_s >= t {
                 "met".to_string()
             } else {
-                format!("missed by {:.1}x", t / small.particle_steps_per_s)
+                format!("missed by {:.2}x", t / small.particle_steps_per_s)
             }
         );
+        if let Some(b) = small.best_particle_steps_per_s {
+            let _ = writeln!(
+                md,
+                "- one thread, fastest interleaved stretch: {b:.3e} against 4.5e6: {}",
+                if b >= t { "met".to_string() } else { format!("missed by {:.2}x", t / b) }
+            );
+        }
         if let Some(two) = find(&|r| r.threads == 2 && r.particles == small.particles) {
             let s = two.particle_steps_per_s / small.particle_steps_per_s;
             let verdict = |x: f64| if x >= 1.8 { "met" } else { "missed" };
@@ -1004,6 +1027,11 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
                      two threads gave a loop with no serial part {c:.2}x (compute) and {st:.2}x (memory stream)",
                     verdict(i)
                 );
+            }
+            if let (Some(b1), Some(b2)) = (small.best_particle_steps_per_s, two.best_particle_steps_per_s) {
+                let b = b2 / b1;
+                let _ =
+                    writeln!(md, "- two threads, fastest stretches: {b:.2}x against 1.8x: {}", verdict(b));
             }
         }
         if let Some(big) = find(&|r| r.threads == 1 && r.particles >= 500_000) {

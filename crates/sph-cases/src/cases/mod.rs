@@ -147,8 +147,9 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
 }
 
 /// With stretches run on several thread counts ([`RunOptions::pools`]):
-/// `time_step_median_s_<T>threads`, the median step time of the stretches
-/// on `T` threads; with two thread counts also
+/// `time_step_median_s_<T>threads` and `time_step_min_s_<T>threads`, the
+/// median and the least step time of the stretches on `T` threads (the
+/// least: the machine at its least disturbed); with two thread counts also
 /// `stretch_pair_ratio_median`, the median over adjacent stretches (either
 /// order) of the step time on the first stretch's thread count over that on
 /// the second one's: a speed-up that the machine's drift in speed, which
@@ -165,8 +166,10 @@ fn stretch_metrics(stretches: &[(usize, f64)], summary: &mut Summary) -> Result<
         v[v.len() / 2]
     };
     for &t in &counts {
-        let times = stretches.iter().filter(|s| s.0 == t).map(|s| s.1).collect();
+        let times: Vec<f64> = stretches.iter().filter(|s| s.0 == t).map(|s| s.1).collect();
+        let least = times.iter().copied().fold(f64::INFINITY, f64::min);
         summary.metric(&format!("time_step_median_s_{t}threads"), median(times))?;
+        summary.metric(&format!("time_step_min_s_{t}threads"), least)?;
     }
     if let [first, second] = counts[..] {
         let ratios: Vec<f64> = stretches
