@@ -426,7 +426,7 @@ impl NeighbourList {
         let rows = rows.min(pos.len());
         let r2max = radius * radius;
         self.blocks.resize_with(rows.div_ceil(BLOCK), Block::default);
-        self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
+        self.blocks.par_iter_mut().enumerate().with_max_len(1).for_each(|(b, blk)| {
             blk.cand.clear();
             blk.cand_start.clear();
             blk.cand_start.push(0);
@@ -476,7 +476,8 @@ impl NeighbourList {
         };
         let rows = self.rows;
         let avx2 = crate::simd::use_avx2();
-        self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
+        // one block (256 rows) per task: see `par::ROWS_PER_TASK`
+        self.blocks.par_iter_mut().enumerate().with_max_len(1).for_each(|(b, blk)| {
             let rows_here = ((b + 1) * BLOCK).min(rows) - b * BLOCK;
             #[cfg(target_arch = "x86_64")]
             if avx2 {
@@ -507,7 +508,7 @@ impl NeighbourList {
         let rows = rows.min(pos.len());
         let r2max = radius * radius;
         self.blocks.resize_with(rows.div_ceil(BLOCK), Block::default);
-        self.blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
+        self.blocks.par_iter_mut().enumerate().with_max_len(1).for_each(|(b, blk)| {
             blk.idx.clear();
             blk.w.clear();
             blk.fac.clear();

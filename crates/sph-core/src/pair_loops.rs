@@ -22,6 +22,7 @@ use crate::operators::{
     artificial_viscosity_pi, continuity_pair, density_diffusion_pair, laminar_viscosity_pair,
     particle_shifting_velocity, pressure_difference_pair, xsph_pair,
 };
+use crate::par::ROWS_PER_TASK;
 use crate::{Domain, NeighbourList, Vector, SHIFTING_SURFACE_ZONE};
 
 /// What a pair loop reads of a neighbour.
@@ -152,7 +153,7 @@ pub(crate) fn forces<const D: usize, const P: u8, const V: u8>(
     if (P == P_SYMMETRIC || V == V_ARTIFICIAL) && P != P_DIFFERENCE && V != V_LAMINAR {
         // every pair term a scalar times r_ij: the staged row
         let avx2 = crate::simd::use_avx2();
-        out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, out)| {
+        out.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each(|(i, out)| {
             let (nbrs, _, facs) = nl.row(i);
             // the scratch of each worker thread lives as long as the thread:
             // no allocation in a time step once it has grown
@@ -170,7 +171,7 @@ pub(crate) fn forces<const D: usize, const P: u8, const V: u8>(
         });
         return;
     }
-    out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, out)| {
+    out.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each(|(i, out)| {
         let (nbrs, _, facs) = nl.row(i);
         *out = force_row::<D, P, V>(i, nbrs, facs, data, prm);
     });
@@ -344,18 +345,24 @@ fn drift<const D: usize, const CONT: bool, const XSPH: bool, const EXTRA: bool>(
     drho: &mut [f64],
 ) {
     let avx2 = crate::simd::use_avx2();
-    dx.par_iter_mut().zip(drho.par_iter_mut()).enumerate().with_min_len(64).for_each(|(i, (dx, drho))| {
-        let (nbrs, ws, facs) = nl.row(i);
-        #[cfg(target_arch = "x86_64")]
-        if avx2 {
-            // SAFETY: `use_avx2` checked that this CPU has AVX2; the twin
-            // is the same function compiled with it enabled.
-            (*drho, *dx) = unsafe { drift_row_avx2::<D, CONT, XSPH, EXTRA>(i, nbrs, ws, facs, data, prm) };
-            return;
-        }
-        let _ = avx2;
-        (*drho, *dx) = drift_row::<D, CONT, XSPH, EXTRA>(i, nbrs, ws, facs, data, prm);
-    });
+    dx.par_iter_mut()
+        .zip(drho.par_iter_mut())
+        .enumerate()
+        .with_min_len(64)
+        .with_max_len(ROWS_PER_TASK)
+        .for_each(|(i, (dx, drho))| {
+            let (nbrs, ws, facs) = nl.row(i);
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: `use_avx2` checked that this CPU has AVX2; the twin
+                // is the same function compiled with it enabled.
+                (*drho, *dx) =
+                    unsafe { drift_row_avx2::<D, CONT, XSPH, EXTRA>(i, nbrs, ws, facs, data, prm) };
+                return;
+            }
+            let _ = avx2;
+            (*drho, *dx) = drift_row::<D, CONT, XSPH, EXTRA>(i, nbrs, ws, facs, data, prm);
+        });
 }
 
 /// The drift rates of fluid row `i`: `(drho/dt, dx/dt)` (see [`drift`]).
@@ -461,7 +468,7 @@ pub(crate) fn wall_continuity<const D: usize>(
     drho: &mut [f64],
 ) {
     let periodic = domain.any_periodic();
-    drho.par_iter_mut().enumerate().with_min_len(64).for_each(|(k, drho)| {
+    drho.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each(|(k, drho)| {
         let i = first + k;
         let mut rate = 0.0;
         if continuity {

@@ -21,6 +21,16 @@ pub const PARALLEL_BYTES: usize = 1 << 20;
 /// Bytes per parallel chunk.
 pub const CHUNK_BYTES: usize = 1 << 18;
 
+/// Most rows one task takes in the per-row pair loops (forces, drift,
+/// gathers). Rayon's default splitting cuts a loop into about four pieces
+/// on two threads; when the second worker starts late (waking it costs
+/// tens of microseconds here), the first one finishes its half and then
+/// waits for the other's last piece: in the force loop at 25 k particles
+/// the calling thread sat idle 19 % of the loop's time. With pieces of at
+/// most 256 rows (~25 us of force work) both threads were busy to within
+/// 5 % (`cargo xtask bench`, dam break at dx = 0.01).
+pub const ROWS_PER_TASK: usize = 256;
+
 /// Elements per chunk for `T`, or `None` where `n` elements stay serial.
 fn chunk_len<T>(n: usize) -> Option<usize> {
     let size = std::mem::size_of::<T>().max(1);

@@ -540,11 +540,13 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 || v.rows != nf + nw
                 || v.split != split
                 || v.source != self.source
-                || all.pos.par_chunks(MOVE_CHUNK).zip(v.pos.par_chunks(MOVE_CHUNK)).any(|(x, x0)| {
-                    // the largest squared move of the chunk (a reduction
-                    // the compiler vectorises; NaN is caught by the guard)
-                    x.iter().zip(x0).fold(0.0f64, |m, (x, x0)| m.max((x - x0).norm_squared())) > half2
-                });
+                || all.pos.par_chunks(MOVE_CHUNK).zip(v.pos.par_chunks(MOVE_CHUNK)).with_max_len(1).any(
+                    |(x, x0)| {
+                        // the largest squared move of the chunk (a reduction
+                        // the compiler vectorises; NaN is caught by the guard)
+                        x.iter().zip(x0).fold(0.0f64, |m, (x, x0)| m.max((x - x0).norm_squared())) > half2
+                    },
+                );
             if stale {
                 self.cells.rebuild(&all.pos, radius + skin, domain)?;
                 self.nlist.build_candidates(&all.pos, nf + nw, radius + skin, domain, &self.cells, split);
@@ -578,13 +580,15 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 // seed eq. (13) with the kernel values of the neighbour list
                 let (nl, mass) = (&self.nlist, &self.all.mass);
                 let self_term = self.kernel.w(0.0, self.config.h);
-                self.all.rho[..nf + nw].par_iter_mut().enumerate().for_each(|(i, rho)| {
-                    let mut s = mass[i] * self_term;
-                    for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
-                        s += mass[j as usize] * w;
-                    }
-                    *rho = s;
-                });
+                self.all.rho[..nf + nw].par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(
+                    |(i, rho)| {
+                        let mut s = mass[i] * self_term;
+                        for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                            s += mass[j as usize] * w;
+                        }
+                        *rho = s;
+                    },
+                );
             }
         }
         // Wall particles never pull the fluid (Gotoh & Sakai; as the seed).
@@ -721,17 +725,22 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let wall_visc = &self.wall_visc_vel;
         let n = all.len();
         self.pair_data.resize(n, PairData::default());
-        self.pair_data.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, g)| {
-            let rho = all.rho[i];
-            let v = if laminar && i >= nf && i < nf + nw { wall_visc[i - nf] } else { all.vel[i] };
-            let pq = match force {
-                Some(P_SYMMETRIC) => all.p[i] / (rho * rho),
-                Some(P_DIFFERENCE) => all.p[i],
-                _ => 0.0,
-            };
-            let c = if artificial { eos.viscosity_speed(rho) } else { 0.0 };
-            *g = PairData { x: all.pos[i], v, m: all.mass[i], rho, pq, c };
-        });
+        self.pair_data
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .with_max_len(8 * par::ROWS_PER_TASK)
+            .for_each(|(i, g)| {
+                let rho = all.rho[i];
+                let v = if laminar && i >= nf && i < nf + nw { wall_visc[i - nf] } else { all.vel[i] };
+                let pq = match force {
+                    Some(P_SYMMETRIC) => all.p[i] / (rho * rho),
+                    Some(P_DIFFERENCE) => all.p[i],
+                    _ => 0.0,
+                };
+                let c = if artificial { eos.viscosity_speed(rho) } else { 0.0 };
+                *g = PairData { x: all.pos[i], v, m: all.mass[i], rho, pq, c };
+            });
     }
 
     /// Accelerations of the fluid into `out`, with the pressure term if
@@ -912,6 +921,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         const CHUNK: usize = 4096;
         let first = (0..s.pos.len().div_ceil(CHUNK))
             .into_par_iter()
+            .with_max_len(1)
             .filter_map(|c| {
                 let range = c * CHUNK..((c + 1) * CHUNK).min(s.pos.len());
                 if range.clone().all(good) {
