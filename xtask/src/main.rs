@@ -494,9 +494,7 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
         let start = Instant::now();
         let outcome: Result<Summary, String> = scene_for(check).and_then(|s| {
             // a panic is a failed check, not a crashed suite
-            match std::panic::catch_unwind(|| {
-                run(&s, &dir, &RunOptions { quiet: true, ..Default::default() })
-            }) {
+            match std::panic::catch_unwind(|| run(&s, &dir, &RunOptions { quiet: true })) {
                 Ok(r) => r.map_err(|e| e.to_string()),
                 Err(_) => Err("PANIC".to_string()),
             }
@@ -728,55 +726,95 @@ struct BenchRecord {
     /// Density and pressure phase per step: for ISPH the predicted velocity,
     /// assembly and solve of the pressure equation.
     pressure_s_per_step: f64,
-    /// WCSPH: from the interleaved run (stretches on 1 and 2 threads in
-    /// turn), the rate from the median step time of this thread count's
-    /// stretches.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    interleaved_particle_steps_per_s: Option<f64>,
-    /// WCSPH, two threads: the interleaved run's speed-up, the median over
-    /// adjacent stretches of (step time on 1 thread) / (step time on 2).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    interleaved_speedup: Option<f64>,
-    /// WCSPH: from the interleaved run, the rate of this thread count's
-    /// fastest stretch (the machine at its least disturbed).
+    /// WCSPH: the rate (as `particle_steps_per_s`) of each round, in
+    /// order; the record itself is the round with the median rate.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    rounds_particle_steps_per_s: Vec<f64>,
+    /// WCSPH: the fastest stretch between outputs over all rounds (the
+    /// machine at its least disturbed).
     #[serde(skip_serializing_if = "Option::is_none")]
     best_particle_steps_per_s: Option<f64>,
+    /// WCSPH, two threads: the median over rounds of the round's two-thread
+    /// rate over its one-thread rate (runs seconds apart, not minutes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    speedup_rounds_median: Option<f64>,
     /// WCSPH, two threads: what two threads gave a loop with no serial
-    /// part, measured just after the interleaved run (`ceiling.rs`):
-    /// register-bound and memory-streaming.
+    /// part, measured right after the rounds (`ceiling.rs`): register-bound
+    /// and memory-streaming.
     #[serde(skip_serializing_if = "Option::is_none")]
     ceiling_compute: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     ceiling_stream: Option<f64>,
 }
 
-/// The WCSPH scene run in stretches on one and two threads in turn: per
-/// thread count the rate from its stretches' median step time, and the
-/// median speed-up over adjacent stretches. Separate runs compare machine
-/// states seconds apart, and this machine's speed drifts by up to 2x
-/// between runs; adjacent stretches share it.
-/// Rates (median and fastest stretch) per thread count, and the paired speed-up.
-struct Interleaved {
-    median: [f64; 2],
-    best: [f64; 2],
-    speedup: f64,
+/// Rounds of one- and two-thread runs per WCSPH size in `cargo xtask bench`.
+const BENCH_ROUNDS: usize = 3;
+
+/// Index of the median of `v` (the upper one for an even count).
+fn median_index(v: &[f64]) -> usize {
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+    idx[v.len() / 2]
 }
 
-fn interleaved(scene: &Scene, dir: &Path) -> Result<Interleaved, String> {
-    let pools = [1usize, 2]
-        .iter()
-        .map(|&t| rayon::ThreadPoolBuilder::new().num_threads(t).build().map(std::sync::Arc::new))
-        .collect::<Result<Vec<_>, _>>()
+/// One bench run: the dam break with `extra` scene edits at `dx`, `steps`
+/// steps of `dt`, on a pool of `threads` threads.
+fn bench_run(
+    eos: &str,
+    extra: &[&str],
+    dx: f64,
+    dt: f64,
+    steps: f64,
+    threads: usize,
+    dir: &Path,
+) -> Result<BenchRecord, String> {
+    let mut v = default_scene("dam-break")
+        .map(|s| serde_json::to_value(s).expect("serialisable"))
+        .map_err(|e| e.to_string())?;
+    let mut sets = vec![
+        format!("dx={dx}"),
+        format!("t_end={}", steps * dt),
+        // WCSPH: 10 stretches between outputs, whose step times give the
+        // rates (outputs excluded), their median and the fastest
+        format!("output_every={}", if eos == "tait" { steps * dt / 10.0 } else { steps * dt }),
+        format!("snapshot_every={}", 10.0 * steps * dt),
+        "output.vtk=false".to_string(),
+    ];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    let scene = apply_sets(&mut v, &sets).and_then(|_| Scene::from_value(v)).map_err(|e| e.to_string())?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
         .map_err(|e| format!("thread pool: {e}"))?;
-    let opts = RunOptions { quiet: true, pools };
-    let summary = run(scene, dir, &opts).map_err(|e| e.to_string())?;
-    let m =
-        |k: &str| summary.metrics.get(k).copied().ok_or_else(|| format!("no `{k}` in the interleaved run"));
-    let n = m("particles")?;
-    Ok(Interleaved {
-        median: [n / m("time_step_median_s_1threads")?, n / m("time_step_median_s_2threads")?],
-        best: [n / m("time_step_min_s_1threads")?, n / m("time_step_min_s_2threads")?],
-        speedup: m("stretch_pair_ratio_median")?,
+    let summary =
+        pool.install(|| run(&scene, dir, &RunOptions { quiet: true })).map_err(|e| e.to_string())?;
+    let m = |k: &str| summary.metrics.get(k).copied().unwrap_or(f64::NAN);
+    let (steps, secs, particles, pairs) =
+        (m("steps"), m("time_loop_s"), m("particles"), m("neighbour_pairs"));
+    let (step_mean, step_median) = (m("time_step_mean_s"), m("time_step_median_s"));
+    let split = [m("time_neighbours_s"), m("time_density_pressure_s"), m("time_forces_s"), m("time_drift_s")];
+    Ok(BenchRecord {
+        case: "dam-break".into(),
+        eos: eos.into(),
+        dx,
+        particles: particles as usize,
+        threads,
+        steps: steps as u64,
+        seconds: secs,
+        particle_steps_per_s: particles / step_mean,
+        particle_steps_per_s_median: particles / step_median,
+        interactions_per_s: pairs / step_mean,
+        neighbour_search_s: split[0],
+        density_pressure_s: split[1],
+        forces_s: split[2],
+        drift_s: split[3],
+        other_s: secs - split.iter().sum::<f64>(),
+        pressure_s_per_step: split[1] / steps,
+        rounds_particle_steps_per_s: Vec::new(),
+        best_particle_steps_per_s: Some(particles / m("time_step_min_s")).filter(|x| x.is_finite()),
+        speedup_rounds_median: None,
+        ceiling_compute: None,
+        ceiling_stream: None,
     })
 }
 
@@ -817,156 +855,79 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
                 (_, false) => 10.0,
                 (_, true) => 4.0,
             };
-            for threads in [1usize, 2] {
-                let mut v = match default_scene("dam-break")
-                    .map(|s| serde_json::to_value(s).expect("serialisable"))
-                {
-                    Ok(v) => v,
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        return ExitCode::FAILURE;
-                    }
-                };
-                let mut sets = vec![
-                    format!("dx={dx}"),
-                    format!("t_end={}", steps * dt),
-                    // WCSPH: 10 stretches between outputs, whose step times
-                    // give the rates (outputs excluded) and their median
-                    format!("output_every={}", if eos == "tait" { steps * dt / 10.0 } else { steps * dt }),
-                    format!("snapshot_every={}", 10.0 * steps * dt),
-                    "output.vtk=false".to_string(),
-                ];
-                sets.extend(extra.iter().map(|s| s.to_string()));
-                let scene = match apply_sets(&mut v, &sets).and_then(|_| Scene::from_value(v)) {
-                    Ok(s) => s,
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        return ExitCode::FAILURE;
-                    }
-                };
-                let dir = out.join(format!("dam-break_{eos}_dx{dx}_t{threads}"));
-                let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-                    Ok(p) => p,
-                    Err(e) => {
-                        eprintln!("error: thread pool: {e}");
-                        return ExitCode::FAILURE;
-                    }
-                };
-                let summary = match pool
-                    .install(|| run(&scene, &dir, &RunOptions { quiet: true, ..Default::default() }))
-                {
-                    Ok(s) => s,
-                    Err(e) => {
-                        eprintln!("error: {eos}, dx = {dx}, {threads} threads: {e}");
-                        return ExitCode::FAILURE;
-                    }
-                };
-                let m = |k: &str| summary.metrics.get(k).copied().unwrap_or(f64::NAN);
-                let (steps, secs, particles, pairs) =
-                    (m("steps"), m("time_loop_s"), m("particles"), m("neighbour_pairs"));
-                let (step_mean, step_median) = (m("time_step_mean_s"), m("time_step_median_s"));
-                let split = [
-                    m("time_neighbours_s"),
-                    m("time_density_pressure_s"),
-                    m("time_forces_s"),
-                    m("time_drift_s"),
-                ];
-                let rec = BenchRecord {
-                    case: "dam-break".into(),
-                    eos: eos.into(),
-                    dx,
-                    particles: particles as usize,
-                    threads,
-                    steps: steps as u64,
-                    seconds: secs,
-                    particle_steps_per_s: particles / step_mean,
-                    particle_steps_per_s_median: particles / step_median,
-                    interactions_per_s: pairs / step_mean,
-                    neighbour_search_s: split[0],
-                    density_pressure_s: split[1],
-                    forces_s: split[2],
-                    drift_s: split[3],
-                    other_s: secs - split.iter().sum::<f64>(),
-                    pressure_s_per_step: split[1] / steps,
-                    interleaved_particle_steps_per_s: None,
-                    interleaved_speedup: None,
-                    best_particle_steps_per_s: None,
-                    ceiling_compute: None,
-                    ceiling_stream: None,
-                };
-                eprintln!(
-                "{eos} dx {dx}: {} particles, {threads} thread(s): {:.3e} particle-steps/s, pressure {:.3e} s/step",
-                rec.particles, rec.particle_steps_per_s, rec.pressure_s_per_step
-            );
-                records.push(rec);
-            }
-            if eos == "tait" {
-                // 40 stretches, 20 on each thread count
-                let per = if dx < 0.003 { 2.0 } else { 20.0 };
-                let mut v = match default_scene("dam-break")
-                    .map(|s| serde_json::to_value(s).expect("serialisable"))
-                {
-                    Ok(v) => v,
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        return ExitCode::FAILURE;
-                    }
-                };
-                let sets = [
-                    format!("dx={dx}"),
-                    format!("t_end={}", 40.0 * per * dt),
-                    format!("output_every={}", per * dt),
-                    format!("snapshot_every={}", 100.0 * per * dt),
-                    "output.vtk=false".to_string(),
-                ];
-                let scene = match apply_sets(&mut v, &sets).and_then(|_| Scene::from_value(v)) {
-                    Ok(s) => s,
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        return ExitCode::FAILURE;
-                    }
-                };
-                match interleaved(&scene, &out.join(format!("dam-break_tait_dx{dx}_interleaved"))) {
-                    Ok(il) => {
-                        // after the SPH run, not before: with it before,
-                        // the interleaved one-thread stretches ran 1.2-1.9x
-                        // slower than the separate one-thread run of the
-                        // same bench (four trials), without it 1.0-1.1x
-                        let ceiling = match ceiling::measure(5) {
-                            Ok(c) => c,
-                            Err(e) => {
-                                eprintln!("error: {e}");
-                                return ExitCode::FAILURE;
-                            }
-                        };
-                        eprintln!(
-                            "tait dx {dx} interleaved: {:.3e} (1 thread), {:.3e} (2 threads) particle-steps/s \
-                             (fastest stretches {:.3e}, {:.3e}), speed-up {:.2}x (a loop with no serial part: \
-                             {:.2}x compute, {:.2}x stream)",
-                            il.median[0], il.median[1], il.best[0], il.best[1], il.speedup, ceiling.compute, ceiling.stream
-                        );
-                        let k = records.len();
-                        for (r, t) in [(k - 2, 0), (k - 1, 1)] {
-                            records[r].interleaved_particle_steps_per_s = Some(il.median[t]);
-                            records[r].best_particle_steps_per_s = Some(il.best[t]);
+            // WCSPH: rounds of a one-thread then a two-thread run; this
+            // machine's speed drifts by up to 2x over minutes, less between
+            // runs seconds apart
+            let rounds = if eos == "tait" { BENCH_ROUNDS } else { 1 };
+            let mut by_threads: [Vec<BenchRecord>; 2] = [Vec::new(), Vec::new()];
+            for round in 0..rounds {
+                for threads in [1usize, 2] {
+                    let dir = out.join(format!("dam-break_{eos}_dx{dx}_t{threads}"));
+                    match bench_run(eos, extra, dx, dt, steps, threads, &dir) {
+                        Ok(rec) => {
+                            eprintln!(
+                                "{eos} dx {dx}: {} particles, {threads} thread(s), round {}: {:.3e} particle-steps/s, \
+                                 pressure {:.3e} s/step",
+                                rec.particles,
+                                round + 1,
+                                rec.particle_steps_per_s,
+                                rec.pressure_s_per_step
+                            );
+                            by_threads[threads - 1].push(rec);
                         }
-                        records[k - 1].interleaved_speedup = Some(il.speedup);
-                        records[k - 1].ceiling_compute = Some(ceiling.compute);
-                        records[k - 1].ceiling_stream = Some(ceiling.stream);
-                    }
-                    Err(e) => {
-                        eprintln!("error: tait, dx = {dx}, interleaved run: {e}");
-                        return ExitCode::FAILURE;
+                        Err(e) => {
+                            eprintln!("error: {eos}, dx = {dx}, {threads} threads: {e}");
+                            return ExitCode::FAILURE;
+                        }
                     }
                 }
             }
+            let ratios: Vec<f64> = by_threads[1]
+                .iter()
+                .zip(&by_threads[0])
+                .map(|(two, one)| two.particle_steps_per_s / one.particle_steps_per_s)
+                .collect();
+            let mut pair = Vec::new();
+            for runs in by_threads {
+                let rates: Vec<f64> = runs.iter().map(|r| r.particle_steps_per_s).collect();
+                let best = runs.iter().filter_map(|r| r.best_particle_steps_per_s).fold(f64::NAN, f64::max);
+                let mid = median_index(&rates);
+                let mut rec = runs.into_iter().nth(mid).expect("one run per round");
+                if rounds > 1 {
+                    rec.rounds_particle_steps_per_s = rates;
+                    rec.best_particle_steps_per_s = Some(best);
+                }
+                pair.push(rec);
+            }
+            if rounds > 1 {
+                let speedup = ratios[median_index(&ratios)];
+                // after the runs: a burst on both cores was seen to slow the
+                // SPH runs right after it
+                let ceiling = match ceiling::measure(5) {
+                    Ok(c) => c,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+                eprintln!(
+                    "{eos} dx {dx}: two threads {speedup:.2}x (median of {rounds} rounds); a loop with no serial part \
+                     just after: {:.2}x compute, {:.2}x stream",
+                    ceiling.compute, ceiling.stream
+                );
+                pair[1].speedup_rounds_median = Some(speedup);
+                pair[1].ceiling_compute = Some(ceiling.compute);
+                pair[1].ceiling_stream = Some(ceiling.stream);
+            }
+            records.extend(pair);
         }
     }
     let mut md = String::from(
-        "| eos | dx | particles | threads | steps | particle-steps/s | (median) | (interleaved) | (fastest) | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| eos | dx | particles | threads | steps | particle-steps/s | (median stretch) | (fastest stretch) | (each round) | interactions/s | pressure s/step | neighbours | density+pressure | forces | drift | other |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &records {
         let pct = |x: f64| format!("{:.0} %", 100.0 * x / r.seconds);
+        let each: Vec<String> = r.rounds_particle_steps_per_s.iter().map(|x| format!("{x:.2e}")).collect();
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {:.3e} | {:.3e} | {} | {} | {:.3e} | {:.3e} | {} | {} | {} | {} | {} |",
@@ -977,8 +938,8 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
             r.steps,
             r.particle_steps_per_s,
             r.particle_steps_per_s_median,
-            r.interleaved_particle_steps_per_s.map(|x| format!("{x:.3e}")).unwrap_or_default(),
             r.best_particle_steps_per_s.map(|x| format!("{x:.3e}")).unwrap_or_default(),
+            each.join(", "),
             r.interactions_per_s,
             r.pressure_s_per_step,
             pct(r.neighbour_search_s),
@@ -993,45 +954,44 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
     // within 1.5x of that at 25 k.
     let find =
         |pred: &dyn Fn(&BenchRecord) -> bool| records.iter().filter(|r| r.eos == "tait").find(|r| pred(r));
-    let _ = writeln!(md, "\nTargets (issue 7):\n");
+    let _ = writeln!(
+        md,
+        "\nWCSPH rows: the round with the median rate of {BENCH_ROUNDS} rounds (a one-thread run, then a two-thread \
+         run); the fastest stretch between outputs over all rounds beside it.\n\nTargets (issue 7):\n"
+    );
     if let Some(small) = find(&|r| r.threads == 1 && (15_000..40_000).contains(&r.particles)) {
         let t = 4.5e6;
+        let against = |x: f64| if x >= t { "met".to_string() } else { format!("missed by {:.2}x", t / x) };
         let _ = writeln!(
             md,
-            "- one thread at {} particles: {:.3e} particle-steps/s against 4.5e6: {}",
+            "- one thread at {} particles: {:.3e} particle-steps/s (median round) against 4.5e6: {}",
             small.particles,
             small.particle_steps_per_s,
-            if small.particle_steps_per_s >= t {
-                "met".to_string()
-            } else {
-                format!("missed by {:.2}x", t / small.particle_steps_per_s)
-            }
+            against(small.particle_steps_per_s)
         );
         if let Some(b) = small.best_particle_steps_per_s {
-            let _ = writeln!(
-                md,
-                "- one thread, fastest interleaved stretch: {b:.3e} against 4.5e6: {}",
-                if b >= t { "met".to_string() } else { format!("missed by {:.2}x", t / b) }
-            );
+            let _ = writeln!(md, "- one thread, fastest stretch: {b:.3e} against 4.5e6: {}", against(b));
         }
         if let Some(two) = find(&|r| r.threads == 2 && r.particles == small.particles) {
-            let s = two.particle_steps_per_s / small.particle_steps_per_s;
             let verdict = |x: f64| if x >= 1.8 { "met" } else { "missed" };
-            let _ = writeln!(md, "- two threads, separate runs: {s:.2}x against 1.8x: {}", verdict(s));
-            if let (Some(i), Some(c), Some(st)) =
-                (two.interleaved_speedup, two.ceiling_compute, two.ceiling_stream)
-            {
+            if let Some(sp) = two.speedup_rounds_median {
                 let _ = writeln!(
                     md,
-                    "- two threads, interleaved stretches: {i:.2}x against 1.8x: {}; at the same time this machine's \
-                     two threads gave a loop with no serial part {c:.2}x (compute) and {st:.2}x (memory stream)",
-                    verdict(i)
+                    "- two threads: {sp:.2}x (median over rounds) against 1.8x: {}",
+                    verdict(sp)
                 );
             }
             if let (Some(b1), Some(b2)) = (small.best_particle_steps_per_s, two.best_particle_steps_per_s) {
                 let b = b2 / b1;
                 let _ =
                     writeln!(md, "- two threads, fastest stretches: {b:.2}x against 1.8x: {}", verdict(b));
+            }
+            if let (Some(c), Some(st)) = (two.ceiling_compute, two.ceiling_stream) {
+                let _ = writeln!(
+                    md,
+                    "- just after, this machine's two threads gave a loop with no serial part {c:.2}x (registers) \
+                     and {st:.2}x (memory stream)"
+                );
             }
         }
         if let Some(big) = find(&|r| r.threads == 1 && r.particles >= 500_000) {

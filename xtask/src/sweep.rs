@@ -76,9 +76,7 @@ pub fn sweep_case(c: &SweepCase, formulations: &[&str], out: &Path) -> Vec<Sweep
                     Scene::from_value(v).map_err(|e| e.to_string())
                 })
                 .and_then(|s| {
-                    match std::panic::catch_unwind(|| {
-                        run(&s, &dir, &RunOptions { quiet: true, ..Default::default() })
-                    }) {
+                    match std::panic::catch_unwind(|| run(&s, &dir, &RunOptions { quiet: true })) {
                         Ok(r) => r.map_err(|e| e.to_string()),
                         Err(_) => Err("PANIC".into()),
                     }

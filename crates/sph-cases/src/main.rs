@@ -109,7 +109,7 @@ fn main() -> ExitCode {
             // a summary.json left by an earlier run must not be taken for this one's
             let modified = || std::fs::metadata(&summary_path).and_then(|m| m.modified()).ok();
             let before = modified();
-            let outcome = rayon::scope(|_| run(&scene, &out, &RunOptions { quiet, ..Default::default() }));
+            let outcome = rayon::scope(|_| run(&scene, &out, &RunOptions { quiet }));
             if let Ok(s) = &outcome {
                 println!("{}: {:.2} s", s.case, s.wall_time_s);
                 for (k, v) in &s.metrics {

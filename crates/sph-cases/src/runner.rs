@@ -57,13 +57,6 @@ pub trait Observer<const D: usize> {
 pub struct RunOptions {
     /// No progress bar.
     pub quiet: bool,
-    /// Benchmarks: run the stretches between outputs on these thread
-    /// pools in turn (the first stretch on the first pool), so that runs
-    /// with different thread counts share the machine's state of the
-    /// moment (its speed drifts by more than the differences measured);
-    /// the step time of each stretch is kept with the pool's thread count
-    /// ([`RunOutput::stretches`]). Empty: the calling thread's pool.
-    pub pools: Vec<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 /// What a run produced.
@@ -85,9 +78,9 @@ pub struct RunOutput {
     pub step_time_median_s: f64,
     /// Wall-clock seconds per step over the whole run, outputs excluded.
     pub step_time_mean_s: f64,
-    /// Each stretch between outputs, in order: the thread count it ran on
-    /// and its wall-clock seconds per step (outputs excluded).
-    pub stretches: Vec<(usize, f64)>,
+    /// The least of the stretches' seconds per step: the step cost with
+    /// the machine at its least disturbed (NaN with no full stretch).
+    pub step_time_min_s: f64,
     /// Fluid and boundary particle count at the end.
     pub particles: usize,
     /// Neighbour pairs in the last evaluation.
@@ -375,29 +368,15 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let show_bar = !opts.quiet && std::io::stderr().is_terminal();
     // wall time per step of each stretch between outputs (outputs excluded)
     let mut stretch_times = Vec::new();
-    let mut stretches = Vec::new();
     let mut last_exit = (sim.step, Instant::now());
     // (seconds, steps) of the stretches between outputs
     let mut stepping = (0.0f64, 0u64);
-    // the thread count of the last stretch
-    let stretch_threads = std::cell::Cell::new(rayon::current_num_threads());
-    let mut next_pool = 0usize;
-    let stretch = |sim: &mut Simulation<_, _, _, _, _>, t_stop: f64| {
-        if opts.pools.is_empty() {
-            return sim.advance_to(t_stop);
-        }
-        let pool = &opts.pools[next_pool % opts.pools.len()];
-        next_pool += 1;
-        stretch_threads.set(pool.current_num_threads());
-        pool.install(|| sim.advance_to(t_stop))
-    };
-    let result = sim.run_stretches(t_end, scene.numerics.output_every, stretch, |sim, reason| {
+    let result = sim.run_until(t_end, scene.numerics.output_every, |sim, reason| {
         let entered = Instant::now();
         let step = sim.step;
         if step > last_exit.0 {
             let secs = (entered - last_exit.1).as_secs_f64();
             stretch_times.push(secs / (step - last_exit.0) as f64);
-            stretches.push((stretch_threads.get(), secs / (step - last_exit.0) as f64));
             stepping = (stepping.0 + secs, stepping.1 + (step - last_exit.0));
         }
         let t = sim.time;
@@ -437,6 +416,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         Ok(())
     });
     stretch_times.sort_by(f64::total_cmp);
+    let step_time_min_s = stretch_times.first().copied().unwrap_or(f64::NAN);
     let step_time_median_s = stretch_times.get(stretch_times.len() / 2).copied().unwrap_or(f64::NAN);
     let step_time_mean_s = if stepping.1 > 0 { stepping.0 / stepping.1 as f64 } else { f64::NAN };
     if let Some(b) = bar {
@@ -470,7 +450,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         wall_time_s,
         step_time_median_s,
         step_time_mean_s,
-        stretches,
+        step_time_min_s,
         particles: sim.system.particles().len(),
         pairs: sim.system.stats().pairs,
         stats: sim.system.stats(),

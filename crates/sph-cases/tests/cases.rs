@@ -22,8 +22,7 @@ fn scene(case: &str, sets: &[&str]) -> Scene {
 }
 
 fn run_in(s: &Scene, dir: &Path) -> Summary {
-    run(s, dir, &RunOptions { quiet: true, ..Default::default() })
-        .unwrap_or_else(|e| panic!("{}: {e}", s.case))
+    run(s, dir, &RunOptions { quiet: true }).unwrap_or_else(|e| panic!("{}: {e}", s.case))
 }
 
 fn metric(s: &Summary, name: &str) -> f64 {
@@ -165,7 +164,7 @@ fn function_cases_run_from_scenes() {
 fn a_run_stopped_by_the_guard_writes_its_outputs_then_fails() {
     let dir = tempdir("guard");
     let s = scene("dam-break", &["dx=0.1", "t_end=0.5", "max_density_error=0.006"]);
-    let err = run(&s, &dir, &RunOptions { quiet: true, ..Default::default() }).unwrap_err().to_string();
+    let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
     assert!(err.contains("density error"), "{err}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
@@ -187,7 +186,7 @@ fn a_run_stopped_by_the_pressure_solver_writes_its_summary_then_fails() {
         "dam-break",
         &["dx=0.1", "t_end=0.1", "eos=isph", "isph_walls=extrapolated", "isph_surface_threshold=0"],
     );
-    let err = run(&s, &dir, &RunOptions { quiet: true, ..Default::default() }).unwrap_err().to_string();
+    let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
     assert!(err.contains("free surface"), "{err}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
@@ -262,32 +261,4 @@ fn swallowing_coarse_keeps_the_fluid_inside_moving_walls_with_the_area_conserved
     }
     assert!(dir.join("pressure_0.svg").exists() && dir.join("speed_2.svg").exists());
     no_temporaries(&dir);
-}
-
-#[test]
-fn stretches_on_two_pools_in_turn_give_the_plain_run_and_the_stretch_metrics() {
-    // the bench's interleaved run: same results as a plain run (any thread
-    // count gives the same output), and the step times per thread count
-    let s = scene("dam-break", &["dx=0.05", "t_end=0.02", "output_every=0.002", "output.vtk=false"]);
-    let plain_dir = tempdir("stretch-plain");
-    let plain = run_in(&s, &plain_dir);
-    let pools = [1, 2]
-        .iter()
-        .map(|&t| std::sync::Arc::new(rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap()))
-        .collect();
-    let dir = tempdir("stretch-pools");
-    let turns = run(&s, &dir, &RunOptions { quiet: true, pools }).unwrap();
-    for key in ["steps", "max_density_error", "mass_relative_change", "max_outside"] {
-        assert_eq!(metric(&plain, key).to_bits(), metric(&turns, key).to_bits(), "{key}");
-    }
-    assert_eq!(
-        std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap(),
-        std::fs::read_to_string(plain_dir.join("diagnostics.csv")).unwrap(),
-        "the diagnostics of every output are the same"
-    );
-    for key in ["time_step_median_s_1threads", "time_step_median_s_2threads", "stretch_pair_ratio_median"] {
-        let v = metric(&turns, key);
-        assert!(v.is_finite() && v > 0.0, "{key} = {v}");
-    }
-    assert!(!plain.metrics.contains_key("stretch_pair_ratio_median"));
 }

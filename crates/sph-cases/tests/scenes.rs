@@ -16,7 +16,7 @@ fn error_of(v: Value) -> String {
     match Scene::from_value(v) {
         Ok(s) => {
             let dir = tempdir("err");
-            let e = run(&s, &dir, &RunOptions { quiet: true, ..Default::default() })
+            let e = run(&s, &dir, &RunOptions { quiet: true })
                 .expect_err("this scene must be refused")
                 .to_string();
             let _ = std::fs::remove_dir_all(&dir);
@@ -222,7 +222,7 @@ fn run_mutated(v: Value) {
         scene.numerics.t_end = scene.numerics.t_end.min(1e-4);
         scene.numerics.max_steps = scene.numerics.max_steps.min(10_000);
         let dir = tempdir("prop");
-        let _ = run(&scene, &dir, &RunOptions { quiet: true, ..Default::default() });
+        let _ = run(&scene, &dir, &RunOptions { quiet: true });
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

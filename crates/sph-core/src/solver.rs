@@ -1135,30 +1135,6 @@ where
         &mut self,
         t_end: f64,
         output_every: f64,
-        output: impl FnMut(&mut Self, OutputReason) -> Result<()>,
-    ) -> Result<()> {
-        self.run_stretches(t_end, output_every, |sim, t_stop| sim.advance_to(t_stop), output)
-    }
-
-    /// Steps until the time reaches `t_stop` (within `1e-9 dt`).
-    pub fn advance_to(&mut self, t_stop: f64) -> Result<()> {
-        let eps = 1e-9 * self.dt;
-        while self.time < t_stop - eps {
-            self.advance()?;
-        }
-        Ok(())
-    }
-
-    /// [`Simulation::run_until`] with the stepping between two outputs
-    /// handed to `stretch(sim, t_stop)`, which must bring `sim` to `t_stop`
-    /// ([`Simulation::advance_to`], run where the caller wants it: the
-    /// benchmark runs the stretches on thread pools of different sizes in
-    /// turn).
-    pub fn run_stretches(
-        &mut self,
-        t_end: f64,
-        output_every: f64,
-        mut stretch: impl FnMut(&mut Self, f64) -> Result<()>,
         mut output: impl FnMut(&mut Self, OutputReason) -> Result<()>,
     ) -> Result<()> {
         require_positive("output_every", output_every)?;
@@ -1166,20 +1142,11 @@ where
         let mut next_output = self.time + output_every;
         let eps = 1e-9 * self.dt;
         while self.time < t_end - eps {
-            let t_stop = next_output.min(t_end);
-            if let Err(e) = stretch(self, t_stop) {
+            if let Err(e) = self.advance() {
                 output(self, OutputReason::LastGood)?;
                 return Err(e);
             }
-            if self.time < t_stop - eps {
-                // a stretch that does not step would loop forever
-                return Err(SphError::invalid(
-                    "stretch",
-                    self.time,
-                    format!("stopped before its end time {t_stop}"),
-                ));
-            }
-            if self.time < t_end - eps {
+            if self.time >= next_output - eps && self.time < t_end - eps {
                 output(self, OutputReason::Scheduled)?;
                 next_output = ((self.time / output_every + 1e-9).floor() + 1.0) * output_every;
             }

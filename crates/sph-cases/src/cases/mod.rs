@@ -124,8 +124,8 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
         if r.step_time_median_s.is_finite() {
             summary.metric("time_step_median_s", r.step_time_median_s)?;
             summary.metric("time_step_mean_s", r.step_time_mean_s)?;
+            summary.metric("time_step_min_s", r.step_time_min_s)?;
         }
-        stretch_metrics(&r.stretches, &mut summary)?;
         if r.wall_time_s > 0.0 {
             summary.metric("particle_steps_per_s", r.particles as f64 * r.steps as f64 / r.wall_time_s)?;
         }
@@ -146,48 +146,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
     }
 }
 
-/// With stretches run on several thread counts ([`RunOptions::pools`]):
-/// `time_step_median_s_<T>threads` and `time_step_min_s_<T>threads`, the
-/// median and the least step time of the stretches on `T` threads (the
-/// least: the machine at its least disturbed); with two thread counts also
-/// `stretch_pair_ratio_median`, the median over adjacent stretches (either
-/// order) of the step time on the first stretch's thread count over that on
-/// the second one's: a speed-up that the machine's drift in speed, which
-/// adjacent stretches share, moves little.
-fn stretch_metrics(stretches: &[(usize, f64)], summary: &mut Summary) -> Result<()> {
-    let mut counts: Vec<usize> = stretches.iter().map(|s| s.0).collect();
-    counts.sort_unstable();
-    counts.dedup();
-    if counts.len() < 2 {
-        return Ok(());
-    }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    for &t in &counts {
-        let times: Vec<f64> = stretches.iter().filter(|s| s.0 == t).map(|s| s.1).collect();
-        let least = times.iter().copied().fold(f64::INFINITY, f64::min);
-        summary.metric(&format!("time_step_median_s_{t}threads"), median(times))?;
-        summary.metric(&format!("time_step_min_s_{t}threads"), least)?;
-    }
-    if let [first, second] = counts[..] {
-        let ratios: Vec<f64> = stretches
-            .windows(2)
-            .filter_map(|w| match (w[0].0, w[1].0) {
-                (a, b) if a == first && b == second => Some(w[0].1 / w[1].1),
-                (a, b) if a == second && b == first => Some(w[1].1 / w[0].1),
-                _ => None,
-            })
-            .collect();
-        if !ratios.is_empty() {
-            summary.metric("stretch_pair_ratio_median", median(ratios))?;
-        }
-    }
-    Ok(())
-}
-
 /// Run the default scene of case `name`.
 pub fn run_case(name: &str, out: &Path) -> Result<Summary> {
-    run(&default_scene(name)?, out, &RunOptions { quiet: true, ..Default::default() })
+    run(&default_scene(name)?, out, &RunOptions { quiet: true })
 }
