@@ -28,7 +28,8 @@ pub const CHUNK_BYTES: usize = 1 << 18;
 /// waits for the other's last piece: in the force loop at 25 k particles
 /// the calling thread sat idle 19 % of the loop's time. With pieces of at
 /// most 256 rows (~25 us of force work) both threads were busy to within
-/// 5 % (`cargo xtask bench`, dam break at dx = 0.01).
+/// 5 % (dam break at dx = 0.01, per-thread timers inside the loop, not
+/// kept in the code).
 pub const ROWS_PER_TASK: usize = 256;
 
 /// Elements per chunk for `T`, or `None` where `n` elements stay serial.
