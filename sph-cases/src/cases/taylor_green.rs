@@ -219,7 +219,7 @@ mod tests {
 
     #[test]
     fn reference_table_is_the_formula() {
-        for r in table(include_str!("../../../../data/reference/taylor_green_2d_re100_decay.csv")) {
+        for r in table(include_str!("../../../data/reference/taylor_green_2d_re100_decay.csv")) {
             let e = (-16.0 * PI * PI * r[0] / 100.0).exp();
             assert!((e - r[2]).abs() < 1e-9, "t {}: {e} vs {}", r[0], r[2]);
         }

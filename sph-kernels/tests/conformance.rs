@@ -273,7 +273,7 @@ conformance! {
 /// (data/reference/sph_kernel_normalisation.csv, the truncated-exact column).
 #[test]
 fn sigma_matches_reference_table() {
-    let table = include_str!("../../../data/reference/sph_kernel_normalisation.csv");
+    let table = include_str!("../../data/reference/sph_kernel_normalisation.csv");
     let mut checked = 0;
     for line in table.lines().filter(|l| !l.starts_with('#') && !l.starts_with("kernel")) {
         let cols: Vec<&str> = line.split(',').collect();

@@ -274,7 +274,7 @@ mod tests {
     #[test]
     fn series_matches_the_reference_table() {
         let rows =
-            table(include_str!("../../../../data/reference/poiseuille_transient_morris1997_series.csv"));
+            table(include_str!("../../../data/reference/poiseuille_transient_morris1997_series.csv"));
         let times = [0.0225, 0.045, 0.1125, 0.225, 0.45, 1.0];
         for r in &rows {
             let z = r[0] * 1e-3;

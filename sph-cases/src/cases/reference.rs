@@ -14,7 +14,7 @@ pub fn table(text: &str) -> Vec<Vec<f64>> {
 
 /// Martin & Moyce (1952) Table 2: surge front Z = x/a against T = t sqrt(2g/a).
 pub fn martin_moyce_front() -> Vec<(f64, f64)> {
-    table(include_str!("../../../../data/reference/martin_moyce_1952_front_n2eq2_a2.25in_table2.csv"))
+    table(include_str!("../../../data/reference/martin_moyce_1952_front_n2eq2_a2.25in_table2.csv"))
         .into_iter()
         .map(|r| (r[0], r[1]))
         .collect()
@@ -22,7 +22,7 @@ pub fn martin_moyce_front() -> Vec<(f64, f64)> {
 
 /// Martin & Moyce (1952) Table 6: residual height H = h/(2a) against tau = t sqrt(g/a).
 pub fn martin_moyce_height() -> Vec<(f64, f64)> {
-    table(include_str!("../../../../data/reference/martin_moyce_1952_height_n2eq2_a2.25in_table6.csv"))
+    table(include_str!("../../../data/reference/martin_moyce_1952_height_n2eq2_a2.25in_table6.csv"))
         .into_iter()
         .map(|r| (r[0], r[1]))
         .collect()

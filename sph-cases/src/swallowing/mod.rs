@@ -46,7 +46,7 @@ use keyframes::{build_motion, synthetic_frames, PipelineParams, PipelineReport};
 use mask::{mask_contour, Edge, GreyImage};
 
 /// The report's processed first frame (its Fig. 10a), 512 x 512 px.
-pub const FRAME0_PNG: &[u8] = include_bytes!("../../../../data/reference/vfss/frame0_mask.png");
+pub const FRAME0_PNG: &[u8] = include_bytes!("../../../data/reference/vfss/frame0_mask.png");
 
 /// Frame rate of the report's VFSS (frames/s).
 pub const VFSS_FRAME_RATE: f64 = 7.0;
