@@ -62,17 +62,7 @@ impl<const D: usize> MirrorGhosts<D> {
 
     /// The walls of a tank (floor, sides, lid unless open).
     pub fn tank(tank: &TankBox<D>, radius: f64, slip: Slip) -> Result<Self> {
-        tank.validate()?;
-        let mut planes = Vec::new();
-        for k in 0..D {
-            let mut n = Vector::<D>::zeros();
-            n[k] = 1.0;
-            planes.push(Plane { point: tank.lo, normal: n });
-            if !(k == D - 1 && tank.open_top) {
-                planes.push(Plane { point: tank.hi, normal: -n });
-            }
-        }
-        Self::new(planes, radius, slip)
+        Self::new(crate::WallGeometry::planes(tank)?, radius, slip)
     }
 
     fn mirror_velocity(&self, v: Vector<D>, n: &Vector<D>) -> Vector<D> {

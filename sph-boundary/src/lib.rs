@@ -22,9 +22,12 @@
 //! assert_eq!(walls.n_wall_particles(), 3 * 16 + 2 * 3 * 10);
 //! ```
 //!
-//! Adding a boundary: a file with a struct implementing `Boundary<D>`: the
-//! particles it adds to the neighbour set each evaluation (wall particles
-//! first, then mirrors with their source), and/or extra accelerations.
+//! Adding a boundary: a file with a struct implementing `Boundary<D>` (the
+//! particles it adds to the neighbour set each evaluation, wall particles
+//! first, then mirrors with their source, and/or extra accelerations), its
+//! `MethodSpec` and a constructor over a [`WallGeometry`]; then one line in
+//! the `registry!` list of `registry.rs`. The still-water conformance test
+//! (`tests/still_water.rs`) runs on every registered wall model.
 
 #![warn(missing_docs)]
 
@@ -35,9 +38,14 @@ mod geometry;
 mod ghost;
 mod lennard_jones;
 pub mod motion;
+mod registry;
 
 pub use contour_walls::{ContourMotion, ContourWalls};
 pub use fixed_layers::FixedLayers;
 pub use geometry::TankBox;
 pub use ghost::{MirrorGhosts, Plane, Slip};
 pub use lennard_jones::LennardJones;
+pub use registry::{
+    build_boundary, BoundaryContext, Channel, WallGeometry, BOUNDARIES, FIXED_LAYERS, GHOST_FREE_SLIP,
+    GHOST_NO_SLIP, LENNARD_JONES, NO_WALLS,
+};

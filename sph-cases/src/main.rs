@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use sph_cases::cases::{default_scene, run, CASES, DEFAULT_CASE};
 use sph_cases::runner::RunOptions;
-use sph_cases::scene::{apply_sets, Scene, BOUNDARY_NAMES, DENSITY_NAMES, VISCOSITY_NAMES};
+use sph_cases::scene::{apply_sets, Scene};
 use sph_core::{Result, SphError};
 
 /// SPH workbench: run cases and scene files, write VTK/CSV/JSON/SVG results.
@@ -80,13 +80,8 @@ fn main() -> ExitCode {
             for c in CASES {
                 println!("  {:<14} {}", c.name, c.description);
             }
-            println!("methods (scene field: names):");
-            println!("  kernel:     {}", sph_kernels::KERNEL_NAMES.join(", "));
-            println!("  eos:        {}", sph_eos::EOS_NAMES.join(", "));
-            println!("  boundary:   {}", BOUNDARY_NAMES.join(", "));
-            println!("  integrator: {}", sph_integrate::INTEGRATOR_NAMES.join(", "));
-            println!("  viscosity:  {}", VISCOSITY_NAMES.join(", "));
-            println!("  density:    {}", DENSITY_NAMES.join(", "));
+            println!();
+            print!("{}", sph_cases::scene::describe_methods());
             Ok(())
         }
         Command::SwallowingFrames { dir } => sph_cases::swallowing::write_builtin_frames(&dir).map(|files| {
@@ -95,7 +90,7 @@ fn main() -> ExitCode {
             }
             println!("run with: sph run {}", dir.join("swallowing.json").display());
         }),
-        Command::Show { case } => default_scene(&case).map(|s| println!("{}", s.to_json())),
+        Command::Show { case } => default_scene(&case).map(|s| println!("{}", s.filled().to_json())),
         Command::Run { case, out, sets, csv_snapshots, quiet } => (|| {
             let mut scene = load(&case, &sets)?;
             if csv_snapshots {

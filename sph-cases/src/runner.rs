@@ -6,14 +6,12 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Slip, TankBox};
+use sph_boundary::{build_boundary, BoundaryContext, WallGeometry};
 use sph_core::{
-    Boundary, DensityMode, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, PressureGradient,
-    Result, Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
+    methods, Boundary, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, Result, Simulation,
+    SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
 };
-use sph_eos::{
-    AnyEos, Desbrun, Implicit, InitialGuess, Isph, IsphScheme, PressureSolver, Tait, WallPressure,
-};
+use sph_eos::{AnyEos, EosContext};
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{with_kernel, KernelVisitor};
 
@@ -101,112 +99,53 @@ impl RunOutput {
     }
 }
 
-/// The equation of state named in the scene (`c0` given by the case; for
-/// `isph` the reference speed is `c0 / 10`, the case's flow-speed scale).
+/// The equation of state named in the scene (`c0` given by the case; the
+/// incompressible schemes take `c0 / 10` as their reference speed, the
+/// case's flow-speed scale).
 pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
-    let n = &scene.numerics;
-    Ok(match scene.methods.eos.as_str() {
-        "tait" => AnyEos::Tait(Tait::new(n.rho0, c0)?.with_background(n.background_pressure)?),
-        "desbrun" => {
-            if n.background_pressure != 0.0 {
-                return Err(SphError::invalid(
-                    "numerics.background_pressure",
-                    n.background_pressure,
-                    "only the tait EOS takes a background pressure",
-                ));
-            }
-            AnyEos::Desbrun(Desbrun::with_sound_speed(n.rho0, c0)?)
-        }
-        "isph" => {
-            if n.background_pressure != 0.0 {
-                return Err(SphError::invalid(
-                    "numerics.background_pressure",
-                    n.background_pressure,
-                    "only the tait EOS takes a background pressure",
-                ));
-            }
-            // the case's c0 is 10 x its reference speed; ISPH takes the speed
-            {
-                let mut isph = Isph::new(n.rho0, c0 / 10.0)?;
-                let scheme = if scene.methods.isph_scheme.as_deref() == Some("projection") {
-                    IsphScheme::Projection
-                } else {
-                    let mut settings = Implicit::DEFAULT;
-                    if scene.methods.isph_initial_guess.as_deref() == Some("last") {
-                        settings.initial_guess = InitialGuess::HalfLast;
-                    }
-                    IsphScheme::Implicit(settings)
-                };
-                isph = isph.with_scheme(scheme)?;
-                if scene.methods.isph_solver.as_deref() == Some("cg") {
-                    isph = isph.with_solver(PressureSolver::ConjugateGradient {
-                        tolerance: 1e-8,
-                        max_iterations: 5000,
-                    })?;
-                }
-                if scene.methods.isph_walls.as_deref() == Some("extrapolated") {
-                    isph = isph.with_walls(WallPressure::Extrapolated)?;
-                }
-                if let Some(g) = scene.methods.isph_density_relaxation {
-                    isph = isph.with_density_relaxation(g)?;
-                }
-                if let Some(t) = scene.methods.isph_surface_threshold {
-                    isph.surface_threshold = t;
-                }
-                AnyEos::Isph(Box::new(isph))
-            }
-        }
-        other => return Err(SphError::invalid("methods.eos", other, "unknown")),
-    })
+    let m = scene.methods.resolve()?;
+    AnyEos::from_params(&m.eos, &EosContext { rho0: scene.numerics.rho0, c0 })
 }
 
 /// The solver configuration from the scene's methods.
 pub fn make_config<const D: usize>(scene: &Scene) -> Result<SphConfig<D>> {
-    let m = &scene.methods;
+    let m = scene.methods.resolve()?;
     let mut cfg = SphConfig::new(scene.h());
     cfg.gravity[D - 1] = -scene.numerics.gravity;
-    cfg.density = if m.density == "summation" { DensityMode::Summation } else { DensityMode::Continuity };
-    cfg.viscosity = match m.viscosity.as_str() {
-        "artificial" => Viscosity::Artificial { alpha: m.alpha, beta: m.beta },
-        "laminar" => Viscosity::Laminar { nu: m.nu },
-        _ => Viscosity::None,
-    };
-    cfg.xsph = (m.xsph > 0.0).then_some(m.xsph);
-    cfg.density_diffusion = (m.density_diffusion > 0.0).then_some(m.density_diffusion);
-    cfg.shifting = (m.shifting > 0.0).then_some(m.shifting);
-    cfg.pressure_gradient = match m.pressure_gradient.as_deref() {
-        Some("symmetric") => Some(PressureGradient::Symmetric),
-        Some("difference") => Some(PressureGradient::CorrectedDifference),
-        _ => None,
-    };
+    cfg.density = methods::density(&m.density)?;
+    cfg.viscosity = methods::viscosity(&m.viscosity)?;
+    cfg.density_diffusion = methods::density_diffusion(&m.density_diffusion)?;
+    methods::regularise(&mut cfg, &m.regularisation)?;
+    cfg.pressure_gradient = m.pressure_gradient.as_ref().map(methods::pressure_gradient).transpose()?;
     cfg.max_density_error = scene.numerics.max_density_error;
     cfg.neighbour_skin = scene.numerics.neighbour_skin;
     cfg.validate()?;
     Ok(cfg)
 }
 
-/// The wall model named in the scene, around `tank`. `support` is the
+/// The wall model named in the scene, around `walls`. `support` is the
 /// kernel support; `lj_default` the Lennard-Jones strength when the scene
-/// gives none (5 g H).
-pub fn make_tank_boundary<const D: usize>(
+/// gives none.
+pub fn make_boundary<const D: usize>(
     scene: &Scene,
-    tank: &TankBox<D>,
+    walls: &dyn WallGeometry<D>,
     mass: f64,
     support: f64,
     lj_default: f64,
 ) -> Result<Box<dyn Boundary<D>>> {
-    let dx = scene.numerics.dx;
-    Ok(match scene.methods.boundary.as_str() {
-        "fixed_layers" => Box::new(FixedLayers::tank(tank, dx, scene.numerics.wall_layers, mass)?),
-        "ghost_free_slip" => Box::new(MirrorGhosts::tank(tank, support, Slip::FreeSlip)?),
-        "ghost_no_slip" => Box::new(MirrorGhosts::tank(tank, support, Slip::NoSlip)?),
-        "lennard_jones" => Box::new(LennardJones::new(
-            tank.surface_points(dx / 2.0)?,
-            dx / 2.0,
-            scene.methods.lj_strength.unwrap_or(lj_default),
-        )?),
-        other => return Err(SphError::invalid("methods.boundary", other, "unknown")),
-    })
+    let m = scene.methods.resolve()?;
+    let ctx = BoundaryContext { dx: scene.numerics.dx, mass, support, lj_strength: lj_default };
+    build_boundary(&m.boundary, walls, &ctx)
+}
+
+/// The kinematic viscosity of a scene whose case needs the laminar model
+/// (an error naming `methods.viscosity` otherwise).
+pub fn laminar_nu(scene: &Scene, why: &str) -> Result<f64> {
+    let m = scene.methods.resolve()?;
+    match methods::viscosity(&m.viscosity)? {
+        Viscosity::Laminar { nu } => Ok(nu),
+        _ => Err(SphError::invalid("methods.viscosity", format!("\"{}\"", m.viscosity.spec.name), why)),
+    }
 }
 
 /// Particle mass for the scene's density mode: `rho0 dx^D` with continuity;
@@ -215,7 +154,7 @@ pub fn make_tank_boundary<const D: usize>(
 pub fn lattice_mass<const D: usize, K: Kernel<D>>(k: &K, scene: &Scene) -> f64 {
     let dx = scene.numerics.dx;
     let rho0 = scene.numerics.rho0;
-    if scene.methods.density != "summation" {
+    if scene.methods.density.name != sph_core::methods::DENSITY_SUMMATION.name {
         return rho0 * dx.powi(D as i32);
     }
     let h = scene.h();
@@ -256,7 +195,7 @@ pub fn run_scene<const D: usize>(
             run_with_kernel(k, self.scene, setup, self.observer, self.out, self.opts)
         }
     }
-    with_kernel::<D, _>(&scene.methods.kernel, Visit { scene, setup, observer, out, opts })?
+    with_kernel::<D, _>(&scene.methods.kernel.name, Visit { scene, setup, observer, out, opts })?
 }
 
 /// What a case's setup may ask of the chosen kernel.
@@ -329,7 +268,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let system = SphSystem::new(kernel, setup.eos, setup.boundary, setup.config, vec![setup.mass; n])?;
     let mut state: SphState<D> = system.initial_state(setup.pos, setup.vel)?;
     state.rho[..n].copy_from_slice(&setup.rho);
-    let integrator = AnyIntegrator::by_name(&scene.methods.integrator)?;
+    let integrator = AnyIntegrator::by_name(&scene.methods.integrator.name)?;
     let mut sim = Simulation::new(system, integrator, state, scene.numerics.dt)?;
     {
         let parts = sim.refresh()?;

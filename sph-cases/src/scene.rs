@@ -17,14 +17,8 @@
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use sph_core::{Result, SphError};
-
-/// Wall models accepted in `methods.boundary`.
-pub const BOUNDARY_NAMES: &[&str] = &["fixed_layers", "ghost_free_slip", "ghost_no_slip", "lennard_jones"];
-/// Viscosity models accepted in `methods.viscosity`.
-pub const VISCOSITY_NAMES: &[&str] = &["artificial", "laminar", "none"];
-/// Density modes accepted in `methods.density`.
-pub const DENSITY_NAMES: &[&str] = &["continuity", "summation"];
+use sph_core::registry::{self, MethodSpec, ParamValues, RawValue};
+use sph_core::{methods, Result, SphError};
 
 /// Numerical parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -50,10 +44,6 @@ pub struct Numerics {
     pub snapshot_every: f64,
     /// The run stops when |rho/rho0 - 1| exceeds this.
     pub max_density_error: f64,
-    /// Layers of wall particles.
-    pub wall_layers: usize,
-    /// Background pressure added to the EOS (Pa), a remedy against tensile instability.
-    pub background_pressure: f64,
     /// Verlet skin of the neighbour lists as a fraction of the kernel
     /// support (0: search the cell list every evaluation); results differ
     /// only in round-off. Optional in scene files (default 0.2).
@@ -80,71 +70,295 @@ fn default_max_steps() -> u64 {
     DEFAULT_MAX_STEPS
 }
 
-/// Methods, chosen by name.
+/// One method chosen in a scene: its registered name and the parameters
+/// written beside it. In JSON a bare name (`"cubic_spline"`) or an object
+/// (`{"name": "artificial", "alpha": 0.1}`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodChoice {
+    /// The registered name.
+    pub name: String,
+    /// Its parameters as given (checked against the registry by
+    /// [`Methods::resolve`]).
+    pub params: serde_json::Map<String, Value>,
+}
+
+impl MethodChoice {
+    /// A method with no parameters given (all defaults).
+    pub fn named(name: &str) -> Self {
+        Self { name: name.into(), params: serde_json::Map::new() }
+    }
+
+    /// A method with parameters.
+    pub fn with(name: &str, params: Value) -> Self {
+        let params = params.as_object().cloned().expect("parameters are a JSON object");
+        Self { name: name.into(), params }
+    }
+
+    fn to_value(&self) -> Value {
+        if self.params.is_empty() {
+            return Value::String(self.name.clone());
+        }
+        let mut m = serde_json::Map::new();
+        m.insert("name".into(), Value::String(self.name.clone()));
+        m.extend(self.params.clone());
+        Value::Object(m)
+    }
+
+    fn from_value(field: &str, v: &Value) -> Result<Self> {
+        match v {
+            Value::String(name) => Ok(Self::named(name)),
+            Value::Object(o) => {
+                let name = o.get("name").and_then(Value::as_str).ok_or_else(|| {
+                    SphError::invalid(
+                        field,
+                        short(v),
+                        "a method is a name or an object with a \"name\" field",
+                    )
+                })?;
+                let mut params = o.clone();
+                params.remove("name");
+                Ok(Self { name: name.into(), params })
+            }
+            other => Err(SphError::invalid(
+                field,
+                short(other),
+                "a method is a name or an object with a \"name\" field",
+            )),
+        }
+    }
+
+    /// Check name and parameters against `family`.
+    fn resolve(&self, field: &str, family: &[MethodSpec]) -> Result<ParamValues> {
+        let spec = registry::find(field, family, &self.name)?;
+        let given: Vec<(&str, RawValue)> = self.params.iter().map(|(k, v)| (k.as_str(), raw(v))).collect();
+        registry::parse_params(field, spec, &given)
+    }
+
+    /// The same method with every parameter written out (defaults filled).
+    fn filled(&self, family: &[MethodSpec]) -> Self {
+        let mut out = self.clone();
+        if let Some(spec) = family.iter().find(|m| m.name == self.name) {
+            for p in spec.params {
+                out.params.entry(p.name.to_string()).or_insert_with(|| match p.default_value() {
+                    RawValue::Number(x) => serde_json::json!(x),
+                    RawValue::Name(s) => Value::String(s),
+                    _ => Value::Null,
+                });
+            }
+        }
+        out
+    }
+}
+
+fn short(v: &Value) -> String {
+    let s = v.to_string();
+    if s.len() > 80 {
+        format!("{}...", &s[..s.char_indices().nth(77).map_or(s.len(), |(i, _)| i)])
+    } else {
+        s
+    }
+}
+
+fn raw(v: &Value) -> RawValue {
+    match v {
+        Value::Number(n) => RawValue::Number(n.as_f64().unwrap_or(f64::NAN)),
+        Value::String(s) => RawValue::Name(s.clone()),
+        Value::Null => RawValue::Null,
+        other => RawValue::Other(short(other)),
+    }
+}
+
+impl Serialize for MethodChoice {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        self.to_value().serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for MethodChoice {
+    fn deserialize<De: serde::Deserializer<'de>>(d: De) -> std::result::Result<Self, De::Error> {
+        let v = Value::deserialize(d)?;
+        Self::from_value("method", &v).map_err(serde::de::Error::custom)
+    }
+}
+
+/// The method families of a scene's `methods` section: the field, what
+/// `sph list` calls it, and its registry.
+pub fn family(field: &str) -> Option<Vec<MethodSpec>> {
+    Some(match field {
+        "kernel" => sph_kernels::KERNELS.to_vec(),
+        "eos" => sph_eos::EOS.iter().map(|e| e.spec).collect(),
+        "boundary" => sph_boundary::BOUNDARIES.to_vec(),
+        "integrator" => sph_integrate::INTEGRATORS.iter().map(|e| e.spec).collect(),
+        "viscosity" => methods::VISCOSITIES.to_vec(),
+        "density" => methods::DENSITIES.to_vec(),
+        "density_diffusion" => methods::DENSITY_DIFFUSIONS.to_vec(),
+        "regularisation" => methods::REGULARISATIONS.to_vec(),
+        "pressure_gradient" => methods::PRESSURE_GRADIENTS.to_vec(),
+        _ => return None,
+    })
+}
+
+/// The fields of `methods`, in the order `sph list` prints them.
+pub const FAMILIES: &[&str] = &[
+    "kernel",
+    "eos",
+    "boundary",
+    "integrator",
+    "viscosity",
+    "density",
+    "density_diffusion",
+    "regularisation",
+    "pressure_gradient",
+];
+
+/// Methods, each chosen by name with its own parameters beside it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Methods {
-    /// Kernel name (see `sph list`).
-    pub kernel: String,
-    /// Equation of state.
-    pub eos: String,
+    /// Kernel (`sph list`).
+    pub kernel: MethodChoice,
+    /// Equation of state or incompressible scheme.
+    pub eos: MethodChoice,
     /// Wall model.
-    pub boundary: String,
+    pub boundary: MethodChoice,
     /// Time integrator.
-    pub integrator: String,
+    pub integrator: MethodChoice,
     /// Viscosity model.
-    pub viscosity: String,
-    /// Artificial viscosity alpha.
-    pub alpha: f64,
-    /// Artificial viscosity beta.
-    pub beta: f64,
-    /// Kinematic viscosity for `laminar` (m^2/s).
-    pub nu: f64,
-    /// `continuity` or `summation`.
-    pub density: String,
-    /// XSPH epsilon; 0 switches it off.
-    pub xsph: f64,
-    /// delta-SPH coefficient; 0 switches it off.
-    pub density_diffusion: f64,
-    /// Particle-shifting coefficient A (Lind et al. 2012); 0 switches it off.
-    /// Off at the free surface (div r < 0.75 D).
+    pub viscosity: MethodChoice,
+    /// Density treatment: `continuity` or `summation`.
+    pub density: MethodChoice,
+    /// Density diffusion (continuity density only).
+    #[serde(default = "no_diffusion")]
+    pub density_diffusion: MethodChoice,
+    /// Particle regularisation terms, each at most once (XSPH, shifting).
     #[serde(default)]
-    pub shifting: f64,
-    /// Pressure gradient: `symmetric` or `difference` (Bonet-Lok corrected);
-    /// `null`: symmetric, except difference for the ISPH projection scheme
-    /// (the implicit one needs symmetric).
+    pub regularisation: Vec<MethodChoice>,
+    /// Pressure gradient; `null`: symmetric, except the corrected
+    /// difference for the ISPH projection.
     #[serde(default)]
-    pub pressure_gradient: Option<String>,
-    /// Lennard-Jones strength D (m^2/s^2); `null`: 5 g H of the case.
-    pub lj_strength: Option<f64>,
-    /// ISPH scheme: `implicit` (IISPH, Ihmsen et al. 2014; the default,
-    /// `null`) or `projection` (Cummins & Rudman / Shao & Lo, SPH
-    /// Laplacian; the default scenes of the enclosed cases, swallowing,
-    /// Poiseuille and Taylor-Green, name it). The `isph_solver`, `isph_walls`, `isph_surface_threshold`
-    /// and `isph_density_relaxation` fields set the projection, which the
-    /// implicit scheme also solves for its initial guess.
-    #[serde(default)]
-    pub isph_scheme: Option<String>,
-    /// Initial iterate of the implicit scheme: `projection` (the default,
-    /// `null`) or `last` (half the last step's pressure, no direct solve).
-    #[serde(default)]
-    pub isph_initial_guess: Option<String>,
-    /// ISPH free-surface threshold on div(r) as a fraction of D (`null`:
-    /// 0.75); 0 declares the fluid enclosed (no free surface).
-    #[serde(default)]
-    pub isph_surface_threshold: Option<f64>,
-    /// ISPH linear solver: `cholesky` (sparse, faer; the default, `null`)
-    /// or `cg` (Jacobi-preconditioned conjugate gradients, warm-started).
-    #[serde(default)]
-    pub isph_solver: Option<String>,
-    /// ISPH wall pressure: `unknowns` (wall particles solved with the fluid,
-    /// the default, `null`) or `extrapolated` (Adami 2012; walls at rest
-    /// and a free surface needed; direct solver only).
-    #[serde(default)]
-    pub isph_walls: Option<String>,
-    /// ISPH density-invariant weight gamma (`null`: 0.05).
-    #[serde(default)]
-    pub isph_density_relaxation: Option<f64>,
+    pub pressure_gradient: Option<MethodChoice>,
+}
+
+fn no_diffusion() -> MethodChoice {
+    MethodChoice::named(methods::DIFFUSION_NONE.name)
+}
+
+/// Every family's methods with their parameters, as `sph list` prints
+/// them (read from the registries).
+pub fn describe_methods() -> String {
+    let mut s =
+        String::from("methods (scene field: name, then its parameters with unit, range and default):\n");
+    for f in FAMILIES {
+        s.push_str(&registry::describe_family(&format!("methods.{f}"), &family(f).expect("a known family")));
+    }
+    s
+}
+
+/// The methods of a scene, checked against their registries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResolvedMethods {
+    /// Kernel.
+    pub kernel: ParamValues,
+    /// Equation of state.
+    pub eos: ParamValues,
+    /// Wall model.
+    pub boundary: ParamValues,
+    /// Integrator.
+    pub integrator: ParamValues,
+    /// Viscosity.
+    pub viscosity: ParamValues,
+    /// Density treatment.
+    pub density: ParamValues,
+    /// Density diffusion.
+    pub density_diffusion: ParamValues,
+    /// Regularisation terms.
+    pub regularisation: Vec<ParamValues>,
+    /// Pressure gradient (`None`: by the EOS).
+    pub pressure_gradient: Option<ParamValues>,
+}
+
+impl Methods {
+    /// Check every name and parameter against the registries; errors name
+    /// the field (`methods.viscosity.nu`).
+    pub fn resolve(&self) -> Result<ResolvedMethods> {
+        let fam = |f: &str| family(f).expect("a known family");
+        let one = |f: &str, c: &MethodChoice| c.resolve(&format!("methods.{f}"), &fam(f));
+        let mut regularisation = Vec::new();
+        for (k, c) in self.regularisation.iter().enumerate() {
+            let p = c.resolve(&format!("methods.regularisation[{k}]"), &fam("regularisation"))?;
+            if regularisation.iter().any(|q: &ParamValues| q.spec.name == p.spec.name) {
+                return Err(SphError::invalid(
+                    format!("methods.regularisation[{k}]"),
+                    format!("\"{}\"", c.name),
+                    "listed twice",
+                ));
+            }
+            regularisation.push(p);
+        }
+        let r = ResolvedMethods {
+            kernel: one("kernel", &self.kernel)?,
+            eos: one("eos", &self.eos)?,
+            boundary: one("boundary", &self.boundary)?,
+            integrator: one("integrator", &self.integrator)?,
+            viscosity: one("viscosity", &self.viscosity)?,
+            density: one("density", &self.density)?,
+            density_diffusion: one("density_diffusion", &self.density_diffusion)?,
+            regularisation,
+            pressure_gradient: self
+                .pressure_gradient
+                .as_ref()
+                .map(|c| one("pressure_gradient", c))
+                .transpose()?,
+        };
+        if r.density.spec.name == methods::DENSITY_SUMMATION.name
+            && r.density_diffusion.spec.name != methods::DIFFUSION_NONE.name
+        {
+            return Err(SphError::invalid(
+                "methods.density_diffusion",
+                format!("\"{}\"", r.density_diffusion.spec.name),
+                "diffuses the continuity equation; methods.density is summation: use \"none\"",
+            ));
+        }
+        if r.eos.spec.name == sph_eos::IISPH.name
+            && r.pressure_gradient.as_ref().is_some_and(|g| g.spec.name == methods::GRADIENT_DIFFERENCE.name)
+        {
+            return Err(SphError::invalid(
+                "methods.pressure_gradient",
+                "\"difference\"",
+                "the implicit ISPH scheme solves for the symmetric pressure force: use \"symmetric\" or null",
+            ));
+        }
+        Ok(r)
+    }
+
+    /// The same methods with every parameter written out.
+    pub fn filled(&self) -> Self {
+        let fam = |f: &str| family(f).expect("a known family");
+        Self {
+            kernel: self.kernel.filled(&fam("kernel")),
+            eos: self.eos.filled(&fam("eos")),
+            boundary: self.boundary.filled(&fam("boundary")),
+            integrator: self.integrator.filled(&fam("integrator")),
+            viscosity: self.viscosity.filled(&fam("viscosity")),
+            density: self.density.filled(&fam("density")),
+            density_diffusion: self.density_diffusion.filled(&fam("density_diffusion")),
+            regularisation: self.regularisation.iter().map(|c| c.filled(&fam("regularisation"))).collect(),
+            pressure_gradient: self.pressure_gradient.as_ref().map(|c| c.filled(&fam("pressure_gradient"))),
+        }
+    }
+
+    /// The wall-particle layers of the scene's walls: the `layers` of
+    /// fixed layers, else the fixed-layer default (cases size their
+    /// bounds with it).
+    pub fn wall_layers(&self) -> usize {
+        let p = self
+            .resolve()
+            .map(|r| r.boundary)
+            .ok()
+            .filter(|b| b.spec.name == sph_boundary::FIXED_LAYERS.name)
+            .unwrap_or_else(|| ParamValues::defaults(&sph_boundary::FIXED_LAYERS));
+        p.number("layers") as usize
+    }
 }
 
 impl Default for Methods {
@@ -153,26 +367,15 @@ impl Default for Methods {
     /// density, XSPH 0.5.
     fn default() -> Self {
         Self {
-            kernel: "cubic_spline".into(),
-            eos: "tait".into(),
-            boundary: "fixed_layers".into(),
-            integrator: "leapfrog".into(),
-            viscosity: "artificial".into(),
-            alpha: 0.1,
-            beta: 0.0,
-            nu: 0.0,
-            density: "continuity".into(),
-            xsph: 0.5,
-            density_diffusion: 0.0,
-            shifting: 0.0,
-            lj_strength: None,
+            kernel: MethodChoice::named("cubic_spline"),
+            eos: MethodChoice::named("tait"),
+            boundary: MethodChoice::with("fixed_layers", serde_json::json!({"layers": 4})),
+            integrator: MethodChoice::named("leapfrog"),
+            viscosity: MethodChoice::with("artificial", serde_json::json!({"alpha": 0.1, "beta": 0.0})),
+            density: MethodChoice::named("continuity"),
+            density_diffusion: no_diffusion(),
+            regularisation: vec![MethodChoice::with("xsph", serde_json::json!({"epsilon": 0.5}))],
             pressure_gradient: None,
-            isph_scheme: None,
-            isph_initial_guess: None,
-            isph_surface_threshold: None,
-            isph_solver: None,
-            isph_walls: None,
-            isph_density_relaxation: None,
         }
     }
 }
@@ -210,18 +413,6 @@ pub struct Scene {
     pub output: OutputOptions,
 }
 
-fn check_name(field: &str, value: &str, known: &[&str]) -> Result<()> {
-    if known.contains(&value) {
-        Ok(())
-    } else {
-        Err(SphError::invalid(
-            field,
-            format!("\"{value}\""),
-            format!("unknown name; known: {}", known.join(", ")),
-        ))
-    }
-}
-
 fn positive(field: &str, v: f64) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -238,6 +429,70 @@ fn in_range(field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
     }
 }
 
+/// Fields of the flat format (before methods carried their own
+/// parameters), and where each went.
+const MOVED: &[(&str, &str, &str)] = &[
+    ("numerics", "wall_layers", "methods.boundary: {\"name\": \"fixed_layers\", \"layers\": 4}"),
+    ("numerics", "background_pressure", "methods.eos: {\"name\": \"tait\", \"background_pressure\": 0}"),
+    ("methods", "alpha", "methods.viscosity: {\"name\": \"artificial\", \"alpha\": 0.1, \"beta\": 0}"),
+    ("methods", "beta", "methods.viscosity: {\"name\": \"artificial\", \"alpha\": 0.1, \"beta\": 0}"),
+    ("methods", "nu", "methods.viscosity: {\"name\": \"laminar\", \"nu\": 1e-6}"),
+    ("methods", "xsph", "methods.regularisation: [{\"name\": \"xsph\", \"epsilon\": 0.5}]"),
+    ("methods", "shifting", "methods.regularisation: [{\"name\": \"shifting\", \"coefficient\": 2}]"),
+    ("methods", "lj_strength", "methods.boundary: {\"name\": \"lennard_jones\", \"strength\": null}"),
+    ("methods", "isph_scheme", "methods.eos: \"iisph\" or \"isph_projection\""),
+    (
+        "methods",
+        "isph_initial_guess",
+        "methods.eos: {\"name\": \"iisph\", \"initial_guess\": \"projection\"}",
+    ),
+    (
+        "methods",
+        "isph_surface_threshold",
+        "methods.eos: {\"name\": \"isph_projection\", \"surface_threshold\": 0.75}",
+    ),
+    ("methods", "isph_solver", "methods.eos: {\"name\": \"isph_projection\", \"solver\": \"cholesky\"}"),
+    ("methods", "isph_walls", "methods.eos: {\"name\": \"isph_projection\", \"walls\": \"unknowns\"}"),
+    (
+        "methods",
+        "isph_density_relaxation",
+        "methods.eos: {\"name\": \"isph_projection\", \"density_relaxation\": 0.05}",
+    ),
+];
+
+/// A scene in the flat format of earlier versions is refused with a
+/// message saying where its field went (no guessing).
+fn check_not_flat(value: &Value) -> Result<()> {
+    for (section, field, now) in MOVED {
+        if value.get(section).and_then(|s| s.get(field)).is_some() {
+            return Err(SphError::invalid(
+                format!("{section}.{field}"),
+                short(&value[section][field]),
+                format!(
+                    "this scene is in the old flat format: method parameters now live with their method, \
+                     as in {now} (`sph show CASE` prints a scene in the current format)"
+                ),
+            ));
+        }
+    }
+    let m = value.get("methods");
+    if m.and_then(|m| m.get("density_diffusion")).is_some_and(Value::is_number) {
+        return Err(SphError::invalid(
+            "methods.density_diffusion",
+            short(&m.expect("present")["density_diffusion"]),
+            "this scene is in the old flat format: use {\"name\": \"molteni_colagrossi\", \"delta\": 0.1} or \"none\"",
+        ));
+    }
+    if m.and_then(|m| m.get("eos")).and_then(Value::as_str) == Some("isph") {
+        return Err(SphError::invalid(
+            "methods.eos",
+            "\"isph\"",
+            "the ISPH schemes have their own names now: \"iisph\" (implicit, the former default) or \"isph_projection\"",
+        ));
+    }
+    Ok(())
+}
+
 impl Scene {
     /// Parse JSON text (with `--set` edits applied first).
     pub fn from_json(text: &str, sets: &[String]) -> Result<Self> {
@@ -252,6 +507,7 @@ impl Scene {
 
     /// Parse a JSON value.
     pub fn from_value(value: Value) -> Result<Self> {
+        check_not_flat(&value)?;
         let scene: Scene = serde_json::from_value(value).map_err(|e| SphError::InvalidParameter {
             field: "scene".into(),
             value: "(JSON)".into(),
@@ -259,6 +515,12 @@ impl Scene {
         })?;
         scene.validate()?;
         Ok(scene)
+    }
+
+    /// The same scene with every method parameter written out (defaults
+    /// filled), as `sph show` prints it.
+    pub fn filled(&self) -> Self {
+        Self { methods: self.methods.filled(), ..self.clone() }
     }
 
     /// Pretty JSON.
@@ -297,104 +559,11 @@ impl Scene {
             ));
         }
         in_range("numerics.max_density_error", n.max_density_error, 1e-9, 1.0, "a relative density error")?;
-        if n.wall_layers == 0 || n.wall_layers > 10 {
-            return Err(SphError::invalid("numerics.wall_layers", n.wall_layers, "must be 1 to 10"));
-        }
-        in_range("numerics.background_pressure", n.background_pressure, 0.0, 1e12, "Pa, >= 0")?;
         in_range("numerics.neighbour_skin", n.neighbour_skin, 0.0, 1.0, "a fraction of the kernel support")?;
         if n.max_steps == 0 {
             return Err(SphError::invalid("numerics.max_steps", 0, "must be > 0"));
         }
-        let m = &self.methods;
-        check_name("methods.kernel", &m.kernel, sph_kernels::KERNEL_NAMES)?;
-        check_name("methods.eos", &m.eos, sph_eos::EOS_NAMES)?;
-        check_name("methods.boundary", &m.boundary, BOUNDARY_NAMES)?;
-        check_name("methods.integrator", &m.integrator, sph_integrate::INTEGRATOR_NAMES)?;
-        check_name("methods.viscosity", &m.viscosity, VISCOSITY_NAMES)?;
-        check_name("methods.density", &m.density, DENSITY_NAMES)?;
-        in_range("methods.alpha", m.alpha, 0.0, 10.0, "artificial viscosity coefficient")?;
-        in_range("methods.beta", m.beta, 0.0, 10.0, "artificial viscosity coefficient")?;
-        if m.viscosity == "laminar" {
-            positive("methods.nu", m.nu)?;
-        } else {
-            in_range("methods.nu", m.nu, 0.0, 1e6, "kinematic viscosity (m^2/s)")?;
-        }
-        in_range("methods.xsph", m.xsph, 0.0, 1.0, "XSPH epsilon (0 off, 0.5 usual)")?;
-        in_range(
-            "methods.density_diffusion",
-            m.density_diffusion,
-            0.0,
-            1.0,
-            "delta-SPH coefficient (0 off, 0.1 usual)",
-        )?;
-        in_range(
-            "methods.shifting",
-            m.shifting,
-            0.0,
-            100.0,
-            "particle-shifting coefficient (0 off, 1 to 6 usual)",
-        )?;
-        if let Some(sc) = &m.isph_scheme {
-            check_name("methods.isph_scheme", sc, &["implicit", "projection"])?;
-        }
-        if let Some(g) = &m.isph_initial_guess {
-            check_name("methods.isph_initial_guess", g, &["projection", "last"])?;
-        }
-        if m.eos == "isph"
-            && m.isph_scheme.as_deref() != Some("projection")
-            && m.pressure_gradient.as_deref() == Some("difference")
-        {
-            return Err(SphError::invalid(
-                "methods.pressure_gradient",
-                "difference",
-                "the implicit ISPH scheme solves for the symmetric pressure force: use \"symmetric\" or null",
-            ));
-        }
-        if let Some(sv) = &m.isph_solver {
-            if sv != "cg" && sv != "cholesky" {
-                return Err(SphError::invalid("methods.isph_solver", sv, "must be \"cg\" or \"cholesky\""));
-            }
-        }
-        if let Some(g) = &m.pressure_gradient {
-            if g != "symmetric" && g != "difference" {
-                return Err(SphError::invalid(
-                    "methods.pressure_gradient",
-                    g,
-                    "must be \"symmetric\" or \"difference\"",
-                ));
-            }
-        }
-        if let Some(w) = &m.isph_walls {
-            if w != "unknowns" && w != "extrapolated" {
-                return Err(SphError::invalid(
-                    "methods.isph_walls",
-                    w,
-                    "must be \"unknowns\" or \"extrapolated\"",
-                ));
-            }
-            if w == "extrapolated" && m.isph_solver.as_deref() == Some("cg") {
-                return Err(SphError::invalid(
-                    "methods.isph_walls",
-                    w,
-                    "the extrapolated wall rows make the system unsymmetric: isph_solver must be cholesky",
-                ));
-            }
-        }
-        if let Some(g) = m.isph_density_relaxation {
-            in_range(
-                "methods.isph_density_relaxation",
-                g,
-                0.0,
-                10.0,
-                "density-invariant weight (0.05 usual)",
-            )?;
-        }
-        if let Some(t) = m.isph_surface_threshold {
-            in_range("methods.isph_surface_threshold", t, 0.0, 1.0, "a fraction of D in [0, 1]")?;
-        }
-        if let Some(d) = m.lj_strength {
-            positive("methods.lj_strength", d)?;
-        }
+        self.methods.resolve()?;
         Ok(())
     }
 
@@ -414,7 +583,14 @@ impl Scene {
 }
 
 /// Apply `key=value` edits. The value is read as JSON if it parses (`0.01`,
-/// `null`, `true`, `"x"`), else as a string (`eos=tait`).
+/// `null`, `true`, `"x"`, `{"name": "laminar", "nu": 1e-6}`), else as a
+/// string (`eos=tait`). `key` is a dotted path (`numerics.dx`,
+/// `methods.viscosity.nu`, `methods.regularisation.shifting.coefficient`:
+/// a list of methods is indexed by name, and an entry is added if absent,
+/// or removed by `null`), or a bare name: a field of one section (`dx`,
+/// `viscosity`), or a parameter of one of the scene's chosen methods (`nu`
+/// when the viscosity is `laminar`). Setting a method by name
+/// (`viscosity=laminar`) drops the parameters of the one it replaces.
 pub fn apply_sets(value: &mut Value, sets: &[String]) -> Result<()> {
     for set in sets {
         let (key, raw) =
@@ -422,68 +598,172 @@ pub fn apply_sets(value: &mut Value, sets: &[String]) -> Result<()> {
         let key = key.trim();
         let new: Value =
             serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
-        let path: Vec<String> = if key.contains('.') {
-            key.split('.').map(str::to_string).collect()
-        } else {
-            let obj =
-                value.as_object().ok_or_else(|| SphError::invalid("scene", "(JSON)", "must be an object"))?;
-            if obj.contains_key(key) {
-                vec![key.to_string()]
-            } else {
-                let sections: Vec<&String> = obj
-                    .iter()
-                    .filter(|(_, v)| v.as_object().is_some_and(|o| o.contains_key(key)))
-                    .map(|(k, _)| k)
-                    .collect();
-                match sections.as_slice() {
-                    [one] => vec![one.to_string(), key.to_string()],
-                    [] => {
-                        let mut known: Vec<String> = Vec::new();
-                        for (s, v) in obj {
-                            if let Some(o) = v.as_object() {
-                                known.extend(o.keys().map(|k| format!("{s}.{k}")));
-                            }
+        let path = resolve_path(value, key)?;
+        set_path(value, key, &path, new)?;
+    }
+    Ok(())
+}
+
+/// The registered name of a method value (a name or an object with one).
+fn method_name(v: &Value) -> Option<&str> {
+    match v {
+        Value::String(s) => Some(s),
+        Value::Object(o) => o.get("name").and_then(Value::as_str),
+        _ => None,
+    }
+}
+
+/// The full path that `key` names in `scene` (see [`apply_sets`]).
+fn resolve_path(scene: &Value, key: &str) -> Result<Vec<String>> {
+    let obj = scene.as_object().ok_or_else(|| SphError::invalid("scene", "(JSON)", "must be an object"))?;
+    let parts: Vec<String> = key.split('.').map(str::to_string).collect();
+    let first = &parts[0];
+    if obj.contains_key(first) {
+        return Ok(parts);
+    }
+    let sections: Vec<&String> = obj
+        .iter()
+        .filter(|(_, v)| v.as_object().is_some_and(|o| o.contains_key(first)))
+        .map(|(k, _)| k)
+        .collect();
+    match sections.as_slice() {
+        [one] => return Ok(std::iter::once(one.to_string()).chain(parts).collect()),
+        [] => {}
+        many => {
+            return Err(SphError::invalid(
+                "--set",
+                key,
+                format!(
+                    "ambiguous; write one of {}",
+                    many.iter().map(|s| format!("{s}.{key}")).collect::<Vec<_>>().join(", ")
+                ),
+            ))
+        }
+    }
+    if parts.len() == 1 {
+        // a parameter of a chosen method
+        let mut found = Vec::new();
+        if let Some(m) = obj.get("methods").and_then(Value::as_object) {
+            for (slot, v) in m {
+                let Some(fam) = family(slot) else { continue };
+                let entries: Vec<&Value> = match v {
+                    Value::Array(list) => list.iter().collect(),
+                    other => vec![other],
+                };
+                for e in entries {
+                    let Some(name) = method_name(e) else { continue };
+                    if fam.iter().any(|spec| spec.name == name && spec.param(first).is_some()) {
+                        let mut path = vec!["methods".to_string(), slot.clone()];
+                        if v.is_array() {
+                            path.push(name.to_string());
                         }
-                        return Err(SphError::invalid(
-                            "--set",
-                            key,
-                            format!("no such field; known: {}", known.join(", ")),
-                        ));
-                    }
-                    many => {
-                        return Err(SphError::invalid(
-                            "--set",
-                            key,
-                            format!(
-                                "ambiguous; write one of {}",
-                                many.iter().map(|s| format!("{s}.{key}")).collect::<Vec<_>>().join(", ")
-                            ),
-                        ))
+                        path.push(first.clone());
+                        found.push(path);
                     }
                 }
             }
-        };
-        let mut node = &mut *value;
-        for (i, part) in path.iter().enumerate() {
-            let obj = node.as_object_mut().ok_or_else(|| {
-                SphError::invalid("--set", key, format!("`{part}` is not inside an object"))
-            })?;
-            if i + 1 == path.len() {
-                if !obj.contains_key(part) {
-                    let known: Vec<&String> = obj.keys().collect();
+        }
+        match found.len() {
+            1 => return Ok(found.pop().expect("one")),
+            0 => {}
+            _ => {
+                return Err(SphError::invalid(
+                    "--set",
+                    key,
+                    format!(
+                        "ambiguous; write one of {}",
+                        found.iter().map(|p| p.join(".")).collect::<Vec<_>>().join(", ")
+                    ),
+                ))
+            }
+        }
+        // a parameter of a method the scene does not use
+        for f in FAMILIES {
+            for spec in family(f).expect("a known family") {
+                if spec.param(first).is_some() {
+                    let current = obj.get("methods").and_then(|m| m.get(*f)).map(short).unwrap_or_default();
                     return Err(SphError::invalid(
                         "--set",
                         key,
-                        format!("no such field; known here: {known:?}"),
+                        format!(
+                            "`{first}` is a parameter of {f} `{}`, but methods.{f} is {current}: choose it first \
+                             (--set {f}={} --set {first}=...)",
+                            spec.name, spec.name
+                        ),
                     ));
                 }
-                obj.insert(part.clone(), new.clone());
-                break;
             }
-            node = obj
-                .get_mut(part)
-                .ok_or_else(|| SphError::invalid("--set", key, format!("no section `{part}`")))?;
         }
+    }
+    let mut known: Vec<String> = Vec::new();
+    for (s, v) in obj {
+        if let Some(o) = v.as_object() {
+            known.extend(o.keys().map(|k| format!("{s}.{k}")));
+        }
+    }
+    Err(SphError::invalid("--set", key, format!("no such field; known: {}", known.join(", "))))
+}
+
+/// Put `new` at `path` (from [`resolve_path`]).
+fn set_path(scene: &mut Value, key: &str, path: &[String], new: Value) -> Result<()> {
+    if path.len() >= 3 && path[0] == "methods" && family(&path[1]).is_some() {
+        let methods = scene
+            .get_mut("methods")
+            .and_then(Value::as_object_mut)
+            .ok_or_else(|| SphError::invalid("--set", key, "the scene has no `methods` section"))?;
+        let slot = methods
+            .get_mut(&path[1])
+            .ok_or_else(|| SphError::invalid("--set", key, format!("no field methods.{}", path[1])))?;
+        let (target, rest) = if let Value::Array(list) = slot {
+            // a list of methods, indexed by name
+            let name = &path[2];
+            let k = match list.iter().position(|e| method_name(e) == Some(name)) {
+                Some(k) => k,
+                None => {
+                    list.push(Value::String(name.clone()));
+                    list.len() - 1
+                }
+            };
+            if path.len() == 3 {
+                if new.is_null() {
+                    list.remove(k);
+                } else {
+                    list[k] = new;
+                }
+                return Ok(());
+            }
+            (&mut list[k], &path[3..])
+        } else {
+            (slot, &path[2..])
+        };
+        if rest.len() != 1 {
+            return Err(SphError::invalid("--set", key, "a method parameter is one level below the method"));
+        }
+        if let Value::String(name) = target {
+            *target = serde_json::json!({ "name": name.clone() });
+        }
+        let o = target
+            .as_object_mut()
+            .ok_or_else(|| SphError::invalid("--set", key, "the method is neither a name nor an object"))?;
+        o.insert(rest[0].clone(), new);
+        return Ok(());
+    }
+    let mut node = &mut *scene;
+    for (i, part) in path.iter().enumerate() {
+        let obj = node
+            .as_object_mut()
+            .ok_or_else(|| SphError::invalid("--set", key, format!("`{part}` is not inside an object")))?;
+        if i + 1 == path.len() {
+            if !obj.contains_key(part) {
+                let known: Vec<&String> = obj.keys().collect();
+                return Err(SphError::invalid("--set", key, format!("no such field; known here: {known:?}")));
+            }
+            obj.insert(part.clone(), new);
+            break;
+        }
+        node = obj
+            .get_mut(part)
+            .ok_or_else(|| SphError::invalid("--set", key, format!("no section `{part}`")))?;
     }
     Ok(())
 }

@@ -101,7 +101,7 @@ fn dam_break_runs_from_a_saved_scene_file_with_csv_snapshots() {
 #[test]
 fn dam_break_3d_runs_through_the_same_builder() {
     let dir = tempdir("dam3");
-    let s = scene("dam-break-3d", &["dx=0.125", "t_end=0.15", "wall_layers=2", "snapshot_every=1"]);
+    let s = scene("dam-break-3d", &["dx=0.125", "t_end=0.15", "boundary.layers=2", "snapshot_every=1"]);
     let sum = run_in(&s, &dir);
     assert!(metric(&sum, "particles") > 1000.0);
     assert_eq!(metric(&sum, "max_outside"), 0.0);
@@ -184,7 +184,7 @@ fn a_run_stopped_by_the_pressure_solver_writes_its_summary_then_fails() {
     let dir = tempdir("solver-failed");
     let s = scene(
         "dam-break",
-        &["dx=0.1", "t_end=0.1", "eos=isph", "isph_walls=extrapolated", "isph_surface_threshold=0"],
+        &["dx=0.1", "t_end=0.1", "eos=iisph", "walls=extrapolated", "surface_threshold=0"],
     );
     let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
     assert!(err.contains("free surface"), "{err}");
@@ -201,7 +201,10 @@ fn particle_shifting_tames_the_taylor_green_breakdown() {
     let dir = tempdir("tg-shift");
     let plain = run_in(&scene("taylor-green", &["dx=0.04", "snapshot_every=1", "output.vtk=false"]), &dir);
     let shifted = run_in(
-        &scene("taylor-green", &["dx=0.04", "snapshot_every=1", "output.vtk=false", "shifting=20"]),
+        &scene(
+            "taylor-green",
+            &["dx=0.04", "snapshot_every=1", "output.vtk=false", "regularisation.shifting.coefficient=20"],
+        ),
         &dir,
     );
     let (e0, e1) = (metric(&plain, "decay_rate_rel_error"), metric(&shifted, "decay_rate_rel_error"));
@@ -228,7 +231,15 @@ fn assert_swallowing_holds(sum: &Summary) {
 fn swallowing_coarse_under_isph_keeps_the_fluid_inside_and_filled() {
     let s = scene(
         "swallowing",
-        &["dx=0.0016", "t_end=0.1", "output_every=0.005", "snapshot_every=0.05", "eos=isph", "shifting=2"],
+        &[
+            "dx=0.0016",
+            "t_end=0.1",
+            "output_every=0.005",
+            "snapshot_every=0.05",
+            "eos=isph_projection",
+            "surface_threshold=0",
+            "regularisation.shifting.coefficient=2",
+        ],
     );
     let dir = tempdir("swallowing-isph");
     let sum = run_in(&s, &dir);

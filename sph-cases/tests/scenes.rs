@@ -93,14 +93,45 @@ fn out_of_range_numbers_name_field_value_and_reason() {
         ("numerics", "h_over_dx", json!(-1.3), "numerics.h_over_dx` = -1.3: must be in [0.5, 4]"),
         ("numerics", "rho0", json!(0.0), "numerics.rho0` = 0"),
         ("numerics", "t_end", json!(-1.0), "numerics.t_end"),
-        ("numerics", "wall_layers", json!(0), "numerics.wall_layers` = 0"),
-        ("methods", "xsph", json!(2.0), "methods.xsph` = 2"),
-        ("methods", "alpha", json!(-0.1), "methods.alpha"),
-        ("methods", "pressure_gradient", json!("sym"), "methods.pressure_gradient` = sym"),
-        ("methods", "isph_walls", json!("mirror"), "methods.isph_walls` = mirror"),
-        ("methods", "isph_scheme", json!("iisph"), "methods.isph_scheme` = \"iisph\""),
-        ("methods", "isph_initial_guess", json!("zero"), "methods.isph_initial_guess` = \"zero\""),
-        ("methods", "isph_density_relaxation", json!(-1.0), "methods.isph_density_relaxation` = -1"),
+        ("methods", "boundary", json!({"name": "fixed_layers", "layers": 0}), "methods.boundary.layers` = 0"),
+        (
+            "methods",
+            "regularisation",
+            json!([{"name": "xsph", "epsilon": 2.0}]),
+            "methods.regularisation[0].epsilon` = 2",
+        ),
+        (
+            "methods",
+            "viscosity",
+            json!({"name": "artificial", "alpha": -0.1}),
+            "methods.viscosity.alpha` = -0.1",
+        ),
+        ("methods", "pressure_gradient", json!("sym"), "methods.pressure_gradient` = \"sym\""),
+        (
+            "methods",
+            "eos",
+            json!({"name": "isph_projection", "walls": "mirror"}),
+            "methods.eos.walls` = \"mirror\"",
+        ),
+        (
+            "methods",
+            "eos",
+            json!({"name": "iisph", "initial_guess": "zero"}),
+            "methods.eos.initial_guess` = \"zero\"",
+        ),
+        (
+            "methods",
+            "eos",
+            json!({"name": "iisph", "density_relaxation": -1.0}),
+            "methods.eos.density_relaxation` = -1",
+        ),
+        ("methods", "viscosity", json!("laminar"), "methods.viscosity.nu` = null: required"),
+        (
+            "methods",
+            "boundary",
+            json!({"name": "lennard_jones", "strength": 1e30}),
+            "methods.boundary.strength` = 1e30",
+        ),
         // a tiny interval once stalled the snapshot schedule (found by the property test)
         ("numerics", "snapshot_every", json!(1e-300), "more than 1e5 snapshots"),
         ("numerics", "output_every", json!(1e-12), "more than 1e6 diagnostics rows"),
@@ -140,7 +171,7 @@ fn set_edits_by_bare_or_dotted_key() {
     apply_sets(&mut v, &["dx=0.05".into(), "methods.kernel=wendland_c2".into(), "c0=null".into()]).unwrap();
     let s = Scene::from_value(v).unwrap();
     assert_eq!(s.numerics.dx, 0.05);
-    assert_eq!(s.methods.kernel, "wendland_c2");
+    assert_eq!(s.methods.kernel.name, "wendland_c2");
     let mut v = scene_value("dam-break");
     let e = apply_sets(&mut v, &["nope=1".into()]).unwrap_err().to_string();
     assert!(e.contains("no such field") && e.contains("numerics.dx"), "{e}");
@@ -275,28 +306,123 @@ proptest! {
     }
 }
 
-/// The implicit ISPH scheme (the default) solves for the symmetric pressure
-/// force: the difference gradient is refused with it, accepted with the
-/// projection.
+/// The implicit ISPH scheme solves for the symmetric pressure force: the
+/// difference gradient is refused with it, accepted with the projection.
 #[test]
 fn the_implicit_isph_scheme_refuses_the_difference_gradient() {
     let mut v = scene_value("dam-break");
-    v["methods"]["eos"] = json!("isph");
+    v["methods"]["eos"] = json!("iisph");
     v["methods"]["pressure_gradient"] = json!("difference");
     let e = error_of(v.clone());
     assert!(e.contains("methods.pressure_gradient") && e.contains("symmetric"), "{e}");
-    v["methods"]["isph_scheme"] = json!("projection");
+    v["methods"]["eos"] = json!("isph_projection");
     Scene::from_value(v).unwrap().validate().unwrap();
 }
 
 #[test]
 fn extrapolated_isph_walls_refuse_the_cg_solver() {
     let mut v = scene_value("dam-break");
-    v["methods"]["eos"] = json!("isph");
-    v["methods"]["isph_walls"] = json!("extrapolated");
-    v["methods"]["isph_solver"] = json!("cg");
+    v["methods"]["eos"] = json!({"name": "isph_projection", "walls": "extrapolated", "solver": "cg"});
     let e = error_of(v);
-    assert!(e.contains("methods.isph_walls") && e.contains("unsymmetric"), "{e}");
+    assert!(e.contains("methods.eos.walls") && e.contains("unsymmetric"), "{e}");
+}
+
+/// A parameter of a method that the scene does not choose is an error that
+/// names the field and the method: written beside another method, or set
+/// with `--set` while another method is chosen.
+#[test]
+fn a_parameter_of_a_method_not_chosen_is_an_error() {
+    let mut v = scene_value("dam-break");
+    v["methods"]["viscosity"] = json!({"name": "artificial", "nu": 1e-3});
+    let e = error_of(v);
+    assert!(e.contains("methods.viscosity.nu") && e.contains("`artificial` has no parameter `nu`"), "{e}");
+    let mut v = scene_value("dam-break");
+    let e = apply_sets(&mut v, &["nu=0.001".into()]).unwrap_err().to_string();
+    assert!(e.contains("parameter of viscosity `laminar`") && e.contains("artificial"), "{e}");
+    let mut v = scene_value("dam-break");
+    let e = apply_sets(&mut v, &["initial_guess=last".into()]).unwrap_err().to_string();
+    assert!(e.contains("eos `iisph`") && e.contains("tait"), "{e}");
+    let mut v = scene_value("dam-break");
+    v["methods"]["eos"] = json!({"name": "tait", "solver": "cg"});
+    assert!(error_of(v).contains("methods.eos.solver"));
+    let mut v = scene_value("dam-break");
+    v["methods"]["kernel"] = json!({"name": "cubic_spline", "h": 1.0});
+    assert!(error_of(v).contains("it takes none"));
+    // delta-SPH diffuses the continuity equation: not with summation
+    let mut v = scene_value("dam-break");
+    v["methods"]["density"] = json!("summation");
+    v["methods"]["density_diffusion"] = json!("molteni_colagrossi");
+    assert!(error_of(v).contains("methods.density_diffusion"));
+    // Taylor-Green has no walls: naming some is an error
+    let mut v = scene_value("taylor-green");
+    v["methods"]["boundary"] = json!("fixed_layers");
+    assert!(error_of(v).contains("methods.boundary"));
+}
+
+/// `--set` edits a method parameter by its bare name or its path, replaces
+/// a method (dropping the old one's parameters), and adds, edits and
+/// removes entries of the regularisation list by name.
+#[test]
+fn set_reaches_method_parameters() {
+    let mut v = scene_value("dam-break");
+    apply_sets(&mut v, &["alpha=0.2".into(), "layers=3".into()]).unwrap();
+    let s = Scene::from_value(v).unwrap();
+    assert_eq!(s.methods.viscosity.params["alpha"], json!(0.2));
+    assert_eq!(s.methods.wall_layers(), 3);
+    let mut v = scene_value("dam-break");
+    apply_sets(&mut v, &["viscosity=laminar".into(), "nu=1e-3".into()]).unwrap();
+    let s = Scene::from_value(v).unwrap();
+    assert_eq!(s.methods.viscosity.name, "laminar");
+    assert_eq!(s.methods.viscosity.params.len(), 1, "the old alpha and beta are dropped");
+    let mut v = scene_value("dam-break");
+    apply_sets(
+        &mut v,
+        &["regularisation.shifting.coefficient=3".into(), "methods.regularisation.xsph=null".into()],
+    )
+    .unwrap();
+    let s = Scene::from_value(v).unwrap();
+    assert_eq!(s.methods.regularisation.len(), 1);
+    assert_eq!(s.methods.regularisation[0].name, "shifting");
+    assert_eq!(s.methods.regularisation[0].params["coefficient"], json!(3));
+    let mut v = scene_value("dam-break");
+    apply_sets(&mut v, &["eos={\"name\": \"iisph\", \"initial_guess\": \"last\"}".into()]).unwrap();
+    assert_eq!(Scene::from_value(v).unwrap().methods.eos.params["initial_guess"], json!("last"));
+}
+
+/// A scene in the earlier flat format is refused with a message saying
+/// where the field went; `eos = "isph"` says which names replaced it.
+#[test]
+fn a_flat_format_scene_gets_a_migration_error() {
+    for (section, field, value, expect) in [
+        ("methods", "alpha", json!(0.1), "{\"name\": \"artificial\""),
+        ("methods", "xsph", json!(0.5), "methods.regularisation"),
+        ("methods", "isph_scheme", json!("projection"), "isph_projection"),
+        ("numerics", "wall_layers", json!(4), "\"layers\""),
+        ("numerics", "background_pressure", json!(0.0), "\"tait\""),
+        ("methods", "eos", json!("isph"), "\"iisph\""),
+        ("methods", "density_diffusion", json!(0.1), "molteni_colagrossi"),
+    ] {
+        let mut v = scene_value("dam-break");
+        v[section][field] = value;
+        let e = error_of(v);
+        assert!(e.contains(&format!("{section}.{field}")) && e.contains(expect), "{section}.{field}: {e}");
+    }
+}
+
+/// `sph show` writes every parameter; what it writes parses back to the
+/// same methods.
+#[test]
+fn a_filled_scene_round_trips() {
+    for c in sph_cases::cases::CASES {
+        let s = default_scene(c.name).unwrap();
+        let filled = s.filled();
+        assert!(
+            filled.methods.viscosity.name != "artificial"
+                || filled.methods.viscosity.params.contains_key("beta")
+        );
+        let back = Scene::from_json(&filled.to_json(), &[]).unwrap();
+        assert_eq!(back.methods.resolve().unwrap(), s.methods.resolve().unwrap(), "{}", c.name);
+    }
 }
 
 /// A swallowing contour that would need more wall points than memory holds
@@ -344,31 +470,25 @@ fn a_run_needing_more_than_max_steps_is_refused() {
     assert_eq!(Scene::from_value(v).unwrap().numerics.max_steps, sph_cases::scene::DEFAULT_MAX_STEPS);
 }
 
-/// `isph_scheme` and `isph_initial_guess` reach the model: null is the
-/// implicit scheme from the projection's pressure, `last` starts from half
-/// the last one, `projection` is the projection (also where the library's
-/// default is the implicit scheme).
+/// The ISPH scheme and its initial guess named in the scene reach the
+/// model: `iisph` is the implicit scheme from the projection's pressure,
+/// `initial_guess = last` starts from half the last one, `isph_projection`
+/// is the projection.
 #[test]
 fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
     use sph_eos::{AnyEos, Implicit, InitialGuess, IsphScheme};
     let built = |sets: &[&str]| {
         let mut v = scene_value("dam-break");
-        let mut all = vec!["eos=isph".to_string()];
-        all.extend(sets.iter().map(|s| s.to_string()));
-        apply_sets(&mut v, &all).unwrap();
+        apply_sets(&mut v, &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
         let s = Scene::from_value(v).unwrap();
         match sph_cases::runner::make_eos(&s, 10.0).unwrap() {
             AnyEos::Isph(e) => e.scheme,
             other => panic!("expected ISPH, got {other:?}"),
         }
     };
-    assert_eq!(built(&[]), IsphScheme::Implicit(Implicit::DEFAULT));
-    assert_eq!(built(&["isph_initial_guess=last"]), {
+    assert_eq!(built(&["eos=iisph"]), IsphScheme::Implicit(Implicit::DEFAULT));
+    assert_eq!(built(&["eos=iisph", "initial_guess=last"]), {
         IsphScheme::Implicit(Implicit { initial_guess: InitialGuess::HalfLast, ..Implicit::DEFAULT })
     });
-    assert_eq!(built(&["isph_scheme=projection"]), IsphScheme::Projection);
-    // the enclosed cases name the projection in their scenes
-    for case in ["swallowing", "poiseuille", "taylor-green"] {
-        assert_eq!(default_scene(case).unwrap().methods.isph_scheme.as_deref(), Some("projection"), "{case}");
-    }
+    assert_eq!(built(&["eos=isph_projection"]), IsphScheme::Projection);
 }

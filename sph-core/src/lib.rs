@@ -59,11 +59,13 @@ pub mod eos;
 pub mod error;
 pub mod integrate;
 pub mod kernel;
+pub mod methods;
 pub mod neighbour;
 pub mod operators;
 mod pair_loops;
 pub mod par;
 pub mod particles;
+pub mod registry;
 pub mod simd;
 pub mod solver;
 
@@ -76,6 +78,7 @@ pub use kernel::Kernel;
 pub use neighbour::{brute_force_neighbours, CellList, NeighbourList};
 pub use operators::PairGeometry;
 pub use particles::{ParticleKind, Particles};
+pub use registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 pub use solver::{
     DensityMode, OutputReason, PressureGradient, Simulation, SphConfig, SphState, SphSystem, TimeStepLimits,
     Viscosity, DEFAULT_NEIGHBOUR_SKIN, SHIFTING_SURFACE_ZONE,

@@ -1,6 +1,9 @@
 //! Desbrun's linear equation of state.
 
+use sph_core::registry::{MethodSpec, ParamValues, Registered};
 use sph_core::{require_positive, EquationOfState, Result};
+
+use crate::{AnyEos, EosContext};
 
 /// Linear ("modified ideal gas") equation of state, Desbrun & Gascuel
 /// (1996), Proc. Eurographics Workshop on Computer Animation and Simulation;
@@ -17,7 +20,20 @@ pub struct Desbrun {
     k: f64,
 }
 
+impl Registered for Desbrun {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "desbrun",
+        description: "Desbrun & Gascuel (1996) linear p = c0^2 (rho - rho0) (seed eq. 21)",
+        params: &[],
+    };
+}
+
 impl Desbrun {
+    /// From checked scene parameters (registry constructor).
+    pub(crate) fn build(_p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
+        Ok(AnyEos::Desbrun(Self::with_sound_speed(ctx.rho0, ctx.c0)?))
+    }
+
     /// With stiffness `k` (Pa m^3/kg = m^2/s^2).
     pub fn new(rho0: f64, k: f64) -> Result<Self> {
         require_positive("rho0", rho0)?;
@@ -34,7 +50,7 @@ impl Desbrun {
 
 impl EquationOfState for Desbrun {
     fn name(&self) -> &'static str {
-        "desbrun"
+        Self::SPEC.name
     }
 
     fn rest_density(&self) -> f64 {

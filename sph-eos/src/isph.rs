@@ -3,10 +3,12 @@
 use std::time::Instant;
 
 use crate::implicit::ImplicitWork;
+use crate::{AnyEos, EosContext};
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, Side};
 use rayon::prelude::*;
+use sph_core::registry::{MethodSpec, ParamSpec, ParamValues};
 use sph_core::{
     require_non_negative, require_positive, EquationOfState, ParticleKind, PressureContext, Result, SphError,
     NO_SOURCE,
@@ -285,6 +287,93 @@ pub struct Isph {
     /// solve's (for particles that become interior later).
     reference: Vec<f64>,
     pub(crate) reference_mean: f64,
+}
+
+/// The projection's parameters (also those of the implicit scheme's
+/// initial guess).
+const PROJECTION_PARAMS: [ParamSpec; 4] = [
+    ParamSpec::number(
+        "surface_threshold",
+        "1",
+        "free surface where div r < threshold D; 0 declares the fluid enclosed",
+        0.75,
+        0.0,
+        1.0,
+    ),
+    ParamSpec::choice(
+        "solver",
+        "linear solver of the projection: sparse Cholesky (faer) or Jacobi-preconditioned CG",
+        "cholesky",
+        &["cholesky", "cg"],
+    ),
+    ParamSpec::choice(
+        "walls",
+        "wall pressure: wall particles as unknowns, or extrapolated from the fluid (Adami 2012; cholesky only)",
+        "unknowns",
+        &["unknowns", "extrapolated"],
+    ),
+    ParamSpec::number("density_relaxation", "1", "density-invariant weight gamma", 0.05, 0.0, 10.0),
+];
+
+/// The implicit scheme (IISPH, Ihmsen et al. 2014), as registered.
+pub const IISPH: MethodSpec = MethodSpec {
+    name: "iisph",
+    description:
+        "implicit incompressible SPH, Ihmsen et al. (2014): relaxed Jacobi on the symmetric pressure force",
+    params: &[
+        ParamSpec::choice(
+            "initial_guess",
+            "first iterate: the projection's pressure, or half the last step's",
+            "projection",
+            &["projection", "last"],
+        ),
+        PROJECTION_PARAMS[0],
+        PROJECTION_PARAMS[1],
+        PROJECTION_PARAMS[2],
+        PROJECTION_PARAMS[3],
+    ],
+};
+
+/// The pressure projection (Cummins & Rudman 1999; Shao & Lo 2003), as
+/// registered.
+pub const ISPH_PROJECTION: MethodSpec = MethodSpec {
+    name: "isph_projection",
+    description:
+        "ISPH pressure projection, Cummins & Rudman (1999) / Shao & Lo (2003): SPH Laplacian solved with faer",
+    params: &PROJECTION_PARAMS,
+};
+
+/// The projection settings of checked parameters `p`.
+fn configure_projection(mut isph: Isph, p: &ParamValues) -> Result<Isph> {
+    if p.name("solver") == "cg" {
+        isph =
+            isph.with_solver(PressureSolver::ConjugateGradient { tolerance: 1e-8, max_iterations: 5000 })?;
+    }
+    if p.name("walls") == "extrapolated" {
+        isph = isph
+            .with_walls(WallPressure::Extrapolated)
+            .map_err(|e| SphError::invalid("methods.eos.walls", "\"extrapolated\"", format!("{e}")))?;
+    }
+    isph = isph.with_density_relaxation(p.number("density_relaxation"))?;
+    isph.surface_threshold = p.number("surface_threshold");
+    Ok(isph)
+}
+
+/// Registry constructor of [`IISPH`] (the reference speed is `c0 / 10`,
+/// the case's flow-speed scale).
+pub(crate) fn build_implicit(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
+    let mut settings = Implicit::DEFAULT;
+    if p.name("initial_guess") == "last" {
+        settings.initial_guess = InitialGuess::HalfLast;
+    }
+    let isph = Isph::new(ctx.rho0, ctx.c0 / 10.0)?.with_scheme(IsphScheme::Implicit(settings))?;
+    Ok(AnyEos::Isph(Box::new(configure_projection(isph, p)?)))
+}
+
+/// Registry constructor of [`ISPH_PROJECTION`].
+pub(crate) fn build_projection(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
+    let isph = Isph::new(ctx.rho0, ctx.c0 / 10.0)?.with_scheme(IsphScheme::Projection)?;
+    Ok(AnyEos::Isph(Box::new(configure_projection(isph, p)?)))
 }
 
 impl Isph {
@@ -828,7 +917,10 @@ fn jacobi_cg(
 
 impl EquationOfState for Isph {
     fn name(&self) -> &'static str {
-        "isph"
+        match self.scheme {
+            IsphScheme::Implicit(_) => IISPH.name,
+            IsphScheme::Projection => ISPH_PROJECTION.name,
+        }
     }
 
     fn rest_density(&self) -> f64 {

@@ -12,9 +12,12 @@
 //! assert!((tait.pressure(1010.0) - tait.b() * (1.01f64.powi(7) - 1.0)).abs() < 1e-6);
 //! ```
 //!
-//! Adding an EOS: a file with a struct implementing `EquationOfState`
-//! (`pressure`, `sound_speed`, `rest_density`, `name`), a variant in
-//! [`AnyEos`] and a name in [`EOS_NAMES`].
+//! Adding an EOS: a file with a struct implementing [`Registered`] (name,
+//! one line, parameters), a constructor from [`ParamValues`] and
+//! `EquationOfState` (`pressure`, `sound_speed`, `density_from_pressure`,
+//! `rest_density`, `name`); then one line in the `registry!` list of this
+//! file. The conformance tests (`tests/conformance.rs`) run on every
+//! registered EOS.
 
 #![warn(missing_docs)]
 
@@ -24,92 +27,104 @@ mod isph;
 mod tait;
 
 pub use desbrun::Desbrun;
-pub use isph::{Implicit, InitialGuess, Isph, IsphScheme, PressureSolver, ProjectionStats, WallPressure};
+pub use isph::{
+    Implicit, InitialGuess, Isph, IsphScheme, PressureSolver, ProjectionStats, WallPressure, IISPH,
+    ISPH_PROJECTION,
+};
 pub use tait::Tait;
 
+use sph_core::registry::{MethodSpec, ParamValues, Registered};
 use sph_core::{EquationOfState, PressureContext, Result};
 
-/// Names accepted in scene files.
-pub const EOS_NAMES: &[&str] = &["tait", "desbrun", "isph"];
-
-/// Any of the equations of state, chosen at run time.
-#[derive(Debug, Clone)]
-pub enum AnyEos {
-    /// Tait.
-    Tait(Tait),
-    /// Desbrun.
-    Desbrun(Desbrun),
-    /// Incompressible projection.
-    Isph(Box<Isph>),
+/// What every EOS constructor may take from the case: the rest density
+/// and the speed scale `c0` (`numerics.c0`, or ten times the case's
+/// reference flow speed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EosContext {
+    /// Rest density (kg/m^D).
+    pub rho0: f64,
+    /// Sound speed of the weakly compressible rule (m/s).
+    pub c0: f64,
 }
 
-impl EquationOfState for AnyEos {
-    fn name(&self) -> &'static str {
-        match self {
-            AnyEos::Tait(e) => e.name(),
-            AnyEos::Desbrun(e) => e.name(),
-            AnyEos::Isph(e) => e.name(),
+/// A registered equation of state: its spec and its constructor.
+#[derive(Debug, Clone, Copy)]
+pub struct EosEntry {
+    /// Name, description, parameters.
+    pub spec: MethodSpec,
+    /// Build from checked parameters.
+    pub build: fn(&ParamValues, &EosContext) -> Result<AnyEos>,
+}
+
+/// The registry: each EOS type once as a variant of [`AnyEos`], with the
+/// specs and constructors it is registered under. This is all a new EOS
+/// adds here; it generates [`EOS`], [`AnyEos`] and its dispatch.
+macro_rules! registry {
+    ($($variant:ident($ty:ty) { $($spec:expr => $build:expr),+ $(,)? }),* $(,)?) => {
+        /// The equations of state, as `sph list` prints them and the scene
+        /// validation and the conformance tests read them.
+        pub const EOS: &[EosEntry] = &[$($(EosEntry { spec: $spec, build: $build }),+),*];
+
+        /// Any registered equation of state, chosen at run time.
+        #[derive(Debug, Clone)]
+        pub enum AnyEos {
+            $(
+                #[doc = concat!("[`", stringify!($variant), "`].")]
+                $variant($ty),
+            )*
         }
-    }
-    fn rest_density(&self) -> f64 {
-        match self {
-            AnyEos::Tait(e) => e.rest_density(),
-            AnyEos::Desbrun(e) => e.rest_density(),
-            AnyEos::Isph(e) => e.rest_density(),
+
+        impl EquationOfState for AnyEos {
+            fn name(&self) -> &'static str {
+                match self { $(AnyEos::$variant(e) => e.name(),)* }
+            }
+            fn rest_density(&self) -> f64 {
+                match self { $(AnyEos::$variant(e) => e.rest_density(),)* }
+            }
+            #[inline]
+            fn pressure(&self, rho: f64) -> f64 {
+                match self { $(AnyEos::$variant(e) => e.pressure(rho),)* }
+            }
+            fn density_from_pressure(&self, p: f64) -> f64 {
+                match self { $(AnyEos::$variant(e) => e.density_from_pressure(p),)* }
+            }
+            #[inline]
+            fn sound_speed(&self, rho: f64) -> f64 {
+                match self { $(AnyEos::$variant(e) => e.sound_speed(rho),)* }
+            }
+            #[inline]
+            fn viscosity_speed(&self, rho: f64) -> f64 {
+                match self { $(AnyEos::$variant(e) => e.viscosity_speed(rho),)* }
+            }
+            fn needs_predicted_velocity(&self) -> bool {
+                match self { $(AnyEos::$variant(e) => e.needs_predicted_velocity(),)* }
+            }
+            fn difference_gradient_by_default(&self) -> bool {
+                match self { $(AnyEos::$variant(e) => e.difference_gradient_by_default(),)* }
+            }
+            fn measured_density(&self) -> Option<&[f64]> {
+                match self { $(AnyEos::$variant(e) => e.measured_density(),)* }
+            }
+            fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+                match self { $(AnyEos::$variant(e) => e.update_pressure(ctx, p),)* }
+            }
         }
-    }
-    #[inline]
-    fn pressure(&self, rho: f64) -> f64 {
-        match self {
-            AnyEos::Tait(e) => e.pressure(rho),
-            AnyEos::Desbrun(e) => e.pressure(rho),
-            AnyEos::Isph(e) => e.pressure(rho),
-        }
-    }
-    fn density_from_pressure(&self, p: f64) -> f64 {
-        match self {
-            AnyEos::Tait(e) => e.density_from_pressure(p),
-            AnyEos::Desbrun(e) => e.density_from_pressure(p),
-            AnyEos::Isph(e) => e.density_from_pressure(p),
-        }
-    }
-    #[inline]
-    fn sound_speed(&self, rho: f64) -> f64 {
-        match self {
-            AnyEos::Tait(e) => e.sound_speed(rho),
-            AnyEos::Desbrun(e) => e.sound_speed(rho),
-            AnyEos::Isph(e) => e.sound_speed(rho),
-        }
-    }
-    #[inline]
-    fn viscosity_speed(&self, rho: f64) -> f64 {
-        match self {
-            AnyEos::Tait(e) => e.viscosity_speed(rho),
-            AnyEos::Desbrun(e) => e.viscosity_speed(rho),
-            AnyEos::Isph(e) => e.viscosity_speed(rho),
-        }
-    }
-    fn needs_predicted_velocity(&self) -> bool {
-        matches!(self, AnyEos::Isph(_))
-    }
-    fn difference_gradient_by_default(&self) -> bool {
-        match self {
-            AnyEos::Isph(e) => e.difference_gradient_by_default(),
-            _ => false,
-        }
-    }
-    fn measured_density(&self) -> Option<&[f64]> {
-        match self {
-            AnyEos::Isph(e) => e.measured_density(),
-            _ => None,
-        }
-    }
-    fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
-        match self {
-            AnyEos::Isph(e) => e.update_pressure(ctx, p),
-            AnyEos::Tait(e) => e.update_pressure(ctx, p),
-            AnyEos::Desbrun(e) => e.update_pressure(ctx, p),
-        }
+    };
+}
+
+registry! {
+    Tait(Tait) { Tait::SPEC => Tait::build },
+    Desbrun(Desbrun) { Desbrun::SPEC => Desbrun::build },
+    Isph(Box<Isph>) { IISPH => isph::build_implicit, ISPH_PROJECTION => isph::build_projection },
+}
+
+impl AnyEos {
+    /// The EOS registered as `p.spec.name`, from its checked parameters.
+    pub fn from_params(p: &ParamValues, ctx: &EosContext) -> Result<Self> {
+        let entry = EOS.iter().find(|e| e.spec.name == p.spec.name).ok_or_else(|| {
+            sph_core::SphError::invalid("methods.eos", p.spec.name, "not a registered equation of state")
+        })?;
+        (entry.build)(p, ctx)
     }
 }
 

@@ -1,6 +1,9 @@
 //! The Tait equation of state (WCSPH).
 
+use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{require_positive, EquationOfState, Result, SphError};
+
+use crate::{AnyEos, EosContext};
 
 /// Tait equation of state, Monaghan (1994), J. Comput. Phys. 110:399;
 /// seed eqs. (22)-(23) and (19):
@@ -25,7 +28,32 @@ pub struct Tait {
     background: f64,
 }
 
+impl Registered for Tait {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "tait",
+        description:
+            "Tait (Monaghan 1994) weakly compressible, p = B((rho/rho0)^gamma - 1) + p_b (seed eqs. 22-23)",
+        params: &[
+            ParamSpec::number("gamma", "1", "exponent", 7.0, 1.0, 20.0),
+            ParamSpec::number(
+                "background_pressure",
+                "Pa",
+                "background pressure p_b, against tensile instability",
+                0.0,
+                0.0,
+                1e12,
+            ),
+        ],
+    };
+}
+
 impl Tait {
+    /// From checked scene parameters (registry constructor).
+    pub(crate) fn build(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
+        let t = Self::with_gamma(ctx.rho0, ctx.c0, p.number("gamma"))?;
+        Ok(AnyEos::Tait(t.with_background(p.number("background_pressure"))?))
+    }
+
     /// Tait with `gamma = 7`.
     pub fn new(rho0: f64, c0: f64) -> Result<Self> {
         Self::with_gamma(rho0, c0, 7.0)
@@ -64,7 +92,7 @@ impl Tait {
 
 impl EquationOfState for Tait {
     fn name(&self) -> &'static str {
-        "tait"
+        Self::SPEC.name
     }
 
     fn rest_density(&self) -> f64 {

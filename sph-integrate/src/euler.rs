@@ -1,6 +1,6 @@
 //! Forward Euler.
 
-use sph_core::{DynamicalSystem, Integrator, OdeState, Result};
+use sph_core::{DynamicalSystem, Integrator, MethodSpec, OdeState, Registered, Result};
 
 /// Forward (explicit) Euler, first order: `s_{n+1} = s_n + dt f(t_n, s_n)`.
 /// Cheapest per step; energy grows without bound on oscillators.
@@ -9,9 +9,19 @@ pub struct Euler<S> {
     rate: Option<S>,
 }
 
+impl<S> Registered for Euler<S> {
+    const SPEC: MethodSpec =
+        MethodSpec { name: "euler", description: "forward Euler, first order", params: &[] };
+}
+
+impl<S> Euler<S> {
+    /// Order of accuracy (checked on the harmonic oscillator by the conformance suite).
+    pub const ORDER: u32 = 1;
+}
+
 impl<S: OdeState> Integrator<S> for Euler<S> {
     fn name(&self) -> &'static str {
-        "euler"
+        <Self as Registered>::SPEC.name
     }
 
     fn step<Sys: DynamicalSystem<State = S>>(

@@ -1,6 +1,6 @@
 //! Leapfrog in kick-drift-kick form.
 
-use sph_core::{DynamicalSystem, Integrator, OdeState, Result};
+use sph_core::{DynamicalSystem, Integrator, MethodSpec, OdeState, Registered, Result};
 
 /// Leapfrog / velocity Verlet in kick-drift-kick form, second order and
 /// symplectic (for forces that depend on positions only):
@@ -32,9 +32,23 @@ pub struct Leapfrog<S> {
     acc_time: Option<f64>,
 }
 
+impl<S> Registered for Leapfrog<S> {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "leapfrog",
+        description:
+            "kick-drift-kick leapfrog (velocity Verlet), second order, symplectic, one evaluation a step",
+        params: &[],
+    };
+}
+
+impl<S> Leapfrog<S> {
+    /// Order of accuracy (checked on the harmonic oscillator by the conformance suite).
+    pub const ORDER: u32 = 2;
+}
+
 impl<S: OdeState> Integrator<S> for Leapfrog<S> {
     fn name(&self) -> &'static str {
-        "leapfrog"
+        <Self as Registered>::SPEC.name
     }
 
     fn step<Sys: DynamicalSystem<State = S>>(

@@ -29,10 +29,11 @@
 //! assert!((s.0 - 1.0f64.cos()).abs() < 1e-6);
 //! ```
 //!
-//! Adding an integrator: a file with a struct implementing
-//! `Integrator<S>` for every `S: OdeState`, a variant of [`AnyIntegrator`],
-//! a name in [`INTEGRATOR_NAMES`], and a line in the conformance list of
-//! `tests/oscillator.rs` with its expected order.
+//! Adding an integrator: a file with a struct implementing [`Registered`]
+//! (name, one line), an inherent `ORDER` constant (its order of accuracy)
+//! and `Integrator<S>` for every `S: OdeState`, plus `Default`; then name
+//! the type in the `registry!` line of this file. The conformance suite
+//! (`tests/oscillator.rs`) checks every registered integrator's order.
 
 #![warn(missing_docs)]
 
@@ -44,76 +45,76 @@ pub use euler::Euler;
 pub use leapfrog::Leapfrog;
 pub use rk4::Rk4;
 
-use sph_core::{DynamicalSystem, Integrator, OdeState, Result, SphError};
+use sph_core::{DynamicalSystem, Integrator, MethodSpec, OdeState, Registered, Result, SphError};
 
-/// Names accepted in scene files.
-pub const INTEGRATOR_NAMES: &[&str] = &["leapfrog", "rk4", "euler"];
-
-/// Any integrator, chosen at run time (one `match` per step).
-#[derive(Debug, Clone)]
-pub enum AnyIntegrator<S> {
-    /// Forward Euler.
-    Euler(Euler<S>),
-    /// RK4.
-    Rk4(Rk4<S>),
-    /// Leapfrog.
-    Leapfrog(Leapfrog<S>),
+/// A registered integrator: its spec and its order of accuracy.
+#[derive(Debug, Clone, Copy)]
+pub struct IntegratorEntry {
+    /// Name, description (no parameters).
+    pub spec: MethodSpec,
+    /// Order of accuracy the conformance suite expects.
+    pub order: u32,
 }
 
-impl<S: OdeState> AnyIntegrator<S> {
-    /// Look up by name; an unknown name lists the known ones.
-    pub fn by_name(name: &str) -> Result<Self> {
-        Ok(match name {
-            "euler" => AnyIntegrator::Euler(Euler::default()),
-            "rk4" => AnyIntegrator::Rk4(Rk4::default()),
-            "leapfrog" => AnyIntegrator::Leapfrog(Leapfrog::default()),
-            _ => {
-                return Err(SphError::invalid(
-                    "integrator",
-                    format!("\"{name}\""),
-                    format!("unknown integrator; known: {}", INTEGRATOR_NAMES.join(", ")),
-                ))
+/// The registry: each integrator type once. This line is all a new
+/// integrator adds here; it generates [`INTEGRATORS`], the variants of
+/// [`AnyIntegrator`] and their dispatch.
+macro_rules! registry {
+    ($($t:ident),* $(,)?) => {
+        /// The integrators, as `sph list` prints them and the scene
+        /// validation and the conformance suite read them.
+        pub const INTEGRATORS: &[IntegratorEntry] =
+            &[$(IntegratorEntry { spec: <$t<()> as Registered>::SPEC, order: $t::<()>::ORDER }),*];
+
+        /// Any registered integrator, chosen at run time (one `match` per step).
+        #[derive(Debug, Clone)]
+        pub enum AnyIntegrator<S> {
+            $(
+                #[doc = concat!("[`", stringify!($t), "`].")]
+                $t($t<S>),
+            )*
+        }
+
+        impl<S: OdeState> AnyIntegrator<S> {
+            /// Look up by name; an unknown name lists the known ones.
+            pub fn by_name(name: &str) -> Result<Self> {
+                $(
+                    if name == <$t<S> as Registered>::SPEC.name {
+                        return Ok(AnyIntegrator::$t($t::default()));
+                    }
+                )*
+                let specs: Vec<MethodSpec> = INTEGRATORS.iter().map(|e| e.spec).collect();
+                Err(match sph_core::registry::find("methods.integrator", &specs, name) {
+                    Err(e) => e,
+                    Ok(_) => SphError::invalid("methods.integrator", name, "registered but not dispatched"),
+                })
             }
-        })
-    }
+        }
+
+        impl<S: OdeState> Integrator<S> for AnyIntegrator<S> {
+            fn name(&self) -> &'static str {
+                match self { $(AnyIntegrator::$t(i) => i.name(),)* }
+            }
+
+            fn step<Sys: DynamicalSystem<State = S>>(
+                &mut self,
+                sys: &mut Sys,
+                t: f64,
+                dt: f64,
+                s: &mut S,
+            ) -> Result<()> {
+                match self { $(AnyIntegrator::$t(i) => i.step(sys, t, dt, s),)* }
+            }
+
+            fn rate_evaluations_per_step(&self) -> usize {
+                match self { $(AnyIntegrator::$t(i) => i.rate_evaluations_per_step(),)* }
+            }
+
+            fn reset(&mut self) {
+                match self { $(AnyIntegrator::$t(i) => Integrator::<S>::reset(i),)* }
+            }
+        }
+    };
 }
 
-impl<S: OdeState> Integrator<S> for AnyIntegrator<S> {
-    fn name(&self) -> &'static str {
-        match self {
-            AnyIntegrator::Euler(i) => i.name(),
-            AnyIntegrator::Rk4(i) => i.name(),
-            AnyIntegrator::Leapfrog(i) => i.name(),
-        }
-    }
-
-    fn step<Sys: DynamicalSystem<State = S>>(
-        &mut self,
-        sys: &mut Sys,
-        t: f64,
-        dt: f64,
-        s: &mut S,
-    ) -> Result<()> {
-        match self {
-            AnyIntegrator::Euler(i) => i.step(sys, t, dt, s),
-            AnyIntegrator::Rk4(i) => i.step(sys, t, dt, s),
-            AnyIntegrator::Leapfrog(i) => i.step(sys, t, dt, s),
-        }
-    }
-
-    fn rate_evaluations_per_step(&self) -> usize {
-        match self {
-            AnyIntegrator::Euler(i) => i.rate_evaluations_per_step(),
-            AnyIntegrator::Rk4(i) => i.rate_evaluations_per_step(),
-            AnyIntegrator::Leapfrog(i) => i.rate_evaluations_per_step(),
-        }
-    }
-
-    fn reset(&mut self) {
-        match self {
-            AnyIntegrator::Euler(i) => Integrator::<S>::reset(i),
-            AnyIntegrator::Rk4(i) => Integrator::<S>::reset(i),
-            AnyIntegrator::Leapfrog(i) => Integrator::<S>::reset(i),
-        }
-    }
-}
+registry!(Leapfrog, Rk4, Euler);

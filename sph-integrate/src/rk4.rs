@@ -1,6 +1,6 @@
 //! Classic fourth-order Runge-Kutta.
 
-use sph_core::{DynamicalSystem, Integrator, OdeState, Result};
+use sph_core::{DynamicalSystem, Integrator, MethodSpec, OdeState, Registered, Result};
 
 /// Classic Runge-Kutta, fourth order (Kutta 1901):
 ///
@@ -16,9 +16,22 @@ pub struct Rk4<S> {
     bufs: Option<[S; 5]>,
 }
 
+impl<S> Registered for Rk4<S> {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "rk4",
+        description: "classical Runge-Kutta, fourth order, four evaluations a step",
+        params: &[],
+    };
+}
+
+impl<S> Rk4<S> {
+    /// Order of accuracy (checked on the harmonic oscillator by the conformance suite).
+    pub const ORDER: u32 = 4;
+}
+
 impl<S: OdeState> Integrator<S> for Rk4<S> {
     fn name(&self) -> &'static str {
-        "rk4"
+        <Self as Registered>::SPEC.name
     }
 
     fn step<Sys: DynamicalSystem<State = S>>(

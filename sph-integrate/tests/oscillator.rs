@@ -71,14 +71,27 @@ fn observed_order(make: impl Fn() -> AnyIntegrator<Xv>, dt0: f64) -> f64 {
     sxy / sxx
 }
 
-#[rstest::rstest]
-#[case::euler("euler", 1.0, 1e-3)]
-#[case::rk4("rk4", 4.0, 2e-2)]
-#[case::leapfrog("leapfrog", 2.0, 1e-2)]
-fn observed_order_matches(#[case] name: &str, #[case] expected: f64, #[case] dt0: f64) {
-    let order = observed_order(|| AnyIntegrator::by_name(name).unwrap(), dt0);
-    println!("{name}: observed order {order:.3}");
-    assert!((order - expected).abs() <= 0.15, "{name}: observed order {order}, expected {expected}");
+/// Every registered integrator shows its stated order on the oscillator.
+/// The first step is chosen by the order so that the errors at dt0 / 8
+/// stay far above round-off and dt0 is in the asymptotic range.
+#[test]
+fn every_registered_integrator_has_its_order() {
+    assert!(!sph_integrate::INTEGRATORS.is_empty());
+    for e in sph_integrate::INTEGRATORS {
+        let dt0 = match e.order {
+            1 => 1e-3,
+            2 => 1e-2,
+            _ => 2e-2,
+        };
+        let order = observed_order(|| AnyIntegrator::by_name(e.spec.name).unwrap(), dt0);
+        println!("{}: observed order {order:.3}", e.spec.name);
+        assert!(
+            (order - e.order as f64).abs() <= 0.15,
+            "{}: observed order {order}, expected {}",
+            e.spec.name,
+            e.order
+        );
+    }
 }
 
 fn energy(s: &Xv) -> f64 {
@@ -133,5 +146,5 @@ fn rk4_matches_exact_solution_closely() {
 #[test]
 fn unknown_integrator_lists_the_known() {
     let e = AnyIntegrator::<Xv>::by_name("verlet").unwrap_err().to_string();
-    assert!(e.contains("leapfrog, rk4, euler"), "{e}");
+    assert!(e.contains("leapfrog, rk4, euler") && e.contains("methods.integrator"), "{e}");
 }

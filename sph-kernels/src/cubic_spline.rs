@@ -1,6 +1,6 @@
 //! Cubic B-spline (M4) kernel.
 
-use sph_core::Kernel;
+use sph_core::{Kernel, MethodSpec, Registered};
 
 /// Cubic B-spline kernel (M4), Monaghan & Lattanzio (1985), A&A 149:135,
 /// eq. (4) of the seed report:
@@ -18,9 +18,17 @@ use sph_core::Kernel;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CubicSpline;
 
+impl Registered for CubicSpline {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "cubic_spline",
+        description: "cubic B-spline M4, Monaghan & Lattanzio (1985), support 2h",
+        params: &[],
+    };
+}
+
 impl<const D: usize> Kernel<D> for CubicSpline {
     fn name(&self) -> &'static str {
-        "cubic_spline"
+        <Self as Registered>::SPEC.name
     }
 
     fn support_factor(&self) -> f64 {

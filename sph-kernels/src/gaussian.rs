@@ -1,6 +1,6 @@
 //! Truncated Gaussian kernel.
 
-use sph_core::Kernel;
+use sph_core::{Kernel, MethodSpec, Registered};
 
 /// erf(3), to double precision (Abramowitz & Stegun, Table 7.1).
 const ERF_3: f64 = 0.999_977_909_503_001_4;
@@ -27,9 +27,17 @@ const ERF_3: f64 = 0.999_977_909_503_001_4;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Gaussian;
 
+impl Registered for Gaussian {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "gaussian",
+        description: "Gaussian truncated at 3h and renormalised, Gingold & Monaghan (1977)",
+        params: &[],
+    };
+}
+
 impl<const D: usize> Kernel<D> for Gaussian {
     fn name(&self) -> &'static str {
-        "gaussian"
+        <Self as Registered>::SPEC.name
     }
 
     fn support_factor(&self) -> f64 {

@@ -21,9 +21,10 @@
 //! ```
 //!
 //! Adding a kernel: write `my_kernel.rs` with a unit struct implementing
-//! `Kernel<D>` (name, support, `sigma`, `shape`, `shape_derivative`), add it to
-//! [`KERNEL_NAMES`] and [`with_kernel`], and add one line to the conformance
-//! test list in `tests/conformance.rs`.
+//! [`Registered`] (its name and one line) and `Kernel<D>` (support,
+//! `sigma`, `shape`, `shape_derivative`), then name the type in the
+//! `registry!` line of this file. The conformance suite
+//! (`tests/conformance.rs`) runs on every registered kernel.
 
 #![warn(missing_docs)]
 
@@ -39,11 +40,7 @@ pub use quintic_spline::QuinticSpline;
 pub use wendland_c2::WendlandC2;
 pub use wendland_c4::WendlandC4;
 
-use sph_core::{Kernel, Result, SphError};
-
-/// Names accepted by [`with_kernel`], as written in scene files.
-pub const KERNEL_NAMES: &[&str] =
-    &["cubic_spline", "quintic_spline", "wendland_c2", "wendland_c4", "gaussian"];
+use sph_core::{Kernel, MethodSpec, Registered, Result, SphError};
 
 /// Generic code that runs with a concrete kernel (see [`with_kernel`]).
 pub trait KernelVisitor<const D: usize> {
@@ -53,24 +50,33 @@ pub trait KernelVisitor<const D: usize> {
     fn visit<K: Kernel<D>>(self, k: K) -> Self::Output;
 }
 
-/// Look up a kernel by name and run `v` with it (static dispatch inside).
-/// An unknown name is an error that lists the known ones.
-pub fn with_kernel<const D: usize, V: KernelVisitor<D>>(name: &str, v: V) -> Result<V::Output> {
-    Ok(match name {
-        "cubic_spline" => v.visit(CubicSpline),
-        "quintic_spline" => v.visit(QuinticSpline),
-        "wendland_c2" => v.visit(WendlandC2),
-        "wendland_c4" => v.visit(WendlandC4),
-        "gaussian" => v.visit(Gaussian),
-        _ => return Err(unknown_kernel(name)),
-    })
+/// The registry: each kernel type once. This line is all a new kernel
+/// adds here; its name and description are its [`Registered::SPEC`].
+macro_rules! registry {
+    ($($kernel:ident),* $(,)?) => {
+        /// The kernels, as `sph list` prints them and the scene validation
+        /// and the conformance suite read them.
+        pub const KERNELS: &[MethodSpec] = &[$(<$kernel as Registered>::SPEC),*];
+
+        /// Look up a kernel by name and run `v` with it (static dispatch
+        /// inside). An unknown name is an error that lists the known ones.
+        pub fn with_kernel<const D: usize, V: KernelVisitor<D>>(name: &str, v: V) -> Result<V::Output> {
+            $(
+                if name == <$kernel as Registered>::SPEC.name {
+                    return Ok(v.visit($kernel));
+                }
+            )*
+            Err(unknown_kernel(name))
+        }
+    };
 }
+
+registry!(CubicSpline, QuinticSpline, WendlandC2, WendlandC4, Gaussian);
 
 /// The error for an unknown kernel name.
 pub fn unknown_kernel(name: &str) -> SphError {
-    SphError::invalid(
-        "kernel",
-        format!("\"{name}\""),
-        format!("unknown kernel; known: {}", KERNEL_NAMES.join(", ")),
-    )
+    match sph_core::registry::find("methods.kernel", KERNELS, name) {
+        Err(e) => e,
+        Ok(_) => SphError::invalid("methods.kernel", name, "registered but not dispatched (a registry bug)"),
+    }
 }

@@ -1,6 +1,6 @@
 //! Quintic B-spline (M6) kernel.
 
-use sph_core::Kernel;
+use sph_core::{Kernel, MethodSpec, Registered};
 
 /// Quintic B-spline kernel (M6), Morris (1996), PhD thesis, Monash
 /// University; Morris, Fox & Zhu (1997), J. Comput. Phys. 136:214, eq. (5):
@@ -19,9 +19,17 @@ use sph_core::Kernel;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct QuinticSpline;
 
+impl Registered for QuinticSpline {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "quintic_spline",
+        description: "quintic B-spline M6, Morris (1996), support 3h",
+        params: &[],
+    };
+}
+
 impl<const D: usize> Kernel<D> for QuinticSpline {
     fn name(&self) -> &'static str {
-        "quintic_spline"
+        <Self as Registered>::SPEC.name
     }
 
     fn support_factor(&self) -> f64 {

@@ -1,6 +1,6 @@
 //! Wendland C2 kernel.
 
-use sph_core::Kernel;
+use sph_core::{Kernel, MethodSpec, Registered};
 
 /// Wendland C2 kernel, Wendland (1995), Adv. Comput. Math. 4:389; in SPH
 /// form from Dehnen & Aly (2012), MNRAS 425:1068, Table 1 (support 2h):
@@ -17,9 +17,17 @@ use sph_core::Kernel;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct WendlandC2;
 
+impl Registered for WendlandC2 {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "wendland_c2",
+        description: "Wendland C2, Wendland (1995), Dehnen & Aly (2012) form, support 2h",
+        params: &[],
+    };
+}
+
 impl<const D: usize> Kernel<D> for WendlandC2 {
     fn name(&self) -> &'static str {
-        "wendland_c2"
+        <Self as Registered>::SPEC.name
     }
 
     fn support_factor(&self) -> f64 {

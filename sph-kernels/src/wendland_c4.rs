@@ -1,6 +1,6 @@
 //! Wendland C4 kernel.
 
-use sph_core::Kernel;
+use sph_core::{Kernel, MethodSpec, Registered};
 
 /// Wendland C4 kernel, Wendland (1995), Adv. Comput. Math. 4:389; in SPH
 /// form from Dehnen & Aly (2012), MNRAS 425:1068, Table 1 (support 2h):
@@ -18,9 +18,17 @@ use sph_core::Kernel;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct WendlandC4;
 
+impl Registered for WendlandC4 {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "wendland_c4",
+        description: "Wendland C4, Wendland (1995), Dehnen & Aly (2012) form, support 2h",
+        params: &[],
+    };
+}
+
 impl<const D: usize> Kernel<D> for WendlandC4 {
     fn name(&self) -> &'static str {
-        "wendland_c4"
+        <Self as Registered>::SPEC.name
     }
 
     fn support_factor(&self) -> f64 {

@@ -2,7 +2,9 @@
 //! 2D and 3D (see the `conformance!` list at the bottom).
 
 use sph_core::{Kernel, Vector};
-use sph_kernels::{CubicSpline, Gaussian, QuinticSpline, WendlandC2, WendlandC4};
+use sph_kernels::{
+    with_kernel, CubicSpline, Gaussian, KernelVisitor, QuinticSpline, WendlandC2, WendlandC4, KERNELS,
+};
 
 /// Surface measure of the unit sphere in D dimensions.
 fn sphere_area(d: usize) -> f64 {
@@ -63,12 +65,12 @@ fn unit_dirs<const D: usize>(n: usize, seed: u64) -> Vec<Vector<D>> {
         .collect()
 }
 
-pub fn check_normalisation<K: Kernel<D>, const D: usize>(k: K) {
+fn check_normalisation<K: Kernel<D>, const D: usize>(k: K) {
     let i = integral::<K, D>(&k);
     assert!((i - 1.0).abs() <= 1e-6, "{} {D}D: integral of W = {i}", k.name());
 }
 
-pub fn check_positive_and_compact<K: Kernel<D>, const D: usize>(k: K) {
+fn check_positive_and_compact<K: Kernel<D>, const D: usize>(k: K) {
     let h = 1.3;
     let kappa = k.support_factor();
     for i in 0..=3000 {
@@ -87,7 +89,7 @@ pub fn check_positive_and_compact<K: Kernel<D>, const D: usize>(k: K) {
     assert!(k.w(0.0, h) > k.w(0.5 * h, h));
 }
 
-pub fn check_gradient<K: Kernel<D>, const D: usize>(k: K) {
+fn check_gradient<K: Kernel<D>, const D: usize>(k: K) {
     let h = 0.9;
     let kappa = k.support_factor();
     for (n, dir) in unit_dirs::<D>(200, 7).into_iter().enumerate() {
@@ -108,7 +110,7 @@ pub fn check_gradient<K: Kernel<D>, const D: usize>(k: K) {
 
 /// The fused pair evaluation of the neighbour lists, `w_and_grad_factor`,
 /// agrees with `w` and `dw_dr / r` everywhere in and beyond the support.
-pub fn check_fused_pair_values<K: Kernel<D>, const D: usize>(k: K) {
+fn check_fused_pair_values<K: Kernel<D>, const D: usize>(k: K) {
     let h = 0.7;
     let kappa = k.support_factor();
     let scale_w = k.w(0.0, h);
@@ -132,7 +134,7 @@ pub fn check_fused_pair_values<K: Kernel<D>, const D: usize>(k: K) {
     }
 }
 
-pub fn check_derivative_fd<K: Kernel<D>, const D: usize>(k: K) {
+fn check_derivative_fd<K: Kernel<D>, const D: usize>(k: K) {
     let h = 1.1;
     let kappa = k.support_factor();
     let scale = (0..1000).map(|i| k.dw_dr(kappa * h * i as f64 / 1000.0, h).abs()).fold(0.0, f64::max);
@@ -183,7 +185,7 @@ pub fn gradient_integral<K: Kernel<D>, const D: usize>(k: &K) -> f64 {
     sum.norm() / abs_sum
 }
 
-pub fn check_gradient_integral<K: Kernel<D>, const D: usize>(k: K) {
+fn check_gradient_integral<K: Kernel<D>, const D: usize>(k: K) {
     let rel = gradient_integral::<K, D>(&k);
     // The truncated Gaussian jumps by ~1e-4 W(0) at its cut, which the
     // shifted grid samples unevenly: allow that jump's share.
@@ -224,49 +226,47 @@ fn lattice_tolerance(name: &str) -> f64 {
         "cubic_spline" => 5e-3,
         "quintic_spline" => 5e-4,
         "gaussian" => 5e-4,
-        "wendland_c2" | "wendland_c4" => 1.5e-2,
-        other => panic!("no lattice tolerance stated for {other}"),
+        // the Wendland kernels, and the bound for any kernel registered
+        // later: one within 1.5 % at h = 1.3 dx
+        _ => 1.5e-2,
     }
 }
 
-pub fn check_lattice_sum<K: Kernel<D>, const D: usize>(k: K) {
+fn check_lattice_sum<K: Kernel<D>, const D: usize>(k: K) {
     let dev = lattice_sum_deviation::<K, D>(&k);
     let tol = lattice_tolerance(k.name());
     println!("lattice sum {} {D}D: |sum - 1| = {dev:.2e} (tolerance {tol:.1e})", k.name());
     assert!(dev <= tol, "{} {D}D: lattice sum off by {dev:e} > {tol:e}", k.name());
 }
 
-macro_rules! conformance {
-    ($($mod_name:ident: $kernel:expr, $d:literal;)*) => {$(
-        mod $mod_name {
-            use super::*;
-            #[test] fn normalisation() { check_normalisation::<_, $d>($kernel) }
-            #[test] fn positive_and_compact() { check_positive_and_compact::<_, $d>($kernel) }
-            #[test] fn gradient_antisymmetric_and_radial() { check_gradient::<_, $d>($kernel) }
-            #[test] fn fused_pair_values() { check_fused_pair_values::<_, $d>($kernel) }
-            #[test] fn derivative_matches_finite_difference() { check_derivative_fd::<_, $d>($kernel) }
-            #[test] fn gradient_integrates_to_zero() { check_gradient_integral::<_, $d>($kernel) }
-            #[test] fn lattice_sum() { check_lattice_sum::<_, $d>($kernel) }
-        }
-    )*};
+/// Every check of the suite for one kernel in `D` dimensions.
+struct Suite;
+
+impl<const D: usize> KernelVisitor<D> for Suite {
+    type Output = ();
+    fn visit<K: Kernel<D>>(self, k: K) {
+        check_normalisation::<K, D>(k.clone());
+        check_positive_and_compact::<K, D>(k.clone());
+        check_gradient::<K, D>(k.clone());
+        check_fused_pair_values::<K, D>(k.clone());
+        check_derivative_fd::<K, D>(k.clone());
+        check_gradient_integral::<K, D>(k.clone());
+        check_lattice_sum::<K, D>(k);
+    }
 }
 
-conformance! {
-    cubic_1d: CubicSpline, 1;
-    cubic_2d: CubicSpline, 2;
-    cubic_3d: CubicSpline, 3;
-    quintic_1d: QuinticSpline, 1;
-    quintic_2d: QuinticSpline, 2;
-    quintic_3d: QuinticSpline, 3;
-    wendland_c2_1d: WendlandC2, 1;
-    wendland_c2_2d: WendlandC2, 2;
-    wendland_c2_3d: WendlandC2, 3;
-    wendland_c4_1d: WendlandC4, 1;
-    wendland_c4_2d: WendlandC4, 2;
-    wendland_c4_3d: WendlandC4, 3;
-    gaussian_1d: Gaussian, 1;
-    gaussian_2d: Gaussian, 2;
-    gaussian_3d: Gaussian, 3;
+/// The whole suite on every registered kernel in 1D, 2D and 3D: a kernel
+/// named in the registry is under test with no line added here.
+#[rstest::rstest]
+fn every_registered_kernel_conforms(#[values(1, 2, 3)] d: usize) {
+    assert!(!KERNELS.is_empty());
+    for spec in KERNELS {
+        match d {
+            1 => with_kernel::<1, _>(spec.name, Suite).unwrap(),
+            2 => with_kernel::<2, _>(spec.name, Suite).unwrap(),
+            _ => with_kernel::<3, _>(spec.name, Suite).unwrap(),
+        }
+    }
 }
 
 /// The normalisation constants agree with the reference table

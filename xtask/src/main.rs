@@ -144,7 +144,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "dam-break-3d coarse",
         case: "dam-break-3d",
-        sets: &["dx=0.125", "wall_layers=2", "snapshot_every=0.3"],
+        sets: &["dx=0.125", "boundary.layers=2", "snapshot_every=0.3"],
         metrics: &[("front_mean_rel_dev", Tol::Report), ("max_outside", Tol::AtMost(0.0))],
         quick: true,
         expect: Expect::Finish,
@@ -172,7 +172,13 @@ const CHECKS: &[Check] = &[
     Check {
         label: "swallowing isph dx=1.2 mm, shifting 2",
         case: "swallowing",
-        sets: &["dx=0.0012", "eos=isph", "shifting=2", "snapshot_every=0.1"],
+        sets: &[
+            "dx=0.0012",
+            "eos=isph_projection",
+            "surface_threshold=0",
+            "regularisation.shifting.coefficient=2",
+            "snapshot_every=0.1",
+        ],
         metrics: SWALLOWING_METRICS,
         quick: true,
         expect: Expect::Finish,
@@ -242,7 +248,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "taylor-green 25^2, shifting A=20, 1 s",
         case: "taylor-green",
-        sets: &["dx=0.04", "shifting=20", "snapshot_every=1"],
+        sets: &["dx=0.04", "regularisation.shifting.coefficient=20", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::AtMost(0.3))],
         quick: true,
         expect: Expect::Finish,
@@ -250,7 +256,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "taylor-green 50^2, shifting A=20, 1 s",
         case: "taylor-green",
-        sets: &["shifting=20", "snapshot_every=1"],
+        sets: &["regularisation.shifting.coefficient=20", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::Report)],
         quick: false,
         expect: Expect::Finish,
@@ -328,7 +334,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "stability: taylor-green Re=1000, shifting A=20",
         case: "taylor-green",
-        sets: &["dx=0.04", "nu=0.001", "shifting=20", "snapshot_every=1"],
+        sets: &["dx=0.04", "nu=0.001", "regularisation.shifting.coefficient=20", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: true,
         expect: Expect::FinishOrNamedError,
@@ -336,7 +342,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "isph: hydrostatic, 2 s",
         case: "hydrostatic",
-        sets: &["eos=isph", "snapshot_every=1"],
+        sets: &["eos=iisph", "snapshot_every=1"],
         metrics: &[
             ("pressure_l2_rel_error", Tol::AtMost(0.02)),
             ("max_speed_over_run_over_sqrt_gH", Tol::Report),
@@ -349,7 +355,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "isph projection: hydrostatic, dt=5e-4",
         case: "hydrostatic",
-        sets: &["eos=isph", "isph_scheme=projection", "dt=5e-4", "snapshot_every=1"],
+        sets: &["eos=isph_projection", "dt=5e-4", "snapshot_every=1"],
         metrics: &[
             ("pressure_l2_rel_error", Tol::AtMost(0.02)),
             ("max_speed_over_run_over_sqrt_gH", Tol::Report),
@@ -361,7 +367,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "isph dam-break dx=0.03 (T = 3)",
         case: "dam-break",
-        sets: &["eos=isph", "snapshot_every=1"],
+        sets: &["eos=iisph", "snapshot_every=1"],
         metrics: &[
             ("max_density_error", Tol::AtMost(0.01)),
             ("front_mean_rel_dev", Tol::AtMost(0.12)),
@@ -382,7 +388,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "dam-break dx=0.03 to t = 0.5 s (wall time), ISPH",
         case: "dam-break",
-        sets: &["eos=isph", "t_end=0.5", "snapshot_every=1"],
+        sets: &["eos=iisph", "t_end=0.5", "snapshot_every=1"],
         metrics: &[("front_mean_rel_dev", Tol::Report), ("max_density_error", Tol::Report)],
         quick: true,
         expect: Expect::Finish,
@@ -390,7 +396,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "stability: isph taylor-green 25^2 (projection), 1 s",
         case: "taylor-green",
-        sets: &["eos=isph", "snapshot_every=1"],
+        sets: &["eos=isph_projection", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: true,
         expect: Expect::FinishOrNamedError,
@@ -398,7 +404,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "stability: isph dam-break dx=0.03, to 3 s",
         case: "dam-break",
-        sets: &["eos=isph", "t_end=3", "snapshot_every=1"],
+        sets: &["eos=iisph", "t_end=3", "snapshot_every=1"],
         metrics: &[
             ("max_density_error", Tol::Report),
             ("front_mean_rel_dev", Tol::Report),
@@ -411,7 +417,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "stability: isph dam-break dx=0.03, to 3 s, half-last start",
         case: "dam-break",
-        sets: &["eos=isph", "isph_initial_guess=last", "t_end=3", "snapshot_every=1"],
+        sets: &["eos=iisph", "initial_guess=last", "t_end=3", "snapshot_every=1"],
         metrics: &[
             ("max_density_error", Tol::Report),
             ("front_mean_rel_dev", Tol::Report),
@@ -424,7 +430,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "stability: isph projection dam-break dx=0.03, to 3 s",
         case: "dam-break",
-        sets: &["eos=isph", "isph_scheme=projection", "t_end=3", "snapshot_every=1"],
+        sets: &["eos=isph_projection", "t_end=3", "snapshot_every=1"],
         metrics: &[("max_density_error", Tol::Report), ("max_outside", Tol::AtMost(0.0))],
         quick: false,
         expect: Expect::FinishOrNamedError,
@@ -433,11 +439,10 @@ const CHECKS: &[Check] = &[
         label: "stability: isph projection dam-break, Adami walls+sym+shift",
         case: "dam-break",
         sets: &[
-            "eos=isph",
-            "isph_scheme=projection",
-            "isph_walls=extrapolated",
+            "eos=isph_projection",
+            "walls=extrapolated",
             "pressure_gradient=symmetric",
-            "shifting=2",
+            "regularisation.shifting.coefficient=2",
             "t_end=3",
             "snapshot_every=1",
         ],
@@ -636,7 +641,7 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
                     "euler",
                     "summation",
                     "delta-sph 0.1",
-                    "isph",
+                    "iisph",
                 ]
             },
         ),
@@ -665,7 +670,7 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
                     "euler",
                     "summation",
                     "delta-sph 0.1",
-                    "isph",
+                    "isph_projection",
                 ]
             },
         ),
@@ -834,10 +839,10 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
     let variants: [Variant; 4] = [
         ("tait", &[], c0),
         // ISPH: the velocity CFL with the reference speed c0 / 10
-        ("isph-cg", &["eos=isph", "isph_scheme=projection", "isph_solver=cg"], c0 / 10.0),
-        ("isph-cholesky", &["eos=isph", "isph_scheme=projection", "isph_solver=cholesky"], c0 / 10.0),
+        ("isph-cg", &["eos=isph_projection", "solver=cg"], c0 / 10.0),
+        ("isph-cholesky", &["eos=isph_projection", "solver=cholesky"], c0 / 10.0),
         // the implicit scheme's own cost (no projection start)
-        ("isph-implicit", &["eos=isph", "isph_initial_guess=last"], c0 / 10.0),
+        ("isph-implicit", &["eos=iisph", "initial_guess=last"], c0 / 10.0),
     ];
     for &dx in sizes {
         for &(eos, extra, speed) in &variants {

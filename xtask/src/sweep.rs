@@ -30,8 +30,9 @@ pub const FORMULATIONS: &[Formulation] = &[
     Formulation { name: "euler", sets: &["integrator=euler"] },
     Formulation { name: "summation", sets: &["density=summation"] },
     Formulation { name: "continuity", sets: &["density=continuity"] },
-    Formulation { name: "delta-sph 0.1", sets: &["density_diffusion=0.1"] },
-    Formulation { name: "isph", sets: &["eos=isph"] },
+    Formulation { name: "delta-sph 0.1", sets: &["density_diffusion=molteni_colagrossi"] },
+    Formulation { name: "iisph", sets: &["eos=iisph"] },
+    Formulation { name: "isph_projection", sets: &["eos=isph_projection"] },
 ];
 
 /// One swept case: which metric is the error, the resolutions, and the

@@ -28,10 +28,10 @@ use super::reference::{martin_moyce_front, martin_moyce_height, mean_relative_de
 use crate::output::Summary;
 use crate::plot::{write_pressure_speed_plots, Figure, PlotSnapshot, Series};
 use crate::runner::{
-    fluid_totals, hydrostatic_density, make_config, make_eos, make_tank_boundary, run_scene, Observer,
-    RunOptions, RunOutput, Setup,
+    fluid_totals, hydrostatic_density, make_boundary, make_config, make_eos, run_scene, Observer, RunOptions,
+    RunOutput, Setup,
 };
-use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// Geometry of the dam break (m).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -79,12 +79,13 @@ pub fn default_scene(three_d: bool) -> Scene {
             output_every: 0.005,
             snapshot_every: 0.02,
             max_density_error: 0.2,
-            wall_layers: if three_d { 3 } else { 4 },
-            background_pressure: 0.0,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
-        methods: Methods { ..Methods::default() },
+        methods: Methods {
+            boundary: MethodChoice::with("fixed_layers", json!({"layers": if three_d { 3 } else { 4 }})),
+            ..Methods::default()
+        },
         output: OutputOptions::default(),
     }
 }
@@ -231,9 +232,9 @@ fn build<const D: usize>(
     }
     let tank = TankBox { lo: Vector::<D>::zeros(), hi, open_top: true };
     let mass = k.mass();
-    let boundary = make_tank_boundary(scene, &tank, mass, k.support(), 5.0 * g * surface)?;
+    let boundary = make_boundary(scene, &tank, mass, k.support(), 5.0 * g * surface)?;
     let mut config = make_config::<D>(scene)?;
-    let margin = (n.wall_layers as f64 + 1.0) * dx;
+    let margin = (scene.methods.wall_layers() as f64 + 1.0) * dx;
     let mut lo_b = Vector::<D>::repeat(-margin);
     lo_b[D - 1] = -margin;
     let mut hi_b = hi + Vector::<D>::repeat(margin);

@@ -123,7 +123,7 @@ impl Function1d {
             n: g.n,
             ghosts: g.ghosts,
             h_over_dx: scene.numerics.h_over_dx,
-            kernel: scene.methods.kernel.clone(),
+            kernel: scene.methods.kernel.name.clone(),
             ..Self::default()
         })
     }

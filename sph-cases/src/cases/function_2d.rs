@@ -129,7 +129,7 @@ impl Function2d {
             n: g.n,
             ghost_layers: g.ghost_layers,
             h_over_dx: scene.numerics.h_over_dx,
-            kernel: scene.methods.kernel.clone(),
+            kernel: scene.methods.kernel.name.clone(),
         })
     }
 

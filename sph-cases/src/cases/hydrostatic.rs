@@ -17,8 +17,8 @@ use sph_core::{Particles, Result, SphError, Vector};
 use crate::output::Summary;
 use crate::plot::{Figure, Series};
 use crate::runner::{
-    fluid_totals, hydrostatic_density, make_config, make_eos, make_tank_boundary, run_scene, KernelInfo,
-    Observer, RunOptions, RunOutput, Setup,
+    fluid_totals, hydrostatic_density, make_boundary, make_config, make_eos, run_scene, KernelInfo, Observer,
+    RunOptions, RunOutput, Setup,
 };
 use crate::scene::{Methods, Numerics, OutputOptions, Scene};
 
@@ -50,12 +50,10 @@ pub fn default_scene() -> Scene {
             output_every: 0.02,
             snapshot_every: 0.5,
             max_density_error: 0.1,
-            wall_layers: 4,
-            background_pressure: 0.0,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
-        methods: Methods { xsph: 0.0, ..Methods::default() },
+        methods: Methods { regularisation: Vec::new(), ..Methods::default() },
         output: OutputOptions::default(),
     }
 }
@@ -131,9 +129,9 @@ fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Resul
         open_top: true,
     };
     let mass = k.mass();
-    let boundary = make_tank_boundary(scene, &tank, mass, k.support(), 5.0 * n.gravity * surface)?;
+    let boundary = make_boundary(scene, &tank, mass, k.support(), 5.0 * n.gravity * surface)?;
     let mut config = make_config::<2>(scene)?;
-    let m = (n.wall_layers + 1) as f64 * dx;
+    let m = (scene.methods.wall_layers() + 1) as f64 * dx;
     config.bounds = Some((Vector::<2>::new(-m, -m), Vector::<2>::new(tank.hi[0] + m, 3.0 * g.tank_height)));
     let (rho0, grav) = (n.rho0, n.gravity);
     let eos_w = eos.clone();

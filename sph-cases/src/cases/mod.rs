@@ -18,7 +18,7 @@ use sph_core::{Result, SphError};
 
 use crate::output::Summary;
 use crate::runner::{RunOptions, RunOutput};
-use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// A built-in case: its name and one line about it.
 #[derive(Debug, Clone, Copy)]
@@ -57,7 +57,7 @@ fn function_scene(case: &str, geometry: serde_json::Value) -> Scene {
     s.case = case.into();
     s.geometry = geometry;
     s.numerics = Numerics { t_end: 1.0, ..s.numerics };
-    s.methods = Methods { density: "summation".into(), ..s.methods };
+    s.methods = Methods { density: MethodChoice::named("summation"), ..s.methods };
     s.output = OutputOptions { vtk: false, csv_snapshots: false };
     s
 }

@@ -14,13 +14,16 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Plane, Slip};
-use sph_core::{Boundary, Domain, Particles, Result, SphError, Vector};
+use sph_boundary::Channel;
+use sph_core::{Domain, Particles, Result, SphError, Vector};
 
 use crate::output::Summary;
 use crate::plot::{Figure, Series};
-use crate::runner::{make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
-use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+use crate::runner::{
+    laminar_nu, make_boundary, make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput,
+    Setup,
+};
+use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// Channel geometry.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,20 +74,13 @@ pub fn default_scene() -> Scene {
             output_every: 0.0225 / 4.0,
             snapshot_every: 0.1125,
             max_density_error: 0.05,
-            wall_layers: 4,
-            background_pressure: 0.0,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         methods: Methods {
-            kernel: "quintic_spline".into(),
-            viscosity: "laminar".into(),
-            alpha: 0.0,
-            nu: 1e-6,
-            xsph: 0.0,
-            // enclosed (walls and a periodic axis): no free surface for the
-            // implicit scheme's clamp; ISPH runs the projection
-            isph_scheme: Some("projection".into()),
+            kernel: MethodChoice::named("quintic_spline"),
+            viscosity: MethodChoice::with("laminar", serde_json::json!({"nu": 1e-6})),
+            regularisation: Vec::new(),
             ..Methods::default()
         },
         output: OutputOptions::default(),
@@ -138,13 +134,7 @@ fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result
     if !g.body_force.is_finite() {
         return Err(SphError::invalid("geometry.body_force", g.body_force, "must be finite"));
     }
-    if scene.methods.viscosity != "laminar" {
-        return Err(SphError::invalid(
-            "methods.viscosity",
-            &scene.methods.viscosity,
-            "Poiseuille flow needs `laminar`",
-        ));
-    }
+    let nu = laminar_nu(scene, "Poiseuille flow needs `laminar`")?;
     let nx = g.length_in_dx;
     let lx = nx as f64 * dx;
     let ([_, nz], _) = crate::runner::lattice_counts([lx, g.channel_width], dx)?;
@@ -162,43 +152,12 @@ fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result
     let pos: Vec<Vector<2>> = (0..nx * nz)
         .map(|q| Vector::<2>::new(((q % nx) as f64 + 0.5) * dx, ((q / nx) as f64 + 0.5) * dx))
         .collect();
-    let umax = g.body_force.abs() * l * l / (8.0 * scene.methods.nu);
+    let umax = g.body_force.abs() * l * l / (8.0 * nu);
     let c0 = n.c0.unwrap_or((10.0 * umax).max(1e-12));
     let eos = make_eos(scene, c0)?;
     let mass = k.mass();
-    let layers = n.wall_layers;
-    let boundary: Box<dyn Boundary<2>> = match scene.methods.boundary.as_str() {
-        "fixed_layers" => {
-            let mut walls = Vec::new();
-            for j in 0..layers {
-                for i in 0..nx {
-                    let x = (i as f64 + 0.5) * dx;
-                    walls.push(Vector::<2>::new(x, -(j as f64 + 0.5) * dx));
-                    walls.push(Vector::<2>::new(x, l + (j as f64 + 0.5) * dx));
-                }
-            }
-            Box::new(FixedLayers::new(walls, mass)?)
-        }
-        name @ ("ghost_no_slip" | "ghost_free_slip") => {
-            let slip = if name == "ghost_no_slip" { Slip::NoSlip } else { Slip::FreeSlip };
-            let planes = vec![
-                Plane { point: Vector::<2>::zeros(), normal: Vector::<2>::new(0.0, 1.0) },
-                Plane { point: Vector::<2>::new(0.0, l), normal: Vector::<2>::new(0.0, -1.0) },
-            ];
-            Box::new(MirrorGhosts::new(planes, k.support(), slip)?)
-        }
-        "lennard_jones" => {
-            let m = 2 * nx;
-            let mut pts = Vec::new();
-            for i in 0..m {
-                let x = (i as f64 + 0.5) * dx / 2.0;
-                pts.push(Vector::<2>::new(x, 0.0));
-                pts.push(Vector::<2>::new(x, l));
-            }
-            Box::new(LennardJones::new(pts, dx / 2.0, scene.methods.lj_strength.unwrap_or(c0 * c0))?)
-        }
-        other => return Err(SphError::invalid("methods.boundary", other, "unknown")),
-    };
+    let layers = scene.methods.wall_layers();
+    let boundary = make_boundary(scene, &Channel { length: lx, width: l }, mass, k.support(), c0 * c0)?;
     let mut config = make_config::<2>(scene)?;
     config.gravity = Vector::<2>::new(g.body_force, -n.gravity);
     config.domain = Domain::periodic(Vector::<2>::new(0.0, -1.0), Vector::<2>::new(lx, 1.0), [true, false])?;
@@ -223,7 +182,12 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let geom: PoiseuilleGeometry = scene.geometry()?;
     let dx = scene.numerics.dx;
     let l = (geom.channel_width / dx).round() * dx;
-    let mut obs = PoiseuilleObserver { l, nu: scene.methods.nu, f: geom.body_force, profiles: Vec::new() };
+    let mut obs = PoiseuilleObserver {
+        l,
+        nu: laminar_nu(scene, "Poiseuille flow needs `laminar`")?,
+        f: geom.body_force,
+        profiles: Vec::new(),
+    };
     let result = run_scene::<2>(scene, |k| build(scene, &geom, k), &mut obs, out, opts)?;
     let mut fig = Figure::new(
         &format!("poiseuille: u(z) at 4 times, {} particles across", (geom.channel_width / dx).round()),
@@ -273,8 +237,7 @@ mod tests {
 
     #[test]
     fn series_matches_the_reference_table() {
-        let rows =
-            table(include_str!("../../../data/reference/poiseuille_transient_morris1997_series.csv"));
+        let rows = table(include_str!("../../../data/reference/poiseuille_transient_morris1997_series.csv"));
         let times = [0.0225, 0.045, 0.1125, 0.225, 0.45, 1.0];
         for r in &rows {
             let z = r[0] * 1e-3;

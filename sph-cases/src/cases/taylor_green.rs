@@ -9,9 +9,11 @@
 //! The kinetic energy decays as `E(t) = E(0) exp(2 b t) = exp(-16 pi^2 t / Re)`
 //! (Re = U L / nu). Metric: the relative error of the fitted decay rate
 //! (least squares of ln E against t) against `2b`. No walls: the case
-//! ignores `methods.boundary` and `numerics.wall_layers`.
+//! has no walls (`methods.boundary` must be `none`).
 
 use std::f64::consts::PI;
+
+const NEEDS_LAMINAR: &str = "Taylor-Green needs `laminar` (nu = U L / Re)";
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -21,9 +23,10 @@ use sph_core::{Domain, EquationOfState, NoBoundary, Particles, Result, SphError,
 use crate::output::Summary;
 use crate::plot::{FieldPlot, Figure, Scale, Series};
 use crate::runner::{
-    fluid_totals, make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup,
+    fluid_totals, laminar_nu, make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput,
+    Setup,
 };
-use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// Box and velocity scale.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -52,20 +55,15 @@ pub fn default_scene() -> Scene {
             output_every: 0.01,
             snapshot_every: 0.25,
             max_density_error: 0.2,
-            wall_layers: 1,
-            background_pressure: 0.0,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         methods: Methods {
-            kernel: "quintic_spline".into(),
-            viscosity: "laminar".into(),
-            alpha: 0.0,
-            nu: 0.01,
-            density: "summation".into(),
-            xsph: 0.0,
-            // a periodic box: ISPH runs the projection (see poiseuille)
-            isph_scheme: Some("projection".into()),
+            kernel: MethodChoice::named("quintic_spline"),
+            boundary: MethodChoice::named(sph_boundary::NO_WALLS.name),
+            viscosity: MethodChoice::with("laminar", json!({"nu": 0.01})),
+            density: MethodChoice::named("summation"),
+            regularisation: Vec::new(),
             ..Methods::default()
         },
         output: OutputOptions::default(),
@@ -115,11 +113,12 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
     if !(g.u0.is_finite() && g.u0 > 0.0) {
         return Err(SphError::invalid("geometry.u0", g.u0, "must be finite and > 0"));
     }
-    if scene.methods.viscosity != "laminar" {
+    laminar_nu(scene, NEEDS_LAMINAR)?;
+    if scene.methods.boundary.name != sph_boundary::NO_WALLS.name {
         return Err(SphError::invalid(
-            "methods.viscosity",
-            &scene.methods.viscosity,
-            "Taylor-Green needs `laminar` (nu = U L / Re)",
+            "methods.boundary",
+            format!("\"{}\"", scene.methods.boundary.name),
+            "Taylor-Green is a periodic box without walls: use \"none\"",
         ));
     }
     let ([m, _], _) = crate::runner::lattice_counts([g.box_size, g.box_size], dx)?;
@@ -177,8 +176,9 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let mut obs = TgObserver { rho0: scene.numerics.rho0, e0: None, box_size: l, snapshots: Vec::new() };
     let result = run_scene::<2>(scene, |k| build(scene, &geom, k), &mut obs, out, opts)?;
     let ratio = result.column("energy_ratio");
-    let re = geom.u0 * l / scene.methods.nu;
-    let exact_rate = -16.0 * PI * PI * scene.methods.nu / (l * l);
+    let nu = laminar_nu(scene, NEEDS_LAMINAR)?;
+    let re = geom.u0 * l / nu;
+    let exact_rate = -16.0 * PI * PI * nu / (l * l);
     let rate = log_slope(&ratio);
     summary.metric("reynolds", re)?;
     summary.metric("decay_rate", rate)?;

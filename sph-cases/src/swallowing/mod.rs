@@ -199,18 +199,10 @@ pub fn default_scene() -> Scene {
             output_every: 0.001,
             snapshot_every: 0.01,
             max_density_error: 0.2,
-            wall_layers: 4,
-            background_pressure: 0.0,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
-        // the bolus fills its closed wall: no free surface under ISPH, so it
-        // runs the projection (the implicit scheme needs a free surface)
-        methods: Methods {
-            isph_surface_threshold: Some(0.0),
-            isph_scheme: Some("projection".into()),
-            ..Methods::default()
-        },
+        methods: Methods::default(),
         output: OutputOptions::default(),
     }
 }
@@ -635,13 +627,6 @@ impl Observer<2> for SwallowObserver {
 fn build(scene: &Scene, walls: &ContourWalls, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
     let n = &scene.numerics;
     let dx = n.dx;
-    if scene.methods.boundary != "fixed_layers" {
-        return Err(SphError::invalid(
-            "methods.boundary",
-            &scene.methods.boundary,
-            "the swallowing case has moving contour walls: fixed_layers only",
-        ));
-    }
     let motion = walls.motion();
     let (t0, _) = motion.span();
     let c0 = motion.contour(t0);
@@ -665,7 +650,7 @@ fn build(scene: &Scene, walls: &ContourWalls, k: &dyn KernelInfo<2>) -> Result<S
     let eos = make_eos(scene, c0)?;
     let mut config = make_config::<2>(scene)?;
     let (lo, hi) = bounding_box(motion.frames().iter().flatten());
-    let m = (n.wall_layers as f64 + 2.0) * dx;
+    let m = (scene.methods.wall_layers() as f64 + 2.0) * dx;
     config.bounds = Some((lo - Point::repeat(m), hi + Point::repeat(m)));
     let rho = vec![n.rho0; pos.len()];
     let vel = vec![Vector::<2>::zeros(); pos.len()];
@@ -699,7 +684,15 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
         done: vec![false; g.plot_times.len()],
         snapshots: Vec::new(),
     };
-    let mut walls = ContourWalls::new(motion.clone(), scene.numerics.wall_layers, scene.numerics.dx, 1.0)?;
+    if scene.methods.boundary.name != sph_boundary::FIXED_LAYERS.name {
+        return Err(SphError::invalid(
+            "methods.boundary",
+            format!("\"{}\"", scene.methods.boundary.name),
+            "the swallowing case has moving contour walls: fixed_layers only",
+        ));
+    }
+    let walls = ContourWalls::new(motion.clone(), scene.methods.wall_layers(), scene.numerics.dx, 1.0);
+    let mut walls = walls?;
     for &t in motion.times() {
         walls.check(t)?;
     }
