@@ -12,9 +12,8 @@
 //! through the floor.
 
 use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Slip, TankBox};
-use sph_core::{
-    Boundary, DensityMode, EquationOfState, Kernel, Simulation, SphConfig, SphSystem, Vector, Viscosity,
-};
+use sph_core::viscosity::ArtificialViscosity;
+use sph_core::{Boundary, DensityMode, EquationOfState, Kernel, Simulation, SphConfig, SphSystem, Vector};
 use sph_eos::Tait;
 use sph_integrate::Leapfrog;
 use sph_kernels::CubicSpline;
@@ -46,7 +45,7 @@ fn still_water<B: Boundary<2>>(boundary: B) -> Outcome {
     let mut cfg = SphConfig::new(h);
     cfg.gravity = Vector::<2>::new(0.0, -G);
     cfg.density = DensityMode::Continuity;
-    cfg.viscosity = Viscosity::Artificial { alpha: 0.1, beta: 0.0 };
+    cfg.viscosity = ArtificialViscosity { alpha: 0.1, beta: 0.0 }.into();
     cfg.bounds = Some((Vector::<2>::new(-0.2, -0.2), Vector::<2>::new(WIDTH + 0.2, 2.0)));
     let n_walls = boundary.n_wall_particles();
     let sys = SphSystem::new(CubicSpline, eos, boundary, cfg, vec![RHO0 * DX * DX; n]).unwrap();

@@ -2,8 +2,10 @@
 
 use sph_boundary::motion::Oscillation;
 use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Plane, Slip, TankBox};
+use sph_core::regularisation::Xsph;
+use sph_core::viscosity::ArtificialViscosity;
 use sph_core::{
-    Boundary, BoundaryParticles, DensityMode, Simulation, SphConfig, SphSystem, Vector, Viscosity, NO_SOURCE,
+    Boundary, BoundaryParticles, DensityMode, Simulation, SphConfig, SphSystem, Vector, NO_SOURCE,
 };
 use sph_eos::Tait;
 use sph_integrate::Leapfrog;
@@ -108,8 +110,8 @@ fn moving_walls_report_their_motion_and_carry_the_fluid() {
     let mut cfg = SphConfig::new(1.3 * dx);
     cfg.gravity = Vector::<2>::new(0.0, -9.81);
     cfg.density = DensityMode::Continuity;
-    cfg.viscosity = Viscosity::Artificial { alpha: 0.1, beta: 0.0 };
-    cfg.xsph = Some(0.5);
+    cfg.viscosity = ArtificialViscosity { alpha: 0.1, beta: 0.0 }.into();
+    cfg.regularisation.xsph = Some(Xsph { epsilon: 0.5 });
     let eos = Tait::new(1000.0, 10.0 * (2.0f64 * 9.81 * 0.25).sqrt()).unwrap();
     let sys = SphSystem::new(CubicSpline, eos, walls, cfg, vec![1000.0 * dx * dx; n]).unwrap();
     let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();

@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 
 use sph_boundary::{build_boundary, BoundaryContext, WallGeometry};
 use sph_core::{
-    methods, Boundary, EquationOfState, Kernel, OutputReason, ParticleKind, Particles, Result, Simulation,
-    SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
+    methods, Boundary, DensityDiffusion, EquationOfState, Kernel, OutputReason, ParticleKind, Particles,
+    Regularisation, Result, Simulation, SphConfig, SphError, SphState, SphSystem, Vector, Viscosity,
 };
 use sph_eos::{AnyEos, EosContext};
 use sph_integrate::AnyIntegrator;
@@ -113,9 +113,9 @@ pub fn make_config<const D: usize>(scene: &Scene) -> Result<SphConfig<D>> {
     let mut cfg = SphConfig::new(scene.h());
     cfg.gravity[D - 1] = -scene.numerics.gravity;
     cfg.density = methods::density(&m.density)?;
-    cfg.viscosity = methods::viscosity(&m.viscosity)?;
-    cfg.density_diffusion = methods::density_diffusion(&m.density_diffusion)?;
-    methods::regularise(&mut cfg, &m.regularisation)?;
+    cfg.viscosity = Viscosity::from_params(&m.viscosity)?;
+    cfg.density_diffusion = DensityDiffusion::from_params(&m.density_diffusion)?;
+    cfg.regularisation = Regularisation::from_params(&m.regularisation)?;
     cfg.pressure_gradient = m.pressure_gradient.as_ref().map(methods::pressure_gradient).transpose()?;
     cfg.max_density_error = scene.numerics.max_density_error;
     cfg.neighbour_skin = scene.numerics.neighbour_skin;
@@ -142,10 +142,9 @@ pub fn make_boundary<const D: usize>(
 /// (an error naming `methods.viscosity` otherwise).
 pub fn laminar_nu(scene: &Scene, why: &str) -> Result<f64> {
     let m = scene.methods.resolve()?;
-    match methods::viscosity(&m.viscosity)? {
-        Viscosity::Laminar { nu } => Ok(nu),
-        _ => Err(SphError::invalid("methods.viscosity", format!("\"{}\"", m.viscosity.spec.name), why)),
-    }
+    Viscosity::from_params(&m.viscosity)?
+        .kinematic_viscosity()
+        .ok_or_else(|| SphError::invalid("methods.viscosity", format!("\"{}\"", m.viscosity.spec.name), why))
 }
 
 /// Particle mass for the scene's density mode: `rho0 dx^D` with continuity;

@@ -17,8 +17,9 @@
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use sph_core::diffusion::NoDiffusion;
 use sph_core::registry::{self, MethodSpec, ParamValues, RawValue};
-use sph_core::{methods, Result, SphError};
+use sph_core::{methods, DensityDiffusion, Registered, Result, SphError};
 
 /// Numerical parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -240,7 +241,7 @@ pub struct Methods {
 }
 
 fn no_diffusion() -> MethodChoice {
-    MethodChoice::named(methods::DIFFUSION_NONE.name)
+    MethodChoice::named(NoDiffusion::SPEC.name)
 }
 
 /// Every family's methods with their parameters, as `sph list` prints
@@ -311,7 +312,7 @@ impl Methods {
                 .transpose()?,
         };
         if r.density.spec.name == methods::DENSITY_SUMMATION.name
-            && r.density_diffusion.spec.name != methods::DIFFUSION_NONE.name
+            && DensityDiffusion::from_params(&r.density_diffusion)?.is_active()
         {
             return Err(SphError::invalid(
                 "methods.density_diffusion",

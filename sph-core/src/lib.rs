@@ -12,7 +12,8 @@
 //!
 //! ```
 //! use sph_boundary::{FixedLayers, TankBox};
-//! use sph_core::{Simulation, SphConfig, SphSystem, Vector, Viscosity};
+//! use sph_core::viscosity::ArtificialViscosity;
+//! use sph_core::{Simulation, SphConfig, SphSystem, Vector};
 //!
 //! let (dx, rho0) = (0.05, 1000.0);
 //! let m = rho0 * dx * dx;
@@ -23,7 +24,7 @@
 //! let tank = TankBox { lo: Vector::<2>::zeros(), hi: Vector::<2>::new(0.5, 1.0), open_top: true };
 //! let mut cfg = SphConfig::new(1.3 * dx);
 //! cfg.gravity = Vector::<2>::new(0.0, -9.81);
-//! cfg.viscosity = Viscosity::Artificial { alpha: 0.1, beta: 0.0 };
+//! cfg.viscosity = ArtificialViscosity { alpha: 0.1, beta: 0.0 }.into();
 //!
 //! let kernel = sph_kernels::CubicSpline; // or QuinticSpline, WendlandC2, WendlandC4, Gaussian
 //! let eos = sph_eos::Tait::new(rho0, 20.0)?; // or sph_eos::Desbrun::new(rho0, 400.0)?
@@ -54,6 +55,7 @@
 #![warn(missing_docs)]
 
 pub mod boundary;
+pub mod diffusion;
 pub mod domain;
 pub mod eos;
 pub mod error;
@@ -62,14 +64,18 @@ pub mod kernel;
 pub mod methods;
 pub mod neighbour;
 pub mod operators;
+pub mod pair;
 mod pair_loops;
 pub mod par;
 pub mod particles;
 pub mod registry;
+pub mod regularisation;
 pub mod simd;
 pub mod solver;
+pub mod viscosity;
 
 pub use boundary::{Boundary, BoundaryParticles, NoBoundary, NO_SOURCE};
+pub use diffusion::DensityDiffusion;
 pub use domain::Domain;
 pub use eos::{EquationOfState, PressureContext};
 pub use error::{require_non_negative, require_positive, Result, SphError};
@@ -79,10 +85,12 @@ pub use neighbour::{brute_force_neighbours, CellList, NeighbourList};
 pub use operators::PairGeometry;
 pub use particles::{ParticleKind, Particles};
 pub use registry::{MethodSpec, ParamSpec, ParamValues, Registered};
+pub use regularisation::{Regularisation, SHIFTING_SURFACE_ZONE};
 pub use solver::{
     DensityMode, OutputReason, PressureGradient, Simulation, SphConfig, SphState, SphSystem, TimeStepLimits,
-    Viscosity, DEFAULT_NEIGHBOUR_SKIN, SHIFTING_SURFACE_ZONE,
+    DEFAULT_NEIGHBOUR_SKIN,
 };
+pub use viscosity::Viscosity;
 
 /// A `D`-dimensional column vector of `f64`.
 pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;

@@ -9,8 +9,11 @@
 //!
 //! The functions that loop over particles take a [`PairGeometry`] (positions,
 //! periodicity and the neighbour list); the `*_pair` functions are the pair
-//! terms, `#[inline]` so that the fused loops of the solver compile to the
-//! same code.
+//! terms of continuity and pressure, `#[inline]` so that the fused loops of
+//! the solver compile to the same code. The plugin pair terms (viscosity,
+//! density diffusion, regularisation) have their formulas in their own
+//! files: [`crate::viscosity`], [`crate::diffusion`],
+//! [`crate::regularisation`].
 
 use rayon::prelude::*;
 
@@ -144,113 +147,4 @@ pub fn pressure_difference_pair<const D: usize>(
     grad: &Vector<D>,
 ) -> Vector<D> {
     grad * (-(m_j / rho_j) * (p_j - p_i) / rho_i)
-}
-
-/// Monaghan artificial viscosity `Pi_ij`, seed eqs. (17)-(18) (Monaghan
-/// 1992, Annu. Rev. Astron. Astrophys. 30:543):
-///
-/// ```text
-/// mu_ij = h v_ij . r_ij / (|r_ij|^2 + 0.01 h^2)
-/// Pi_ij = (-alpha c_ij mu_ij + beta mu_ij^2) / rho_ij   if v_ij . r_ij < 0, else 0
-/// ```
-/// with `c_ij`, `rho_ij` the pair means; the acceleration is
-/// `- sum_j m_j Pi_ij grad W_ij` (eq. 16).
-#[inline]
-#[allow(clippy::too_many_arguments)]
-pub fn artificial_viscosity_pi<const D: usize>(
-    alpha: f64,
-    beta: f64,
-    h: f64,
-    c_mean: f64,
-    rho_mean: f64,
-    v_ij: &Vector<D>,
-    r_ij: &Vector<D>,
-    r2: f64,
-) -> f64 {
-    // branch-free (the sign of v.r is a coin toss per pair in a calm
-    // fluid): a receding pair gets mu = 0 and so Pi = 0
-    let vr = v_ij.dot(r_ij).min(0.0);
-    // one division: t = mu / rho_mean
-    let t = h * vr / ((r2 + 0.01 * h * h) * rho_mean);
-    let mu = t * rho_mean;
-    (-alpha * c_mean + beta * mu) * t
-}
-
-/// Laminar viscosity pair term of Morris, Fox & Zhu (1997), J. Comput. Phys.
-/// 136:214, eq. (8), with dynamic viscosities `mu = rho nu`:
-///
-/// ```text
-/// dv_i/dt = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) * (r_ij . grad W_ij) / (|r_ij|^2 + 0.01 h^2) * v_ij
-/// ```
-#[inline]
-#[allow(clippy::too_many_arguments)]
-pub fn laminar_viscosity_pair<const D: usize>(
-    m_j: f64,
-    nu: f64,
-    rho_i: f64,
-    rho_j: f64,
-    r_ij: &Vector<D>,
-    r2: f64,
-    h: f64,
-    grad: &Vector<D>,
-    v_ij: &Vector<D>,
-) -> Vector<D> {
-    let mu_sum = nu * (rho_i + rho_j);
-    v_ij * (m_j * mu_sum / (rho_i * rho_j) * r_ij.dot(grad) / (r2 + 0.01 * h * h))
-}
-
-/// XSPH velocity correction pair term, seed eq. (29) (Monaghan 1989,
-/// J. Comput. Phys. 82:1):
-/// `dx_i/dt = v_i - epsilon sum_j m_j / rho_ij v_ij W_ij`, `rho_ij` the pair mean.
-#[inline]
-pub fn xsph_pair<const D: usize>(
-    epsilon: f64,
-    m_j: f64,
-    rho_mean: f64,
-    v_ij: &Vector<D>,
-    w: f64,
-) -> Vector<D> {
-    v_ij * (-epsilon * m_j / rho_mean * w)
-}
-
-/// Particle shifting as a drift velocity, after Lind, Xu, Stansby & Rogers
-/// (2012), J. Comput. Phys. 231:1499, eq. (13): the shift
-/// `dr_i = -A h |v_i| dt grad C_i`, `grad C_i = sum_j (m_j / rho_j) grad W_ij`,
-/// written as the velocity `-A h |v_i| grad C_i` added to `dx/dt`. It moves
-/// particles down the gradient of their concentration, which keeps the
-/// distribution isotropic (a remedy for the tensile instability); it
-/// changes positions only, never velocities.
-#[inline]
-pub fn particle_shifting_velocity<const D: usize>(
-    a: f64,
-    h: f64,
-    v_i: &Vector<D>,
-    grad_c: &Vector<D>,
-) -> Vector<D> {
-    grad_c * (-a * h * v_i.norm())
-}
-
-/// delta-SPH density diffusion pair term, Molteni & Colagrossi (2009),
-/// Comput. Phys. Commun. 180:861, eq. (9):
-///
-/// ```text
-/// drho_i/dt += delta h c0 sum_j psi_ij . grad W_ij (m_j / rho_j),
-/// psi_ij = 2 (rho_j - rho_i) r_ji / |r_ij|^2
-/// ```
-#[inline]
-#[allow(clippy::too_many_arguments)]
-pub fn density_diffusion_pair<const D: usize>(
-    delta: f64,
-    h: f64,
-    c0: f64,
-    m_j: f64,
-    rho_i: f64,
-    rho_j: f64,
-    r_ij: &Vector<D>,
-    r2: f64,
-    grad: &Vector<D>,
-) -> f64 {
-    // r_ji = -r_ij
-    let psi_dot_grad = -2.0 * (rho_j - rho_i) * r_ij.dot(grad) / (r2 + 0.01 * h * h);
-    delta * h * c0 * psi_dot_grad * m_j / rho_j
 }

@@ -5,9 +5,9 @@
 //! is exactly constant; results are bitwise identical for 1 and 2 threads.
 
 use rstest::rstest;
-use sph_core::{
-    DensityMode, Integrator, NoBoundary, Simulation, SphConfig, SphState, SphSystem, Vector, Viscosity,
-};
+use sph_core::regularisation::{Shifting, Xsph};
+use sph_core::viscosity::ArtificialViscosity;
+use sph_core::{DensityMode, Integrator, NoBoundary, Simulation, SphConfig, SphState, SphSystem, Vector};
 use sph_eos::Tait;
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{CubicSpline, WendlandC2};
@@ -66,9 +66,9 @@ fn simulation_with(
     let n = pos.len();
     let mut cfg = SphConfig::new(1.3 * DX);
     cfg.density = DensityMode::Continuity;
-    cfg.viscosity = Viscosity::Artificial { alpha: 1.0, beta: 2.0 };
-    cfg.xsph = xsph;
-    cfg.shifting = shifting;
+    cfg.viscosity = ArtificialViscosity { alpha: 1.0, beta: 2.0 }.into();
+    cfg.regularisation.xsph = xsph.map(|epsilon| Xsph { epsilon });
+    cfg.regularisation.shifting = shifting.map(|coefficient| Shifting { coefficient });
     cfg.max_density_error = 0.5;
     let eos = Tait::new(RHO0, 20.0).unwrap();
     let sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![RHO0 * DX * DX; n]).unwrap();
@@ -197,7 +197,7 @@ fn linear_momentum_conserved_in_3d_with_wendland() {
     }
     let n = pos.len();
     let mut cfg = SphConfig::new(1.3 * DX);
-    cfg.viscosity = Viscosity::Artificial { alpha: 1.0, beta: 2.0 };
+    cfg.viscosity = ArtificialViscosity { alpha: 1.0, beta: 2.0 }.into();
     cfg.max_density_error = 0.5;
     let sys = SphSystem::new(
         WendlandC2,

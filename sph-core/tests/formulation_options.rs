@@ -1,6 +1,7 @@
 //! Formulation switches of the solver: the pressure-gradient form and the
 //! free-surface zone of particle shifting.
 
+use sph_core::regularisation::Shifting;
 use sph_core::{
     Domain, DynamicalSystem, NoBoundary, OdeState, PressureGradient, SphConfig, SphState, SphSystem, Vector,
 };
@@ -67,7 +68,7 @@ fn the_difference_form_feels_no_uniform_pressure() {
 fn shifting_leaves_the_free_surface_zone_alone() {
     let dx = 0.05;
     let mut cfg = SphConfig::new(1.3 * dx);
-    cfg.shifting = Some(2.0);
+    cfg.regularisation.shifting = Some(Shifting { coefficient: 2.0 });
     let pos = jittered(N, dx, 0.2);
     let n = pos.len();
     let v = Vector::<2>::new(1.0, 0.0);

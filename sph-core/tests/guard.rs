@@ -1,8 +1,10 @@
 //! The time-step refusal and the stability guard.
 
 use sph_boundary::{FixedLayers, TankBox};
+use sph_core::regularisation::Xsph;
+use sph_core::viscosity::{ArtificialViscosity, Inviscid, LaminarViscosity};
 use sph_core::NoBoundary;
-use sph_core::{DensityMode, OutputReason, Simulation, SphConfig, SphError, SphSystem, Vector, Viscosity};
+use sph_core::{DensityMode, OutputReason, Simulation, SphConfig, SphError, SphSystem, Vector};
 use sph_eos::Tait;
 use sph_integrate::{Euler, Leapfrog};
 use sph_kernels::CubicSpline;
@@ -39,7 +41,7 @@ fn dt_above_the_viscous_limit_is_refused() {
     let pos = block(5, dx);
     let n = pos.len();
     let mut cfg = SphConfig::new(1.3 * dx);
-    cfg.viscosity = Viscosity::Laminar { nu: 1e-2 };
+    cfg.viscosity = LaminarViscosity { nu: 1e-2 }.into();
     let eos = Tait::new(1000.0, 1e-3).unwrap();
     let sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![1e-5; n]).unwrap();
     let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
@@ -105,11 +107,11 @@ fn bad_configuration_names_the_field() {
     let e = cfg.validate().unwrap_err().to_string();
     assert!(e.contains("`h`") && e.contains("-1"), "{e}");
     cfg.h = 0.1;
-    cfg.viscosity = Viscosity::Artificial { alpha: f64::NAN, beta: 0.0 };
+    cfg.viscosity = ArtificialViscosity { alpha: f64::NAN, beta: 0.0 }.into();
     let e = cfg.validate().unwrap_err().to_string();
     assert!(e.contains("alpha"), "{e}");
-    cfg.viscosity = Viscosity::None;
-    cfg.xsph = Some(3.0);
+    cfg.viscosity = Inviscid.into();
+    cfg.regularisation.xsph = Some(Xsph { epsilon: 3.0 });
     let e = cfg.validate().unwrap_err().to_string();
     assert!(e.contains("xsph"), "{e}");
     let e = SphSystem::new(

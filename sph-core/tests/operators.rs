@@ -3,7 +3,9 @@
 //! delta h c0 laplacian(rho), continuity gives -rho div(v); each for a
 //! quadratic or linear field with a known answer.
 
-use sph_core::operators::{continuity_pair, density_diffusion_pair, laminar_viscosity_pair, pressure_pair};
+use sph_core::diffusion::molteni_colagrossi_pair;
+use sph_core::operators::{continuity_pair, pressure_pair};
+use sph_core::viscosity::morris_pair;
 use sph_core::{Kernel, Vector};
 use sph_kernels::{CubicSpline, QuinticSpline};
 
@@ -39,8 +41,8 @@ fn check_laplacians<K: Kernel<2>>(k: K, tol: f64) {
         let r = r_ij.norm();
         let grad = k.grad_w(&r_ij, r, h);
         let v_ij = vel(x_i) - vel(x_j);
-        visc += laminar_viscosity_pair(m, nu, RHO0, RHO0, &r_ij, r * r, h, &grad, &v_ij);
-        diff += density_diffusion_pair(delta, h, c0, m, rho(x_i), rho(x_j), &r_ij, r * r, &grad);
+        visc += morris_pair(m, nu, RHO0, RHO0, &r_ij, r * r, h, &grad, &v_ij);
+        diff += molteni_colagrossi_pair(delta, h, c0, m, rho(x_i), rho(x_j), &r_ij, r * r, &grad);
         // linear field v = (2x + y, -x + 3y): div v = 5
         let lin = |x: Vector<2>| Vector::<2>::new(2.0 * x[0] + x[1], -x[0] + 3.0 * x[1]);
         cont += continuity_pair(m, &(lin(x_i) - lin(x_j)), &grad);

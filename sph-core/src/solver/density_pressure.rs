@@ -1,0 +1,160 @@
+//! Densities and pressures of all particles, with what the pressure model
+//! and the pressure gradient need: no-slip wall velocities, the predicted
+//! velocity of a projection, the Bonet-Lok gradient correction.
+
+use rayon::prelude::*;
+
+use super::{DensityMode, PressureGradient, SphState, SphSystem};
+use crate::eos::PressureContext;
+use crate::integrate::OdeState;
+use crate::{par, Boundary, EquationOfState, Kernel, PairGeometry, Result, Vector};
+
+impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
+    /// Densities and pressures of all particles.
+    pub(super) fn densities_and_pressures(&mut self, s: &SphState<D>, dt: f64) -> Result<()> {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        let rho0 = self.eos.rest_density();
+        let projection = self.eos.needs_predicted_velocity();
+        match self.config.density {
+            // a projection is incompressible: every density is rho0 (it
+            // reports the compression it measures instead, see `evaluate`)
+            _ if projection => self.all.rho[..nf + nw].fill(rho0),
+            DensityMode::Continuity => par::copy(&mut self.all.rho[..nf + nw], &s.rho),
+            DensityMode::Summation => {
+                // seed eq. (13) with the kernel values of the neighbour list
+                let (nl, mass) = (&self.nlist, &self.all.mass);
+                let self_term = self.kernel.w(0.0, self.config.h);
+                self.all.rho[..nf + nw].par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(
+                    |(i, rho)| {
+                        let mut s = mass[i] * self_term;
+                        for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                            s += mass[j as usize] * w;
+                        }
+                        *rho = s;
+                    },
+                );
+            }
+        }
+        // Wall particles never pull the fluid (Gotoh & Sakai; as the seed).
+        for r in &mut self.all.rho[nf..nf + nw] {
+            *r = r.max(rho0);
+        }
+        for (k, &src) in self.source.iter().enumerate().skip(nw) {
+            self.all.rho[nf + k] = self.all.rho[src as usize];
+        }
+        if self.config.viscosity.no_slip_walls() {
+            self.extrapolate_wall_velocities();
+        }
+        if self.eos.needs_predicted_velocity() {
+            self.predict_velocity(s, dt)?;
+        }
+        let geom = PairGeometry {
+            pos: &self.all.pos,
+            domain: &self.config.domain,
+            neighbours: &self.nlist,
+            h: self.config.h,
+        };
+        let ctx = PressureContext {
+            geom,
+            mass: &self.all.mass,
+            rho: &self.all.rho,
+            kind: &self.all.kind,
+            n_fluid: nf,
+            source: &self.source,
+            predicted_velocity: if self.eos.needs_predicted_velocity() {
+                Some(&self.predicted)
+            } else {
+                None
+            },
+            self_kernel: self.kernel.w(0.0, self.config.h),
+            gravity: self.config.gravity,
+            difference_gradient: self.difference_gradient(),
+            dt,
+            step: self.step,
+        };
+        self.eos.update_pressure(&ctx, &mut self.all.p)?;
+        if self.difference_gradient() {
+            self.gradient_correction();
+        }
+        for (k, &src) in self.source.iter().enumerate().skip(nw) {
+            self.all.p[nf + k] = self.all.p[src as usize];
+        }
+        Ok(())
+    }
+
+    /// No-slip for the laminar viscosity, Adami, Hu & Adams (2012), J.
+    /// Comput. Phys. 231:7057, eqs. (22)-(23): in the viscous term a wall
+    /// particle moves with `2 v_w - v~`, where `v~ = sum_f v_f W_wf / sum_f W_wf`
+    /// is the fluid velocity interpolated at it, so that the velocity
+    /// vanishes (relative to the wall) at the wall surface rather than at the
+    /// wall particles. Continuity still uses the wall's own velocity.
+    pub(super) fn extrapolate_wall_velocities(&mut self) {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        let (all, nl) = (&self.all, &self.nlist);
+        self.wall_visc_vel.resize(nw, Vector::<D>::zeros());
+        self.wall_visc_vel.par_iter_mut().enumerate().for_each(|(k, out)| {
+            let i = nf + k;
+            let (mut num, mut den) = (Vector::<D>::zeros(), 0.0);
+            for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                let j = j as usize;
+                if j < nf {
+                    num += all.vel[j] * w;
+                    den += w;
+                }
+            }
+            let vw = all.vel[i];
+            *out = if den > 0.0 { vw * 2.0 - num / den } else { vw };
+        });
+    }
+
+    /// True where the pressure gradient is the corrected difference form.
+    pub(super) fn difference_gradient(&self) -> bool {
+        match self.config.pressure_gradient {
+            Some(g) => g == PressureGradient::CorrectedDifference,
+            None => self.eos.difference_gradient_by_default(),
+        }
+    }
+
+    /// Kernel-gradient correction for the projection's pressure gradient,
+    /// Bonet & Lok (1999), Comput. Methods Appl. Mech. Eng. 180:97:
+    /// `L_i = (sum_j V_j grad W_ij (x_j - x_i)^T)^-1`, so that
+    /// `L_i sum_j V_j (p_j - p_i) grad W_ij` is exact for a linear pressure,
+    /// also at the free surface and next to walls where the support is cut.
+    /// A particle whose matrix cannot be inverted keeps the identity.
+    pub(super) fn gradient_correction(&mut self) {
+        let nf = self.n_fluid();
+        let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
+        self.grad_correction.resize(nf, nalgebra::SMatrix::<f64, D, D>::identity());
+        self.grad_correction.par_iter_mut().enumerate().for_each(|(i, out)| {
+            let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
+            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                let j = j as usize;
+                let d = domain.min_image(all.pos[i] - all.pos[j]);
+                // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
+                m -= (d * fac) * d.transpose() * (all.mass[j] / all.rho[j]);
+            }
+            *out = m
+                .try_inverse()
+                .filter(|l| l.iter().all(|x| x.is_finite()))
+                .unwrap_or_else(nalgebra::SMatrix::identity);
+        });
+    }
+
+    /// `u* = v + dt a*` with every term but pressure (for projections).
+    pub(super) fn predict_velocity(&mut self, s: &SphState<D>, dt: f64) -> Result<()> {
+        let mut r = std::mem::take(&mut self.scratch);
+        if r.vel.len() != s.vel.len() {
+            r = s.zeros_like();
+        }
+        self.force_pass(&mut r.vel, false);
+        self.predicted.clear();
+        self.predicted.extend_from_slice(&self.all.vel);
+        for (u, a) in self.predicted.iter_mut().zip(&r.vel) {
+            *u += a * dt;
+        }
+        self.scratch = r;
+        Ok(())
+    }
+}

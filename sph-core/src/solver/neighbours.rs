@@ -1,0 +1,135 @@
+//! Neighbour management: the boundary particles at time t, all particles
+//! laid out fluid first, and the neighbour lists (Verlet candidates kept
+//! while no particle has moved half the skin, filtered each evaluation).
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{DensityMode, SphState, SphSystem};
+use crate::boundary::NO_SOURCE;
+use crate::{par, Boundary, EquationOfState, Kernel, ParticleKind, Result, SphError, Vector};
+
+/// Where the Verlet candidate lists were built.
+#[derive(Debug, Clone, Default)]
+pub(super) struct VerletState<const D: usize> {
+    /// Positions of all particles at the last search (empty: none valid).
+    pos: Vec<Vector<D>>,
+    /// Boundary sources at the last search (the ghost set must not change).
+    source: Vec<u32>,
+    /// Rows and split of that search.
+    rows: usize,
+    split: usize,
+}
+
+/// Particles per task of the Verlet lists' staleness test (a reduction
+/// that is computed, not only copied: parallel from ~8 k particles).
+const MOVE_CHUNK: usize = 4096;
+
+impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
+    /// Assemble all particles at time `t` from state `s` and build the
+    /// neighbour lists.
+    pub(super) fn assemble(&mut self, t: f64, s: &SphState<D>) -> Result<()> {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        if s.pos.len() != nf || s.vel.len() != nf || s.rho.len() != nf + nw {
+            return Err(SphError::InvalidGeometry(format!(
+                "state has {} positions, {} velocities, {} densities; expected {nf}, {nf}, {}",
+                s.pos.len(),
+                s.vel.len(),
+                s.rho.len(),
+                nf + nw
+            )));
+        }
+        let t0 = Instant::now();
+        self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
+        let b = &self.bparts;
+        if b.len() < nw || b.source[..nw].iter().any(|&s| s != NO_SOURCE) {
+            return Err(SphError::InvalidGeometry(format!(
+                "boundary `{}` returned {} particles, expected its {nw} wall particles first",
+                self.boundary.name(),
+                b.len()
+            )));
+        }
+        // fluid then boundary particles (large arrays in parallel chunks,
+        // see `par`)
+        let all = &mut self.all;
+        let n = nf + b.len();
+        let zero = Vector::<D>::zeros();
+        all.pos.resize(n, zero);
+        par::copy(&mut all.pos[..nf], &s.pos);
+        par::copy(&mut all.pos[nf..], &b.pos);
+        all.vel.resize(n, zero);
+        par::copy(&mut all.vel[..nf], &s.vel);
+        par::copy(&mut all.vel[nf..], &b.vel);
+        all.mass.resize(n, 0.0);
+        par::copy(&mut all.mass[..nf], &self.fluid_mass);
+        par::copy(&mut all.mass[nf..], &b.mass);
+        if self.kind_layout != (nf, nw, n) {
+            all.kind.clear();
+            all.kind.resize(nf, ParticleKind::Fluid);
+            all.kind.resize(nf + nw, ParticleKind::Wall);
+            all.kind.resize(n, ParticleKind::Ghost);
+            self.kind_layout = (nf, nw, n);
+        }
+        all.rho.resize(n, 0.0);
+        par::fill(&mut all.rho, 0.0);
+        all.p.resize(n, 0.0);
+        par::fill(&mut all.p, 0.0);
+        par::assign(&mut self.source, &b.source);
+        let h = self.config.h;
+        let radius = self.kernel.support(h);
+        let domain = &self.config.domain;
+        // Wall rows need their wall neighbours only for a summation density
+        // or walls whose own re-spacing enters their continuity density.
+        let split =
+            if self.config.density == DensityMode::Continuity && !self.boundary.wall_pairs_in_continuity() {
+                nf
+            } else {
+                usize::MAX
+            };
+        let mut skin = self.config.neighbour_skin * radius;
+        for k in 0..D {
+            if domain.periodic[k] {
+                // three cells of the skinned radius along the axis
+                skin = skin.min(domain.length(k) / 3.0 - radius).max(0.0);
+            }
+        }
+        if skin == 0.0 {
+            self.cells.rebuild(&all.pos, radius, domain)?;
+            self.stats.t_cell_list += t0.elapsed().as_secs_f64();
+            self.nlist.build_with_kernel(&all.pos, nf + nw, &self.kernel, h, domain, &self.cells, split);
+            self.stats.neighbour_searches += 1;
+            self.verlet.pos.clear();
+        } else {
+            let v = &self.verlet;
+            let half2 = 0.25 * skin * skin;
+            let stale = v.pos.len() != all.pos.len()
+                || v.rows != nf + nw
+                || v.split != split
+                || v.source != self.source
+                || all.pos.par_chunks(MOVE_CHUNK).zip(v.pos.par_chunks(MOVE_CHUNK)).with_max_len(1).any(
+                    |(x, x0)| {
+                        // the largest squared move of the chunk (a reduction
+                        // the compiler vectorises; NaN is caught by the guard)
+                        x.iter().zip(x0).fold(0.0f64, |m, (x, x0)| m.max((x - x0).norm_squared())) > half2
+                    },
+                );
+            if stale {
+                self.cells.rebuild(&all.pos, radius + skin, domain)?;
+                self.nlist.build_candidates(&all.pos, nf + nw, radius + skin, domain, &self.cells, split);
+                let v = &mut self.verlet;
+                v.pos.clone_from(&all.pos);
+                v.source.clone_from(&self.source);
+                v.rows = nf + nw;
+                v.split = split;
+                self.stats.neighbour_searches += 1;
+                self.stats.candidate_pairs = self.nlist.n_candidates();
+            }
+            self.stats.t_cell_list += t0.elapsed().as_secs_f64();
+            self.nlist.filter_with_kernel(&all.pos, &self.kernel, h, domain)?;
+        }
+        self.stats.pairs = self.nlist.n_pairs();
+        Ok(())
+    }
+}

@@ -1,0 +1,187 @@
+//! The rate passes: gather the per-particle records, run the force and
+//! drift pair loops, and the evaluations the integrators call.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{DensityMode, SphState, SphSystem};
+use crate::integrate::{DynamicalSystem, OdeState};
+use crate::pair::PairData;
+use crate::pair_loops::{
+    drift_dispatch, forces_dispatch, wall_continuity, DriftParams, ForceParams, P_DIFFERENCE, P_NONE,
+    P_SYMMETRIC,
+};
+use crate::{par, Boundary, EquationOfState, Kernel, Result, SphError, Vector};
+
+impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
+    /// Gather what the loops read of each particle into `pair_data`: for
+    /// the force loop (`Some(pressure term)`) or the drift loop (`None`).
+    pub(super) fn gather(&mut self, force: Option<u8>) {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        let all = &self.all;
+        let eos = &self.eos;
+        let sound_speed = force.is_some() && self.config.viscosity.needs_sound_speed();
+        let no_slip = force.is_some() && self.config.viscosity.no_slip_walls();
+        let wall_visc = &self.wall_visc_vel;
+        let n = all.len();
+        self.pair_data.resize(n, PairData::default());
+        self.pair_data
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .with_max_len(8 * par::ROWS_PER_TASK)
+            .for_each(|(i, g)| {
+                let rho = all.rho[i];
+                let v = if no_slip && i >= nf && i < nf + nw { wall_visc[i - nf] } else { all.vel[i] };
+                let pq = match force {
+                    Some(P_SYMMETRIC) => all.p[i] / (rho * rho),
+                    Some(P_DIFFERENCE) => all.p[i],
+                    _ => 0.0,
+                };
+                let c = if sound_speed { eos.viscosity_speed(rho) } else { 0.0 };
+                *g = PairData { x: all.pos[i], v, m: all.mass[i], rho, pq, c };
+            });
+    }
+
+    /// Accelerations of the fluid into `out`, with the pressure term if
+    /// `pressure` (the projection's prediction leaves it out).
+    pub(super) fn force_pass(&mut self, out: &mut [Vector<D>], pressure: bool) {
+        let p = match (pressure, self.difference_gradient()) {
+            (false, _) => P_NONE,
+            (true, false) => P_SYMMETRIC,
+            (true, true) => P_DIFFERENCE,
+        };
+        self.gather(Some(p));
+        let prm = ForceParams {
+            gravity: self.config.gravity,
+            h: self.config.h,
+            domain: &self.config.domain,
+            correction: &self.grad_correction,
+        };
+        forces_dispatch(p, &self.config.viscosity, &self.nlist, &self.pair_data, &prm, out);
+    }
+
+    /// The drift rates (continuity with delta-SPH, XSPH, shifting) into
+    /// `r.pos` and `r.rho`, at the velocities and densities in `all`.
+    pub(super) fn drift_pass(&mut self, r: &mut SphState<D>) {
+        self.gather(None);
+        let nf = self.n_fluid();
+        let cfg = &self.config;
+        let continuity = cfg.density == DensityMode::Continuity;
+        let prm = DriftParams {
+            h: cfg.h,
+            n_fluid: nf,
+            c0: self.eos.sound_speed(self.eos.rest_density()),
+            continuity,
+            diffusion: cfg.density_diffusion,
+            regularisation: cfg.regularisation,
+            domain: &cfg.domain,
+        };
+        let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
+        drift_dispatch(&self.nlist, &self.pair_data, &prm, &mut r.pos, rho_fluid);
+        wall_continuity(&self.nlist, &self.pair_data, nf, continuity, &cfg.domain, rho_wall);
+    }
+
+    /// One evaluation at `(t, s)`: the accelerations, and the drift part
+    /// too if `drift`.
+    pub(super) fn evaluate(
+        &mut self,
+        t: f64,
+        dt: f64,
+        s: &SphState<D>,
+        r: &mut SphState<D>,
+        drift: bool,
+    ) -> Result<()> {
+        let t0 = Instant::now();
+        self.assemble(t, s)?;
+        let t1 = Instant::now();
+        self.densities_and_pressures(s, dt)?;
+        let t2 = Instant::now();
+        self.force_pass(&mut r.vel, true);
+        if drift {
+            self.drift_pass(r);
+        }
+        self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
+        if self.eos.needs_predicted_velocity() {
+            // incompressible: no density evolves; report the measured one
+            r.rho.iter_mut().for_each(|d| *d = 0.0);
+            let nf = self.n_fluid();
+            if let Some(m) = self.eos.measured_density() {
+                if m.len() >= nf {
+                    self.all.rho[..nf].copy_from_slice(&m[..nf]);
+                }
+            }
+        }
+        let t3 = Instant::now();
+        self.stats.t_neighbours += (t1 - t0).as_secs_f64();
+        self.stats.t_density_pressure += (t2 - t1).as_secs_f64();
+        self.stats.t_forces += (t3 - t2).as_secs_f64();
+        self.stats.evaluations += 1;
+        Ok(())
+    }
+
+    /// Evaluate the system at `(t, s)` without stepping, so that
+    /// [`SphSystem::particles`] holds densities and pressures of `s`.
+    pub fn refresh(&mut self, t: f64, dt: f64, s: &SphState<D>) -> Result<()> {
+        let mut r = std::mem::take(&mut self.scratch);
+        if r.vel.len() != s.vel.len() || r.rho.len() != s.rho.len() {
+            r = s.zeros_like();
+        }
+        let out = self.rate(t, dt, s, &mut r);
+        self.scratch = r;
+        out
+    }
+}
+
+impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> DynamicalSystem
+    for SphSystem<D, K, E, B>
+{
+    type State = SphState<D>;
+
+    fn rate(&mut self, t: f64, dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
+        self.evaluate(t, dt, s, r, true)
+    }
+
+    fn kick_rate(&mut self, t: f64, dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
+        self.evaluate(t, dt, s, r, false)
+    }
+
+    fn drift_rate(&mut self, t: f64, _dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
+        let nf = self.n_fluid();
+        if !self.config.regularisation.is_active() && self.config.density == DensityMode::Summation {
+            r.pos.par_iter_mut().zip(s.vel.par_iter()).for_each(|(dx, v)| *dx = *v);
+            r.rho.iter_mut().for_each(|d| *d = 0.0);
+            return Ok(());
+        }
+        // Positions are those of the last evaluation: reuse its neighbours,
+        // with the new (half-step) fluid velocities and the densities of the
+        // state.
+        par::copy(&mut self.all.vel[..nf], &s.vel);
+        // Boundary velocities follow: mirrors of the new fluid velocities,
+        // walls at the half-step time (their positions stay those of the
+        // neighbour lists).
+        self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
+        if nf + self.bparts.len() != self.all.len() {
+            return Err(SphError::InvalidGeometry(format!(
+                "boundary `{}` changed its particle count within a step ({} then {})",
+                self.boundary.name(),
+                self.all.len() - nf,
+                self.bparts.len()
+            )));
+        }
+        par::copy(&mut self.all.vel[nf..], &self.bparts.vel);
+        if self.config.density == DensityMode::Continuity {
+            let nw = self.boundary.n_wall_particles();
+            par::copy(&mut self.all.rho[..nf + nw], &s.rho);
+        }
+        let t0 = Instant::now();
+        self.drift_pass(r);
+        if self.eos.needs_predicted_velocity() {
+            r.rho.iter_mut().for_each(|d| *d = 0.0);
+        }
+        self.stats.t_drift += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+}

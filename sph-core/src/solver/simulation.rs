@@ -1,0 +1,161 @@
+//! The simulation loop: a system, its integrator and its state, stepped
+//! with the time step from the stability limits, rolled back to the last
+//! good state when a step goes bad.
+
+use super::{SphState, SphSystem};
+use crate::integrate::{Integrator, OdeState};
+use crate::{require_positive, Boundary, EquationOfState, Kernel, Particles, Result, SphError};
+
+/// Why the output callback of [`Simulation::run_until`] is called.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputReason {
+    /// The initial state.
+    Initial,
+    /// A scheduled output time.
+    Scheduled,
+    /// The end time was reached.
+    Final,
+    /// The run went bad: this is the last good state, the error follows.
+    LastGood,
+}
+
+/// A system, its integrator and its state, advanced with a fixed time step.
+pub struct Simulation<const D: usize, K, E, B, I> {
+    /// The particle system.
+    pub system: SphSystem<D, K, E, B>,
+    /// The time integrator.
+    pub integrator: I,
+    /// The current state.
+    pub state: SphState<D>,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Time step (s): the last one taken (see `adaptive`).
+    pub dt: f64,
+    /// Re-evaluate `dt` from the stability limits before every step (set
+    /// for a projection without a user dt: its velocity CFL follows the
+    /// flow speed, which a WCSPH sound speed dwarfs).
+    pub adaptive: bool,
+    last_good: SphState<D>,
+}
+
+impl<const D: usize, K, E, B, I> Simulation<D, K, E, B, I>
+where
+    K: Kernel<D>,
+    E: EquationOfState,
+    B: Boundary<D>,
+    I: Integrator<SphState<D>>,
+{
+    /// Set up a run. `dt = None` takes the smallest stability limit; a
+    /// given `dt` above it is refused with an error naming the limit. For a
+    /// projection (ISPH) with `dt = None` the limit is taken again before
+    /// every step, with the current largest speed (`adaptive`): the
+    /// velocity CFL `0.25 h / (v_ref + |v|max)` at the start would be
+    /// exceeded twice over once the dam-break surge runs at 2 sqrt(g H).
+    /// The step then depends on the state only (a maximum over particles),
+    /// so runs stay the same for any thread count.
+    pub fn new(
+        system: SphSystem<D, K, E, B>,
+        integrator: I,
+        state: SphState<D>,
+        dt: Option<f64>,
+    ) -> Result<Self> {
+        let (max, limit) = system.time_step_limits(0.0, &state).min();
+        let adaptive = dt.is_none() && system.eos.needs_predicted_velocity();
+        let dt = match dt {
+            None => max,
+            Some(dt) => {
+                require_positive("dt", dt)?;
+                if dt > max {
+                    return Err(SphError::TimeStepTooLarge { dt, limit, max });
+                }
+                dt
+            }
+        };
+        if !dt.is_finite() {
+            return Err(SphError::invalid(
+                "dt",
+                dt,
+                "no stability limit applies (no sound speed, viscosity or gravity): give dt explicitly",
+            ));
+        }
+        system.check(0.0, 0, &state)?;
+        let last_good = state.clone();
+        Ok(Self { system, integrator, state, time: 0.0, step: 0, dt, adaptive, last_good })
+    }
+
+    /// One step. On a bad state the state is rolled back to the last good
+    /// one and the error returned.
+    pub fn advance(&mut self) -> Result<()> {
+        if self.adaptive {
+            let (max, _) = self.system.time_step_limits(self.time, &self.state).min();
+            if max.is_finite() && max > 0.0 {
+                self.dt = max;
+            }
+        }
+        self.last_good.assign(&self.state);
+        self.system.step = self.step + 1;
+        let t = self.time;
+        let result = self
+            .integrator
+            .step(&mut self.system, t, self.dt, &mut self.state)
+            .and_then(|_| self.system.check(t + self.dt, self.step + 1, &self.state));
+        match result {
+            Ok(()) => {
+                self.step += 1;
+                self.time = t + self.dt;
+                Ok(())
+            }
+            Err(e) => {
+                self.state.assign(&self.last_good);
+                self.integrator.reset();
+                let e = match e {
+                    SphError::Unstable { particle, quantity, value, .. } => SphError::Unstable {
+                        time: t + self.dt,
+                        step: self.step + 1,
+                        particle,
+                        quantity,
+                        value,
+                    },
+                    other => other,
+                };
+                Err(e)
+            }
+        }
+    }
+
+    /// Advance to `t_end`, calling `output` at the start, every
+    /// `output_every` seconds of simulated time, and at the end. If a step
+    /// fails, `output` gets the last good state (`OutputReason::LastGood`)
+    /// and the step's error is returned.
+    pub fn run_until(
+        &mut self,
+        t_end: f64,
+        output_every: f64,
+        mut output: impl FnMut(&mut Self, OutputReason) -> Result<()>,
+    ) -> Result<()> {
+        require_positive("output_every", output_every)?;
+        output(self, OutputReason::Initial)?;
+        let mut next_output = self.time + output_every;
+        let eps = 1e-9 * self.dt;
+        while self.time < t_end - eps {
+            if let Err(e) = self.advance() {
+                output(self, OutputReason::LastGood)?;
+                return Err(e);
+            }
+            if self.time >= next_output - eps && self.time < t_end - eps {
+                output(self, OutputReason::Scheduled)?;
+                next_output = ((self.time / output_every + 1e-9).floor() + 1.0) * output_every;
+            }
+        }
+        output(self, OutputReason::Final)
+    }
+
+    /// Refresh densities and pressures of all particles for the current
+    /// state (for output).
+    pub fn refresh(&mut self) -> Result<&Particles<D>> {
+        self.system.refresh(self.time, self.dt, &self.state)?;
+        Ok(self.system.particles())
+    }
+}

@@ -1,0 +1,171 @@
+//! Viscosity models, each a type implementing [`ViscosityModel`] in its own
+//! file, listed once in the `registry!` line below.
+//!
+//! The force loop of the solver is generic over the model (static
+//! dispatch: [`Viscosity::visit`] picks the compiled loop once per pass),
+//! so a model's pair formula is written once, in its file, and a model
+//! that is [`PairForm::Off`] is not in the compiled loop at all.
+//!
+//! Adding a model: a file here with a `Copy` struct implementing
+//! [`Registered`] (name, description, parameters) and [`ViscosityModel`],
+//! then one `Variant(Type)` entry in the `registry!` line. The scene
+//! format, `sph list`, the pair-loop reference test
+//! (`tests/pair_terms.rs`) and the Poiseuille conformance test pick it up
+//! from [`VISCOSITIES`].
+
+mod artificial;
+mod inviscid;
+mod laminar;
+
+pub use artificial::ArtificialViscosity;
+pub use inviscid::Inviscid;
+pub use laminar::{morris_pair, LaminarViscosity};
+
+use crate::pair::{ForcePair, RadialPair};
+use crate::registry::{find, MethodSpec, ParamValues, Registered};
+use crate::{Result, SphError, Vector};
+
+/// How a viscosity model enters the force loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PairForm {
+    /// No term (inviscid).
+    Off,
+    /// A scalar times `grad W_ij` ([`ViscosityModel::radial`]): summed
+    /// with the symmetric pressure term in the staged, vectorised loop.
+    Radial,
+    /// A vector ([`ViscosityModel::vector`]).
+    Vector,
+}
+
+/// A viscosity model: one pair term of the momentum equation.
+pub trait ViscosityModel: Registered + Copy + Send + Sync + std::fmt::Debug + 'static {
+    /// How the term enters the force loop.
+    const FORM: PairForm;
+    /// The loop fills [`crate::pair::PairData::c`] with the EOS's
+    /// viscosity speed.
+    const NEEDS_SOUND_SPEED: bool = false;
+    /// Wall particles carry the no-slip velocity `2 v_w - v~` of Adami,
+    /// Hu & Adams (2012) in this term.
+    const NO_SLIP_WALLS: bool = false;
+
+    /// The model from its checked scene parameters.
+    fn from_params(p: &ParamValues) -> Result<Self>;
+
+    /// Check the parameters of a model built in code; the error names the
+    /// parameter.
+    fn check(&self) -> Result<()>;
+
+    /// [`PairForm::Radial`]: the pair's contribution `s` to
+    /// `dv_i/dt += s grad W_ij`.
+    #[inline(always)]
+    fn radial(&self, _p: &RadialPair) -> f64 {
+        0.0
+    }
+
+    /// [`PairForm::Vector`]: the pair's contribution to `dv_i/dt`.
+    #[inline(always)]
+    fn vector<const D: usize>(&self, _p: &ForcePair<'_, D>) -> Vector<D> {
+        Vector::<D>::zeros()
+    }
+
+    /// The largest stable time step the term allows (s), `INFINITY` if
+    /// it sets none.
+    fn time_step_limit(&self, _h: f64) -> f64 {
+        f64::INFINITY
+    }
+
+    /// The physical kinematic viscosity (m^2/s), for a model that has one.
+    fn kinematic_viscosity(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// Code generic over the model, run by [`Viscosity::visit`] with the
+/// concrete model type.
+pub trait ViscosityVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Run with model `v`.
+    fn visit<V: ViscosityModel>(self, v: V) -> Self::Output;
+}
+
+/// The registry: each model once, as `Variant(Type)`. This line is all a
+/// new model adds outside its file; it generates [`VISCOSITIES`],
+/// [`Viscosity`] and its dispatch.
+macro_rules! registry {
+    ($($var:ident($t:ty)),* $(,)?) => {
+        /// The viscosity models, as `sph list`, scene validation and the
+        /// conformance tests read them.
+        pub const VISCOSITIES: &[MethodSpec] = &[$(<$t as Registered>::SPEC),*];
+
+        /// Any registered viscosity model, chosen at run time.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub enum Viscosity {
+            $(
+                #[doc = concat!("[`", stringify!($t), "`].")]
+                $var($t),
+            )*
+        }
+
+        $(
+            impl From<$t> for Viscosity {
+                fn from(v: $t) -> Self {
+                    Viscosity::$var(v)
+                }
+            }
+        )*
+
+        impl Viscosity {
+            /// The model named by checked scene parameters `p`.
+            pub fn from_params(p: &ParamValues) -> Result<Self> {
+                $(
+                    if p.spec.name == <$t as Registered>::SPEC.name {
+                        return <$t as ViscosityModel>::from_params(p).map(Viscosity::$var);
+                    }
+                )*
+                find("methods.viscosity", VISCOSITIES, p.spec.name)?;
+                Err(SphError::invalid("methods.viscosity", p.spec.name, "registered but not dispatched"))
+            }
+
+            /// Run `f` with the concrete model.
+            #[inline]
+            pub fn visit<F: ViscosityVisitor>(&self, f: F) -> F::Output {
+                match *self {
+                    $(Viscosity::$var(v) => f.visit(v),)*
+                }
+            }
+
+            /// The model's registry entry.
+            pub fn spec(&self) -> MethodSpec {
+                match self { $(Viscosity::$var(_) => <$t as Registered>::SPEC,)* }
+            }
+
+            /// Check the parameters (see [`ViscosityModel::check`]).
+            pub fn check(&self) -> Result<()> {
+                match self { $(Viscosity::$var(v) => v.check(),)* }
+            }
+
+            /// See [`ViscosityModel::time_step_limit`].
+            pub fn time_step_limit(&self, h: f64) -> f64 {
+                match self { $(Viscosity::$var(v) => v.time_step_limit(h),)* }
+            }
+
+            /// See [`ViscosityModel::kinematic_viscosity`].
+            pub fn kinematic_viscosity(&self) -> Option<f64> {
+                match self { $(Viscosity::$var(v) => v.kinematic_viscosity(),)* }
+            }
+
+            /// See [`ViscosityModel::NEEDS_SOUND_SPEED`].
+            pub fn needs_sound_speed(&self) -> bool {
+                match self { $(Viscosity::$var(_) => <$t as ViscosityModel>::NEEDS_SOUND_SPEED,)* }
+            }
+
+            /// See [`ViscosityModel::NO_SLIP_WALLS`].
+            pub fn no_slip_walls(&self) -> bool {
+                match self { $(Viscosity::$var(_) => <$t as ViscosityModel>::NO_SLIP_WALLS,)* }
+            }
+        }
+    };
+}
+
+registry!(Artificial(ArtificialViscosity), Laminar(LaminarViscosity), None(Inviscid));
