@@ -1,17 +1,22 @@
-//! A tank of water at rest stays at rest for 1 s with each of the three
-//! wall models (fixed layers, mirror ghosts, Lennard-Jones).
+//! The still-water conformance test of the boundary registry: a tank of
+//! water at rest stays at rest for 1 s with every registered wall model
+//! (read from `BOUNDARIES`, built from its scene defaults), so that
+//! registering a wall model is what puts it under this test. `none` has
+//! no walls to hold water; it is checked to have none.
 //!
 //! Tank 1 m wide, water 0.5 m deep, dx = 0.025 m (800 fluid particles),
 //! h = 1.3 dx, cubic spline, Tait with c0 = 10 sqrt(2 g H), continuity
 //! density, artificial viscosity alpha = 0.1, leapfrog; the fluid starts in
 //! hydrostatic balance, rho from p = rho0 g (H - y) through the inverse EOS.
 //! Stated tolerances: after 1 s the largest speed stays below 0.1 % of
-//! sqrt(g H) (2.2 mm/s) with wall particles or ghosts, and below 2 %
-//! (44 mm/s) with Lennard-Jones walls, whose fluid next to the wall has a
-//! truncated kernel and rattles against the repulsion; no particle goes
-//! through the floor.
+//! sqrt(g H) (2.2 mm/s) for a wall model that fills the kernel support
+//! (wall particles or ghosts: every model unless listed otherwise below),
+//! and below 2 % (44 mm/s) for Lennard-Jones walls, whose fluid next to
+//! the wall has a truncated kernel and rattles against the repulsion; no
+//! particle goes through the floor.
 
-use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Slip, TankBox};
+use sph_boundary::{build_boundary, BoundaryContext, TankBox, BOUNDARIES};
+use sph_core::registry::ParamValues;
 use sph_core::viscosity::ArtificialViscosity;
 use sph_core::{Boundary, DensityMode, EquationOfState, Kernel, Simulation, SphConfig, SphSystem, Vector};
 use sph_eos::Tait;
@@ -76,32 +81,62 @@ fn tank() -> TankBox<2> {
     TankBox { lo: Vector::<2>::zeros(), hi: Vector::<2>::new(WIDTH, 1.0), open_top: true }
 }
 
-fn assert_at_rest(name: &str, o: Outcome, fraction: f64) {
+fn check_at_rest(name: &str, o: &Outcome, fraction: f64) -> Result<(), String> {
     let bound = fraction * (G * DEPTH).sqrt();
     println!(
         "{name}: max speed after 1 s {:.4} m/s (bound {bound:.4}), max |rho/rho0-1| {:.4}, lowest y {:.4}",
         o.max_speed, o.max_density_error, o.lowest_y
     );
-    assert!(o.max_speed < bound, "{name}: max speed {} >= {bound}", o.max_speed);
-    assert!(o.lowest_y > 0.0, "{name}: a particle went through the floor (y = {})", o.lowest_y);
+    if o.max_speed >= bound {
+        return Err(format!("{name}: max speed {} >= {bound}", o.max_speed));
+    }
+    if o.lowest_y <= 0.0 {
+        return Err(format!("{name}: a particle went through the floor (y = {})", o.lowest_y));
+    }
+    Ok(())
 }
 
-#[test]
-fn still_water_with_fixed_layers() {
-    let walls = FixedLayers::tank(&tank(), DX, 4, RHO0 * DX * DX).unwrap();
-    assert_at_rest("fixed_layers", still_water(walls), 1e-3);
+/// The speed bound of a wall model, as a fraction of sqrt(g H) (see the
+/// module docs).
+fn speed_bound(name: &str) -> f64 {
+    match name {
+        "lennard_jones" => 2e-2,
+        _ => 1e-3,
+    }
 }
 
-#[test]
-fn still_water_with_mirror_ghosts() {
-    let ghosts =
-        MirrorGhosts::tank(&tank(), Kernel::<2>::support(&CubicSpline, 1.3 * DX), Slip::FreeSlip).unwrap();
-    assert_at_rest("ghost_free_slip", still_water(ghosts), 1e-3);
-}
+/// Wall models known to miss their bound, with where that is being fixed.
+/// The test asserts that they still miss it (strict expected failure), so
+/// that a fix shows up here and its entry is removed.
+const KNOWN_FAILURES: &[(&str, &str)] =
+    &[("ghost_no_slip", "issue #17 (wall models that hold still water over whole runs)")];
 
 #[test]
-fn still_water_with_lennard_jones() {
-    let points = tank().surface_points(DX / 2.0).unwrap();
-    let lj = LennardJones::new(points, DX / 2.0, 5.0 * G * DEPTH).unwrap();
-    assert_at_rest("lennard_jones", still_water(lj), 2e-2);
+fn still_water_with_every_registered_wall_model() {
+    let (h, m) = (1.3 * DX, RHO0 * DX * DX);
+    let ctx = BoundaryContext {
+        dx: DX,
+        mass: m,
+        support: Kernel::<2>::support(&CubicSpline, h),
+        lj_strength: 5.0 * G * DEPTH,
+    };
+    let mut failures = Vec::new();
+    for spec in BOUNDARIES {
+        let walls = build_boundary::<2>(&ParamValues::defaults(spec), &tank(), &ctx).unwrap();
+        if spec.name == "none" {
+            assert_eq!(walls.n_wall_particles(), 0, "`none` has wall particles");
+            continue;
+        }
+        let o = still_water(walls);
+        let result = check_at_rest(spec.name, &o, speed_bound(spec.name));
+        match (KNOWN_FAILURES.iter().find(|(n, _)| *n == spec.name), result) {
+            (None, Err(e)) => failures.push(e),
+            (Some((_, why)), Err(e)) => println!("known failure ({why}): {e}"),
+            (Some(_), Ok(())) => {
+                failures.push(format!("{}: now meets its bound; remove it from KNOWN_FAILURES", spec.name))
+            }
+            (None, Ok(())) => {}
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

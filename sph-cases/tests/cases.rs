@@ -122,17 +122,59 @@ fn hydrostatic_pressure_within_five_percent() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The Poiseuille conformance test of the viscosity registry: every
+/// registered model runs the start-up Poiseuille flow (20 particles
+/// across, to t = 0.225 s) against the series solution, with the L2 error
+/// of the profile under 5 % at three times; a model with no kinematic
+/// viscosity has no series to meet and must be refused by the case with
+/// an error naming `methods.viscosity`. Each model keeps the parameters it
+/// shares with the case's default (its `nu`); a required one it does not
+/// share is set to the middle of its range.
 #[test]
-fn poiseuille_profiles_match_the_series() {
-    let dir = tempdir("pois");
-    // 20 particles across, to t = 0.225 s
-    let s = scene("poiseuille", &["dx=5e-5", "t_end=0.23", "snapshot_every=1"]);
-    let sum = run_in(&s, &dir);
-    for t in ["0.0225", "0.1125", "0.225"] {
-        let e = metric(&sum, &format!("l2_rel_error_t{t}"));
-        assert!(e < 0.05, "t = {t}: L2 error {e}");
+fn every_viscosity_model_meets_poiseuille_or_is_refused() {
+    use sph_core::registry::{ParamDefault, ParamKind};
+    use sph_core::viscosity::VISCOSITIES;
+    use sph_core::Viscosity;
+    let base = serde_json::to_value(default_scene("poiseuille").unwrap()).unwrap();
+    let default = base["methods"]["viscosity"].clone();
+    for spec in VISCOSITIES {
+        let mut choice = serde_json::Map::new();
+        choice.insert("name".into(), spec.name.into());
+        for p in spec.params {
+            if let Some(x) = default.get(p.name) {
+                choice.insert(p.name.into(), x.clone());
+            } else if let (ParamDefault::Required, ParamKind::Number { lo, hi }) = (p.default, p.kind) {
+                choice
+                    .insert(p.name.into(), if lo > 0.0 { (lo * hi).sqrt() } else { 0.5 * (lo + hi) }.into());
+            }
+        }
+        let mut v = base.clone();
+        v["methods"]["viscosity"] = serde_json::Value::Object(choice);
+        let sets: Vec<String> = ["dx=5e-5", "t_end=0.23", "snapshot_every=1"].map(String::from).to_vec();
+        apply_sets(&mut v, &sets).unwrap();
+        let s = Scene::from_value(v).unwrap();
+        let model = Viscosity::from_params(&s.methods.resolve().unwrap().viscosity).unwrap();
+        let dir = tempdir(&format!("pois-{}", spec.name));
+        match model.kinematic_viscosity() {
+            Some(_) => {
+                let sum = run_in(&s, &dir);
+                for t in ["0.0225", "0.1125", "0.225"] {
+                    let e = metric(&sum, &format!("l2_rel_error_t{t}"));
+                    println!("{}: t = {t}: L2 error {e:.4}", spec.name);
+                    assert!(e < 0.05, "{}: t = {t}: L2 error {e}", spec.name);
+                }
+            }
+            None => {
+                let e = run(&s, &dir, &RunOptions { quiet: true }).err().map(|e| e.to_string());
+                assert!(
+                    e.as_deref().is_some_and(|e| e.contains("methods.viscosity")),
+                    "{}: has no kinematic viscosity, yet Poiseuille gave {e:?}",
+                    spec.name
+                );
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

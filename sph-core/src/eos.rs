@@ -5,7 +5,7 @@
 //! the time step and the velocity predicted without pressure, and solves a
 //! linear system. Both fit [`EquationOfState::update_pressure`]: its default
 //! is the pointwise loop, and the solver builds the predicted velocity only
-//! when [`EquationOfState::needs_predicted_velocity`] says so, so pointwise
+//! when [`EquationOfState::incompressible`] says so, so pointwise
 //! models pay nothing for the other kind.
 
 use crate::{PairGeometry, ParticleKind, Result, Vector};
@@ -32,7 +32,7 @@ pub struct PressureContext<'a, const D: usize> {
     pub source: &'a [u32],
     /// Velocity predicted without the pressure force, `u* = v + dt a*`
     /// (all particles; boundary particles carry their own velocity). `None`
-    /// unless `needs_predicted_velocity()`.
+    /// unless `incompressible()`.
     pub predicted_velocity: Option<&'a [Vector<D>]>,
     /// The kernel's self-contribution `W(0, h)` (for summation densities).
     pub self_kernel: f64,
@@ -75,8 +75,16 @@ pub trait EquationOfState: Send + Sync {
     /// column in hydrostatic balance.
     fn density_from_pressure(&self, p: f64) -> f64;
 
-    /// True for models that need the predicted velocity (projections).
-    fn needs_predicted_velocity(&self) -> bool {
+    /// True for an incompressible pressure model (a projection or an
+    /// implicit pressure solve). The solver then keeps every density at
+    /// `rho0` and integrates none, hands the model the predicted velocity
+    /// `u* = v + dt a*` (every term but pressure) in
+    /// [`PressureContext::predicted_velocity`], reports and guards the
+    /// density the model measured ([`Self::measured_density`]) and, without
+    /// a user time step, takes the step again from the flow speed before
+    /// every step. False (the default): a pointwise `p(rho)` of the
+    /// integrated or summed density.
+    fn incompressible(&self) -> bool {
         false
     }
 

@@ -949,7 +949,7 @@ impl EquationOfState for Isph {
         10.0 * self.v_ref
     }
 
-    fn needs_predicted_velocity(&self) -> bool {
+    fn incompressible(&self) -> bool {
         true
     }
 

@@ -96,8 +96,8 @@ macro_rules! registry {
             fn viscosity_speed(&self, rho: f64) -> f64 {
                 match self { $(AnyEos::$variant(e) => e.viscosity_speed(rho),)* }
             }
-            fn needs_predicted_velocity(&self) -> bool {
-                match self { $(AnyEos::$variant(e) => e.needs_predicted_velocity(),)* }
+            fn incompressible(&self) -> bool {
+                match self { $(AnyEos::$variant(e) => e.incompressible(),)* }
             }
             fn difference_gradient_by_default(&self) -> bool {
                 match self { $(AnyEos::$variant(e) => e.difference_gradient_by_default(),)* }

@@ -1,8 +1,12 @@
 //! `cargo xtask validate [--quick] [--out DIR]`: the validation suite. Runs
 //! the cases against their references, each check with a tolerance, prints
 //! a table (case, metric, value, tolerance, pass/fail, wall time), writes
-//! `report.md` with links to each case's plots into DIR (default
-//! `target/validation/`), and exits non-zero if a check fails.
+//! `report.md` with links to each case's plots and `validation.json` (per
+//! row: case, metric, value, tolerance, verdict) into DIR (default
+//! `target/validation/`), and exits non-zero if a check fails. With
+//! `--docs DIR` it also writes `validation.md`, `validation.json`,
+//! `sweep.json` and the sweep plots into DIR: the committed report
+//! (`docs/`), so that no figure is copied by hand.
 //!
 //! `cargo xtask bench [--out DIR] [--dx LIST]`: WCSPH dam-break throughput
 //! at several sizes with 1 and 2 threads, with the time split, and the ISPH
@@ -492,7 +496,62 @@ fn slug(label: &str) -> String {
     label.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect()
 }
 
-fn validate(quick: bool, out: &Path) -> ExitCode {
+/// Write `text` to `path` through a temporary file beside it and a rename,
+/// so that no reader sees a half-written file.
+fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// The rows as `validation.json`: per row the case, metric, value,
+/// tolerance, verdict, note and wall time.
+fn rows_json(rows: &[Row], command: &str) -> serde_json::Value {
+    let rows: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            let (kind, bound, width) = match r.tol {
+                Tol::AtMost(b) => ("at_most", Some(b), None),
+                Tol::AtLeast(b) => ("at_least", Some(b), None),
+                Tol::Within(t, w) => ("within", Some(t), Some(w)),
+                Tol::Refusal => ("refused", None, None),
+                Tol::Report => ("reported", None, None),
+            };
+            serde_json::json!({
+                "case": r.label,
+                "metric": r.metric,
+                "value": r.value,
+                "tolerance": r.tol.describe(),
+                "tolerance_kind": kind,
+                "bound": bound,
+                "width": width,
+                "verdict": verdict(r),
+                "note": r.note,
+                "wall_time_s": if r.seconds > 0.0 { Some(r.seconds) } else { None },
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "command": command,
+        "checks": rows.len(),
+        "failed": rows.iter().filter(|r| r["verdict"] == "FAIL").count(),
+        "rows": rows,
+    })
+}
+
+/// A row's verdict: pass, FAIL or reported.
+fn verdict(r: &Row) -> &'static str {
+    match (r.pass, r.tol) {
+        (true, Tol::Report) => "reported",
+        (true, _) => "pass",
+        (false, _) => "FAIL",
+    }
+}
+
+fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
     let mut rows = Vec::new();
     for check in CHECKS.iter().filter(|c| c.quick || !quick) {
         let dir = out.join(slug(check.label));
@@ -566,11 +625,7 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
                 format!("error: {}", r.note)
             }
         });
-        let result = match (r.pass, r.tol) {
-            (true, Tol::Report) => "reported",
-            (true, _) => "pass",
-            (false, _) => "FAIL",
-        };
+        let result = verdict(r);
         let time = if r.seconds > 0.0 { format!("{:.1}", r.seconds) } else { String::new() };
         let _ = writeln!(
             table,
@@ -585,15 +640,25 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
     }
     println!("{table}");
     let failed = rows.iter().filter(|r| !r.pass).count();
+    let command = format!("cargo xtask validate{}", if quick { " --quick" } else { "" });
     let mut report = String::new();
     let _ = writeln!(report, "# Validation report\n");
     let _ = writeln!(
         report,
-        "`cargo xtask validate{}` ({} checks, {failed} failed). Each case's outputs (plots, diagnostics, summary.json) are in the folder linked below.\n",
-        if quick { " --quick" } else { "" },
+        "`{command}` ({} checks, {failed} failed; machine-readable: [validation.json](validation.json)). Each case's outputs (plots, diagnostics, summary.json) are in the folder linked below.\n",
         rows.len()
     );
     report.push_str(&table);
+    let json = rows_json(&rows, &command);
+    // the committed copy: the same table and sweeps, without the links to
+    // the run folders (they live under the output folder, not in docs)
+    let mut doc = report.replace(
+        " Each case's outputs (plots, diagnostics, summary.json) are in the folder linked below.",
+        &format!(
+            " Written by `{command} --docs DIR`; the run folders with each case's plots are under `{}`.",
+            out.display()
+        ),
+    );
     let _ = writeln!(report, "\n## Outputs\n");
     let mut seen = std::collections::BTreeSet::new();
     for r in &rows {
@@ -675,29 +740,55 @@ fn validate(quick: bool, out: &Path) -> ExitCode {
             },
         ),
     ];
+    let _ = writeln!(doc, "\n## Speed against error\n");
+    let _ = writeln!(
+        doc,
+        "Each formulation differs from the case's default in one choice; every run's wall time (the whole run) against its error. Failed runs are listed with their error. Data: [sweep.json](sweep.json).\n"
+    );
     let mut all_rows = Vec::new();
+    let mut svgs = Vec::new();
     for (case, forms) in &sweeps {
         let rows = sweep::sweep_case(case, forms, &out.join("sweep"));
-        let cmd = format!("cargo xtask validate{}", if quick { " --quick" } else { "" });
-        report.push_str(&sweep::markdown(case, &rows, &cmd));
+        let md = sweep::markdown(case, &rows, &command);
+        report.push_str(&md);
+        doc.push_str(&md);
         let svg = format!("sweep_{}.svg", case.case);
         match sweep::plot(case, &rows, &out.join(&svg)) {
             Ok(()) => {
                 let _ = writeln!(report, "![{svg}]({svg})\n");
+                let _ = writeln!(doc, "![{svg}]({svg})\n");
+                svgs.push(svg);
             }
             Err(e) => eprintln!("warning: sweep plot: {e}"),
         }
         all_rows.extend(rows);
     }
-    if let Ok(json) = serde_json::to_string_pretty(&all_rows) {
-        let _ = std::fs::create_dir_all(out).and_then(|_| std::fs::write(out.join("sweep.json"), json));
+    let sweep_json = serde_json::to_string_pretty(&all_rows).expect("serialisable");
+    let json = serde_json::to_string_pretty(&json).expect("serialisable");
+    let mut targets = vec![(out.to_path_buf(), report)];
+    if let Some(d) = docs {
+        targets.push((d.to_path_buf(), doc));
     }
-    if let Err(e) = std::fs::create_dir_all(out).and_then(|_| std::fs::write(out.join("report.md"), &report))
-    {
-        eprintln!("error: cannot write {}: {e}", out.join("report.md").display());
-        return ExitCode::FAILURE;
+    for (dir, md) in &targets {
+        let written = write_atomic(&dir.join("sweep.json"), &sweep_json)
+            .and_then(|_| write_atomic(&dir.join("validation.json"), &json))
+            .and_then(|_| {
+                for svg in &svgs {
+                    if dir.as_path() != out {
+                        std::fs::copy(out.join(svg), dir.join(svg))?;
+                    }
+                }
+                Ok(())
+            })
+            .and_then(|_| {
+                write_atomic(&dir.join(if dir.as_path() == out { "report.md" } else { "validation.md" }), md)
+            });
+        if let Err(e) = written {
+            eprintln!("error: cannot write into {}: {e}", dir.display());
+            return ExitCode::FAILURE;
+        }
+        eprintln!("wrote {}", dir.display());
     }
-    eprintln!("wrote {}", out.join("report.md").display());
     if failed > 0 {
         eprintln!("{failed} check(s) failed");
         ExitCode::FAILURE
@@ -1029,6 +1120,7 @@ fn main() -> ExitCode {
         Some("validate") => {
             let mut quick = false;
             let mut out = PathBuf::from("target/validation");
+            let mut docs = None;
             let mut it = args[1..].iter();
             while let Some(a) = it.next() {
                 match a.as_str() {
@@ -1040,13 +1132,22 @@ fn main() -> ExitCode {
                             return ExitCode::from(2);
                         }
                     },
+                    "--docs" => match it.next() {
+                        Some(d) => docs = Some(PathBuf::from(d)),
+                        None => {
+                            eprintln!("error: --docs needs a folder");
+                            return ExitCode::from(2);
+                        }
+                    },
                     other => {
-                        eprintln!("error: unknown option `{other}` (validate [--quick] [--out DIR])");
+                        eprintln!(
+                            "error: unknown option `{other}` (validate [--quick] [--out DIR] [--docs DIR])"
+                        );
                         return ExitCode::from(2);
                     }
                 }
             }
-            validate(quick, &out)
+            validate(quick, &out, docs.as_deref())
         }
         Some("bench") => {
             let mut out = PathBuf::from("target/bench");

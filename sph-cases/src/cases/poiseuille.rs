@@ -134,7 +134,8 @@ fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result
     if !g.body_force.is_finite() {
         return Err(SphError::invalid("geometry.body_force", g.body_force, "must be finite"));
     }
-    let nu = laminar_nu(scene, "Poiseuille flow needs `laminar`")?;
+    let nu =
+        laminar_nu(scene, "Poiseuille flow needs a viscosity model with a kinematic viscosity (`laminar`)")?;
     let nx = g.length_in_dx;
     let lx = nx as f64 * dx;
     let ([_, nz], _) = crate::runner::lattice_counts([lx, g.channel_width], dx)?;
@@ -184,7 +185,10 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let l = (geom.channel_width / dx).round() * dx;
     let mut obs = PoiseuilleObserver {
         l,
-        nu: laminar_nu(scene, "Poiseuille flow needs `laminar`")?,
+        nu: laminar_nu(
+            scene,
+            "Poiseuille flow needs a viscosity model with a kinematic viscosity (`laminar`)",
+        )?,
         f: geom.body_force,
         profiles: Vec::new(),
     };

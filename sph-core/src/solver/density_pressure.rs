@@ -15,7 +15,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let nf = self.n_fluid();
         let nw = self.boundary.n_wall_particles();
         let rho0 = self.eos.rest_density();
-        let projection = self.eos.needs_predicted_velocity();
+        let projection = self.eos.incompressible();
         match self.config.density {
             // a projection is incompressible: every density is rho0 (it
             // reports the compression it measures instead, see `evaluate`)
@@ -46,7 +46,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         if self.config.viscosity.no_slip_walls() {
             self.extrapolate_wall_velocities();
         }
-        if self.eos.needs_predicted_velocity() {
+        if self.eos.incompressible() {
             self.predict_velocity(s, dt)?;
         }
         let geom = PairGeometry {
@@ -62,11 +62,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             kind: &self.all.kind,
             n_fluid: nf,
             source: &self.source,
-            predicted_velocity: if self.eos.needs_predicted_velocity() {
-                Some(&self.predicted)
-            } else {
-                None
-            },
+            predicted_velocity: if self.eos.incompressible() { Some(&self.predicted) } else { None },
             self_kernel: self.kernel.w(0.0, self.config.h),
             gravity: self.config.gravity,
             difference_gradient: self.difference_gradient(),

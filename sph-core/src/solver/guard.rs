@@ -12,7 +12,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// last evaluation (`None` before the first one); for a projection the
     /// density it measured.
     pub(super) fn fluid_density(&self, s: &SphState<D>, i: usize) -> Option<f64> {
-        if self.eos.needs_predicted_velocity() {
+        if self.eos.incompressible() {
             // a projection's measured (summation) density of interior particles
             return self.all.rho.get(i).copied();
         }
@@ -78,7 +78,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         // fails is searched again with `particle`, which builds the error.
         // (At 25 k particles this took the check from ~0.16 to ~0.12 ms a
         // step on one thread; the rest is reading the state, 1 MB.)
-        let densities: Option<&[f64]> = if self.eos.needs_predicted_velocity() {
+        let densities: Option<&[f64]> = if self.eos.incompressible() {
             Some(&self.all.rho)
         } else {
             match self.config.density {

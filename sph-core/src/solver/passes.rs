@@ -104,7 +104,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             self.drift_pass(r);
         }
         self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
-        if self.eos.needs_predicted_velocity() {
+        if self.eos.incompressible() {
             // incompressible: no density evolves; report the measured one
             r.rho.iter_mut().for_each(|d| *d = 0.0);
             let nf = self.n_fluid();
@@ -178,7 +178,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
         }
         let t0 = Instant::now();
         self.drift_pass(r);
-        if self.eos.needs_predicted_velocity() {
+        if self.eos.incompressible() {
             r.rho.iter_mut().for_each(|d| *d = 0.0);
         }
         self.stats.t_drift += t0.elapsed().as_secs_f64();

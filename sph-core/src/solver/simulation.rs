@@ -62,7 +62,7 @@ where
         dt: Option<f64>,
     ) -> Result<Self> {
         let (max, limit) = system.time_step_limits(0.0, &state).min();
-        let adaptive = dt.is_none() && system.eos.needs_predicted_velocity();
+        let adaptive = dt.is_none() && system.eos.incompressible();
         let dt = match dt {
             None => max,
             Some(dt) => {
