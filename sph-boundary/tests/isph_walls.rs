@@ -13,7 +13,7 @@
 use sph_boundary::motion::Oscillation;
 use sph_boundary::{FixedLayers, TankBox};
 use sph_core::{DynamicalSystem, Kernel, OdeState, ParticleKind, SphConfig, SphError, SphSystem, Vector};
-use sph_eos::{Isph, IsphScheme, PressureSolver, WallPressure};
+use sph_eos::{PressureSolver, Projection, WallPressure};
 use sph_kernels::CubicSpline;
 
 const G: f64 = 9.81;
@@ -44,10 +44,8 @@ fn config() -> SphConfig<2> {
     cfg
 }
 
-fn extrapolated(threshold: Option<f64>) -> Isph {
-    let mut isph = Isph::new(RHO0, (2.0 * G * DEPTH).sqrt())
-        .unwrap()
-        .with_scheme(IsphScheme::Projection)
+fn extrapolated(threshold: Option<f64>) -> Projection {
+    let mut isph = Projection::new(RHO0, (2.0 * G * DEPTH).sqrt())
         .unwrap()
         .with_walls(WallPressure::Extrapolated)
         .unwrap();
@@ -145,7 +143,7 @@ fn extrapolated_walls_refuse_moving_walls_an_enclosed_fluid_and_cg() {
     }
     let cg = PressureSolver::ConjugateGradient { tolerance: 1e-8, max_iterations: 100 };
     assert!(extrapolated(None).with_solver(cg).is_err());
-    assert!(Isph::new(RHO0, 1.0)
+    assert!(Projection::new(RHO0, 1.0)
         .unwrap()
         .with_solver(cg)
         .unwrap()

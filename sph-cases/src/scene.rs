@@ -320,7 +320,7 @@ impl Methods {
                 "diffuses the continuity equation; methods.density is summation: use \"none\"",
             ));
         }
-        if r.eos.spec.name == sph_eos::IISPH.name
+        if r.eos.spec.name == sph_eos::Iisph::SPEC.name
             && r.pressure_gradient.as_ref().is_some_and(|g| g.spec.name == methods::GRADIENT_DIFFERENCE.name)
         {
             return Err(SphError::invalid(

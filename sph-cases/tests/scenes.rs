@@ -476,19 +476,21 @@ fn a_run_needing_more_than_max_steps_is_refused() {
 /// is the projection.
 #[test]
 fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
-    use sph_eos::{AnyEos, Implicit, InitialGuess, IsphScheme};
+    use sph_eos::{AnyEos, Implicit, InitialGuess};
     let built = |sets: &[&str]| {
         let mut v = scene_value("dam-break");
         apply_sets(&mut v, &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
         let s = Scene::from_value(v).unwrap();
-        match sph_cases::runner::make_eos(&s, 10.0).unwrap() {
-            AnyEos::Isph(e) => e.scheme,
-            other => panic!("expected ISPH, got {other:?}"),
-        }
+        sph_cases::runner::make_eos(&s, 10.0).unwrap()
     };
-    assert_eq!(built(&["eos=iisph"]), IsphScheme::Implicit(Implicit::DEFAULT));
-    assert_eq!(built(&["eos=iisph", "initial_guess=last"]), {
-        IsphScheme::Implicit(Implicit { initial_guess: InitialGuess::HalfLast, ..Implicit::DEFAULT })
-    });
-    assert_eq!(built(&["eos=isph_projection"]), IsphScheme::Projection);
+    let settings = |e: AnyEos| match e {
+        AnyEos::Iisph(e) => e.settings,
+        other => panic!("expected IISPH, got {other:?}"),
+    };
+    assert_eq!(settings(built(&["eos=iisph"])), Implicit::DEFAULT);
+    assert_eq!(
+        settings(built(&["eos=iisph", "initial_guess=last"])),
+        Implicit { initial_guess: InitialGuess::HalfLast, ..Implicit::DEFAULT }
+    );
+    assert!(matches!(built(&["eos=isph_projection"]), AnyEos::Projection(_)));
 }

@@ -98,7 +98,7 @@ fn shifting_leaves_the_free_surface_zone_alone() {
 #[test]
 fn a_projection_adapts_its_time_step_to_the_flow_speed() {
     use sph_core::Simulation;
-    use sph_eos::{Isph, IsphScheme};
+    use sph_eos::Projection;
     use sph_integrate::Leapfrog;
     let dx = 1.0 / N as f64;
     let h = 1.3 * dx;
@@ -111,7 +111,7 @@ fn a_projection_adapts_its_time_step_to_the_flow_speed() {
         let n = pos.len();
         let sys = SphSystem::new(
             CubicSpline,
-            Isph::new(RHO0, v_ref).unwrap().with_scheme(IsphScheme::Projection).unwrap(),
+            Projection::new(RHO0, v_ref).unwrap(),
             NoBoundary,
             cfg,
             vec![RHO0 * dx * dx; n],

@@ -1,10 +1,12 @@
 //! # sph-eos
 //!
-//! Equations of state: [`Tait`] (WCSPH), [`Desbrun`] (linear) and the
-//! incompressible model [`Isph`] (the implicit scheme, IISPH, over faer
-//! sparse operators, or a pressure projection whose Poisson equation faer
-//! solves), each implementing [`sph_core::EquationOfState`];
-//! [`AnyEos`] holds any of them, chosen at run time.
+//! Equations of state: [`Tait`] (WCSPH), [`Desbrun`] (linear) and two
+//! incompressible schemes, [`Iisph`] (implicit incompressible SPH over
+//! faer sparse operators) and [`Projection`] (a pressure projection whose
+//! Poisson equation faer solves), separate types that share helper
+//! functions (`incompressible.rs`); each implements
+//! [`sph_core::EquationOfState`], and [`AnyEos`] holds any of them, chosen
+//! at run time.
 //!
 //! ```
 //! use sph_core::EquationOfState;
@@ -22,15 +24,14 @@
 #![warn(missing_docs)]
 
 mod desbrun;
-mod implicit;
-mod isph;
+mod iisph;
+mod incompressible;
+mod projection;
 mod tait;
 
 pub use desbrun::Desbrun;
-pub use isph::{
-    Implicit, InitialGuess, Isph, IsphScheme, PressureSolver, ProjectionStats, WallPressure, IISPH,
-    ISPH_PROJECTION,
-};
+pub use iisph::{Iisph, Implicit, InitialGuess};
+pub use projection::{PressureSolver, Projection, ProjectionStats, WallPressure};
 pub use tait::Tait;
 
 use sph_core::registry::{MethodSpec, ParamValues, Registered};
@@ -115,7 +116,8 @@ macro_rules! registry {
 registry! {
     Tait(Tait) { Tait::SPEC => Tait::build },
     Desbrun(Desbrun) { Desbrun::SPEC => Desbrun::build },
-    Isph(Box<Isph>) { IISPH => isph::build_implicit, ISPH_PROJECTION => isph::build_projection },
+    Iisph(Box<Iisph>) { Iisph::SPEC => Iisph::build },
+    Projection(Box<Projection>) { Projection::SPEC => Projection::build },
 }
 
 impl AnyEos {

@@ -8,7 +8,7 @@ use sph_core::{
     CellList, DensityMode, Domain, DynamicalSystem, Kernel, NeighbourList, NoBoundary, OdeState,
     PressureGradient, SphConfig, SphError, SphSystem, Vector,
 };
-use sph_eos::{Implicit, InitialGuess, Isph, IsphScheme};
+use sph_eos::{AnyEos, Iisph, Implicit, InitialGuess, Projection};
 use sph_kernels::CubicSpline;
 
 const N: usize = 24;
@@ -49,24 +49,27 @@ fn setup_in(jitter: f64, domain: Domain<2>) -> Setup {
     Setup { pos, vel, m: RHO0 * dx * dx, h: 1.3 * dx, domain }
 }
 
+fn iisph(settings: Implicit) -> AnyEos {
+    AnyEos::Iisph(Box::new(Iisph::new(RHO0, 1.0).unwrap().with_settings(settings).unwrap()))
+}
+
 fn system(
     s: &Setup,
     settings: Implicit,
     gradient: Option<PressureGradient>,
-) -> SphSystem<2, CubicSpline, Isph, NoBoundary> {
-    system_with(s, IsphScheme::Implicit(settings), gradient)
+) -> SphSystem<2, CubicSpline, AnyEos, NoBoundary> {
+    system_with(s, iisph(settings), gradient)
 }
 
 fn system_with(
     s: &Setup,
-    scheme: IsphScheme,
+    isph: AnyEos,
     gradient: Option<PressureGradient>,
-) -> SphSystem<2, CubicSpline, Isph, NoBoundary> {
+) -> SphSystem<2, CubicSpline, AnyEos, NoBoundary> {
     let mut cfg = SphConfig::new(s.h);
     cfg.domain = s.domain;
     cfg.density = DensityMode::Continuity;
     cfg.pressure_gradient = gradient;
-    let isph = Isph::new(RHO0, 1.0).unwrap().with_scheme(scheme).unwrap();
     SphSystem::new(CubicSpline, isph, NoBoundary, cfg, vec![s.m; s.pos.len()]).unwrap()
 }
 
@@ -178,7 +181,7 @@ fn bad_implicit_settings_are_refused_by_name() {
         (Implicit { max_tolerance: -1.0, ..Implicit::DEFAULT }, "isph max_tolerance"),
         (Implicit { max_iterations: 0, ..Implicit::DEFAULT }, "isph max_iterations"),
     ] {
-        let e = Isph::new(RHO0, 1.0).unwrap().with_scheme(IsphScheme::Implicit(settings)).unwrap_err();
+        let e = Iisph::new(RHO0, 1.0).unwrap().with_settings(settings).unwrap_err();
         assert!(e.to_string().contains(field), "{e}");
     }
 }
@@ -189,15 +192,15 @@ fn bad_implicit_settings_are_refused_by_name() {
 fn an_enclosed_fluid_is_solved_by_the_projection() {
     let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
     let s = setup_in(0.1, domain);
-    let pressures = |scheme: IsphScheme| {
-        let mut sys = system_with(&s, scheme, Some(PressureGradient::Symmetric));
+    let pressures = |eos: AnyEos| {
+        let mut sys = system_with(&s, eos, Some(PressureGradient::Symmetric));
         let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
         let mut r = state.zeros_like();
         sys.rate(0.0, 4e-3, &state, &mut r).unwrap();
         sys.particles().p.clone()
     };
-    let implicit = pressures(IsphScheme::IMPLICIT);
-    let projection = pressures(IsphScheme::Projection);
+    let implicit = pressures(iisph(Implicit::DEFAULT));
+    let projection = pressures(AnyEos::Projection(Box::new(Projection::new(RHO0, 1.0).unwrap())));
     let scale = projection.iter().fold(0.0f64, |m, p| m.max(p.abs()));
     assert!(scale > 1.0, "the field should need a pressure: {scale}");
     assert!(implicit.iter().any(|&p| p < 0.0), "the projection's level allows negative pressures");

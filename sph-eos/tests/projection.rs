@@ -6,7 +6,7 @@ use sph_core::{
     CellList, DensityMode, Domain, DynamicalSystem, Kernel, NeighbourList, NoBoundary, OdeState, SphConfig,
     SphSystem, Vector,
 };
-use sph_eos::{Isph, IsphScheme, PressureSolver};
+use sph_eos::{PressureSolver, Projection};
 use sph_kernels::CubicSpline;
 
 const N: usize = 24;
@@ -44,9 +44,7 @@ fn check(solver: PressureSolver, jitter: f64) -> f64 {
     let mut cfg = SphConfig::new(h);
     cfg.domain = domain;
     cfg.density = DensityMode::Continuity;
-    let isph = Isph::new(rho0, 1.0)
-        .unwrap()
-        .with_scheme(IsphScheme::Projection)
+    let isph = Projection::new(rho0, 1.0)
         .unwrap()
         .with_density_relaxation(0.0)
         .unwrap()
@@ -123,14 +121,9 @@ fn a_projection_keeps_densities_and_reports_the_compression() {
     let mut cfg = SphConfig::new(h);
     cfg.domain = domain;
     let n = N * N;
-    let mut sys = SphSystem::new(
-        CubicSpline,
-        Isph::new(rho0, 1.0).unwrap().with_scheme(IsphScheme::Projection).unwrap(),
-        NoBoundary,
-        cfg,
-        vec![m; n],
-    )
-    .unwrap();
+    let mut sys =
+        SphSystem::new(CubicSpline, Projection::new(rho0, 1.0).unwrap(), NoBoundary, cfg, vec![m; n])
+            .unwrap();
     let sum = |pos: &[Vector<2>], i: usize| -> f64 {
         let k = CubicSpline;
         let cells = CellList::build(pos, Kernel::<2>::support(&k, h), &domain).unwrap();
@@ -170,12 +163,7 @@ fn an_enclosed_fluid_with_a_uniform_net_source_keeps_a_uniform_pressure() {
     let mut cfg = SphConfig::new(h);
     cfg.domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
     let n = N * N;
-    let isph = Isph::new(rho0, 1.0)
-        .unwrap()
-        .with_scheme(IsphScheme::Projection)
-        .unwrap()
-        .with_density_relaxation(0.5)
-        .unwrap();
+    let isph = Projection::new(rho0, 1.0).unwrap().with_density_relaxation(0.5).unwrap();
     let mut sys = SphSystem::new(CubicSpline, isph, NoBoundary, cfg, vec![m; n]).unwrap();
     let vel = vec![Vector::<2>::zeros(); n];
     let first = sys.initial_state(lattice(0.0), vel.clone()).unwrap();

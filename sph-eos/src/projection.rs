@@ -1,18 +1,22 @@
-//! Incompressible SPH: a pressure projection as an equation of state.
+//! The incompressible pressure projection (ISPH): a Poisson equation for
+//! the pressure that makes the predicted velocity divergence free, solved
+//! with faer.
 
 use std::time::Instant;
 
-use crate::implicit::ImplicitWork;
-use crate::{AnyEos, EosContext};
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, Side};
 use rayon::prelude::*;
-use sph_core::registry::{MethodSpec, ParamSpec, ParamValues};
+use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{
     require_non_negative, require_positive, EquationOfState, ParticleKind, PressureContext, Result, SphError,
-    NO_SOURCE,
 };
+
+use crate::incompressible::{
+    adami_wall_sums, column, incompressible_eos_methods, predicted_velocity, DensityReference,
+};
+use crate::{AnyEos, EosContext};
 
 /// One assembled row of the pressure equation: diagonal, right-hand side,
 /// off-diagonal entries (unknown column, value).
@@ -34,120 +38,6 @@ pub enum PressureSolver {
         /// Iteration limit (then an error).
         max_iterations: usize,
     },
-}
-
-/// Which incompressible scheme [`Isph`] runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum IsphScheme {
-    /// Implicit incompressible SPH, Ihmsen, Cornelis, Solenthaler, Horvath
-    /// & Teschner (2014), IEEE TVCG 20(3):426. The pressure makes the
-    /// density after the step equal `rho0` (a density-invariant source,
-    /// eq. 4) through the very pressure force the solver applies, the
-    /// symmetric `a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij`:
-    ///
-    /// ```text
-    /// rho0 = rho_i + dt sum_j m_j (u*_i - u*_j) . grad W_ij
-    ///              + dt^2 sum_j m_j (a_i(p) - a_j(p)) . grad W_ij
-    /// ```
-    ///
-    /// with `rho_i = rho0 S_i / S_ref` the summation density (fluid, walls and
-    /// mirrors; `S_ref` the mean interior kernel sum of the first solve) and
-    /// `a_j = 0` for walls and mirrors. The target is `rho0` for interior
-    /// particles (no free-surface particle, by the divergence of position,
-    /// in the support); where the support is cut by the free surface the
-    /// summation density is no measure of compression, and the target is
-    /// `min(rho0, rho_i)`: a density above `rho0` is undone, a deficit is
-    /// left alone and not compressed further. (With `rho0` there too, the
-    /// solver squeezed the rows under the surface to make their truncated
-    /// sums reach `rho0`; the pressure alternated row by row and the still
-    /// tank's top corners moved at 1.4 % of sqrt(g H): now 0.56 %.) The operator is assembled as faer
-    /// sparse matrices (gradient, divergence, wall extrapolation) and the
-    /// equation is solved by relaxed Jacobi (eq. 13, weight `omega`) with
-    /// `p >= 0` enforced at every iteration: that clamp is the free-surface
-    /// condition (`p = 0` wherever the fluid would have to pull; the
-    /// divergence of position only chooses the target density, below) and
-    /// lets no particle pull. Wall
-    /// particles take the fluid pressure extrapolated to them, Adami, Hu &
-    /// Adams (2012) eq. (27) with the wall acceleration left out, clamped at
-    /// 0, inside each iteration (as Band et al. 2018, Comput. Graph. 76:37),
-    /// so walls push exactly as hard as the fluid next to them needs;
-    /// mirror ghosts take their source's pressure. The iteration stops once
-    /// the density error (compression, or any deviation where `p > 0`) is
-    /// below both tolerances, mean and max over the fluid, after at least two
-    /// iterations, from the initial iterate of [`InitialGuess`]; or when it
-    /// stalls (the mean error fell by less than 1 % over 50 iterations: the
-    /// part of the error no pressure gradient reaches, the lattice's
-    /// checkerboard, counted in [`ProjectionStats::stalled`]); reaching the
-    /// iteration limit while still converging is an error. An enclosed fluid
-    /// (a threshold of 0, a domain periodic along every axis, or no
-    /// free-surface particle by the divergence of position) has no clamp, the mean of the density deviation
-    /// removed (the net volume change of wall motion cannot be undone) and
-    /// the zero-mean pressure level, as in the projection. Needs the
-    /// symmetric pressure gradient. The measured density it reports is the
-    /// summation density where it exceeds `rho0`, and a deficit only for
-    /// interior particles under pressure (where the clamp holds `p = 0` or
-    /// the support is cut, a deficit is a truncated support, not an
-    /// error). See [`Implicit`] for the settings.
-    Implicit(Implicit),
-    /// The pressure projection of Cummins & Rudman (1999) and Shao & Lo
-    /// (2003) with the SPH Laplacian (see [`Isph`]), free surface by the
-    /// divergence of position.
-    Projection,
-}
-
-impl IsphScheme {
-    /// The implicit scheme with its default settings ([`Implicit::DEFAULT`]).
-    pub const IMPLICIT: IsphScheme = IsphScheme::Implicit(Implicit::DEFAULT);
-}
-
-/// Settings of the implicit scheme.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Implicit {
-    /// Relaxation weight of the Jacobi update (0.5 in the paper).
-    pub omega: f64,
-    /// Mean relative density error (over the fluid) at which the
-    /// iteration may stop.
-    pub mean_tolerance: f64,
-    /// Largest relative density error of any fluid particle at which the
-    /// iteration may stop (both must hold).
-    pub max_tolerance: f64,
-    /// Iteration limit (then an error naming the errors reached).
-    pub max_iterations: usize,
-    /// Where the iteration starts.
-    pub initial_guess: InitialGuess,
-}
-
-impl Implicit {
-    /// `omega = 0.5`, mean error 0.1 % (the paper's), max error 0.3 %, at most
-    /// 1000 iterations, started from the projection. Dam break dx = 0.03 to
-    /// T = 3: measured max density error 0.52 % (`cargo run --release -- run
-    /// dam-break --set eos=isph`); with the mean tolerance alone the
-    /// far-wall impact reached 3.7 % (before the near-surface target).
-    pub const DEFAULT: Implicit = Implicit {
-        omega: 0.5,
-        mean_tolerance: 1e-3,
-        max_tolerance: 3e-3,
-        max_iterations: 1000,
-        initial_guess: InitialGuess::Projection,
-    };
-}
-
-/// The first iterate of the implicit scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum InitialGuess {
-    /// The pressure of the projection ([`IsphScheme::Projection`] with this
-    /// model's projection settings, solved directly): the smooth, global
-    /// part of the field (a hydrostatic column), which Jacobi builds only
-    /// over many steps; the iteration then adds the clamp and the exact
-    /// operator. Still tank, dx = 0.025, 2 s: pressure error 1.21 %, max
-    /// speed 0.56 % of sqrt(g H) (half-last: 4.9 %, 12 %). Costs a direct
-    /// solve per step. The default.
-    Projection,
-    /// Half the last step's pressure (Ihmsen et al. 2014, sec. 3.2): no
-    /// direct solve, about 40 % of the cost (dam break to T = 3: 3.9 s
-    /// against 10.1 s), but a column at rest builds its pressure only over
-    /// ~2 s.
-    HalfLast,
 }
 
 /// How fixed wall particles get their pressure in the projection.
@@ -200,14 +90,12 @@ pub struct ProjectionStats {
     pub stalled: u64,
 }
 
-/// Incompressible SPH with one of two schemes ([`IsphScheme`], field
-/// `scheme`): the implicit one (IISPH, the default; see
-/// [`IsphScheme::Implicit`]) or the pressure projection of Cummins & Rudman
-/// (1999), J. Comput. Phys. 152:584, and Shao & Lo (2003), Adv. Water
-/// Resour. 26:787, described here (it also gives the implicit scheme its
-/// initial guess and solves enclosed fluids for it).
+/// The incompressible pressure projection of Cummins & Rudman (1999), J.
+/// Comput. Phys. 152:584, and Shao & Lo (2003), Adv. Water Resour. 26:787
+/// (registered as `isph_projection`; [`crate::Iisph`] also runs one for its
+/// initial guess and for enclosed fluids).
 ///
-/// Projection: each step the solver predicts the velocity without pressure,
+/// Each step the solver predicts the velocity without pressure,
 /// `u* = v + dt a*` (viscosity, gravity, wall forces), and this model solves
 /// the pressure Poisson equation
 ///
@@ -256,17 +144,12 @@ pub struct ProjectionStats {
 /// then the level is fixed at one particle and the zero-mean level taken.
 ///
 /// `sound_speed` returns the reference speed `v_ref` (the largest expected
-/// flow speed): the acoustic CFL of the solver then becomes the velocity CFL
-/// `dt <= 0.25 h / (v_ref + |v|max)`. The artificial viscosity takes
-/// `10 v_ref`, the sound speed a WCSPH run would have, so that one `alpha`
-/// is one viscosity under Tait and ISPH (with `v_ref` it was 10x weaker, and
-/// the implicit dam break's spray left the tank).
+/// flow speed) and the artificial viscosity takes `10 v_ref` (see
+/// `incompressible_eos_methods`).
 #[derive(Debug, Clone)]
-pub struct Isph {
+pub struct Projection {
     pub(crate) rho0: f64,
-    v_ref: f64,
-    /// The incompressible scheme.
-    pub scheme: IsphScheme,
+    pub(crate) v_ref: f64,
     /// Weight of the density-invariant source term.
     pub density_relaxation: f64,
     /// Free-surface threshold on div(r), as a fraction of D.
@@ -275,23 +158,18 @@ pub struct Isph {
     pub solver: PressureSolver,
     /// Wall pressure treatment.
     pub walls: WallPressure,
-    pub(crate) stats: ProjectionStats,
-    pub(crate) last_p: Vec<f64>,
+    stats: ProjectionStats,
+    last_p: Vec<f64>,
     unknown_of: Vec<usize>,
     triplets: Vec<Triplet<usize, usize, f64>>,
     rhs: Vec<f64>,
-    pub(crate) measured: Vec<f64>,
-    pub(crate) work: ImplicitWork,
-    /// Summation density of each fluid particle in the first projection
-    /// that saw it interior (NaN: not yet), and the mean of the first
-    /// solve's (for particles that become interior later).
-    reference: Vec<f64>,
-    pub(crate) reference_mean: f64,
+    measured: Vec<f64>,
+    reference: DensityReference,
 }
 
 /// The projection's parameters (also those of the implicit scheme's
 /// initial guess).
-const PROJECTION_PARAMS: [ParamSpec; 4] = [
+pub(crate) const PROJECTION_PARAMS: [ParamSpec; 4] = [
     ParamSpec::number(
         "surface_threshold",
         "1",
@@ -315,84 +193,27 @@ const PROJECTION_PARAMS: [ParamSpec; 4] = [
     ParamSpec::number("density_relaxation", "1", "density-invariant weight gamma", 0.05, 0.0, 10.0),
 ];
 
-/// The implicit scheme (IISPH, Ihmsen et al. 2014), as registered.
-pub const IISPH: MethodSpec = MethodSpec {
-    name: "iisph",
-    description:
-        "implicit incompressible SPH, Ihmsen et al. (2014): relaxed Jacobi on the symmetric pressure force",
-    params: &[
-        ParamSpec::choice(
-            "initial_guess",
-            "first iterate: the projection's pressure, or half the last step's",
-            "projection",
-            &["projection", "last"],
-        ),
-        PROJECTION_PARAMS[0],
-        PROJECTION_PARAMS[1],
-        PROJECTION_PARAMS[2],
-        PROJECTION_PARAMS[3],
-    ],
-};
-
-/// The pressure projection (Cummins & Rudman 1999; Shao & Lo 2003), as
-/// registered.
-pub const ISPH_PROJECTION: MethodSpec = MethodSpec {
-    name: "isph_projection",
-    description:
-        "ISPH pressure projection, Cummins & Rudman (1999) / Shao & Lo (2003): SPH Laplacian solved with faer",
-    params: &PROJECTION_PARAMS,
-};
-
-/// The projection settings of checked parameters `p`.
-fn configure_projection(mut isph: Isph, p: &ParamValues) -> Result<Isph> {
-    if p.name("solver") == "cg" {
-        isph =
-            isph.with_solver(PressureSolver::ConjugateGradient { tolerance: 1e-8, max_iterations: 5000 })?;
-    }
-    if p.name("walls") == "extrapolated" {
-        isph = isph
-            .with_walls(WallPressure::Extrapolated)
-            .map_err(|e| SphError::invalid("methods.eos.walls", "\"extrapolated\"", format!("{e}")))?;
-    }
-    isph = isph.with_density_relaxation(p.number("density_relaxation"))?;
-    isph.surface_threshold = p.number("surface_threshold");
-    Ok(isph)
+impl Registered for Projection {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "isph_projection",
+        description:
+            "ISPH pressure projection, Cummins & Rudman (1999) / Shao & Lo (2003): SPH Laplacian solved with faer",
+        params: &PROJECTION_PARAMS,
+    };
 }
 
-/// Registry constructor of [`IISPH`] (the reference speed is `c0 / 10`,
-/// the case's flow-speed scale).
-pub(crate) fn build_implicit(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
-    let mut settings = Implicit::DEFAULT;
-    if p.name("initial_guess") == "last" {
-        settings.initial_guess = InitialGuess::HalfLast;
-    }
-    let isph = Isph::new(ctx.rho0, ctx.c0 / 10.0)?.with_scheme(IsphScheme::Implicit(settings))?;
-    Ok(AnyEos::Isph(Box::new(configure_projection(isph, p)?)))
-}
-
-/// Registry constructor of [`ISPH_PROJECTION`].
-pub(crate) fn build_projection(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
-    let isph = Isph::new(ctx.rho0, ctx.c0 / 10.0)?.with_scheme(IsphScheme::Projection)?;
-    Ok(AnyEos::Isph(Box::new(configure_projection(isph, p)?)))
-}
-
-impl Isph {
-    /// The incompressible model for rest density `rho0` and reference speed
-    /// `v_ref`, with the implicit scheme ([`IsphScheme::IMPLICIT`]; the
-    /// projection's settings below set its initial guess) and the
-    /// projection's defaults.
+impl Projection {
+    /// The projection for rest density `rho0` and reference speed `v_ref`,
+    /// with its defaults: Cholesky, wall unknowns, `gamma = 0.05`, surface
+    /// threshold 0.75.
     pub fn new(rho0: f64, v_ref: f64) -> Result<Self> {
         require_positive("rho0", rho0)?;
         require_positive("v_ref", v_ref)?;
         Ok(Self {
             rho0,
             v_ref,
-            scheme: IsphScheme::IMPLICIT,
             density_relaxation: 0.05,
             surface_threshold: 0.75,
-            // faster than CG here: 0.137 vs 0.249 s/step at 25 k particles,
-            // 0.80 vs 1.91 s/step at 90 k (dam break, one thread; `cargo
-            // xtask bench --dx 0.01,0.005`)
             solver: PressureSolver::Cholesky,
             walls: WallPressure::Unknowns,
             stats: ProjectionStats::default(),
@@ -401,10 +222,32 @@ impl Isph {
             triplets: Vec::new(),
             rhs: Vec::new(),
             measured: Vec::new(),
-            work: ImplicitWork::default(),
-            reference: Vec::new(),
-            reference_mean: f64::NAN,
+            reference: DensityReference::default(),
         })
+    }
+
+    /// The projection of checked scene parameters `p` (those of
+    /// [`PROJECTION_PARAMS`], also part of `iisph`'s).
+    pub(crate) fn from_params(p: &ParamValues, ctx: &EosContext) -> Result<Self> {
+        let mut proj = Self::new(ctx.rho0, ctx.c0 / 10.0)?;
+        if p.name("solver") == "cg" {
+            proj = proj
+                .with_solver(PressureSolver::ConjugateGradient { tolerance: 1e-8, max_iterations: 5000 })?;
+        }
+        if p.name("walls") == "extrapolated" {
+            proj = proj
+                .with_walls(WallPressure::Extrapolated)
+                .map_err(|e| SphError::invalid("methods.eos.walls", "\"extrapolated\"", format!("{e}")))?;
+        }
+        proj = proj.with_density_relaxation(p.number("density_relaxation"))?;
+        proj.surface_threshold = p.number("surface_threshold");
+        Ok(proj)
+    }
+
+    /// Registry constructor (the reference speed is `c0 / 10`, the case's
+    /// flow-speed scale).
+    pub(crate) fn build(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
+        Ok(AnyEos::Projection(Box::new(Self::from_params(p, ctx)?)))
     }
 
     /// The same projection with another linear solver.
@@ -417,27 +260,6 @@ impl Isph {
         }
         check_solver_walls(solver, self.walls)?;
         self.solver = solver;
-        Ok(self)
-    }
-
-    /// The same model with another scheme; the implicit one's `omega` must
-    /// lie in (0, 1], its tolerance be positive and its iteration limit
-    /// above 0.
-    pub fn with_scheme(mut self, scheme: IsphScheme) -> Result<Self> {
-        if let IsphScheme::Implicit(Implicit {
-            omega, mean_tolerance, max_tolerance, max_iterations, ..
-        }) = scheme
-        {
-            if !(omega > 0.0 && omega <= 1.0) {
-                return Err(SphError::invalid("isph omega", omega, "must lie in (0, 1]"));
-            }
-            require_positive("isph mean_tolerance", mean_tolerance)?;
-            require_positive("isph max_tolerance", max_tolerance)?;
-            if max_iterations == 0 {
-                return Err(SphError::invalid("isph max_iterations", 0, "must be > 0"));
-            }
-        }
-        self.scheme = scheme;
         Ok(self)
     }
 
@@ -457,110 +279,25 @@ impl Isph {
         Ok(self)
     }
 
-    /// Counters of the projections so far.
+    /// Counters of the solves so far.
     pub fn stats(&self) -> ProjectionStats {
         self.stats
     }
 
-    /// The predicted velocity, after checking what every scheme needs.
-    pub(crate) fn check_inputs<'a, const D: usize>(
-        &self,
-        ctx: &PressureContext<'a, D>,
-    ) -> Result<&'a [sph_core::Vector<D>]> {
-        let u = ctx.predicted_velocity.ok_or_else(|| SphError::SolverFailed {
-            step: ctx.step,
-            reason: "the projection needs the predicted velocity".into(),
-            residual: f64::NAN,
-        })?;
-        if !(ctx.dt.is_finite() && ctx.dt > 0.0) {
-            return Err(SphError::SolverFailed {
-                step: ctx.step,
-                reason: format!("time step {}", ctx.dt),
-                residual: f64::NAN,
-            });
-        }
-        if !ctx.geom.neighbours.has_kernel_values() {
-            return Err(SphError::SolverFailed {
-                step: ctx.step,
-                reason: "the neighbour list carries no kernel values".into(),
-                residual: f64::NAN,
-            });
-        }
-        Ok(u)
+    /// The pressure of the last solve (rows of its neighbour list).
+    pub(crate) fn last_pressure(&self) -> &[f64] {
+        &self.last_p
     }
 
-    /// Free-surface flags (by the divergence of position) of the rows, and
-    /// the measured density of interior fluid particles relative to their
-    /// own first one (NaN elsewhere); sets the references on first use.
-    pub(crate) fn measure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>) -> (Vec<bool>, Vec<f64>) {
-        let nl = ctx.geom.neighbours;
-        let rows = nl.rows();
-        let nf = ctx.n_fluid;
-        let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
-        // 1. free surface (fluid rows only), by the divergence of position
-        let threshold = self.surface_threshold * D as f64;
-        let free: Vec<bool> = (0..rows)
-            .into_par_iter()
-            .map(|i| {
-                if i >= nf || ctx.kind[i] != ParticleKind::Fluid {
-                    return false;
-                }
-                let mut div_r = 0.0;
-                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
-                    let j = j as usize;
-                    let d = domain.min_image(pos[i] - pos[j]);
-                    div_r -= mass[j] / rho[j] * d.norm_squared() * fac;
-                }
-                div_r < threshold
-            })
-            .collect();
-        // summation density of interior fluid particles: no free-surface
-        // particle in their support, so the kernel sum is not truncated
-        let w0 = ctx.self_kernel;
-        let measured: Vec<f64> = (0..rows)
-            .into_par_iter()
-            .map(|i| {
-                if i >= nf
-                    || free[i]
-                    || nl.neighbours(i).iter().any(|&j| (j as usize) < nf && free[j as usize])
-                {
-                    return f64::NAN;
-                }
-                let mut s = mass[i] * w0;
-                for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
-                    s += mass[j as usize] * w;
-                }
-                s
-            })
-            .collect();
-        // compression relative to the particle's own first summation density
-        // (removes the kernel-sum and wall-gap bias of the initial lattice)
-        if self.reference.len() != nf {
-            self.reference = measured[..nf.min(rows)].to_vec();
-            self.reference.resize(nf, f64::NAN);
-            let known: Vec<f64> = self.reference.iter().copied().filter(|r| r.is_finite()).collect();
-            self.reference_mean =
-                if known.is_empty() { self.rho0 } else { known.iter().sum::<f64>() / known.len() as f64 };
-        }
-        let mut measured = measured;
-        for (i, r) in measured.iter_mut().enumerate().take(nf.min(rows)) {
-            if r.is_finite() {
-                if !self.reference[i].is_finite() {
-                    self.reference[i] = self.reference_mean;
-                }
-                *r *= self.rho0 / self.reference[i];
-            }
-        }
-        (free, measured)
+    /// The density the last solve measured (see
+    /// [`EquationOfState::measured_density`]).
+    pub(crate) fn measured(&self) -> &[f64] {
+        &self.measured
     }
 
-    fn project<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
-        let (free, measured) = self.measure(ctx);
-        self.project_measured(ctx, p, free, measured)
-    }
-
-    /// The projection, given this step's [`Isph::measure`] (the implicit
-    /// scheme has it already).
+    /// The projection, given this step's free-surface flags and measured
+    /// densities (`DensityReference::measure`; the implicit scheme has
+    /// them already).
     pub(crate) fn project_measured<const D: usize>(
         &mut self,
         ctx: &PressureContext<'_, D>,
@@ -569,24 +306,13 @@ impl Isph {
         measured: Vec<f64>,
     ) -> Result<()> {
         let start = Instant::now();
-        let u = self.check_inputs(ctx)?;
+        let u = predicted_velocity(ctx)?;
         let nl = ctx.geom.neighbours;
         let rows = nl.rows();
         let nf = ctx.n_fluid;
         let h = ctx.geom.h;
         let dt = ctx.dt;
         let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
-        // Column of neighbour j: itself for rows, the source for mirrors.
-        let column = |j: usize| -> Option<usize> {
-            if j < rows {
-                Some(j)
-            } else {
-                match ctx.source.get(j - nf) {
-                    Some(&s) if s != NO_SOURCE => Some(s as usize),
-                    _ => None,
-                }
-            }
-        };
         let extrapolated = self.walls == WallPressure::Extrapolated;
         let mut free = free;
         if extrapolated {
@@ -645,19 +371,12 @@ impl Isph {
                 let mut off = Vec::new();
                 if extrapolated && i >= nf && ctx.kind[i] == ParticleKind::Wall {
                     // Adami et al. (2012) eq. (27), a row of the system
-                    let mut b = 0.0;
-                    for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
-                        let j = j as usize;
-                        if j >= nf {
-                            continue;
-                        }
-                        diag += w;
+                    let (sw, b) = adami_wall_sums(ctx, i, |j, w| {
                         if unknown_of[j] != usize::MAX {
                             off.push((unknown_of[j], -w));
                         }
-                        b += rho[j] * ctx.gravity.dot(&domain.min_image(pos[i] - pos[j])) * w;
-                    }
-                    return (diag, b, off);
+                    });
+                    return (sw, b, off);
                 }
                 for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
                     let j = j as usize;
@@ -668,7 +387,7 @@ impl Isph {
                     } else {
                         div += mass[j] * (u[i] - u[j]).dot(&d) * fac;
                     }
-                    let Some(col) = column(j) else { continue };
+                    let Some(col) = column(ctx, j) else { continue };
                     if col == i {
                         continue; // a particle's own mirror: no pressure difference
                     }
@@ -915,58 +634,21 @@ fn jacobi_cg(
     (x, max_it, res)
 }
 
-impl EquationOfState for Isph {
+impl EquationOfState for Projection {
     fn name(&self) -> &'static str {
-        match self.scheme {
-            IsphScheme::Implicit(_) => IISPH.name,
-            IsphScheme::Projection => ISPH_PROJECTION.name,
-        }
+        Self::SPEC.name
     }
 
-    fn rest_density(&self) -> f64 {
-        self.rho0
-    }
+    incompressible_eos_methods!();
 
-    /// Not pointwise: the pressure comes from the projection. Returns 0.
-    fn pressure(&self, _rho: f64) -> f64 {
-        0.0
-    }
-
-    /// Incompressible: the density at any pressure is `rho0`.
-    fn density_from_pressure(&self, _p: f64) -> f64 {
-        self.rho0
-    }
-
-    /// The reference speed `v_ref` (see the type's documentation).
-    fn sound_speed(&self, _rho: f64) -> f64 {
-        self.v_ref
-    }
-
-    /// `10 v_ref`: the sound speed of the weakly compressible rule
-    /// (`c0 = 10 v_ref`), so that the artificial viscosity's `alpha` gives
-    /// the same viscosity `alpha c0 h / 8` as under Tait.
-    fn viscosity_speed(&self, _rho: f64) -> f64 {
-        10.0 * self.v_ref
-    }
-
-    fn incompressible(&self) -> bool {
+    /// The corrected difference gradient, for which the projection's
+    /// Laplacian is the consistent pair.
+    fn difference_gradient_by_default(&self) -> bool {
         true
     }
 
-    /// The projection applies the corrected difference gradient by
-    /// default; the implicit scheme needs the symmetric one.
-    fn difference_gradient_by_default(&self) -> bool {
-        self.scheme == IsphScheme::Projection
-    }
-
-    fn measured_density(&self) -> Option<&[f64]> {
-        Some(&self.measured)
-    }
-
     fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
-        match self.scheme {
-            IsphScheme::Projection => self.project(ctx, p),
-            IsphScheme::Implicit(settings) => self.implicit(ctx, p, settings),
-        }
+        let (free, measured) = self.reference.measure(ctx, self.surface_threshold, self.rho0);
+        self.project_measured(ctx, p, free, measured)
     }
 }

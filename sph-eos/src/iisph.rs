@@ -9,9 +9,209 @@ use std::time::Instant;
 
 use faer::sparse::{SparseRowMatRef, SymbolicSparseRowMatRef};
 use rayon::prelude::*;
-use sph_core::{ParticleKind, PressureContext, Result, SphError, Vector, NO_SOURCE};
+use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
+use sph_core::{EquationOfState, ParticleKind, PressureContext, Result, SphError, Vector};
 
-use crate::isph::{Implicit, InitialGuess, Isph};
+use crate::incompressible::{
+    adami_wall_sums, column, incompressible_eos_methods, predicted_velocity, DensityReference,
+};
+use crate::projection::{Projection, ProjectionStats, PROJECTION_PARAMS};
+use crate::{AnyEos, EosContext};
+
+/// Settings of the implicit scheme.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Implicit {
+    /// Relaxation weight of the Jacobi update (0.5 in the paper).
+    pub omega: f64,
+    /// Mean relative density error (over the fluid) at which the
+    /// iteration may stop.
+    pub mean_tolerance: f64,
+    /// Largest relative density error of any fluid particle at which the
+    /// iteration may stop (both must hold).
+    pub max_tolerance: f64,
+    /// Iteration limit (then an error naming the errors reached).
+    pub max_iterations: usize,
+    /// Where the iteration starts.
+    pub initial_guess: InitialGuess,
+}
+
+impl Implicit {
+    /// `omega = 0.5`, mean error 0.1 % (the paper's), max error 0.3 %, at most
+    /// 1000 iterations, started from the projection. Dam break dx = 0.03 to
+    /// T = 3: measured max density error 0.52 % (`cargo run --release -- run
+    /// dam-break --set eos=isph`); with the mean tolerance alone the
+    /// far-wall impact reached 3.7 % (before the near-surface target).
+    pub const DEFAULT: Implicit = Implicit {
+        omega: 0.5,
+        mean_tolerance: 1e-3,
+        max_tolerance: 3e-3,
+        max_iterations: 1000,
+        initial_guess: InitialGuess::Projection,
+    };
+}
+
+/// The first iterate of the implicit scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InitialGuess {
+    /// The pressure of the projection (the scheme's field `projection`,
+    /// solved directly): the smooth, global
+    /// part of the field (a hydrostatic column), which Jacobi builds only
+    /// over many steps; the iteration then adds the clamp and the exact
+    /// operator. Still tank, dx = 0.025, 2 s: pressure error 1.21 %, max
+    /// speed 0.56 % of sqrt(g H) (half-last: 4.9 %, 12 %). Costs a direct
+    /// solve per step. The default.
+    Projection,
+    /// Half the last step's pressure (Ihmsen et al. 2014, sec. 3.2): no
+    /// direct solve, about 40 % of the cost (dam break to T = 3: 3.9 s
+    /// against 10.1 s), but a column at rest builds its pressure only over
+    /// ~2 s.
+    HalfLast,
+}
+
+/// Implicit incompressible SPH, Ihmsen, Cornelis, Solenthaler, Horvath
+/// & Teschner (2014), IEEE TVCG 20(3):426. The pressure makes the
+/// density after the step equal `rho0` (a density-invariant source,
+/// eq. 4) through the very pressure force the solver applies, the
+/// symmetric `a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij`:
+///
+/// ```text
+/// rho0 = rho_i + dt sum_j m_j (u*_i - u*_j) . grad W_ij
+///              + dt^2 sum_j m_j (a_i(p) - a_j(p)) . grad W_ij
+/// ```
+///
+/// with `rho_i = rho0 S_i / S_ref` the summation density (fluid, walls and
+/// mirrors; `S_ref` the mean interior kernel sum of the first solve) and
+/// `a_j = 0` for walls and mirrors. The target is `rho0` for interior
+/// particles (no free-surface particle, by the divergence of position,
+/// in the support); where the support is cut by the free surface the
+/// summation density is no measure of compression, and the target is
+/// `min(rho0, rho_i)`: a density above `rho0` is undone, a deficit is
+/// left alone and not compressed further. (With `rho0` there too, the
+/// solver squeezed the rows under the surface to make their truncated
+/// sums reach `rho0`; the pressure alternated row by row and the still
+/// tank's top corners moved at 1.4 % of sqrt(g H): now 0.56 %.) The operator is assembled as faer
+/// sparse matrices (gradient, divergence, wall extrapolation) and the
+/// equation is solved by relaxed Jacobi (eq. 13, weight `omega`) with
+/// `p >= 0` enforced at every iteration: that clamp is the free-surface
+/// condition (`p = 0` wherever the fluid would have to pull; the
+/// divergence of position only chooses the target density, below) and
+/// lets no particle pull. Wall
+/// particles take the fluid pressure extrapolated to them, Adami, Hu &
+/// Adams (2012) eq. (27) with the wall acceleration left out, clamped at
+/// 0, inside each iteration (as Band et al. 2018, Comput. Graph. 76:37),
+/// so walls push exactly as hard as the fluid next to them needs;
+/// mirror ghosts take their source's pressure. The iteration stops once
+/// the density error (compression, or any deviation where `p > 0`) is
+/// below both tolerances, mean and max over the fluid, after at least two
+/// iterations, from the initial iterate of [`InitialGuess`]; or when it
+/// stalls (the mean error fell by less than 1 % over 50 iterations: the
+/// part of the error no pressure gradient reaches, the lattice's
+/// checkerboard, counted in [`ProjectionStats::stalled`]); reaching the
+/// iteration limit while still converging is an error. An enclosed fluid
+/// (a threshold of 0, a domain periodic along every axis, or no
+/// free-surface particle by the divergence of position) has no clamp, the mean of the density deviation
+/// removed (the net volume change of wall motion cannot be undone) and
+/// the zero-mean pressure level, as in the projection. Needs the
+/// symmetric pressure gradient. The measured density it reports is the
+/// summation density where it exceeds `rho0`, and a deficit only for
+/// interior particles under pressure (where the clamp holds `p = 0` or
+/// the support is cut, a deficit is a truncated support, not an
+/// error). See [`Implicit`] for the settings; the projection it starts from and
+/// solves enclosed fluids with is its field `projection`.
+#[derive(Debug, Clone)]
+pub struct Iisph {
+    rho0: f64,
+    v_ref: f64,
+    /// The iteration's settings.
+    pub settings: Implicit,
+    /// The projection it takes its initial guess from and solves enclosed
+    /// fluids with; its free-surface threshold is also this scheme's.
+    pub projection: Projection,
+    stats: ProjectionStats,
+    last_p: Vec<f64>,
+    measured: Vec<f64>,
+    work: ImplicitWork,
+    reference: DensityReference,
+}
+
+impl Registered for Iisph {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "iisph",
+        description:
+            "implicit incompressible SPH, Ihmsen et al. (2014): relaxed Jacobi on the symmetric pressure force",
+        params: &[
+            ParamSpec::choice(
+                "initial_guess",
+                "first iterate: the projection's pressure, or half the last step's",
+                "projection",
+                &["projection", "last"],
+            ),
+            PROJECTION_PARAMS[0],
+            PROJECTION_PARAMS[1],
+            PROJECTION_PARAMS[2],
+            PROJECTION_PARAMS[3],
+        ],
+    };
+}
+
+impl Iisph {
+    /// The implicit scheme for rest density `rho0` and reference speed
+    /// `v_ref` with [`Implicit::DEFAULT`] and the projection's defaults.
+    pub fn new(rho0: f64, v_ref: f64) -> Result<Self> {
+        Ok(Self {
+            rho0,
+            v_ref,
+            settings: Implicit::DEFAULT,
+            projection: Projection::new(rho0, v_ref)?,
+            stats: ProjectionStats::default(),
+            last_p: Vec::new(),
+            measured: Vec::new(),
+            work: ImplicitWork::default(),
+            reference: DensityReference::default(),
+        })
+    }
+
+    /// The same scheme with other settings; `omega` must lie in (0, 1],
+    /// the tolerances be positive and the iteration limit above 0.
+    pub fn with_settings(mut self, settings: Implicit) -> Result<Self> {
+        let Implicit { omega, mean_tolerance, max_tolerance, max_iterations, .. } = settings;
+        if !(omega > 0.0 && omega <= 1.0) {
+            return Err(SphError::invalid("isph omega", omega, "must lie in (0, 1]"));
+        }
+        sph_core::require_positive("isph mean_tolerance", mean_tolerance)?;
+        sph_core::require_positive("isph max_tolerance", max_tolerance)?;
+        if max_iterations == 0 {
+            return Err(SphError::invalid("isph max_iterations", 0, "must be > 0"));
+        }
+        self.settings = settings;
+        Ok(self)
+    }
+
+    /// The same scheme over another projection (its solver, walls, density
+    /// relaxation and free-surface threshold).
+    pub fn with_projection(mut self, projection: Projection) -> Self {
+        self.projection = projection;
+        self
+    }
+
+    /// Registry constructor of [`Iisph::SPEC`] (the reference speed is
+    /// `c0 / 10`, the case's flow-speed scale).
+    pub(crate) fn build(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
+        let mut settings = Implicit::DEFAULT;
+        if p.name("initial_guess") == "last" {
+            settings.initial_guess = InitialGuess::HalfLast;
+        }
+        let projection = Projection::from_params(p, ctx)?;
+        let iisph = Self::new(ctx.rho0, ctx.c0 / 10.0)?.with_settings(settings)?.with_projection(projection);
+        Ok(AnyEos::Iisph(Box::new(iisph)))
+    }
+
+    /// Counters of the solves so far (an enclosed step's projection counts
+    /// as one; the projections of the initial guess do not).
+    pub fn stats(&self) -> ProjectionStats {
+        self.stats
+    }
+}
 
 /// Compressed-row buffers of one operator, reused between steps and read
 /// as a faer sparse matrix.
@@ -109,17 +309,12 @@ pub(crate) struct ImplicitWork {
     extrap_g: Vec<f64>,
 }
 
-impl Isph {
-    /// One IISPH pressure solve (see [`crate::IsphScheme::Implicit`]).
-    pub(crate) fn implicit<const D: usize>(
-        &mut self,
-        ctx: &PressureContext<'_, D>,
-        p: &mut [f64],
-        settings: Implicit,
-    ) -> Result<()> {
+impl Iisph {
+    /// One IISPH pressure solve (see [`Iisph`]).
+    fn solve<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
         let start = Instant::now();
-        let Implicit { omega, mean_tolerance, max_tolerance, max_iterations, initial_guess } = settings;
-        let u = self.check_inputs(ctx)?;
+        let Implicit { omega, mean_tolerance, max_tolerance, max_iterations, initial_guess } = self.settings;
+        let u = predicted_velocity(ctx)?;
         if ctx.difference_gradient {
             return Err(SphError::invalid(
                 "pressure_gradient",
@@ -130,8 +325,9 @@ impl Isph {
         // free surface by div r (the first call also sets the lattice's
         // interior kernel sum): an enclosed fluid is declared (threshold 0),
         // periodic along every axis, or has no free-surface particle
-        let (free, interior) = self.measure(ctx);
-        let enclosed = self.surface_threshold == 0.0
+        let threshold = self.projection.surface_threshold;
+        let (free, interior) = self.reference.measure(ctx, threshold, self.rho0);
+        let enclosed = threshold == 0.0
             || ctx.geom.domain.periodic.iter().all(|&p| p)
             || !free[..ctx.n_fluid.min(free.len())].contains(&true);
         if enclosed {
@@ -141,7 +337,19 @@ impl Isph {
             // changes the volume), and without the clamp's p = 0 points the
             // Jacobi iteration was unstable (Poiseuille 40 across blew up,
             // swallowing stopped at step 5)
-            return self.project_measured(ctx, p, free, interior);
+            self.projection.project_measured(ctx, p, free, interior)?;
+            let s = self.projection.stats();
+            self.stats = ProjectionStats {
+                solves: self.stats.solves + 1,
+                seconds: self.stats.seconds + start.elapsed().as_secs_f64(),
+                stalled: self.stats.stalled,
+                ..s
+            };
+            self.last_p.clear();
+            self.last_p.extend_from_slice(self.projection.last_pressure());
+            self.measured.clear();
+            self.measured.extend_from_slice(self.projection.measured());
+            return Ok(());
         }
         let nl = ctx.geom.neighbours;
         let rows = nl.rows();
@@ -151,19 +359,8 @@ impl Isph {
         let dt = ctx.dt;
         let rho0 = self.rho0;
         // sums of m W are densities relative to the lattice's interior sum
-        let kappa = rho0 / self.reference_mean;
+        let kappa = rho0 / self.reference.mean;
         let w0 = ctx.self_kernel;
-        // column of neighbour j in the pressure vector (fluid and walls)
-        let column = |j: usize| -> Option<usize> {
-            if j < rows {
-                Some(j)
-            } else {
-                match ctx.source.get(j - ctx.n_fluid) {
-                    Some(&s) if s != NO_SOURCE => Some(s as usize),
-                    _ => None,
-                }
-            }
-        };
         // 1. density after advection with u* (continuity over one step), and
         //    per particle: the pressure-gradient and divergence entries
         type Entries<const D: usize> = Vec<(usize, Vector<D>)>;
@@ -186,7 +383,7 @@ impl Isph {
                     div += mass[j] * (u[i] - u[j]).dot(&grad);
                     // a_i = -sum_j m_j (p_i / rho_i^2 + p_j / rho_j^2) grad W_ij
                     own_g -= grad * (mass[j] * inv_i);
-                    if let Some(c) = column(j) {
+                    if let Some(c) = column(ctx, j) {
                         g.push((c, -grad * (mass[j] / (rho[j] * rho[j]))));
                     }
                     // d rho_i = dt^2 sum_j m_j (a_i - a_j) . grad W_ij (a_j of
@@ -221,15 +418,7 @@ impl Isph {
                 if ctx.kind[i] != ParticleKind::Wall {
                     return (e, 0.0);
                 }
-                let (mut sw, mut gsum) = (0.0, 0.0);
-                for (&j, &wk) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
-                    let j = j as usize;
-                    if j < nf {
-                        sw += wk;
-                        gsum += rho[j] * ctx.gravity.dot(&domain.min_image(pos[i] - pos[j])) * wk;
-                        e.push((j, wk));
-                    }
-                }
+                let (sw, gsum) = adami_wall_sums(ctx, i, |j, w| e.push((j, w)));
                 if sw > 0.0 {
                     e.iter_mut().for_each(|(_, v)| *v /= sw);
                     e.sort_unstable_by_key(|&(c, _)| c);
@@ -283,13 +472,7 @@ impl Isph {
         match initial_guess {
             InitialGuess::Projection => {
                 let mut pl = vec![0.0; p.len()];
-                let kept = (std::mem::take(&mut self.last_p), std::mem::take(&mut self.measured));
-                let stats = self.stats;
-                let projected = self.project_measured(ctx, &mut pl, free, interior.clone());
-                self.stats = stats;
-                self.last_p = kept.0;
-                self.measured = kept.1;
-                projected?;
+                self.projection.project_measured(ctx, &mut pl, free, interior.clone())?;
                 pf.iter_mut().zip(&pl).for_each(|(p, &q)| *p = q.max(0.0));
             }
             InitialGuess::HalfLast => {
@@ -395,5 +578,22 @@ impl Isph {
         self.stats.stalled += u64::from(stalled);
         self.stats.seconds += start.elapsed().as_secs_f64();
         Ok(())
+    }
+}
+
+impl EquationOfState for Iisph {
+    fn name(&self) -> &'static str {
+        Self::SPEC.name
+    }
+
+    incompressible_eos_methods!();
+
+    /// The symmetric gradient: the scheme solves for that very force.
+    fn difference_gradient_by_default(&self) -> bool {
+        false
+    }
+
+    fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+        self.solve(ctx, p)
     }
 }

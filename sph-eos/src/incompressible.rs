@@ -1,0 +1,217 @@
+//! What the incompressible schemes ([`crate::Projection`], [`crate::Iisph`])
+//! share: helper functions and one small measurement type, no state of
+//! each other's.
+
+use rayon::prelude::*;
+use sph_core::{ParticleKind, PressureContext, Result, SphError, Vector, NO_SOURCE};
+
+/// The predicted velocity `u*`, after checking what every scheme needs of
+/// the solver: a predicted velocity, a finite positive time step and
+/// kernel values in the neighbour list.
+pub(crate) fn predicted_velocity<'a, const D: usize>(
+    ctx: &PressureContext<'a, D>,
+) -> Result<&'a [Vector<D>]> {
+    let u = ctx.predicted_velocity.ok_or_else(|| SphError::SolverFailed {
+        step: ctx.step,
+        reason: "the projection needs the predicted velocity".into(),
+        residual: f64::NAN,
+    })?;
+    if !(ctx.dt.is_finite() && ctx.dt > 0.0) {
+        return Err(SphError::SolverFailed {
+            step: ctx.step,
+            reason: format!("time step {}", ctx.dt),
+            residual: f64::NAN,
+        });
+    }
+    if !ctx.geom.neighbours.has_kernel_values() {
+        return Err(SphError::SolverFailed {
+            step: ctx.step,
+            reason: "the neighbour list carries no kernel values".into(),
+            residual: f64::NAN,
+        });
+    }
+    Ok(u)
+}
+
+/// The column of neighbour `j` in a pressure vector over the neighbour
+/// list's rows (fluid, then walls): itself for a row, its source for a
+/// mirror ghost, `None` for a boundary particle with no source.
+#[inline]
+pub(crate) fn column<const D: usize>(ctx: &PressureContext<'_, D>, j: usize) -> Option<usize> {
+    let rows = ctx.geom.neighbours.rows();
+    if j < rows {
+        Some(j)
+    } else {
+        match ctx.source.get(j - ctx.n_fluid) {
+            Some(&s) if s != NO_SOURCE => Some(s as usize),
+            _ => None,
+        }
+    }
+}
+
+/// The sums of Adami, Hu & Adams (2012), J. Comput. Phys. 231:7057,
+/// eq. (27), at wall row `i`, for the wall pressure extrapolated from the
+/// fluid,
+///
+/// ```text
+/// p_w sum_f W_wf = sum_f p_f W_wf + g . sum_f rho_f (x_w - x_f) W_wf
+/// ```
+///
+/// (wall acceleration left out: walls at rest): calls `each(f, W_wf)` for
+/// every fluid neighbour in list order and returns `(sum_f W_wf,
+/// g . sum_f rho_f (x_w - x_f) W_wf)`.
+#[inline]
+pub(crate) fn adami_wall_sums<const D: usize>(
+    ctx: &PressureContext<'_, D>,
+    i: usize,
+    mut each: impl FnMut(usize, f64),
+) -> (f64, f64) {
+    let nl = ctx.geom.neighbours;
+    let (pos, rho, domain) = (ctx.geom.pos, ctx.rho, ctx.geom.domain);
+    let (mut sw, mut gsum) = (0.0, 0.0);
+    for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+        let j = j as usize;
+        if j < ctx.n_fluid {
+            sw += w;
+            gsum += rho[j] * ctx.gravity.dot(&domain.min_image(pos[i] - pos[j])) * w;
+            each(j, w);
+        }
+    }
+    (sw, gsum)
+}
+
+/// Each fluid particle's summation density in the first solve that saw it
+/// interior, against which later ones measure compression (so that
+/// neither the lattice's kernel sum nor gaps next to the walls read as
+/// compression).
+#[derive(Debug, Clone)]
+pub(crate) struct DensityReference {
+    /// Per fluid particle (NaN: not yet interior).
+    reference: Vec<f64>,
+    /// The mean of the first solve's references (for particles that become
+    /// interior later), NaN before it.
+    pub(crate) mean: f64,
+}
+
+impl Default for DensityReference {
+    fn default() -> Self {
+        Self { reference: Vec::new(), mean: f64::NAN }
+    }
+}
+
+impl DensityReference {
+    /// Free-surface flags of the rows (fluid with `div r < threshold D`,
+    /// `div r_i = -sum_j (m_j/rho_j) r_ij . grad W_ij`), and the measured
+    /// density `rho0 S_i / S_i^0` of interior fluid particles (no
+    /// free-surface particle in their support; NaN elsewhere), `S_i` the
+    /// kernel sum with the self term; sets the references on first use.
+    pub(crate) fn measure<const D: usize>(
+        &mut self,
+        ctx: &PressureContext<'_, D>,
+        surface_threshold: f64,
+        rho0: f64,
+    ) -> (Vec<bool>, Vec<f64>) {
+        let nl = ctx.geom.neighbours;
+        let rows = nl.rows();
+        let nf = ctx.n_fluid;
+        let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
+        // 1. free surface (fluid rows only), by the divergence of position
+        let threshold = surface_threshold * D as f64;
+        let free: Vec<bool> = (0..rows)
+            .into_par_iter()
+            .map(|i| {
+                if i >= nf || ctx.kind[i] != ParticleKind::Fluid {
+                    return false;
+                }
+                let mut div_r = 0.0;
+                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                    let j = j as usize;
+                    let d = domain.min_image(pos[i] - pos[j]);
+                    div_r -= mass[j] / rho[j] * d.norm_squared() * fac;
+                }
+                div_r < threshold
+            })
+            .collect();
+        // summation density of interior fluid particles: no free-surface
+        // particle in their support, so the kernel sum is not truncated
+        let w0 = ctx.self_kernel;
+        let measured: Vec<f64> = (0..rows)
+            .into_par_iter()
+            .map(|i| {
+                if i >= nf
+                    || free[i]
+                    || nl.neighbours(i).iter().any(|&j| (j as usize) < nf && free[j as usize])
+                {
+                    return f64::NAN;
+                }
+                let mut s = mass[i] * w0;
+                for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                    s += mass[j as usize] * w;
+                }
+                s
+            })
+            .collect();
+        // compression relative to the particle's own first summation density
+        if self.reference.len() != nf {
+            self.reference = measured[..nf.min(rows)].to_vec();
+            self.reference.resize(nf, f64::NAN);
+            let known: Vec<f64> = self.reference.iter().copied().filter(|r| r.is_finite()).collect();
+            self.mean = if known.is_empty() { rho0 } else { known.iter().sum::<f64>() / known.len() as f64 };
+        }
+        let mut measured = measured;
+        for (i, r) in measured.iter_mut().enumerate().take(nf.min(rows)) {
+            if r.is_finite() {
+                if !self.reference[i].is_finite() {
+                    self.reference[i] = self.mean;
+                }
+                *r *= rho0 / self.reference[i];
+            }
+        }
+        (free, measured)
+    }
+}
+
+/// The [`sph_core::EquationOfState`] methods every incompressible scheme
+/// answers the same way, from its fields `rho0` and `v_ref`.
+macro_rules! incompressible_eos_methods {
+    () => {
+        fn rest_density(&self) -> f64 {
+            self.rho0
+        }
+
+        /// Not pointwise: the pressure comes from the solve. Returns 0.
+        fn pressure(&self, _rho: f64) -> f64 {
+            0.0
+        }
+
+        /// Incompressible: the density at any pressure is `rho0`.
+        fn density_from_pressure(&self, _p: f64) -> f64 {
+            self.rho0
+        }
+
+        /// The reference speed `v_ref` (the largest expected flow speed):
+        /// the solver's acoustic CFL becomes the velocity CFL
+        /// `dt <= 0.25 h / (v_ref + |v|max)`.
+        fn sound_speed(&self, _rho: f64) -> f64 {
+            self.v_ref
+        }
+
+        /// `10 v_ref`: the sound speed of the weakly compressible rule
+        /// (`c0 = 10 v_ref`), so that the artificial viscosity's `alpha`
+        /// gives the same viscosity `alpha c0 h / 8` as under Tait (with
+        /// `v_ref` it was 10x weaker, and the implicit dam break's spray
+        /// left the tank).
+        fn viscosity_speed(&self, _rho: f64) -> f64 {
+            10.0 * self.v_ref
+        }
+
+        fn incompressible(&self) -> bool {
+            true
+        }
+
+        fn measured_density(&self) -> Option<&[f64]> {
+            Some(&self.measured)
+        }
+    };
+}
+pub(crate) use incompressible_eos_methods;
