@@ -30,7 +30,7 @@ enum Command {
     Run {
         /// Case name (see `sph list`) or path to a scene .json file.
         case: String,
-        /// Output folder [default: out/<case>].
+        /// Output folder [default: out/CASE].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Change a scene field: `--set dx=0.015 --set methods.kernel=wendland_c2`.

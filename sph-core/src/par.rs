@@ -25,11 +25,9 @@ pub const CHUNK_BYTES: usize = 1 << 18;
 /// gathers). Rayon's default splitting cuts a loop into about four pieces
 /// on two threads; when the second worker starts late (waking it costs
 /// tens of microseconds here), the first one finishes its half and then
-/// waits for the other's last piece: in the force loop at 25 k particles
-/// the calling thread sat idle 19 % of the loop's time. With pieces of at
-/// most 256 rows (~25 us of force work) both threads were busy to within
-/// 5 % (dam break at dx = 0.01, per-thread timers inside the loop, not
-/// kept in the code).
+/// waits for the other's last piece. Pieces of at most 256 rows (tens of
+/// microseconds of force work) keep both threads busy to the end of a
+/// loop (docs/findings.md, Benchmarks, has the measurement).
 pub const ROWS_PER_TASK: usize = 256;
 
 /// Elements per chunk for `T`, or `None` where `n` elements stay serial.

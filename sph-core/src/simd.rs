@@ -10,10 +10,7 @@
 //! multiply-add is allowed (Rust never contracts `a * b + c`), so results
 //! are bitwise identical on either path (checked by the test
 //! `avx2_and_baseline_loops_agree_bitwise` in `conservation.rs`, which runs
-//! both paths). On the dam break at 25 k particles, builds without and with
-//! the twins compared in alternating runs gave about 25 % more
-//! particle-steps per second with them (`cargo xtask bench` before and
-//! after: 3.3 M and 3.9 M on one thread).
+//! both paths). `cargo xtask bench` measures what the twins give.
 
 use std::sync::atomic::{AtomicU8, Ordering};
 

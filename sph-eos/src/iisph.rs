@@ -37,10 +37,9 @@ pub struct Implicit {
 
 impl Implicit {
     /// `omega = 0.5`, mean error 0.1 % (the paper's), max error 0.3 %, at most
-    /// 1000 iterations, started from the projection. Dam break dx = 0.03 to
-    /// T = 3: measured max density error 0.52 % (`cargo run --release -- run
-    /// dam-break --set eos=isph`); with the mean tolerance alone the
-    /// far-wall impact reached 3.7 % (before the near-surface target).
+    /// 1000 iterations, started from the projection. The max tolerance is
+    /// there because a mean alone lets a few particles at an impact stay
+    /// far compressed.
     pub const DEFAULT: Implicit = Implicit {
         omega: 0.5,
         mean_tolerance: 1e-3,
@@ -57,14 +56,11 @@ pub enum InitialGuess {
     /// solved directly): the smooth, global
     /// part of the field (a hydrostatic column), which Jacobi builds only
     /// over many steps; the iteration then adds the clamp and the exact
-    /// operator. Still tank, dx = 0.025, 2 s: pressure error 1.21 %, max
-    /// speed 0.56 % of sqrt(g H) (half-last: 4.9 %, 12 %). Costs a direct
-    /// solve per step. The default.
+    /// operator. Costs a direct solve per step. The default.
     Projection,
     /// Half the last step's pressure (Ihmsen et al. 2014, sec. 3.2): no
-    /// direct solve, about 40 % of the cost (dam break to T = 3: 3.9 s
-    /// against 10.1 s), but a column at rest builds its pressure only over
-    /// ~2 s.
+    /// direct solve, so cheaper per step, but a column at rest builds its
+    /// pressure only over many steps.
     HalfLast,
 }
 
@@ -87,9 +83,8 @@ pub enum InitialGuess {
 /// summation density is no measure of compression, and the target is
 /// `min(rho0, rho_i)`: a density above `rho0` is undone, a deficit is
 /// left alone and not compressed further. (With `rho0` there too, the
-/// solver squeezed the rows under the surface to make their truncated
-/// sums reach `rho0`; the pressure alternated row by row and the still
-/// tank's top corners moved at 1.4 % of sqrt(g H): now 0.56 %.) The operator is assembled as faer
+/// solver squeezes the rows under the surface to make their truncated
+/// sums reach `rho0`, and the pressure alternates row by row.) The operator is assembled as faer
 /// sparse matrices (gradient, divergence, wall extrapolation) and the
 /// equation is solved by relaxed Jacobi (eq. 13, weight `omega`) with
 /// `p >= 0` enforced at every iteration: that clamp is the free-surface
@@ -333,10 +328,9 @@ impl Iisph {
         if enclosed {
             // no free surface: the projection alone. In a closed volume the
             // density target cannot be met (disorder raises the mean kernel
-            // sum: +8 % in the Taylor-Green box by t = 0.17 s; wall motion
-            // changes the volume), and without the clamp's p = 0 points the
-            // Jacobi iteration was unstable (Poiseuille 40 across blew up,
-            // swallowing stopped at step 5)
+            // sum; wall motion changes the volume), and without the clamp's
+            // p = 0 points the Jacobi iteration has no anchor and is
+            // unstable
             self.projection.project_measured(ctx, p, free, interior)?;
             let s = self.projection.stats();
             self.stats = ProjectionStats {

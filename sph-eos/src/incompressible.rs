@@ -199,8 +199,7 @@ macro_rules! incompressible_eos_methods {
         /// `10 v_ref`: the sound speed of the weakly compressible rule
         /// (`c0 = 10 v_ref`), so that the artificial viscosity's `alpha`
         /// gives the same viscosity `alpha c0 h / 8` as under Tait (with
-        /// `v_ref` it was 10x weaker, and the implicit dam break's spray
-        /// left the tank).
+        /// `v_ref` it would be ten times weaker).
         fn viscosity_speed(&self, _rho: f64) -> f64 {
             10.0 * self.v_ref
         }

@@ -61,8 +61,7 @@ pub enum WallPressure {
     /// condition `dp/dn = rho g . n`), so in the divergence of the fluid rows
     /// a wall pair sees the relative velocity `u*_f - dt g - v_w`: a fluid
     /// at rest gives no wall source (the gravity part would otherwise count
-    /// twice: 46 % pressure error after one projection instead of 2.6 %),
-    /// while fluid moving into the wall still does. Smooth wall pressures;
+    /// twice), while fluid moving into the wall still does. Smooth wall pressures;
     /// the system is not symmetric (sparse LU; CG is refused). Walls at rest
     /// only (the formula needs the wall acceleration otherwise), and the
     /// fluid needs a free surface (an enclosed fluid with these Neumann
