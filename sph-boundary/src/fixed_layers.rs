@@ -53,7 +53,7 @@ impl<const D: usize> FixedLayers<D> {
 
 impl<const D: usize> Boundary<D> for FixedLayers<D> {
     fn name(&self) -> &'static str {
-        "fixed_layers"
+        crate::registry::FIXED_LAYERS.name
     }
 
     fn n_wall_particles(&self) -> usize {

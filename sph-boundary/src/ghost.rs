@@ -76,8 +76,8 @@ impl<const D: usize> MirrorGhosts<D> {
 impl<const D: usize> Boundary<D> for MirrorGhosts<D> {
     fn name(&self) -> &'static str {
         match self.slip {
-            Slip::FreeSlip => "ghost_free_slip",
-            Slip::NoSlip => "ghost_no_slip",
+            Slip::FreeSlip => crate::registry::GHOST_FREE_SLIP.name,
+            Slip::NoSlip => crate::registry::GHOST_NO_SLIP.name,
         }
     }
 

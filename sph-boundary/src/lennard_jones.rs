@@ -55,7 +55,7 @@ impl<const D: usize> LennardJones<D> {
 
 impl<const D: usize> Boundary<D> for LennardJones<D> {
     fn name(&self) -> &'static str {
-        "lennard_jones"
+        crate::registry::LENNARD_JONES.name
     }
 
     fn particles(

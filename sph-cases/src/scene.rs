@@ -368,14 +368,20 @@ impl Default for Methods {
     /// density, XSPH 0.5.
     fn default() -> Self {
         Self {
-            kernel: MethodChoice::named("cubic_spline"),
-            eos: MethodChoice::named("tait"),
-            boundary: MethodChoice::with("fixed_layers", serde_json::json!({"layers": 4})),
-            integrator: MethodChoice::named("leapfrog"),
-            viscosity: MethodChoice::with("artificial", serde_json::json!({"alpha": 0.1, "beta": 0.0})),
-            density: MethodChoice::named("continuity"),
+            kernel: MethodChoice::named(<sph_kernels::CubicSpline as Registered>::SPEC.name),
+            eos: MethodChoice::named(sph_eos::Tait::SPEC.name),
+            boundary: MethodChoice::with(sph_boundary::FIXED_LAYERS.name, serde_json::json!({"layers": 4})),
+            integrator: MethodChoice::named(<sph_integrate::Leapfrog<()> as Registered>::SPEC.name),
+            viscosity: MethodChoice::with(
+                sph_core::viscosity::ArtificialViscosity::SPEC.name,
+                serde_json::json!({"alpha": 0.1, "beta": 0.0}),
+            ),
+            density: MethodChoice::named(methods::DENSITY_CONTINUITY.name),
             density_diffusion: no_diffusion(),
-            regularisation: vec![MethodChoice::with("xsph", serde_json::json!({"epsilon": 0.5}))],
+            regularisation: vec![MethodChoice::with(
+                sph_core::regularisation::Xsph::SPEC.name,
+                serde_json::json!({"epsilon": 0.5}),
+            )],
             pressure_gradient: None,
         }
     }

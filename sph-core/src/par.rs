@@ -27,7 +27,7 @@ pub const CHUNK_BYTES: usize = 1 << 18;
 /// tens of microseconds here), the first one finishes its half and then
 /// waits for the other's last piece. Pieces of at most 256 rows (tens of
 /// microseconds of force work) keep both threads busy to the end of a
-/// loop (docs/findings.md, Benchmarks, has the measurement).
+/// loop (the README of commit 2882533, Benchmarks, has the measurement).
 pub const ROWS_PER_TASK: usize = 256;
 
 /// Elements per chunk for `T`, or `None` where `n` elements stay serial.

@@ -83,7 +83,10 @@ pub fn default_scene(three_d: bool) -> Scene {
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         methods: Methods {
-            boundary: MethodChoice::with("fixed_layers", json!({"layers": if three_d { 3 } else { 4 }})),
+            boundary: MethodChoice::with(
+                sph_boundary::FIXED_LAYERS.name,
+                json!({"layers": if three_d { 3 } else { 4 }}),
+            ),
             ..Methods::default()
         },
         output: OutputOptions::default(),

@@ -57,7 +57,8 @@ fn function_scene(case: &str, geometry: serde_json::Value) -> Scene {
     s.case = case.into();
     s.geometry = geometry;
     s.numerics = Numerics { t_end: 1.0, ..s.numerics };
-    s.methods = Methods { density: MethodChoice::named("summation"), ..s.methods };
+    s.methods =
+        Methods { density: MethodChoice::named(sph_core::methods::DENSITY_SUMMATION.name), ..s.methods };
     s.output = OutputOptions { vtk: false, csv_snapshots: false };
     s
 }

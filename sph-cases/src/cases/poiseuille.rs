@@ -78,8 +78,11 @@ pub fn default_scene() -> Scene {
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         methods: Methods {
-            kernel: MethodChoice::named("quintic_spline"),
-            viscosity: MethodChoice::with("laminar", serde_json::json!({"nu": 1e-6})),
+            kernel: MethodChoice::named(<sph_kernels::QuinticSpline as sph_core::Registered>::SPEC.name),
+            viscosity: MethodChoice::with(
+                <sph_core::viscosity::LaminarViscosity as sph_core::Registered>::SPEC.name,
+                serde_json::json!({"nu": 1e-6}),
+            ),
             regularisation: Vec::new(),
             ..Methods::default()
         },

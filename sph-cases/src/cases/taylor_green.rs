@@ -59,10 +59,13 @@ pub fn default_scene() -> Scene {
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         methods: Methods {
-            kernel: MethodChoice::named("quintic_spline"),
+            kernel: MethodChoice::named(<sph_kernels::QuinticSpline as sph_core::Registered>::SPEC.name),
             boundary: MethodChoice::named(sph_boundary::NO_WALLS.name),
-            viscosity: MethodChoice::with("laminar", json!({"nu": 0.01})),
-            density: MethodChoice::named("summation"),
+            viscosity: MethodChoice::with(
+                <sph_core::viscosity::LaminarViscosity as sph_core::Registered>::SPEC.name,
+                json!({"nu": 0.01}),
+            ),
+            density: MethodChoice::named(sph_core::methods::DENSITY_SUMMATION.name),
             regularisation: Vec::new(),
             ..Methods::default()
         },
