@@ -255,6 +255,40 @@ pub fn describe_methods() -> String {
     s
 }
 
+/// Every family's methods as a Markdown page (`docs/methods.md`, written
+/// by `cargo xtask docs`; a test keeps the committed copy equal to this).
+pub fn methods_markdown() -> String {
+    let mut s = String::from(
+        "# Methods\n\nEvery method a scene can name, by family, with its parameters (unit, range, default). \
+         Generated from the registries by `cargo xtask docs`; `sph list` prints the same.\n",
+    );
+    for f in FAMILIES {
+        s.push_str(&format!("\n## `methods.{f}`\n\n| name | what it is | parameters |\n|---|---|---|\n"));
+        for m in family(f).expect("a known family") {
+            let params: Vec<String> = m
+                .params
+                .iter()
+                .map(|p| {
+                    let unit = if p.unit.is_empty() || p.unit == "1" {
+                        String::new()
+                    } else {
+                        format!(" [{}]", p.unit)
+                    };
+                    format!("`{}`{unit}: {} ({})", p.name, p.description, p.describe_range())
+                })
+                .collect();
+            let params = if params.is_empty() { "none".to_string() } else { params.join("<br>") };
+            s.push_str(&format!(
+                "| `{}` | {} | {} |\n",
+                m.name,
+                m.description.replace('|', "\\|"),
+                params.replace('|', "\\|")
+            ));
+        }
+    }
+    s
+}
+
 /// The methods of a scene, checked against their registries.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResolvedMethods {

@@ -494,3 +494,16 @@ fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
     );
     assert!(matches!(built(&["eos=isph_projection"]), AnyEos::Projection(_)));
 }
+
+/// The committed method reference is the registries' own: regenerate it
+/// with `cargo xtask docs` after registering or changing a method.
+#[test]
+fn the_committed_method_docs_match_the_registries() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/methods.md");
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        committed == sph_cases::scene::methods_markdown(),
+        "{} is not what the registries give: run `cargo xtask docs`",
+        path.display()
+    );
+}

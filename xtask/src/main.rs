@@ -8,6 +8,9 @@
 //! `sweep.json` and the sweep plots into DIR: the committed report
 //! (`docs/`), so that no figure is copied by hand.
 //!
+//! `cargo xtask docs [--out DIR]`: `methods.md`, every registered method
+//! with its parameters, generated from the registries (default `docs/`).
+//!
 //! `cargo xtask bench [--out DIR] [--dx LIST]`: WCSPH dam-break throughput
 //! at several sizes with 1 and 2 threads, with the time split, and the ISPH
 //! pressure solve time per step (CG, Cholesky) at the same sizes; writes
@@ -769,6 +772,12 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
     if let Some(d) = docs {
         targets.push((d.to_path_buf(), doc));
     }
+    if let Some(d) = docs {
+        if let Err(e) = write_atomic(&d.join("methods.md"), &sph_cases::scene::methods_markdown()) {
+            eprintln!("error: cannot write {}: {e}", d.join("methods.md").display());
+            return ExitCode::FAILURE;
+        }
+    }
     for (dir, md) in &targets {
         let written = write_atomic(&dir.join("sweep.json"), &sweep_json)
             .and_then(|_| write_atomic(&dir.join("validation.json"), &json))
@@ -1149,6 +1158,27 @@ fn main() -> ExitCode {
             }
             validate(quick, &out, docs.as_deref())
         }
+        Some("docs") => {
+            let out = match args.get(1).map(String::as_str) {
+                None => PathBuf::from("docs"),
+                Some("--out") if args.len() == 3 => PathBuf::from(&args[2]),
+                Some(other) => {
+                    eprintln!("error: unknown option `{other}` (docs [--out DIR])");
+                    return ExitCode::from(2);
+                }
+            };
+            let path = out.join("methods.md");
+            match write_atomic(&path, &sph_cases::scene::methods_markdown()) {
+                Ok(()) => {
+                    eprintln!("wrote {}", path.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: cannot write {}: {e}", path.display());
+                    ExitCode::FAILURE
+                }
+            }
+        }
         Some("bench") => {
             let mut out = PathBuf::from("target/bench");
             let mut sizes: Vec<f64> = vec![0.01, 0.005, 0.0015];
@@ -1190,7 +1220,7 @@ fn main() -> ExitCode {
             bench(&sizes, &only, &out)
         }
         _ => {
-            eprintln!("usage: cargo xtask validate [--quick] [--out DIR] | bench [--out DIR] [--dx LIST]");
+            eprintln!("usage: cargo xtask validate [--quick] [--out DIR] [--docs DIR] | docs [--out DIR] | bench [--out DIR] [--dx LIST]");
             ExitCode::from(2)
         }
     }
