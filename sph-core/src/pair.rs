@@ -98,6 +98,12 @@ pub struct DriftPair<'a, const D: usize> {
     pub fac: f64,
     /// Smoothing length.
     pub h: f64,
+    /// The renormalised density gradient `<grad rho>^L` of `i`, and of `j`
+    /// where `j` is fluid: zero unless the density-diffusion model asks for
+    /// it ([`crate::diffusion::DiffusionModel::NEEDS_DENSITY_GRADIENT`]).
+    pub grad_rho_i: Vector<D>,
+    /// See [`Self::grad_rho_i`] (zero for a boundary particle `j`).
+    pub grad_rho_j: Vector<D>,
 }
 
 impl<const D: usize> DriftPair<'_, D> {

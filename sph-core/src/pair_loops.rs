@@ -315,6 +315,9 @@ pub(crate) struct DriftParams<'a, const D: usize> {
     pub diffusion: DensityDiffusion,
     pub regularisation: Regularisation,
     pub domain: &'a Domain<D>,
+    /// Renormalised density gradients of the fluid rows (empty unless the
+    /// diffusion model needs them).
+    pub density_gradient: &'a [Vector<D>],
 }
 
 /// Drift rates of the fluid rows: `dx/dt` (velocity and the regularisation
@@ -363,6 +366,8 @@ fn drift_row<const D: usize, const CONT: bool, M: DiffusionModel, R: Regulariser
     let periodic = prm.domain.any_periodic();
     let (h, nf, c0) = (prm.h, prm.n_fluid, prm.c0);
     let a = &data[i];
+    let zero = Vector::<D>::zeros();
+    let grad_rho_i = if M::NEEDS_DENSITY_GRADIENT { prm.density_gradient[i] } else { zero };
     let mut rate = 0.0;
     let mut corr = Vector::<D>::zeros();
     let mut acc = R::start::<D>();
@@ -377,7 +382,10 @@ fn drift_row<const D: usize, const CONT: bool, M: DiffusionModel, R: Regulariser
             // continuity_pair(m_j, v_ij, grad W_ij), grad W_ij = r_ij fac
             rate += b.m * fac * v_ij.dot(&d);
         }
-        let pair = DriftPair { a, b, b_is_fluid: (j as usize) < nf, r_ij: d, v_ij, w, fac, h };
+        let b_is_fluid = (j as usize) < nf;
+        let grad_rho_j =
+            if M::NEEDS_DENSITY_GRADIENT && b_is_fluid { prm.density_gradient[j as usize] } else { zero };
+        let pair = DriftPair { a, b, b_is_fluid, r_ij: d, v_ij, w, fac, h, grad_rho_i, grad_rho_j };
         reg.pair(&mut acc, &mut corr, &pair);
         if CONT && M::ACTIVE {
             rate += diffusion.pair(&pair, c0);

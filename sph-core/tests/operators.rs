@@ -77,3 +77,47 @@ fn operators_reproduce_known_derivatives_cubic() {
 fn operators_reproduce_known_derivatives_quintic() {
     check_laplacians(QuinticSpline, 0.01);
 }
+
+/// The rate `drho/dt` of a block of particles at rest (free surface on
+/// every side) whose density is linear in height, with the diffusion
+/// model `diffusion` as the only term.
+fn diffusion_of_a_linear_density(diffusion: sph_core::DensityDiffusion) -> Vec<f64> {
+    use sph_core::{DensityMode, DynamicalSystem, NoBoundary, OdeState, SphConfig, SphState, SphSystem};
+    let n = 20;
+    let pos: Vec<Vector<2>> = (0..n * n)
+        .map(|k| Vector::<2>::new((k % n) as f64 * DX + DX / 2.0, (k / n) as f64 * DX + DX / 2.0))
+        .collect();
+    let mut cfg = SphConfig::<2>::new(1.3 * DX);
+    cfg.density = DensityMode::Continuity;
+    cfg.density_diffusion = diffusion;
+    let eos = sph_eos::Tait::new(RHO0, 20.0).unwrap();
+    let mut sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![RHO0 * DX * DX; n * n]).unwrap();
+    let mut state = sys.initial_state(pos.clone(), vec![Vector::<2>::zeros(); n * n]).unwrap();
+    // hydrostatic-like: 2 % over the block's height
+    for (r, x) in state.rho.iter_mut().zip(&pos) {
+        *r = RHO0 * (1.0 + 0.02 * x[1] / (n as f64 * DX));
+    }
+    let mut r: SphState<2> = state.zeros_like();
+    sys.rate(0.0, 1e-5, &state, &mut r).unwrap();
+    r.rho
+}
+
+/// Antuono et al. (2010): with the renormalised density gradient the
+/// delta-SPH term vanishes for a linear density field pair by pair, also
+/// where the support is cut by the free surface, where the Molteni &
+/// Colagrossi term does not. What is left is the `0.01 h^2` regularisation
+/// of `1 / r^2`: at most `0.01 h^2 / (dx^2 + 0.01 h^2) = 1.7 %` of each
+/// pair's first term at h = 1.3 dx, so 5 % of the Molteni-Colagrossi rate
+/// bounds it.
+#[test]
+fn renormalised_delta_sph_leaves_a_linear_density_alone() {
+    use sph_core::diffusion::{Antuono, MolteniColagrossi};
+    let mc = diffusion_of_a_linear_density(MolteniColagrossi { delta: 0.1 }.into());
+    let an = diffusion_of_a_linear_density(Antuono { delta: 0.1 }.into());
+    let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    println!("max |drho/dt|: Molteni-Colagrossi {:.3e}, Antuono {:.3e}", max(&mc), max(&an));
+    // the surface rows feel the Molteni-Colagrossi term, of the order of
+    // delta h c0 |grad rho| / dx = 260 kg/m^3/s there: 1 is well inside
+    assert!(max(&mc) > 1.0, "the case does not exercise the surface: {}", max(&mc));
+    assert!(max(&an) <= 0.05 * max(&mc), "Antuono {:e} against Molteni-Colagrossi {:e}", max(&an), max(&mc));
+}

@@ -1,7 +1,9 @@
 //! The production pair loops against a plain evaluation, for every
 //! registered pair term: each viscosity model, density-diffusion model and
 //! regularisation term (alone and all together), under both pressure
-//! gradients, on random clouds in 2D and 3D.
+//! gradients, on random clouds in 2D and 3D. The reference computes the
+//! renormalised density gradient (for the diffusion models that take it)
+//! by its own all-pairs loop too.
 //!
 //! The production path gathers per-particle records, runs the Verlet
 //! neighbour lists, the staged (vectorised) force row and its AVX2 twin,
@@ -129,6 +131,21 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
         dx: vec![Vector::<D>::zeros(); n],
         drho: vec![0.0; n],
     };
+    // the renormalised density gradient of every particle (Antuono et al.
+    // 2010, eq. 7): L_i sum_j V_j (rho_j - rho_i) grad W_ij
+    let grad_rho: Vec<Vector<D>> = (0..n)
+        .map(|i| {
+            let mut l = SMatrix::<f64, D, D>::zeros();
+            let mut g = Vector::<D>::zeros();
+            for j in (0..n).filter(|&j| j != i && (pos[i] - pos[j]).norm() < support) {
+                let d = pos[i] - pos[j];
+                let grad = k.grad_w(&d, d.norm(), h);
+                l -= grad * d.transpose() * (m / rho[j]);
+                g += grad * (m / rho[j] * (rho[j] - rho[i]));
+            }
+            l.try_inverse().unwrap() * g
+        })
+        .collect();
     let (mut base, mut term) = (zero(), zero());
     for i in 0..n {
         let a = record(i);
@@ -158,11 +175,11 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
             base.drho[i] += m * (vel[i] - vel[j]).dot(&grad);
             term.acc[i] += cfg.viscosity.visit(ViscosityPair { a: &a, b: &b, d, grad, h });
             let (w, fac) = Kernel::<D>::w_and_grad_factor(&k, r, h, 1.0 / h);
-            drift_pairs.push((b, d, w, fac));
+            drift_pairs.push((b, d, w, fac, grad_rho[j]));
         }
         let drift_pairs: Vec<DriftPair<D>> = drift_pairs
             .iter()
-            .map(|(b, d, w, fac)| DriftPair {
+            .map(|(b, d, w, fac, g)| DriftPair {
                 a: &a,
                 b,
                 b_is_fluid: true,
@@ -171,6 +188,8 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
                 w: *w,
                 fac: *fac,
                 h,
+                grad_rho_i: grad_rho[i],
+                grad_rho_j: *g,
             })
             .collect();
         for pair in &drift_pairs {

@@ -709,6 +709,7 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
                     "euler",
                     "summation",
                     "delta-sph 0.1",
+                    "delta-sph antuono",
                     "iisph",
                 ]
             },
@@ -738,6 +739,7 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
                     "euler",
                     "summation",
                     "delta-sph 0.1",
+                    "delta-sph antuono",
                     "isph_projection",
                 ]
             },

@@ -31,6 +31,7 @@ pub const FORMULATIONS: &[Formulation] = &[
     Formulation { name: "summation", sets: &["density=summation"] },
     Formulation { name: "continuity", sets: &["density=continuity"] },
     Formulation { name: "delta-sph 0.1", sets: &["density_diffusion=molteni_colagrossi"] },
+    Formulation { name: "delta-sph antuono", sets: &["density_diffusion=antuono"] },
     Formulation { name: "iisph", sets: &["eos=iisph"] },
     Formulation { name: "isph_projection", sets: &["eos=isph_projection"] },
 ];

@@ -9,9 +9,11 @@
 //! the `registry!` line; `tests/pair_terms.rs` checks every entry of
 //! [`DENSITY_DIFFUSIONS`] against a plain evaluation.
 
+mod antuono;
 mod molteni_colagrossi;
 mod none;
 
+pub use antuono::Antuono;
 pub use molteni_colagrossi::{molteni_colagrossi_pair, MolteniColagrossi};
 pub use none::NoDiffusion;
 
@@ -24,6 +26,10 @@ use crate::{Result, SphError};
 pub trait DiffusionModel: Registered + Copy + Send + Sync + std::fmt::Debug + 'static {
     /// False for "no term": the loop leaves it out.
     const ACTIVE: bool = true;
+    /// The pairs carry the fluid's renormalised density gradients
+    /// ([`DriftPair::grad_rho_i`]), which the solver then computes each
+    /// drift evaluation.
+    const NEEDS_DENSITY_GRADIENT: bool = false;
 
     /// The model from its checked scene parameters.
     fn from_params(p: &ParamValues) -> Result<Self>;
@@ -102,8 +108,15 @@ macro_rules! registry {
             pub fn is_active(&self) -> bool {
                 match self { $(DensityDiffusion::$var(_) => <$t as DiffusionModel>::ACTIVE,)* }
             }
+
+            /// See [`DiffusionModel::NEEDS_DENSITY_GRADIENT`].
+            pub fn needs_density_gradient(&self) -> bool {
+                match self {
+                    $(DensityDiffusion::$var(_) => <$t as DiffusionModel>::NEEDS_DENSITY_GRADIENT,)*
+                }
+            }
         }
     };
 }
 
-registry!(None(NoDiffusion), MolteniColagrossi(MolteniColagrossi));
+registry!(None(NoDiffusion), MolteniColagrossi(MolteniColagrossi), Antuono(Antuono));

@@ -138,6 +138,37 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         });
     }
 
+    /// The renormalised density gradient of every fluid row (Antuono et
+    /// al. 2010, eq. 7), from the densities in `all`:
+    /// `<grad rho>^L_i = L_i sum_j V_j (rho_j - rho_i) grad W_ij` with the
+    /// Bonet & Lok matrix `L_i = (sum_j V_j grad W_ij (x_j - x_i)^T)^-1`
+    /// (the identity where it cannot be inverted), over all neighbours.
+    pub(super) fn renormalised_density_gradient(&mut self) {
+        let nf = self.n_fluid();
+        let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
+        self.density_gradient.resize(nf, Vector::<D>::zeros());
+        self.density_gradient.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(
+            |(i, out)| {
+                let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
+                let mut g = Vector::<D>::zeros();
+                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                    let j = j as usize;
+                    let d = domain.min_image(all.pos[i] - all.pos[j]);
+                    let vj = all.mass[j] / all.rho[j];
+                    let grad = d * fac;
+                    // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
+                    m -= grad * d.transpose() * vj;
+                    g += grad * (vj * (all.rho[j] - all.rho[i]));
+                }
+                let l = m
+                    .try_inverse()
+                    .filter(|l| l.iter().all(|x| x.is_finite()))
+                    .unwrap_or_else(nalgebra::SMatrix::identity);
+                *out = l * g;
+            },
+        );
+    }
+
     /// `u* = v + dt a*` with every term but pressure (for projections).
     pub(super) fn predict_velocity(&mut self, s: &SphState<D>, dt: f64) -> Result<()> {
         let mut r = std::mem::take(&mut self.scratch);

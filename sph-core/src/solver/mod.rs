@@ -96,6 +96,8 @@ pub struct SphSystem<const D: usize, K, E, B> {
     pair_data: Vec<PairData<D>>,
     wall_visc_vel: Vec<Vector<D>>,
     grad_correction: Vec<nalgebra::SMatrix<f64, D, D>>,
+    /// Renormalised density gradients of the fluid (density diffusion).
+    density_gradient: Vec<Vector<D>>,
     predicted: Vec<Vector<D>>,
     scratch: SphState<D>,
     step: u64,
@@ -128,6 +130,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             pair_data: Vec::new(),
             wall_visc_vel: Vec::new(),
             grad_correction: Vec::new(),
+            density_gradient: Vec::new(),
             predicted: Vec::new(),
             scratch: SphState::default(),
             step: 0,

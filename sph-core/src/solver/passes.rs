@@ -68,8 +68,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     pub(super) fn drift_pass(&mut self, r: &mut SphState<D>) {
         self.gather(None);
         let nf = self.n_fluid();
+        let continuity = self.config.density == DensityMode::Continuity;
+        if continuity && self.config.density_diffusion.needs_density_gradient() {
+            self.renormalised_density_gradient();
+        }
         let cfg = &self.config;
-        let continuity = cfg.density == DensityMode::Continuity;
         let prm = DriftParams {
             h: cfg.h,
             n_fluid: nf,
@@ -78,6 +81,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             diffusion: cfg.density_diffusion,
             regularisation: cfg.regularisation,
             domain: &cfg.domain,
+            density_gradient: &self.density_gradient,
         };
         let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
         drift_dispatch(&self.nlist, &self.pair_data, &prm, &mut r.pos, rho_fluid);

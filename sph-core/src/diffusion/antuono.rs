@@ -1,0 +1,65 @@
+//! delta-SPH with the renormalised density gradient (Antuono et al.).
+
+use super::DiffusionModel;
+use crate::pair::DriftPair;
+use crate::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
+use crate::{require_non_negative, Result};
+
+/// delta-SPH density diffusion with the renormalised density gradient,
+/// Antuono, Colagrossi, Marrone & Molteni (2010), Comput. Phys. Commun.
+/// 181:532, eq. (7), and Antuono, Colagrossi & Marrone (2012), Comput.
+/// Phys. Commun. 183:2570:
+///
+/// ```text
+/// drho_i/dt += delta h c0 sum_j psi_ij . grad W_ij (m_j / rho_j),
+/// psi_ij = 2 (rho_j - rho_i) r_ji / (|r_ij|^2 + 0.01 h^2) - (<grad rho>^L_i + <grad rho>^L_j)
+/// <grad rho>^L_i = L_i sum_j (rho_j - rho_i) grad W_ij (m_j / rho_j),
+/// L_i = (sum_j (m_j / rho_j) grad W_ij (x_j - x_i)^T)^-1
+/// ```
+///
+/// The gradient terms remove what the Molteni & Colagrossi term leaves for
+/// a linear density field: for `rho` linear the two parts of `psi_ij`
+/// cancel pair by pair (up to the `0.01 h^2` regularisation), in the
+/// interior and where the support is cut by a free surface alike, so a
+/// hydrostatic column is not diffused. Over fluid pairs only: wall
+/// particles carry no renormalised gradient (the papers' walls are ghost
+/// fluid).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Antuono {
+    /// The coefficient delta (0.1 usual).
+    pub delta: f64,
+}
+
+impl Registered for Antuono {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "antuono",
+        description: "delta-SPH with the renormalised density gradient, Antuono et al. (2010, 2012), Comput. Phys. Commun. 181:532, 183:2570",
+        params: &[ParamSpec::number("delta", "1", "diffusion coefficient", 0.1, 0.0, 1.0)],
+    };
+}
+
+impl DiffusionModel for Antuono {
+    const NEEDS_DENSITY_GRADIENT: bool = true;
+
+    fn from_params(p: &ParamValues) -> Result<Self> {
+        Ok(Self { delta: p.number("delta") })
+    }
+
+    fn check(&self) -> Result<()> {
+        require_non_negative("density_diffusion.delta", self.delta).map(|_| ())
+    }
+
+    #[inline(always)]
+    fn pair<const D: usize>(&self, p: &DriftPair<'_, D>, c0: f64) -> f64 {
+        if !p.b_is_fluid {
+            return 0.0;
+        }
+        let grad = p.grad();
+        let (rho_i, rho_j) = (p.a.rho, p.b.rho);
+        // psi_ij . grad W_ij with r_ji = -r_ij
+        let eta2 = 0.01 * p.h * p.h;
+        let psi_dot_grad = -2.0 * (rho_j - rho_i) * p.r_ij.dot(&grad) / (p.r2() + eta2)
+            - (p.grad_rho_i + p.grad_rho_j).dot(&grad);
+        self.delta * p.h * c0 * psi_dot_grad * p.b.m / rho_j
+    }
+}
