@@ -130,6 +130,7 @@ const CHECKS: &[Check] = &[
             ("front_mean_rel_dev", Tol::AtMost(0.12)),
             ("height_mean_rel_dev", Tol::Report),
             ("max_density_error", Tol::Report),
+            ("max_pressure_noise", Tol::Report),
             ("max_outside", Tol::AtMost(0.0)),
             ("mass_relative_change", Tol::Within(0.0, 0.0)),
         ],

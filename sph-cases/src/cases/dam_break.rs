@@ -96,6 +96,7 @@ pub fn default_scene(three_d: bool) -> Scene {
 struct DamObserver {
     a: f64,
     dx: f64,
+    h: f64,
     rho0: f64,
     g: f64,
     tank_hi: Vec<f64>,
@@ -115,6 +116,7 @@ impl<const D: usize> Observer<D> for DamObserver {
             "kinetic_energy",
             "outside",
             "in_wall",
+            "pressure_noise",
         ]
         .map(String::from)
         .to_vec()
@@ -148,6 +150,8 @@ impl<const D: usize> Observer<D> for DamObserver {
             ke,
             outside as f64,
             in_wall as f64,
+            // over rho0 g H, H = 2a the column height
+            super::noise::pressure_noise(p, n, self.h, self.rho0 * self.g * 2.0 * self.a),
         ]
     }
 
@@ -273,6 +277,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let mut obs = DamObserver {
         a,
         dx,
+        h: scene.h(),
         rho0: scene.numerics.rho0,
         g,
         tank_hi: if three_d {
@@ -315,6 +320,10 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     summary.metric("mass_relative_change", (mass[mass.len() - 1].1 - mass[0].1) / mass[0].1)?;
     summary.metric("max_outside", outside)?;
     summary.metric("max_in_wall", result.column("in_wall").iter().fold(0.0f64, |m, p| m.max(p.1)))?;
+    summary.metric(
+        "max_pressure_noise",
+        result.column("pressure_noise").iter().fold(0.0f64, |m, p| m.max(p.1)),
+    )?;
     // the surge's energy is dissipated: final kinetic energy over its peak
     let ke = result.column("kinetic_energy");
     let ke_max = ke.iter().fold(0.0f64, |m, p| m.max(p.1));
