@@ -7,7 +7,9 @@ use rayon::prelude::*;
 use super::{DensityMode, PressureGradient, SphState, SphSystem};
 use crate::eos::PressureContext;
 use crate::integrate::OdeState;
-use crate::{par, Boundary, EquationOfState, Kernel, PairGeometry, Result, Vector};
+use crate::{
+    par, Boundary, Domain, EquationOfState, Kernel, NeighbourList, PairGeometry, Particles, Result, Vector,
+};
 
 impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
     /// Densities and pressures of all particles.
@@ -124,17 +126,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
         self.grad_correction.resize(nf, nalgebra::SMatrix::<f64, D, D>::identity());
         self.grad_correction.par_iter_mut().enumerate().for_each(|(i, out)| {
-            let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
-            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
-                let j = j as usize;
-                let d = domain.min_image(all.pos[i] - all.pos[j]);
-                // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
-                m -= (d * fac) * d.transpose() * (all.mass[j] / all.rho[j]);
-            }
-            *out = m
-                .try_inverse()
-                .filter(|l| l.iter().all(|x| x.is_finite()))
-                .unwrap_or_else(nalgebra::SMatrix::identity);
+            *out = bonet_lok(all, nl, domain, i, |_, _, _| {});
         });
     }
 
@@ -149,21 +141,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.density_gradient.resize(nf, Vector::<D>::zeros());
         self.density_gradient.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(
             |(i, out)| {
-                let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
                 let mut g = Vector::<D>::zeros();
-                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
-                    let j = j as usize;
-                    let d = domain.min_image(all.pos[i] - all.pos[j]);
-                    let vj = all.mass[j] / all.rho[j];
-                    let grad = d * fac;
-                    // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
-                    m -= grad * d.transpose() * vj;
-                    g += grad * (vj * (all.rho[j] - all.rho[i]));
-                }
-                let l = m
-                    .try_inverse()
-                    .filter(|l| l.iter().all(|x| x.is_finite()))
-                    .unwrap_or_else(nalgebra::SMatrix::identity);
+                let l =
+                    bonet_lok(all, nl, domain, i, |j, grad, vj| g += grad * (vj * (all.rho[j] - all.rho[i])));
                 *out = l * g;
             },
         );
@@ -184,4 +164,28 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.scratch = r;
         Ok(())
     }
+}
+
+/// The Bonet & Lok (1999) matrix of row `i`,
+/// `L_i = (sum_j V_j grad W_ij (x_j - x_i)^T)^-1` (the identity where it
+/// cannot be inverted), calling `each(j, grad W_ij, V_j)` for every
+/// neighbour on the way.
+fn bonet_lok<const D: usize>(
+    all: &Particles<D>,
+    nl: &NeighbourList,
+    domain: &Domain<D>,
+    i: usize,
+    mut each: impl FnMut(usize, Vector<D>, f64),
+) -> nalgebra::SMatrix<f64, D, D> {
+    let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
+    for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+        let j = j as usize;
+        let d = domain.min_image(all.pos[i] - all.pos[j]);
+        let vj = all.mass[j] / all.rho[j];
+        let grad = d * fac;
+        // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
+        m -= grad * d.transpose() * vj;
+        each(j, grad, vj);
+    }
+    m.try_inverse().filter(|l| l.iter().all(|x| x.is_finite())).unwrap_or_else(nalgebra::SMatrix::identity)
 }
