@@ -1,6 +1,6 @@
 //! delta-SPH with the renormalised density gradient (Antuono et al.).
 
-use super::DiffusionModel;
+use super::{molteni_colagrossi_psi, DiffusionModel};
 use crate::pair::DriftPair;
 use crate::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use crate::{require_non_negative, Result};
@@ -55,11 +55,8 @@ impl DiffusionModel for Antuono {
             return 0.0;
         }
         let grad = p.grad();
-        let (rho_i, rho_j) = (p.a.rho, p.b.rho);
-        // psi_ij . grad W_ij with r_ji = -r_ij
-        let eta2 = 0.01 * p.h * p.h;
-        let psi_dot_grad = -2.0 * (rho_j - rho_i) * p.r_ij.dot(&grad) / (p.r2() + eta2)
+        let psi_dot_grad = molteni_colagrossi_psi(p.h, p.a.rho, p.b.rho, &p.r_ij, p.r2(), &grad)
             - (p.grad_rho_i + p.grad_rho_j).dot(&grad);
-        self.delta * p.h * c0 * psi_dot_grad * p.b.m / rho_j
+        self.delta * p.h * c0 * psi_dot_grad * p.b.m / p.b.rho
     }
 }

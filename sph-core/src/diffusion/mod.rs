@@ -14,7 +14,7 @@ mod molteni_colagrossi;
 mod none;
 
 pub use antuono::Antuono;
-pub use molteni_colagrossi::{molteni_colagrossi_pair, MolteniColagrossi};
+pub use molteni_colagrossi::{molteni_colagrossi_pair, molteni_colagrossi_psi, MolteniColagrossi};
 pub use none::NoDiffusion;
 
 use crate::pair::DriftPair;

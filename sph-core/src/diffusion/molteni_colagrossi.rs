@@ -18,6 +18,22 @@ pub struct MolteniColagrossi {
     pub delta: f64,
 }
 
+/// `psi_ij . grad W_ij` of Molteni & Colagrossi,
+/// `2 (rho_j - rho_i) r_ji . grad W_ij / (|r_ij|^2 + 0.01 h^2)`: the part
+/// every delta-SPH variant here starts from.
+#[inline(always)]
+pub fn molteni_colagrossi_psi<const D: usize>(
+    h: f64,
+    rho_i: f64,
+    rho_j: f64,
+    r_ij: &Vector<D>,
+    r2: f64,
+    grad: &Vector<D>,
+) -> f64 {
+    // r_ji = -r_ij
+    -2.0 * (rho_j - rho_i) * r_ij.dot(grad) / (r2 + 0.01 * h * h)
+}
+
 /// The pair term of [`MolteniColagrossi`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -32,8 +48,7 @@ pub fn molteni_colagrossi_pair<const D: usize>(
     r2: f64,
     grad: &Vector<D>,
 ) -> f64 {
-    // r_ji = -r_ij
-    let psi_dot_grad = -2.0 * (rho_j - rho_i) * r_ij.dot(grad) / (r2 + 0.01 * h * h);
+    let psi_dot_grad = molteni_colagrossi_psi(h, rho_i, rho_j, r_ij, r2, grad);
     delta * h * c0 * psi_dot_grad * m_j / rho_j
 }
 
