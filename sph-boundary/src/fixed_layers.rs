@@ -1,7 +1,7 @@
 //! Fixed wall-particle layers.
 
 use rayon::prelude::*;
-use sph_core::{Boundary, BoundaryParticles, Result, SphError, Vector, NO_SOURCE};
+use sph_core::{Boundary, BoundaryParticles, Result, SphError, Vector, WallPressure, NO_SOURCE};
 
 use crate::geometry::TankBox;
 use crate::motion::{Static, WallMotion};
@@ -16,10 +16,17 @@ use crate::motion::{Static, WallMotion};
 /// that comes close raises their density and is pushed back by the
 /// symmetric pressure force. Their positions and velocities are prescribed
 /// by a [`WallMotion`] (at rest by default) and enter the viscous terms.
+///
+/// With [`FixedLayers::with_pressure`]`(`[`WallPressure::Extrapolated`]`)`
+/// the same layers take the generalized wall condition of Adami, Hu &
+/// Adams (2012) instead: pressure extrapolated from the fluid with the
+/// wall's acceleration, density from the inverse EOS, and a no-slip or
+/// free-slip wall velocity in the viscous terms.
 pub struct FixedLayers<const D: usize> {
     x0: Vec<Vector<D>>,
     mass: f64,
     motion: Box<dyn WallMotion<D>>,
+    pressure: WallPressure,
 }
 
 impl<const D: usize> FixedLayers<D> {
@@ -31,7 +38,7 @@ impl<const D: usize> FixedLayers<D> {
         if let Some(i) = x0.iter().position(|x| x.iter().any(|c| !c.is_finite())) {
             return Err(SphError::InvalidGeometry(format!("wall particle {i} has a non-finite position")));
         }
-        Ok(Self { x0, mass, motion: Box::new(Static) })
+        Ok(Self { x0, mass, motion: Box::new(Static), pressure: WallPressure::OwnDensity })
     }
 
     /// `layers` layers around a tank, spacing `dx`, mass `mass` each.
@@ -45,6 +52,13 @@ impl<const D: usize> FixedLayers<D> {
         self
     }
 
+    /// Where the wall density and pressure come from (their own density by
+    /// default).
+    pub fn with_pressure(mut self, pressure: WallPressure) -> Self {
+        self.pressure = pressure;
+        self
+    }
+
     /// Reference positions.
     pub fn reference_positions(&self) -> &[Vector<D>] {
         &self.x0
@@ -53,7 +67,18 @@ impl<const D: usize> FixedLayers<D> {
 
 impl<const D: usize> Boundary<D> for FixedLayers<D> {
     fn name(&self) -> &'static str {
-        crate::registry::FIXED_LAYERS.name
+        match self.pressure {
+            WallPressure::OwnDensity => crate::registry::FIXED_LAYERS.name,
+            WallPressure::Extrapolated(_) => crate::registry::GENERALIZED_WALLS.name,
+        }
+    }
+
+    fn wall_pressure(&self) -> WallPressure {
+        self.pressure
+    }
+
+    fn wall_acceleration(&self, k: usize, t: f64) -> Vector<D> {
+        self.motion.acceleration(k, &self.x0[k], t)
     }
 
     fn n_wall_particles(&self) -> usize {

@@ -1,17 +1,8 @@
 //! Ghost (mirror) particles across straight walls.
 
-use sph_core::{require_positive, Boundary, BoundaryParticles, Result, SphError, Vector};
+use sph_core::{require_positive, Boundary, BoundaryParticles, Result, Slip, SphError, Vector};
 
 use crate::geometry::TankBox;
-
-/// How the mirrored velocity is set.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Slip {
-    /// Tangential velocity kept, normal reversed: `v' = v - 2 (v . n) n`.
-    FreeSlip,
-    /// Whole velocity reversed: `v' = -v` (zero velocity on the wall).
-    NoSlip,
-}
 
 /// A straight wall: the plane through `point` with unit `normal` pointing
 /// into the fluid.
@@ -28,7 +19,8 @@ pub struct Plane<const D: usize> {
 ///
 /// Every fluid particle closer than the kernel support to a wall gets a
 /// mirror image across it, regenerated each evaluation, with the same mass,
-/// density and pressure, and the velocity mirrored by [`Slip`]. Near a
+/// density and pressure, and the velocity mirrored by [`Slip`] (free slip:
+/// `v' = v - 2 (v . n) n`; no slip: `v' = -v`). Near a
 /// corner the images across each pair (and triple) of walls are added too,
 /// so the kernel support is filled on every side. Valid for walls that meet
 /// at right angles (a box); the planes are at rest.

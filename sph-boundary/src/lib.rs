@@ -43,9 +43,10 @@ mod registry;
 pub use contour_walls::{ContourMotion, ContourWalls};
 pub use fixed_layers::FixedLayers;
 pub use geometry::TankBox;
-pub use ghost::{MirrorGhosts, Plane, Slip};
+pub use ghost::{MirrorGhosts, Plane};
 pub use lennard_jones::LennardJones;
 pub use registry::{
-    build_boundary, BoundaryContext, Channel, WallGeometry, BOUNDARIES, FIXED_LAYERS, GHOST_FREE_SLIP,
-    GHOST_NO_SLIP, LENNARD_JONES, NO_WALLS,
+    build_boundary, BoundaryContext, Channel, WallGeometry, BOUNDARIES, FIXED_LAYERS, GENERALIZED_WALLS,
+    GHOST_FREE_SLIP, GHOST_NO_SLIP, LENNARD_JONES, NO_WALLS,
 };
+pub use sph_core::Slip;

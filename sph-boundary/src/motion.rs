@@ -9,6 +9,12 @@ pub trait WallMotion<const D: usize>: Send + Sync {
     fn state(&self, k: usize, x0: &Vector<D>, t: f64) -> (Vector<D>, Vector<D>);
     /// Largest speed of any particle at time `t` (for the time step).
     fn max_speed(&self, t: f64) -> f64;
+    /// Acceleration of particle `k` at time `t` (for the wall pressure of
+    /// the generalized wall condition). By default zero: right for walls at
+    /// rest and for motions whose velocity is piecewise constant.
+    fn acceleration(&self, _k: usize, _x0: &Vector<D>, _t: f64) -> Vector<D> {
+        Vector::<D>::zeros()
+    }
     /// True if the particles keep their mutual distances (rest, rigid
     /// motion).
     fn rigid(&self) -> bool {
@@ -44,6 +50,9 @@ impl<const D: usize> WallMotion<D> for Oscillation<D> {
         let (s, c) = (self.omega * t).sin_cos();
         (x0 + self.amplitude * s, self.amplitude * (self.omega * c))
     }
+    fn acceleration(&self, _k: usize, _x0: &Vector<D>, t: f64) -> Vector<D> {
+        self.amplitude * (-self.omega * self.omega * (self.omega * t).sin())
+    }
     fn max_speed(&self, _t: f64) -> f64 {
         self.amplitude.norm() * self.omega.abs()
     }
@@ -71,6 +80,12 @@ impl<const D: usize> WallMotion<D> for RigidMotion<D> {
     fn state(&self, _k: usize, x0: &Vector<D>, t: f64) -> (Vector<D>, Vector<D>) {
         (x0 + (self.displacement)(t), (self.velocity)(t))
     }
+    /// The central difference of the velocity over `2 e`,
+    /// `e = 1e-6 max(1, |t|)` s.
+    fn acceleration(&self, _k: usize, _x0: &Vector<D>, t: f64) -> Vector<D> {
+        let e = 1e-6 * t.abs().max(1.0);
+        ((self.velocity)(t + e) - (self.velocity)(t - e)) / (2.0 * e)
+    }
     fn max_speed(&self, _t: f64) -> f64 {
         self.max_speed
     }
@@ -79,7 +94,8 @@ impl<const D: usize> WallMotion<D> for RigidMotion<D> {
 /// Motion sampled at keyframes: `positions[f][k]` is particle `k` at
 /// `times[f]`. Positions are interpolated linearly; the velocity is the
 /// slope of the current interval, so integrating it reproduces the
-/// keyframes exactly. Before the first and after the last keyframe the walls
+/// keyframes exactly, and the acceleration is zero between keyframes (the
+/// jumps at keyframes are not seen). Before the first and after the last keyframe the walls
 /// rest at the end positions.
 #[derive(Debug, Clone)]
 pub struct Sampled<const D: usize> {
@@ -256,5 +272,19 @@ mod tests {
         let fd = (m.state(0, &x0, t + e).0 - m.state(0, &x0, t - e).0) / (2.0 * e);
         assert!((fd - m.state(0, &x0, t).1).norm() < 1e-8);
         assert!((m.max_speed(0.0) - 0.03).abs() < 1e-15);
+        let fd = (m.state(0, &x0, t + e).1 - m.state(0, &x0, t - e).1) / (2.0 * e);
+        assert!((fd - m.acceleration(0, &x0, t)).norm() < 1e-7);
+    }
+
+    #[test]
+    fn rigid_motion_acceleration_is_the_derivative_of_its_velocity() {
+        // d(t) = (t^3, 0): v = (3 t^2, 0), a = (6 t, 0)
+        let m = RigidMotion::<2>::new(
+            |t| Vector::<2>::new(t * t * t, 0.0),
+            |t| Vector::<2>::new(3.0 * t * t, 0.0),
+            10.0,
+        );
+        let a = m.acceleration(0, &Vector::<2>::zeros(), 0.5);
+        assert!((a - Vector::<2>::new(3.0, 0.0)).norm() < 1e-6, "{a}");
     }
 }

@@ -4,7 +4,7 @@
 //! model itself: it hands its geometry to [`build_boundary`].
 
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues};
-use sph_core::{Boundary, NoBoundary, Result, SphError, Vector};
+use sph_core::{Boundary, NoBoundary, Result, SphError, Vector, WallPressure};
 
 use crate::{FixedLayers, LennardJones, MirrorGhosts, Plane, Slip, TankBox};
 
@@ -104,6 +104,18 @@ pub const FIXED_LAYERS: MethodSpec = MethodSpec {
     params: &[ParamSpec::integer("layers", "1", "number of wall-particle layers", 4, 1, 10)],
 };
 
+/// Fixed wall-particle layers with the generalized wall condition
+/// (Adami, Hu & Adams 2012).
+pub const GENERALIZED_WALLS: MethodSpec = MethodSpec {
+    name: "generalized_walls",
+    description:
+        "layers of wall particles with the pressure extrapolated from the fluid (Adami, Hu & Adams 2012)",
+    params: &[
+        ParamSpec::integer("layers", "1", "number of wall-particle layers", 4, 1, 10),
+        ParamSpec::choice("slip", "wall velocity in the viscous terms", "no_slip", &["no_slip", "free_slip"]),
+    ],
+};
+
 /// Mirror ghosts, free slip.
 pub const GHOST_FREE_SLIP: MethodSpec = MethodSpec {
     name: "ghost_free_slip",
@@ -143,6 +155,17 @@ fn fixed_layers<const D: usize>(
 ) -> Result<Box<dyn Boundary<D>>> {
     let layers = p.number("layers") as usize;
     Ok(Box::new(FixedLayers::new(g.wall_layers(ctx.dx, layers)?, ctx.mass)?))
+}
+
+fn generalized_walls<const D: usize>(
+    p: &ParamValues,
+    g: &dyn WallGeometry<D>,
+    ctx: &BoundaryContext,
+) -> Result<Box<dyn Boundary<D>>> {
+    let layers = p.number("layers") as usize;
+    let slip = if p.name("slip") == "free_slip" { Slip::FreeSlip } else { Slip::NoSlip };
+    let walls = FixedLayers::new(g.wall_layers(ctx.dx, layers)?, ctx.mass)?;
+    Ok(Box::new(walls.with_pressure(WallPressure::Extrapolated(slip))))
 }
 
 fn ghost_free_slip<const D: usize>(
@@ -206,6 +229,7 @@ macro_rules! registry {
 
 registry! {
     FIXED_LAYERS => fixed_layers,
+    GENERALIZED_WALLS => generalized_walls,
     GHOST_FREE_SLIP => ghost_free_slip,
     GHOST_NO_SLIP => ghost_no_slip,
     LENNARD_JONES => lennard_jones,

@@ -1,6 +1,7 @@
 //! The still-water conformance test of the boundary registry: a tank of
 //! water at rest stays at rest for 1 s with every registered wall model
-//! (read from `BOUNDARIES`, built from its scene defaults), so that
+//! (read from `BOUNDARIES`, built from its scene defaults and once more
+//! for every other option of each of its choice parameters), so that
 //! registering a wall model is what puts it under this test. `none` has
 //! no walls to hold water; it is checked to have none.
 //!
@@ -16,7 +17,7 @@
 //! particle goes through the floor.
 
 use sph_boundary::{build_boundary, BoundaryContext, TankBox, BOUNDARIES};
-use sph_core::registry::ParamValues;
+use sph_core::registry::{parse_params, MethodSpec, ParamKind, ParamValues, RawValue};
 use sph_core::viscosity::ArtificialViscosity;
 use sph_core::{Boundary, DensityMode, EquationOfState, Kernel, Simulation, SphConfig, SphSystem, Vector};
 use sph_eos::Tait;
@@ -111,6 +112,25 @@ fn speed_bound(name: &str) -> f64 {
 const KNOWN_FAILURES: &[(&str, &str)] =
     &[("ghost_no_slip", "issue #17 (wall models that hold still water over whole runs)")];
 
+/// The parameter sets a wall model is tested with: its defaults, then
+/// each other option of each choice parameter (the rest at defaults),
+/// each with its label (`name` or `name slip=free_slip`).
+fn variants(spec: &MethodSpec) -> Vec<(String, ParamValues)> {
+    let mut out = vec![(spec.name.to_string(), ParamValues::defaults(spec))];
+    for p in spec.params {
+        if let ParamKind::Choice(options) = p.kind {
+            for &o in options.iter().filter(|&&o| RawValue::Name(o.into()) != p.default_value()) {
+                let given = [(p.name, RawValue::Name(o.into()))];
+                out.push((
+                    format!("{} {}={o}", spec.name, p.name),
+                    parse_params("boundary", spec, &given).unwrap(),
+                ));
+            }
+        }
+    }
+    out
+}
+
 #[test]
 fn still_water_with_every_registered_wall_model() {
     let (h, m) = (1.3 * DX, RHO0 * DX * DX);
@@ -121,19 +141,19 @@ fn still_water_with_every_registered_wall_model() {
         lj_strength: 5.0 * G * DEPTH,
     };
     let mut failures = Vec::new();
-    for spec in BOUNDARIES {
-        let walls = build_boundary::<2>(&ParamValues::defaults(spec), &tank(), &ctx).unwrap();
-        if spec.name == "none" {
+    for (label, params) in BOUNDARIES.iter().flat_map(variants) {
+        let walls = build_boundary::<2>(&params, &tank(), &ctx).unwrap();
+        if label == "none" {
             assert_eq!(walls.n_wall_particles(), 0, "`none` has wall particles");
             continue;
         }
         let o = still_water(walls);
-        let result = check_at_rest(spec.name, &o, speed_bound(spec.name));
-        match (KNOWN_FAILURES.iter().find(|(n, _)| *n == spec.name), result) {
+        let result = check_at_rest(&label, &o, speed_bound(params.spec.name));
+        match (KNOWN_FAILURES.iter().find(|(n, _)| *n == label), result) {
             (None, Err(e)) => failures.push(e),
             (Some((_, why)), Err(e)) => println!("known failure ({why}): {e}"),
             (Some(_), Ok(())) => {
-                failures.push(format!("{}: now meets its bound; remove it from KNOWN_FAILURES", spec.name))
+                failures.push(format!("{label}: now meets its bound; remove it from KNOWN_FAILURES"))
             }
             (None, Ok(())) => {}
         }

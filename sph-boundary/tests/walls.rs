@@ -5,7 +5,8 @@ use sph_boundary::{FixedLayers, LennardJones, MirrorGhosts, Plane, Slip, TankBox
 use sph_core::regularisation::Xsph;
 use sph_core::viscosity::ArtificialViscosity;
 use sph_core::{
-    Boundary, BoundaryParticles, DensityMode, Simulation, SphConfig, SphSystem, Vector, NO_SOURCE,
+    Boundary, BoundaryParticles, DensityMode, EquationOfState, ParticleKind, Simulation, SphConfig,
+    SphSystem, Vector, WallPressure, NO_SOURCE,
 };
 use sph_eos::Tait;
 use sph_integrate::Leapfrog;
@@ -132,4 +133,100 @@ fn moving_walls_report_their_motion_and_carry_the_fluid() {
         moved = moved.max(vx_mean.abs());
     }
     assert!(moved > 0.05, "the walls did not move the fluid (mean |vx| {moved})");
+}
+
+/// A column of water at rest in hydrostatic balance, `p = rho0 g (H - y)`,
+/// over walls with the generalized wall condition, evaluated once at time
+/// `t`: the fluid positions and the system's particles.
+fn generalized_walls_under_a_column(
+    walls: FixedLayers<2>,
+    t: f64,
+) -> (usize, Vec<Vector<2>>, Vec<f64>, Vec<ParticleKind>) {
+    let (dx, depth, rho0, g) = (0.05, 0.5, 1000.0, 9.81);
+    let (nx, ny) = (10, (depth / dx) as usize);
+    let pos: Vec<Vector<2>> = (0..nx * ny)
+        .map(|k| Vector::<2>::new(((k % nx) as f64 + 0.5) * dx, ((k / nx) as f64 + 0.5) * dx))
+        .collect();
+    let n = pos.len();
+    let mut cfg = SphConfig::new(1.3 * dx);
+    cfg.gravity = Vector::<2>::new(0.0, -g);
+    cfg.density = DensityMode::Continuity;
+    cfg.viscosity = ArtificialViscosity { alpha: 0.1, beta: 0.0 }.into();
+    // stiff: rho/rho0 - 1 <= rho0 g H / (rho0 c0^2) = 5e-8
+    let eos = Tait::new(rho0, 1e4).unwrap();
+    let sys = SphSystem::new(CubicSpline, eos, walls, cfg, vec![rho0 * dx * dx; n]).unwrap();
+    let mut state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+    for (rho, x) in state.rho.iter_mut().zip(&state.pos) {
+        *rho = eos.density_from_pressure(rho0 * g * (depth - x[1]));
+    }
+    let mut sim = Simulation::new(sys, Leapfrog::default(), state, None).unwrap();
+    sim.time = t;
+    let p = sim.refresh().unwrap();
+    (n, p.pos.clone(), p.p.clone(), p.kind.clone())
+}
+
+#[test]
+fn generalized_walls_extrapolate_a_hydrostatic_pressure_exactly() {
+    // For a linear p_f = rho0 g (H - y_f), Adami et al.'s eq. (27) gives
+    // p_f + rho0 g . (x_w - x_f) = rho0 g (H - y_w) for every fluid
+    // neighbour, so every wall particle below the surface carries the
+    // hydrostatic pressure at its own depth; the tolerance is the fluid's
+    // compressibility, |rho/rho0 - 1| <= 5e-8, times rho0 g kappa h.
+    let (dx, rho0, g, depth) = (0.05, 1000.0, 9.81, 0.5);
+    let tank = TankBox { lo: Vector::<2>::zeros(), hi: Vector::<2>::new(0.5, 1.0), open_top: true };
+    let walls = FixedLayers::tank(&tank, dx, 3, rho0 * dx * dx)
+        .unwrap()
+        .with_pressure(WallPressure::Extrapolated(Slip::NoSlip));
+    assert_eq!(walls.name(), "generalized_walls");
+    let (n, pos, p, kind) = generalized_walls_under_a_column(walls, 0.0);
+    let mut checked = 0;
+    for k in n..pos.len() {
+        assert_eq!(kind[k], ParticleKind::Wall);
+        let expected = (rho0 * g * (depth - pos[k][1])).max(0.0);
+        // wall particles with fluid in their support, below the surface
+        // (above it the clamp and the missing fluid take over)
+        if pos[k][1] < depth - 2.6 * dx && p[k] > 0.0 {
+            assert!(
+                (p[k] - expected).abs() < 1e-6 * rho0 * g * 2.6 * dx + 1e-9,
+                "wall {k}: {} vs {expected}",
+                p[k]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 50, "only {checked} wall particles checked");
+}
+
+#[test]
+fn generalized_walls_feel_the_wall_acceleration() {
+    // A tank accelerated upwards at a: the wall pressure takes g - a_w, so
+    // a floor particle at y_w < 0 carries rho0 a (y~ - y_w) more, y~ the
+    // kernel-weighted height of its fluid neighbours: above the lowest
+    // fluid row (y = dx/2) and within the support, 2.6 dx. x = x0 + A sin(w t) with A w^2 = a, at
+    // w t = 3 pi / 2: displaced by -A = -1e-12 m, accelerating at +a.
+    let (dx, rho0, a): (f64, f64, f64) = (0.05, 1000.0, 5.0);
+    let amplitude = 1e-12;
+    let omega = (a / amplitude).sqrt();
+    let t = 1.5 * std::f64::consts::PI / omega;
+    let tank = TankBox { lo: Vector::<2>::zeros(), hi: Vector::<2>::new(0.5, 1.0), open_top: true };
+    let build = || {
+        FixedLayers::tank(&tank, dx, 3, rho0 * dx * dx)
+            .unwrap()
+            .with_pressure(WallPressure::Extrapolated(Slip::NoSlip))
+    };
+    let shaken = build().with_motion(Oscillation { amplitude: Vector::<2>::new(0.0, amplitude), omega });
+    let acc = shaken.wall_acceleration(0, t);
+    assert!((acc - Vector::<2>::new(0.0, a)).norm() < 1e-6 * a, "{acc}");
+    let (n, pos, p_rest, _) = generalized_walls_under_a_column(build(), t);
+    let (_, _, p_up, _) = generalized_walls_under_a_column(shaken, t);
+    let mut checked = 0;
+    for k in n..pos.len() {
+        if pos[k][1] < 0.0 && pos[k][0] > 0.0 && pos[k][0] < 0.5 && p_rest[k] > 0.0 {
+            let extra = (p_up[k] - p_rest[k]) / (rho0 * a);
+            let y = pos[k][1];
+            assert!(extra > 0.5 * dx - y - 1e-9 && extra < 2.6 * dx + 1e-9, "wall {k} at y {y}: {extra}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 10, "only {checked} floor particles checked");
 }

@@ -77,7 +77,7 @@ fn unknown_fields_and_names_list_what_is_accepted() {
 
     let mut v = scene_value("hydrostatic");
     v["methods"]["boundary"] = json!("walls");
-    assert!(error_of(v).contains("fixed_layers, ghost_free_slip"));
+    assert!(error_of(v).contains("fixed_layers, generalized_walls, ghost_free_slip"));
 
     let mut v = scene_value("dam-break");
     v["geometry"]["width"] = json!(1.0);

@@ -51,6 +51,46 @@ impl<const D: usize> BoundaryParticles<D> {
     }
 }
 
+/// How a wall moves relative to the fluid in the viscous terms: the
+/// velocity a mirror takes, or the one a wall particle shows the viscous
+/// pair terms under the generalized wall condition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slip {
+    /// No shear stress at the wall: tangential velocity kept.
+    FreeSlip,
+    /// Zero velocity (relative to the wall) at the wall surface.
+    NoSlip,
+}
+
+/// Where the density and the pressure of wall particles come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WallPressure {
+    /// Their own density, integrated by continuity (or summed) like the
+    /// fluid's and clamped at `rho >= rho0`, and the pressure of the EOS
+    /// (Gotoh & Sakai 1999; the seed's walls). Wall particles show the
+    /// viscous terms their own velocity, or the no-slip velocity for a
+    /// viscosity that asks for no-slip walls.
+    OwnDensity,
+    /// The generalized wall boundary condition of Adami, Hu & Adams
+    /// (2012), J. Comput. Phys. 231:7057, eq. (27): the pressure of wall
+    /// particle `w` is extrapolated from its fluid neighbours `f`,
+    ///
+    /// ```text
+    /// p_w = ( sum_f p_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf ) / sum_f W_wf
+    /// ```
+    ///
+    /// with the wall's own acceleration `a_w`, clamped at `p_w >= 0` (walls
+    /// never pull the fluid, as with [`WallPressure::OwnDensity`]), and
+    /// its density follows from the inverse EOS, `rho_w = rho(p_w)`. In the
+    /// viscous terms the wall moves with `2 v_w - v~` (no slip, eq. 23) or
+    /// with `v~` (free slip: no viscous force from the wall), where `v~`
+    /// is the fluid velocity interpolated at the wall particle (eq. 22).
+    /// The continuity equation sees the wall's own velocity. Under an
+    /// incompressible scheme, which extrapolates the wall pressure itself,
+    /// only the wall velocity applies.
+    Extrapolated(Slip),
+}
+
 /// A wall model.
 ///
 /// Each rate evaluation the solver calls [`Boundary::particles`] with the
@@ -92,6 +132,18 @@ pub trait Boundary<const D: usize>: Send + Sync {
     /// equation (`v_ij . grad W_ij = 0`) and the solver skips them.
     fn rigid(&self) -> bool {
         true
+    }
+
+    /// Where the walls' density and pressure come from; by default their
+    /// own ([`WallPressure::OwnDensity`]).
+    fn wall_pressure(&self) -> WallPressure {
+        WallPressure::OwnDensity
+    }
+
+    /// Acceleration of wall particle `k` at time `t` (the generalized
+    /// wall condition needs it); default at rest.
+    fn wall_acceleration(&self, _k: usize, _t: f64) -> Vector<D> {
+        Vector::<D>::zeros()
     }
 
     /// True if wall-wall pairs enter the walls' continuity density. By
@@ -154,5 +206,11 @@ impl<const D: usize> Boundary<D> for Box<dyn Boundary<D>> {
     }
     fn wall_pairs_in_continuity(&self) -> bool {
         (**self).wall_pairs_in_continuity()
+    }
+    fn wall_pressure(&self) -> WallPressure {
+        (**self).wall_pressure()
+    }
+    fn wall_acceleration(&self, k: usize, t: f64) -> Vector<D> {
+        (**self).wall_acceleration(k, t)
     }
 }

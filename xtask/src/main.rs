@@ -324,6 +324,30 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        label: "still tank 10 s, generalized walls + antuono (issue #17 targets)",
+        case: "hydrostatic",
+        sets: &["t_end=10", "snapshot_every=5", "boundary=generalized_walls", "density_diffusion=antuono"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam-break to t=5 s, generalized walls + antuono (issue #17 targets)",
+        case: "dam-break",
+        sets: &["t_end=5", "snapshot_every=1", "boundary=generalized_walls", "density_diffusion=antuono"],
+        metrics: &[
+            ("front_mean_rel_dev", Tol::AtMost(0.12)),
+            ("max_density_error", Tol::AtMost(0.03)),
+            ("max_pressure_noise", Tol::Report),
+            ("max_outside", Tol::AtMost(0.0)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "stability: dt above the CFL limit",
         case: "dam-break",
         sets: &["dt=0.01"],

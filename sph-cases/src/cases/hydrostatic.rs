@@ -154,6 +154,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let final_v = vmax.last().map(|p| p.1).unwrap_or(f64::NAN);
     let max_v = vmax.iter().fold(0.0f64, |m, p| m.max(p.1));
     summary.metric("pressure_l2_rel_error", final_l2)?;
+    summary.metric("max_pressure_l2_rel_error", l2.iter().fold(0.0f64, |m, p| m.max(p.1)))?;
     summary.metric("final_max_speed", final_v)?;
     summary.metric("max_speed_over_run", max_v)?;
     let scale = (scene.numerics.gravity * surface).sqrt();

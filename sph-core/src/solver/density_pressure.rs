@@ -8,12 +8,13 @@ use super::{DensityMode, PressureGradient, SphState, SphSystem};
 use crate::eos::PressureContext;
 use crate::integrate::OdeState;
 use crate::{
-    par, Boundary, Domain, EquationOfState, Kernel, NeighbourList, PairGeometry, Particles, Result, Vector,
+    par, Boundary, Domain, EquationOfState, Kernel, NeighbourList, PairGeometry, Particles, Result, Slip,
+    Vector, WallPressure,
 };
 
 impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
     /// Densities and pressures of all particles.
-    pub(super) fn densities_and_pressures(&mut self, s: &SphState<D>, dt: f64) -> Result<()> {
+    pub(super) fn densities_and_pressures(&mut self, t: f64, s: &SphState<D>, dt: f64) -> Result<()> {
         let nf = self.n_fluid();
         let nw = self.boundary.n_wall_particles();
         let rho0 = self.eos.rest_density();
@@ -45,8 +46,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         for (k, &src) in self.source.iter().enumerate().skip(nw) {
             self.all.rho[nf + k] = self.all.rho[src as usize];
         }
-        if self.config.viscosity.no_slip_walls() {
-            self.extrapolate_wall_velocities();
+        if let Some(slip) = self.wall_viscous_slip() {
+            self.extrapolate_wall_velocities(slip);
         }
         if self.eos.incompressible() {
             self.predict_velocity(s, dt)?;
@@ -72,6 +73,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             step: self.step,
         };
         self.eos.update_pressure(&ctx, &mut self.all.p)?;
+        if !projection && matches!(self.boundary.wall_pressure(), WallPressure::Extrapolated(_)) {
+            self.extrapolate_wall_pressures(t);
+        }
         if self.difference_gradient() {
             self.gradient_correction();
         }
@@ -81,30 +85,92 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         Ok(())
     }
 
-    /// No-slip for the laminar viscosity, Adami, Hu & Adams (2012), J.
-    /// Comput. Phys. 231:7057, eqs. (22)-(23): in the viscous term a wall
-    /// particle moves with `2 v_w - v~`, where `v~ = sum_f v_f W_wf / sum_f W_wf`
-    /// is the fluid velocity interpolated at it, so that the velocity
-    /// vanishes (relative to the wall) at the wall surface rather than at the
-    /// wall particles. Continuity still uses the wall's own velocity.
-    pub(super) fn extrapolate_wall_velocities(&mut self) {
+    /// The wall velocity the viscous terms see, if it is not the wall's
+    /// own: the boundary's slip under the generalized wall condition, no
+    /// slip for a viscosity that asks for no-slip walls.
+    pub(super) fn wall_viscous_slip(&self) -> Option<Slip> {
+        match self.boundary.wall_pressure() {
+            WallPressure::Extrapolated(slip) => Some(slip),
+            WallPressure::OwnDensity if self.config.viscosity.no_slip_walls() => Some(Slip::NoSlip),
+            WallPressure::OwnDensity => None,
+        }
+    }
+
+    /// Wall velocities for the viscous terms, Adami, Hu & Adams (2012), J.
+    /// Comput. Phys. 231:7057, eqs. (22)-(23): with
+    /// `v~ = sum_f v_f W_wf / sum_f W_wf` the fluid velocity interpolated at
+    /// the wall particle, it moves with `2 v_w - v~` for no slip, so that
+    /// the velocity vanishes (relative to the wall) at the wall surface
+    /// rather than at the wall particles. For free slip it takes the
+    /// tangential part of `v~` and the normal part of its own velocity,
+    /// `v~ - ((v~ - v_w) . n) n`, with the wall normal estimated from its
+    /// fluid neighbours, `n = sum_f (x_f - x_w) W_wf / |...|`: no shear
+    /// from the wall, while a fluid particle that moves towards it still
+    /// feels an artificial viscosity. Continuity uses the wall's own
+    /// velocity.
+    pub(super) fn extrapolate_wall_velocities(&mut self, slip: Slip) {
         let nf = self.n_fluid();
         let nw = self.boundary.n_wall_particles();
-        let (all, nl) = (&self.all, &self.nlist);
+        let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
         self.wall_visc_vel.resize(nw, Vector::<D>::zeros());
         self.wall_visc_vel.par_iter_mut().enumerate().for_each(|(k, out)| {
             let i = nf + k;
-            let (mut num, mut den) = (Vector::<D>::zeros(), 0.0);
+            let (mut num, mut den, mut toward) = (Vector::<D>::zeros(), 0.0, Vector::<D>::zeros());
             for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
                 let j = j as usize;
                 if j < nf {
                     num += all.vel[j] * w;
                     den += w;
+                    toward += domain.min_image(all.pos[j] - all.pos[i]) * w;
                 }
             }
             let vw = all.vel[i];
-            *out = if den > 0.0 { vw * 2.0 - num / den } else { vw };
+            *out = match slip {
+                _ if den <= 0.0 => vw,
+                Slip::NoSlip => vw * 2.0 - num / den,
+                Slip::FreeSlip => {
+                    let vf = num / den;
+                    match toward.try_normalize(0.0) {
+                        Some(n) => vf - n * (vf - vw).dot(&n),
+                        None => vw,
+                    }
+                }
+            };
         });
+    }
+
+    /// The generalized wall condition, Adami, Hu & Adams (2012), eq. (27)
+    /// ([`WallPressure::Extrapolated`]): each wall particle's pressure
+    /// from its fluid neighbours at time `t`,
+    /// `p_w = (sum_f p_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf) / sum_f W_wf`,
+    /// clamped at `p_w >= 0` (0 without fluid neighbours), and its density
+    /// from the inverse EOS.
+    pub(super) fn extrapolate_wall_pressures(&mut self, t: f64) {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        let (all, nl, domain, eos) = (&mut self.all, &self.nlist, &self.config.domain, &self.eos);
+        let (gravity, boundary) = (self.config.gravity, &self.boundary);
+        let (pos, rho) = (&all.pos, &all.rho);
+        let (p_fluid, p_wall) = all.p.split_at_mut(nf);
+        p_wall[..nw].par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(|(k, out)| {
+            let i = nf + k;
+            let g = gravity - boundary.wall_acceleration(k, t);
+            let (mut sw, mut num) = (0.0, 0.0);
+            for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                let j = j as usize;
+                if j < nf {
+                    sw += w;
+                    num += (p_fluid[j] + rho[j] * g.dot(&domain.min_image(pos[i] - pos[j]))) * w;
+                }
+            }
+            *out = if sw > 0.0 { (num / sw).max(0.0) } else { 0.0 };
+        });
+        let rho0 = eos.rest_density();
+        all.rho[nf..nf + nw]
+            .par_iter_mut()
+            .zip(&all.p[nf..nf + nw])
+            .with_max_len(par::ROWS_PER_TASK)
+            .for_each(|(r, &p)| *r = if p > 0.0 { eos.density_from_pressure(p) } else { rho0 });
     }
 
     /// True where the pressure gradient is the corrected difference form.

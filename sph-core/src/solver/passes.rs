@@ -12,7 +12,7 @@ use crate::pair_loops::{
     drift_dispatch, forces_dispatch, wall_continuity, DriftParams, ForceParams, P_DIFFERENCE, P_NONE,
     P_SYMMETRIC,
 };
-use crate::{par, Boundary, EquationOfState, Kernel, Result, SphError, Vector};
+use crate::{par, Boundary, EquationOfState, Kernel, Result, SphError, Vector, WallPressure};
 
 impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
     /// Gather what the loops read of each particle into `pair_data`: for
@@ -23,7 +23,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let all = &self.all;
         let eos = &self.eos;
         let sound_speed = force.is_some() && self.config.viscosity.needs_sound_speed();
-        let no_slip = force.is_some() && self.config.viscosity.no_slip_walls();
+        let no_slip = force.is_some() && self.wall_viscous_slip().is_some();
         let wall_visc = &self.wall_visc_vel;
         let n = all.len();
         self.pair_data.resize(n, PairData::default());
@@ -101,7 +101,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let t0 = Instant::now();
         self.assemble(t, s)?;
         let t1 = Instant::now();
-        self.densities_and_pressures(s, dt)?;
+        self.densities_and_pressures(t, s, dt)?;
         let t2 = Instant::now();
         self.force_pass(&mut r.vel, true);
         if drift {
@@ -177,8 +177,13 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
         }
         par::copy(&mut self.all.vel[nf..], &self.bparts.vel);
         if self.config.density == DensityMode::Continuity {
-            let nw = self.boundary.n_wall_particles();
-            par::copy(&mut self.all.rho[..nf + nw], &s.rho);
+            // walls with the generalized condition keep the density of
+            // their extrapolated pressure
+            let nw = match self.boundary.wall_pressure() {
+                WallPressure::OwnDensity => self.boundary.n_wall_particles(),
+                WallPressure::Extrapolated(_) => 0,
+            };
+            par::copy(&mut self.all.rho[..nf + nw], &s.rho[..nf + nw]);
         }
         let t0 = Instant::now();
         self.drift_pass(r);
