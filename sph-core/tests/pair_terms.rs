@@ -35,6 +35,8 @@ use sph_kernels::CubicSpline;
 const RHO0: f64 = 1000.0;
 const C0: f64 = 20.0;
 const DX: f64 = 0.05;
+/// The time step the evaluation is given (the transport velocity uses it).
+const DT: f64 = 1e-4;
 
 /// SplitMix64.
 struct Rng(u64);
@@ -103,7 +105,7 @@ fn production<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize) -> (Ra
     let mut state = sys.initial_state(pos, vel).unwrap();
     state.rho = rho;
     let mut r: SphState<D> = state.zeros_like();
-    sys.rate(0.0, 1e-4, &state, &mut r).unwrap();
+    sys.rate(0.0, DT, &state, &mut r).unwrap();
     let p = sys.particles().p[..n].to_vec();
     (Rates { acc: r.vel, dx: r.pos, drho: r.rho }, p)
 }
@@ -200,6 +202,34 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
         }
         term.drho[i] = diffusion_rate;
         term.dx[i] = cfg.regularisation.visit(RegularisationRow { a: &a, pairs: &drift_pairs, h });
+    }
+    if let Some(tv) = cfg.regularisation.transport_velocity {
+        // Adami, Hu & Adams (2013): dv~_i = -(dt/2) (p_b/m) sum_j (V_i^2 + V_j^2) grad W_ij
+        // in dx/dt, and (1/m) sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad W_ij in the
+        // acceleration, A = rho v dv~^T
+        let pb = tv.background_pressure.unwrap_or(RHO0 * C0 * C0);
+        let vol = |i: usize| m / rho[i];
+        let pos = &pos;
+        let pairs = |i: usize| (0..n).filter(move |&j| j != i && (pos[i] - pos[j]).norm() < support);
+        let grad = |i: usize, j: usize| {
+            let d = pos[i] - pos[j];
+            k.grad_w(&d, d.norm(), h)
+        };
+        let dv: Vec<Vector<D>> = (0..n)
+            .map(|i| {
+                let sum = pairs(i)
+                    .fold(Vector::<D>::zeros(), |s, j| s + grad(i, j) * (vol(i).powi(2) + vol(j).powi(2)));
+                sum * (-0.5 * DT * pb / m)
+            })
+            .collect();
+        for i in 0..n {
+            term.dx[i] += dv[i];
+            for j in pairs(i) {
+                let g = grad(i, j);
+                let stress = vel[i] * (rho[i] * dv[i].dot(&g)) + vel[j] * (rho[j] * dv[j].dot(&g));
+                term.acc[i] += stress * (0.5 * (vol(i).powi(2) + vol(j).powi(2)) / m);
+            }
+        }
     }
     (base, term)
 }

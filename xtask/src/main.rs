@@ -270,6 +270,25 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        label: "taylor-green 25^2, transport velocity, 1 s",
+        case: "taylor-green",
+        sets: &["dx=0.04", "regularisation=[\"transport_velocity\"]", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "taylor-green 50^2, transport velocity, 1 s (issue #17 targets)",
+        case: "taylor-green",
+        sets: &["regularisation=[\"transport_velocity\"]", "snapshot_every=1"],
+        metrics: &[
+            ("decay_rate_rel_error", Tol::AtMost(0.02)),
+            ("final_energy_rel_error", Tol::AtMost(0.01)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "taylor-green 25^2, 1 s",
         case: "taylor-green",
         sets: &["dx=0.04", "snapshot_every=1"],

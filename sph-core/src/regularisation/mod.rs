@@ -12,11 +12,17 @@
 //! [`Regularisation`], its spec in [`REGULARISATIONS`], and one nesting
 //! level in [`Regularisation::visit`]. `tests/pair_terms.rs` checks every
 //! entry against a plain evaluation.
+//!
+//! The transport-velocity formulation ([`TransportVelocity`]) is listed
+//! with them in scenes, but it also changes the momentum equation, so the
+//! solver runs it in passes of its own rather than in the drift loop.
 
 mod shifting;
+mod transport;
 mod xsph;
 
 pub use shifting::{Shifting, SHIFTING_SURFACE_ZONE};
+pub use transport::TransportVelocity;
 pub use xsph::Xsph;
 
 use crate::pair::{DriftPair, PairData};
@@ -119,7 +125,7 @@ pub trait RegularisationVisitor {
 }
 
 /// The regularisation terms, as `sph list` and scene validation read them.
-pub const REGULARISATIONS: &[MethodSpec] = &[Xsph::SPEC, Shifting::SPEC];
+pub const REGULARISATIONS: &[MethodSpec] = &[Xsph::SPEC, Shifting::SPEC, TransportVelocity::SPEC];
 
 /// The regularisation of a system: each registered term on or off.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -128,6 +134,9 @@ pub struct Regularisation {
     pub xsph: Option<Xsph>,
     /// Particle shifting.
     pub shifting: Option<Shifting>,
+    /// The transport-velocity formulation (its own passes, not in
+    /// [`Regularisation::visit`]).
+    pub transport_velocity: Option<TransportVelocity>,
 }
 
 impl Regularisation {
@@ -153,6 +162,11 @@ impl Regularisation {
                         return Err(twice());
                     }
                 }
+                n if n == TransportVelocity::SPEC.name => {
+                    if r.transport_velocity.replace(TransportVelocity::from_params(p)?).is_some() {
+                        return Err(twice());
+                    }
+                }
                 n => {
                     find("methods.regularisation", REGULARISATIONS, n)?;
                     return Err(SphError::invalid(
@@ -168,16 +182,18 @@ impl Regularisation {
 
     /// Whether any term is on.
     pub fn is_active(&self) -> bool {
-        self.xsph.is_some() || self.shifting.is_some()
+        self.xsph.is_some() || self.shifting.is_some() || self.transport_velocity.is_some()
     }
 
     /// Check the parameters of every term that is on.
     pub fn check(&self) -> Result<()> {
         self.xsph.as_ref().map_or(Ok(()), RegularisationTerm::check)?;
-        self.shifting.as_ref().map_or(Ok(()), RegularisationTerm::check)
+        self.shifting.as_ref().map_or(Ok(()), RegularisationTerm::check)?;
+        self.transport_velocity.as_ref().map_or(Ok(()), TransportVelocity::check)
     }
 
-    /// Run `f` with the set of terms that are on, in registry order.
+    /// Run `f` with the set of drift-loop terms that are on, in registry
+    /// order (all but the transport velocity).
     #[inline]
     pub fn visit<F: RegularisationVisitor>(&self, f: F) -> F::Output {
         #[inline(always)]

@@ -99,6 +99,8 @@ pub struct SphSystem<const D: usize, K, E, B> {
     /// Renormalised density gradients of the fluid (density diffusion).
     density_gradient: Vec<Vector<D>>,
     predicted: Vec<Vector<D>>,
+    /// Transport-velocity corrections `dv~` of the fluid (last evaluation).
+    transport: Vec<Vector<D>>,
     scratch: SphState<D>,
     step: u64,
     stats: EvalStats,
@@ -132,6 +134,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             grad_correction: Vec::new(),
             density_gradient: Vec::new(),
             predicted: Vec::new(),
+            transport: Vec::new(),
             scratch: SphState::default(),
             step: 0,
             stats: EvalStats::default(),

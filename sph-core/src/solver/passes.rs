@@ -12,6 +12,7 @@ use crate::pair_loops::{
     drift_dispatch, forces_dispatch, wall_continuity, DriftParams, ForceParams, P_DIFFERENCE, P_NONE,
     P_SYMMETRIC,
 };
+use crate::regularisation::TransportVelocity;
 use crate::{par, Boundary, EquationOfState, Kernel, Result, SphError, Vector, WallPressure};
 
 impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
@@ -85,7 +86,57 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         };
         let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
         drift_dispatch(&self.nlist, &self.pair_data, &prm, &mut r.pos, rho_fluid);
+        if cfg.regularisation.transport_velocity.is_some() {
+            r.pos[..nf].par_iter_mut().zip(&self.transport[..nf]).for_each(|(dx, dv)| *dx += dv);
+        }
         wall_continuity(&self.nlist, &self.pair_data, nf, continuity, &cfg.domain, rho_wall);
+    }
+
+    /// The transport-velocity corrections of the fluid rows,
+    /// `dv~_i = -(dt/2) (p_b / m_i) sum_j (V_i^2 + V_j^2) grad W_ij`
+    /// (Adami, Hu & Adams 2013, eq. 13; see [`TransportVelocity`]).
+    fn transport_velocity(&mut self, tv: TransportVelocity, dt: f64) {
+        let nf = self.n_fluid();
+        let pb = tv.background_pressure.unwrap_or_else(|| {
+            let rho0 = self.eos.rest_density();
+            rho0 * self.eos.sound_speed(rho0).powi(2)
+        });
+        let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
+        self.transport.resize(nf, Vector::<D>::zeros());
+        self.transport.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(|(i, out)| {
+            let vi = all.mass[i] / all.rho[i];
+            let mut sum = Vector::<D>::zeros();
+            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                let j = j as usize;
+                let vj = all.mass[j] / all.rho[j];
+                sum += domain.min_image(all.pos[i] - all.pos[j]) * (fac * (vi * vi + vj * vj));
+            }
+            *out = sum * (-0.5 * dt * pb / all.mass[i]);
+        });
+    }
+
+    /// The divergence of the transport velocity's extra stress
+    /// `A = rho v (v~ - v)^T`, added to the fluid accelerations `acc`:
+    /// `(1/m_i) sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad W_ij` (Adami, Hu
+    /// & Adams 2013, eq. 8), with `A_j = 0` for wall and mirror particles.
+    fn extra_stress(&self, acc: &mut [Vector<D>]) {
+        let nf = self.n_fluid();
+        let (all, nl, domain, tv) = (&self.all, &self.nlist, &self.config.domain, &self.transport);
+        acc[..nf].par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(|(i, a)| {
+            let vi = all.mass[i] / all.rho[i];
+            let mut sum = Vector::<D>::zeros();
+            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                let j = j as usize;
+                let grad = domain.min_image(all.pos[i] - all.pos[j]) * fac;
+                let vj = all.mass[j] / all.rho[j];
+                let mut stress = all.vel[i] * (all.rho[i] * tv[i].dot(&grad));
+                if j < nf {
+                    stress += all.vel[j] * (all.rho[j] * tv[j].dot(&grad));
+                }
+                sum += stress * (0.5 * (vi * vi + vj * vj));
+            }
+            *a += sum / all.mass[i];
+        });
     }
 
     /// One evaluation at `(t, s)`: the accelerations, and the drift part
@@ -102,8 +153,15 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.assemble(t, s)?;
         let t1 = Instant::now();
         self.densities_and_pressures(t, s, dt)?;
+        let tvf = self.config.regularisation.transport_velocity;
+        if let Some(tv) = tvf {
+            self.transport_velocity(tv, dt);
+        }
         let t2 = Instant::now();
         self.force_pass(&mut r.vel, true);
+        if tvf.is_some() {
+            self.extra_stress(&mut r.vel);
+        }
         if drift {
             self.drift_pass(r);
         }
