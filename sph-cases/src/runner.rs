@@ -203,6 +203,9 @@ pub trait KernelInfo<const D: usize> {
     fn support(&self) -> f64;
     /// Particle mass for the scene's density mode ([`lattice_mass`]).
     fn mass(&self) -> f64;
+    /// Relax `pos` with this kernel at the scene's smoothing length
+    /// ([`crate::cases::packing::relax`]).
+    fn relax(&self, domain: &sph_core::Domain<D>, pos: &mut [Vector<D>], iterations: usize) -> Result<()>;
 }
 
 struct KernelRef<'a, K>(&'a K, &'a Scene);
@@ -213,6 +216,9 @@ impl<const D: usize, K: Kernel<D>> KernelInfo<D> for KernelRef<'_, K> {
     }
     fn mass(&self) -> f64 {
         lattice_mass::<D, K>(self.0, self.1)
+    }
+    fn relax(&self, domain: &sph_core::Domain<D>, pos: &mut [Vector<D>], iterations: usize) -> Result<()> {
+        crate::cases::packing::relax(self.0, self.1.h(), self.1.numerics.dx, domain, pos, iterations)
     }
 }
 

@@ -238,20 +238,64 @@ fn a_run_stopped_by_the_pressure_solver_writes_its_summary_then_fails() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The Taylor-Green vortex as it ran before the transport velocity became
+/// its default: quintic spline at h = dx, no regularisation, from a lattice.
+const TG_PLAIN: &[&str] = &[
+    "kernel=quintic_spline",
+    "h_over_dx=1",
+    "perturbation=0",
+    "packing_iterations=0",
+    "regularisation=[]",
+    "snapshot_every=1",
+    "output.vtk=false",
+];
+
 #[test]
 fn particle_shifting_tames_the_taylor_green_breakdown() {
     let dir = tempdir("tg-shift");
-    let plain = run_in(&scene("taylor-green", &["dx=0.04", "snapshot_every=1", "output.vtk=false"]), &dir);
+    let plain = run_in(&scene("taylor-green", &[TG_PLAIN, &["dx=0.04"]].concat()), &dir);
     let shifted = run_in(
-        &scene(
-            "taylor-green",
-            &["dx=0.04", "snapshot_every=1", "output.vtk=false", "regularisation.shifting.coefficient=20"],
-        ),
+        &scene("taylor-green", &[TG_PLAIN, &["dx=0.04", "regularisation.shifting.coefficient=20"]].concat()),
         &dir,
     );
     let (e0, e1) = (metric(&plain, "decay_rate_rel_error"), metric(&shifted, "decay_rate_rel_error"));
     // measured: 1.51 without, 0.16 with (README)
     assert!(e1 < 0.3 && e1 < e0 / 3.0, "decay-rate error {e0} without shifting, {e1} with");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The default vortex (transport velocity, Wendland C4 at h = 1.5 dx, a
+/// packed start) over the whole second at 50^2 meets issue #17's targets:
+/// decay-rate error at most 2 %, kinetic-energy error at the end at most
+/// 1 %; the plain formulation misses them by far.
+#[test]
+fn the_default_taylor_green_meets_the_decay_targets() {
+    let dir = tempdir("tg-default");
+    let sum = run_in(&scene("taylor-green", &["snapshot_every=1", "output.vtk=false"]), &dir);
+    let (rate, energy) = (metric(&sum, "decay_rate_rel_error"), metric(&sum, "final_energy_rel_error"));
+    assert!(rate <= 0.02 && energy <= 0.01, "decay-rate error {rate}, final energy error {energy}");
+    let plain = run_in(&scene("taylor-green", &[TG_PLAIN, &["t_end=0.3"]].concat()), &dir);
+    let e = metric(&plain, "final_energy_rel_error");
+    assert!(e > 0.1, "plain formulation at t = 0.3 s: energy error {e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Packing leaves the start uniform: from a lattice displaced by up to
+/// dx/2 the summation density would stop the run at its first step (a
+/// 20 % density error); after packing the run goes on, and a lattice is
+/// left where it is (a fixed point of the packing).
+#[test]
+fn packing_makes_a_disordered_start_runnable() {
+    let dir = tempdir("tg-packing");
+    let base = ["dx=0.04", "t_end=0.02", "snapshot_every=1", "output.vtk=false"];
+    let raw = run(
+        &scene("taylor-green", &[&base[..], &["packing_iterations=0"]].concat()),
+        &dir,
+        &RunOptions { quiet: true },
+    );
+    assert!(raw.unwrap_err().to_string().contains("density error"));
+    let packed = run_in(&scene("taylor-green", &base), &dir);
+    assert!(metric(&packed, "max_density_error") < 0.02, "{}", metric(&packed, "max_density_error"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

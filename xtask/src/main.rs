@@ -98,6 +98,28 @@ const SWALLOWING_METRICS: &[(&str, Tol)] = &[
     ("max_density_error", Tol::Report),
 ];
 
+/// The default Taylor-Green vortex (transport velocity, Wendland C4 at
+/// h = 1.5 dx, packed start) at three resolutions, for the refinement
+/// series in [`SERIES`].
+const TG_25: &str = "taylor-green 25^2, default, 1 s";
+const TG_50: &str = "taylor-green 50^2, default, 1 s (issue #17 targets)";
+const TG_100: &str = "taylor-green 100^2, default, 1 s (issue #17 targets)";
+
+/// A refinement series: the checks (coarse to fine) whose `metric` must
+/// fall with each refinement. Its row's value is the largest ratio of a
+/// finer run's error to the coarser one's, gated at < 1.
+struct Series {
+    label: &'static str,
+    metric: &'static str,
+    checks: &'static [&'static str],
+}
+
+const SERIES: &[Series] = &[Series {
+    label: "taylor-green default: the decay-rate error falls with each refinement, 25^2, 50^2, 100^2 (issue #17 target)",
+    metric: "decay_rate_rel_error",
+    checks: &[TG_25, TG_50, TG_100],
+}];
+
 const CHECKS: &[Check] = &[
     Check {
         label: "function-1d",
@@ -254,33 +276,50 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
-        label: "taylor-green 25^2, shifting A=20, 1 s",
+        label: "taylor-green 25^2, plain, shifting A=20, 1 s",
         case: "taylor-green",
-        sets: &["dx=0.04", "regularisation.shifting.coefficient=20", "snapshot_every=1"],
+        sets: &[
+            "kernel=quintic_spline",
+            "h_over_dx=1",
+            "perturbation=0",
+            "packing_iterations=0",
+            "regularisation=[]",
+            "dx=0.04",
+            "regularisation.shifting.coefficient=20",
+            "snapshot_every=1",
+        ],
         metrics: &[("decay_rate_rel_error", Tol::AtMost(0.3))],
         quick: true,
         expect: Expect::Finish,
     },
     Check {
-        label: "taylor-green 50^2, shifting A=20, 1 s",
+        label: "taylor-green 50^2, plain, shifting A=20, 1 s",
         case: "taylor-green",
-        sets: &["regularisation.shifting.coefficient=20", "snapshot_every=1"],
+        sets: &[
+            "kernel=quintic_spline",
+            "h_over_dx=1",
+            "perturbation=0",
+            "packing_iterations=0",
+            "regularisation=[]",
+            "regularisation.shifting.coefficient=20",
+            "snapshot_every=1",
+        ],
         metrics: &[("decay_rate_rel_error", Tol::Report)],
         quick: false,
         expect: Expect::Finish,
     },
     Check {
-        label: "taylor-green 25^2, transport velocity, 1 s",
+        label: TG_25,
         case: "taylor-green",
-        sets: &["dx=0.04", "regularisation=[\"transport_velocity\"]", "snapshot_every=1"],
+        sets: &["dx=0.04", "snapshot_every=1"],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: false,
         expect: Expect::Finish,
     },
     Check {
-        label: "taylor-green 50^2, transport velocity, 1 s (issue #17 targets)",
+        label: TG_50,
         case: "taylor-green",
-        sets: &["regularisation=[\"transport_velocity\"]", "snapshot_every=1"],
+        sets: &["snapshot_every=1"],
         metrics: &[
             ("decay_rate_rel_error", Tol::AtMost(0.02)),
             ("final_energy_rel_error", Tol::AtMost(0.01)),
@@ -289,17 +328,65 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
-        label: "taylor-green 25^2, 1 s",
+        label: TG_100,
         case: "taylor-green",
-        sets: &["dx=0.04", "snapshot_every=1"],
+        sets: &["dx=0.01", "snapshot_every=1"],
+        metrics: &[
+            ("decay_rate_rel_error", Tol::AtMost(0.01)),
+            ("final_energy_rel_error", Tol::AtMost(0.01)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "taylor-green Re=1000 50^2, default, 1 s (issue #17 target)",
+        case: "taylor-green",
+        sets: &["nu=0.001", "snapshot_every=1"],
+        metrics: &[("decay_rate_rel_error", Tol::AtMost(0.05)), ("final_energy_rel_error", Tol::Report)],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "taylor-green 50^2, transport velocity from a lattice (quintic, h = dx), 1 s",
+        case: "taylor-green",
+        sets: &[
+            "kernel=quintic_spline",
+            "h_over_dx=1",
+            "perturbation=0",
+            "packing_iterations=0",
+            "snapshot_every=1",
+        ],
+        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "taylor-green 25^2, plain, 1 s",
+        case: "taylor-green",
+        sets: &[
+            "kernel=quintic_spline",
+            "h_over_dx=1",
+            "perturbation=0",
+            "packing_iterations=0",
+            "regularisation=[]",
+            "dx=0.04",
+            "snapshot_every=1",
+        ],
         metrics: &[("decay_rate_rel_error", Tol::Report)],
         quick: false,
         expect: Expect::Finish,
     },
     Check {
-        label: "taylor-green 50^2, 1 s",
+        label: "taylor-green 50^2, plain, 1 s",
         case: "taylor-green",
-        sets: &["snapshot_every=1"],
+        sets: &[
+            "kernel=quintic_spline",
+            "h_over_dx=1",
+            "perturbation=0",
+            "packing_iterations=0",
+            "regularisation=[]",
+            "snapshot_every=1",
+        ],
         metrics: &[("decay_rate_rel_error", Tol::Report)],
         quick: false,
         expect: Expect::Finish,
@@ -377,15 +464,34 @@ const CHECKS: &[Check] = &[
     Check {
         label: "stability: taylor-green Re=1000 (tensile), plain",
         case: "taylor-green",
-        sets: &["dx=0.04", "nu=0.001", "snapshot_every=1"],
+        sets: &[
+            "kernel=quintic_spline",
+            "h_over_dx=1",
+            "perturbation=0",
+            "packing_iterations=0",
+            "regularisation=[]",
+            "dx=0.04",
+            "nu=0.001",
+            "snapshot_every=1",
+        ],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: true,
         expect: Expect::FinishOrNamedError,
     },
     Check {
-        label: "stability: taylor-green Re=1000, shifting A=20",
+        label: "stability: taylor-green Re=1000, plain, shifting A=20",
         case: "taylor-green",
-        sets: &["dx=0.04", "nu=0.001", "regularisation.shifting.coefficient=20", "snapshot_every=1"],
+        sets: &[
+            "kernel=quintic_spline",
+            "h_over_dx=1",
+            "perturbation=0",
+            "packing_iterations=0",
+            "regularisation=[]",
+            "dx=0.04",
+            "nu=0.001",
+            "regularisation.shifting.coefficient=20",
+            "snapshot_every=1",
+        ],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: true,
         expect: Expect::FinishOrNamedError,
@@ -447,7 +553,16 @@ const CHECKS: &[Check] = &[
     Check {
         label: "stability: isph taylor-green 25^2 (projection), 1 s",
         case: "taylor-green",
-        sets: &["eos=isph_projection", "snapshot_every=1"],
+        sets: &[
+            "kernel=quintic_spline",
+            "h_over_dx=1",
+            "perturbation=0",
+            "packing_iterations=0",
+            "regularisation=[]",
+            "dx=0.04",
+            "eos=isph_projection",
+            "snapshot_every=1",
+        ],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: true,
         expect: Expect::FinishOrNamedError,
@@ -660,6 +775,35 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
         };
         let ok = rows.iter().rev().take(n_rows).all(|r| r.pass);
         eprintln!("{:<34} {:>7.1} s  {}", check.label, seconds, if ok { "ok" } else { "FAIL" });
+    }
+    for series in SERIES {
+        let errors: Vec<Option<f64>> = series
+            .checks
+            .iter()
+            .map(|label| {
+                rows.iter().find(|r| r.label == *label && r.metric == series.metric).and_then(|r| r.value)
+            })
+            .collect();
+        if errors.iter().all(Option::is_none) {
+            continue; // none of its runs in this suite (--quick)
+        }
+        let ratio = errors.windows(2).try_fold(0.0f64, |m, w| Some(m.max(w[1]? / w[0]?)));
+        let note = match ratio {
+            Some(_) => String::new(),
+            None => "a run of the series has no value".to_string(),
+        };
+        let tol = Tol::AtMost(1.0);
+        rows.push(Row {
+            label: series.label.into(),
+            metric: format!("max {} ratio, finer over coarser", series.metric),
+            value: ratio,
+            tol,
+            pass: ratio.is_some_and(|r| tol.passes(r)),
+            seconds: 0.0,
+            // the finest run's folder (already listed under its own row)
+            dir: out.join(slug(series.checks[series.checks.len() - 1])),
+            note,
+        });
     }
     let mut table = String::new();
     let _ = writeln!(table, "| case | metric | value | tolerance | result | wall time (s) |");

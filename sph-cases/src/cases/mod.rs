@@ -7,6 +7,7 @@ pub mod function_1d;
 pub mod function_2d;
 pub mod hydrostatic;
 pub mod noise;
+pub mod packing;
 pub mod poiseuille;
 pub mod reference;
 pub mod taylor_green;

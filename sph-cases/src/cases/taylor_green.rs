@@ -36,17 +36,33 @@ pub struct TaylorGreenGeometry {
     pub box_size: f64,
     /// Velocity scale U (m/s).
     pub u0: f64,
+    /// Random displacement of each particle from the lattice, as a
+    /// fraction of dx along each axis (uniform in `[-f/2, f/2]`, from a
+    /// fixed seed). A perfect lattice in the vortex's strain is an
+    /// unstable arrangement; a perturbed start, as in PySPH's Taylor-Green
+    /// example (`--perturb`), lets the regularisation reach an isotropic
+    /// distribution before the lattice collapses.
+    #[serde(default)]
+    pub perturbation: f64,
+    /// Pseudo-time packing iterations on the perturbed start before the
+    /// velocities are set ([`crate::cases::packing::relax`]); 0: none.
+    #[serde(default)]
+    pub packing_iterations: usize,
 }
 
-/// Re = 100 (U = L = 1, nu = 0.01), 50 x 50 particles, quintic spline,
-/// summation density, laminar viscosity, Tait with c0 = 10 U.
+/// Re = 100 (U = L = 1, nu = 0.01), 50 x 50 particles, summation
+/// density, laminar viscosity, Tait with c0 = 10 U, and the formulation
+/// the validation recommends for this vortex: the transport velocity
+/// (Adami, Hu & Adams 2013), Wendland C4 at h = 1.5 dx, from a packed
+/// start (a lattice displaced by up to dx/2, then 300 packing
+/// iterations).
 pub fn default_scene() -> Scene {
     Scene {
         case: "taylor-green".into(),
-        geometry: json!({"box_size": 1.0, "u0": 1.0}),
+        geometry: json!({"box_size": 1.0, "u0": 1.0, "perturbation": 1.0, "packing_iterations": 300}),
         numerics: Numerics {
             dx: 0.02,
-            h_over_dx: 1.0,
+            h_over_dx: 1.5,
             rho0: 1.0,
             c0: None,
             gravity: 0.0,
@@ -59,14 +75,16 @@ pub fn default_scene() -> Scene {
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
         methods: Methods {
-            kernel: MethodChoice::named(<sph_kernels::QuinticSpline as sph_core::Registered>::SPEC.name),
+            kernel: MethodChoice::named(<sph_kernels::WendlandC4 as sph_core::Registered>::SPEC.name),
             boundary: MethodChoice::named(sph_boundary::NO_WALLS.name),
             viscosity: MethodChoice::with(
                 <sph_core::viscosity::LaminarViscosity as sph_core::Registered>::SPEC.name,
                 json!({"nu": 0.01}),
             ),
             density: MethodChoice::named(sph_core::methods::DENSITY_SUMMATION.name),
-            regularisation: Vec::new(),
+            regularisation: vec![MethodChoice::named(
+                <sph_core::regularisation::TransportVelocity as sph_core::Registered>::SPEC.name,
+            )],
             ..Methods::default()
         },
         output: OutputOptions::default(),
@@ -116,6 +134,20 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
     if !(g.u0.is_finite() && g.u0 > 0.0) {
         return Err(SphError::invalid("geometry.u0", g.u0, "must be finite and > 0"));
     }
+    if !(g.perturbation.is_finite() && (0.0..=1.0).contains(&g.perturbation)) {
+        return Err(SphError::invalid(
+            "geometry.perturbation",
+            g.perturbation,
+            "must be in [0, 1] (a fraction of dx)",
+        ));
+    }
+    if g.packing_iterations > 100_000 {
+        return Err(SphError::invalid(
+            "geometry.packing_iterations",
+            g.packing_iterations,
+            "must be at most 100000",
+        ));
+    }
     laminar_nu(scene, NEEDS_LAMINAR)?;
     if scene.methods.boundary.name != sph_boundary::NO_WALLS.name {
         return Err(SphError::invalid(
@@ -133,22 +165,30 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
     let eos = make_eos(scene, c0)?;
     let (u, rho0) = (g.u0, n.rho0);
     let w = 2.0 * PI / l;
-    let mut pos = Vec::with_capacity(m * m);
+    let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(l, l), [true, true])?;
+    let mut pos: Vec<Vector<2>> = (0..m * m)
+        .map(|q| {
+            let [sx, sy] = offsets(q as u64);
+            domain.wrap(Vector::<2>::new(
+                ((q % m) as f64 + 0.5 + g.perturbation * sx) * dx,
+                ((q / m) as f64 + 0.5 + g.perturbation * sy) * dx,
+            ))
+        })
+        .collect();
+    k.relax(&domain, &mut pos, g.packing_iterations)?;
     let mut vel = Vec::with_capacity(m * m);
     let mut rho = Vec::with_capacity(m * m);
-    for q in 0..m * m {
-        let x = Vector::<2>::new(((q % m) as f64 + 0.5) * dx, ((q / m) as f64 + 0.5) * dx);
+    for x in &pos {
         vel.push(Vector::<2>::new(
             -u * (w * x[0]).cos() * (w * x[1]).sin(),
             u * (w * x[0]).sin() * (w * x[1]).cos(),
         ));
         let p = -0.25 * rho0 * u * u * ((2.0 * w * x[0]).cos() + (2.0 * w * x[1]).cos());
         rho.push(eos.density_from_pressure(p + eos.pressure(rho0)));
-        pos.push(x);
     }
     let mut config = make_config::<2>(scene)?;
     config.gravity = Vector::<2>::zeros();
-    config.domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(l, l), [true, true])?;
+    config.domain = domain;
     Ok(Setup {
         pos,
         vel,
@@ -158,6 +198,21 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
         boundary: Box::new(NoBoundary),
         config,
         eos,
+    })
+}
+
+/// Two numbers in `[-1/2, 1/2)` for particle `q`, from the SplitMix64
+/// generator (Steele, Lea & Flood 2014) seeded with `q`: the same start on
+/// every machine and thread count.
+fn offsets(q: u64) -> [f64; 2] {
+    let mut z = q.wrapping_mul(2).wrapping_add(0x9e37_79b9_7f4a_7c15);
+    std::array::from_fn(|_| {
+        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut x = z;
+        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        x ^= x >> 31;
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     })
 }
 
@@ -184,10 +239,16 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let exact_rate = -16.0 * PI * PI * nu / (l * l);
     let rate = log_slope(&ratio);
     summary.metric("reynolds", re)?;
-    summary.metric("decay_rate", rate)?;
     summary.metric("decay_rate_exact", exact_rate)?;
-    summary.metric("decay_rate_rel_error", (rate - exact_rate).abs() / exact_rate.abs())?;
-    if let Some(last) = ratio.last() {
+    // a run stopped before a second output time has no decay rate; its
+    // summary names the error that stopped it
+    if rate.is_finite() {
+        summary.metric("decay_rate", rate)?;
+        summary.metric("decay_rate_rel_error", (rate - exact_rate).abs() / exact_rate.abs())?;
+    }
+    let density = result.column("max_density_error");
+    summary.metric("max_density_error", density.iter().fold(0.0f64, |m, p| m.max(p.1)))?;
+    if let Some(last) = ratio.last().filter(|l| l.0 > 0.0) {
         let exact = (exact_rate * last.0).exp();
         summary.metric("final_energy_rel_error", (last.1 - exact).abs() / exact)?;
     }
