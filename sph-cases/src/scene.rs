@@ -382,15 +382,15 @@ impl Methods {
         }
     }
 
-    /// The wall-particle layers of the scene's walls: the `layers` of
-    /// fixed layers, else the fixed-layer default (cases size their
-    /// bounds with it).
+    /// The wall-particle layers of the scene's walls: the `layers` of a
+    /// wall model that takes them (fixed layers, generalized walls), else
+    /// the fixed-layer default (cases size their bounds with it).
     pub fn wall_layers(&self) -> usize {
         let p = self
             .resolve()
             .map(|r| r.boundary)
             .ok()
-            .filter(|b| b.spec.name == sph_boundary::FIXED_LAYERS.name)
+            .filter(|b| b.spec.params.iter().any(|q| q.name == "layers"))
             .unwrap_or_else(|| ParamValues::defaults(&sph_boundary::FIXED_LAYERS));
         p.number("layers") as usize
     }

@@ -507,3 +507,30 @@ fn the_committed_method_docs_match_the_registries() {
         path.display()
     );
 }
+
+/// `examples/seed-dam-break.json` is the seed report's dam break as the
+/// code builds it ([`sph_cases::cases::dam_break::seed_scene`]), and the
+/// default dam break differs from it in the wall treatment and the
+/// density diffusion only.
+#[test]
+fn the_seed_dam_break_example_is_the_seed_scene() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/seed-dam-break.json");
+    let file: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    // as `sph show` writes a scene: every method parameter filled in
+    let seed: Value =
+        serde_json::from_str(&sph_cases::cases::dam_break::seed_scene(false).filled().to_json()).unwrap();
+    assert_eq!(
+        file, seed,
+        "examples/seed-dam-break.json drifted from seed_scene: rewrite it with `sph show`"
+    );
+    assert_eq!(seed["methods"]["boundary"]["name"], json!("fixed_layers"));
+    assert_eq!(seed["methods"]["density_diffusion"], json!("none"));
+    assert_eq!(file["methods"]["eos"]["name"], json!("tait"));
+    let mut default: Value =
+        serde_json::from_str(&default_scene("dam-break").unwrap().filled().to_json()).unwrap();
+    assert_eq!(default["methods"]["boundary"]["name"], json!("generalized_walls"));
+    assert_eq!(default["methods"]["density_diffusion"]["name"], json!("antuono"));
+    default["methods"]["boundary"] = seed["methods"]["boundary"].clone();
+    default["methods"]["density_diffusion"] = seed["methods"]["density_diffusion"].clone();
+    assert_eq!(default, seed);
+}

@@ -105,20 +105,35 @@ const TG_25: &str = "taylor-green 25^2, default, 1 s";
 const TG_50: &str = "taylor-green 50^2, default, 1 s (issue #17 targets)";
 const TG_100: &str = "taylor-green 100^2, default, 1 s (issue #17 targets)";
 
-/// A refinement series: the checks (coarse to fine) whose `metric` must
-/// fall with each refinement. Its row's value is the largest ratio of a
-/// finer run's error to the coarser one's, gated at < 1.
+/// The dam break to t = 5 s: the default and the seed's formulation.
+const DB5_DEFAULT: &str = "dam-break to t = 5 s, default (issue #17 targets)";
+const DB5_SEED: &str = "stability: seed dam break (examples/seed-dam-break.json) to t = 5 s";
+
+/// A comparison across checks: the ratio of `metric` between consecutive
+/// `checks` (each over the one before), its row's value the largest
+/// ratio, gated at `at_most`. A refinement series (coarse to fine) with
+/// `at_most = 1` asks the error to fall with each refinement.
 struct Series {
     label: &'static str,
     metric: &'static str,
     checks: &'static [&'static str],
+    at_most: f64,
 }
 
-const SERIES: &[Series] = &[Series {
-    label: "taylor-green default: the decay-rate error falls with each refinement, 25^2, 50^2, 100^2 (issue #17 target)",
-    metric: "decay_rate_rel_error",
-    checks: &[TG_25, TG_50, TG_100],
-}];
+const SERIES: &[Series] = &[
+    Series {
+        label: "taylor-green default: the decay-rate error falls with each refinement, 25^2, 50^2, 100^2 (issue #17 target)",
+        metric: "decay_rate_rel_error",
+        checks: &[TG_25, TG_50, TG_100],
+        at_most: 1.0,
+    },
+    Series {
+        label: "dam-break to t = 5 s: the default's pressure noise over the seed formulation's (issue #17 target: 5x lower)",
+        metric: "max_pressure_noise",
+        checks: &[DB5_SEED, DB5_DEFAULT],
+        at_most: 0.2,
+    },
+];
 
 const CHECKS: &[Check] = &[
     Check {
@@ -155,6 +170,19 @@ const CHECKS: &[Check] = &[
             ("max_pressure_noise", Tol::Report),
             ("max_outside", Tol::AtMost(0.0)),
             ("mass_relative_change", Tol::Within(0.0, 0.0)),
+        ],
+        quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "seed dam break (examples/seed-dam-break.json: fixed layers, no delta-SPH), T = 3",
+        case: "examples/seed-dam-break.json",
+        sets: &["snapshot_every=1"],
+        metrics: &[
+            ("front_mean_rel_dev", Tol::AtMost(0.12)),
+            ("max_density_error", Tol::Report),
+            ("max_pressure_noise", Tol::Report),
+            ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: true,
         expect: Expect::Finish,
@@ -394,14 +422,15 @@ const CHECKS: &[Check] = &[
     // stability on hard cases: stable with its figures, or stopped by a
     // named error; never a panic, a hang or a silent NaN
     Check {
-        label: "stability: dam-break to t = 5 s",
-        case: "dam-break",
+        label: DB5_SEED,
+        case: "examples/seed-dam-break.json",
         sets: &["t_end=5", "snapshot_every=1"],
         metrics: &[
             ("max_outside", Tol::AtMost(0.0)),
             ("kinetic_energy_final_over_max", Tol::AtMost(0.1)),
             ("max_in_wall", Tol::Report),
             ("max_density_error", Tol::Report),
+            ("max_pressure_noise", Tol::Report),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -430,9 +459,9 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
-        label: "still tank 10 s, generalized walls + antuono (issue #17 targets)",
+        label: "still tank 10 s, default (generalized walls, Antuono) (issue #17 targets)",
         case: "hydrostatic",
-        sets: &["t_end=10", "snapshot_every=5", "boundary=generalized_walls", "density_diffusion=antuono"],
+        sets: &["t_end=10", "snapshot_every=5"],
         metrics: &[
             ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
             ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
@@ -441,14 +470,72 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
-        label: "dam-break to t=5 s, generalized walls + antuono (issue #17 targets)",
+        label: "still tank 10 s, generalized walls, free slip (issue #17 targets)",
+        case: "hydrostatic",
+        sets: &["t_end=10", "snapshot_every=5", "boundary.slip=free_slip"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "still tank 10 s, fixed layers (issue #17 targets)",
+        case: "hydrostatic",
+        sets: &["t_end=10", "snapshot_every=5", "boundary=fixed_layers"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "still tank 10 s, mirror ghosts, free slip (issue #17 targets)",
+        case: "hydrostatic",
+        sets: &["t_end=10", "snapshot_every=5", "boundary=ghost_free_slip"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "still tank 10 s, mirror ghosts, no slip (issue #17 targets)",
+        case: "hydrostatic",
+        sets: &["t_end=10", "snapshot_every=5", "boundary=ghost_no_slip"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        // the issue's bound for these walls: at most 5 % pressure error
+        label: "still tank 10 s, Lennard-Jones walls (issue #17 target)",
+        case: "hydrostatic",
+        sets: &["t_end=10", "snapshot_every=5", "boundary=lennard_jones"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.05)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::Report),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: DB5_DEFAULT,
         case: "dam-break",
-        sets: &["t_end=5", "snapshot_every=1", "boundary=generalized_walls", "density_diffusion=antuono"],
+        sets: &["t_end=5", "snapshot_every=1"],
         metrics: &[
             ("front_mean_rel_dev", Tol::AtMost(0.12)),
             ("max_density_error", Tol::AtMost(0.03)),
             ("max_pressure_noise", Tol::Report),
             ("max_outside", Tol::AtMost(0.0)),
+            ("kinetic_energy_final_over_max", Tol::AtMost(0.1)),
+            ("max_in_wall", Tol::Report),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -646,9 +733,18 @@ struct Row {
     note: String,
 }
 
+/// The scene of a check: its case's default scene, or the scene file that
+/// `case` names (a path ending in `.json`, relative to the workspace
+/// root), with the check's sets applied.
 fn scene_for(check: &Check) -> Result<Scene, String> {
-    let mut v = serde_json::to_value(default_scene(check.case).map_err(|e| e.to_string())?)
-        .map_err(|e| e.to_string())?;
+    let mut v = if check.case.ends_with(".json") {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(check.case);
+        let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?
+    } else {
+        serde_json::to_value(default_scene(check.case).map_err(|e| e.to_string())?)
+            .map_err(|e| e.to_string())?
+    };
     let sets: Vec<String> = check.sets.iter().map(|s| s.to_string()).collect();
     apply_sets(&mut v, &sets).map_err(|e| e.to_string())?;
     Scene::from_value(v).map_err(|e| e.to_string())
@@ -792,15 +888,15 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
             Some(_) => String::new(),
             None => "a run of the series has no value".to_string(),
         };
-        let tol = Tol::AtMost(1.0);
+        let tol = Tol::AtMost(series.at_most);
         rows.push(Row {
             label: series.label.into(),
-            metric: format!("max {} ratio, finer over coarser", series.metric),
+            metric: format!("max {} ratio, each over the one before", series.metric),
             value: ratio,
             tol,
             pass: ratio.is_some_and(|r| tol.passes(r)),
             seconds: 0.0,
-            // the finest run's folder (already listed under its own row)
+            // the last run's folder (already listed under its own row)
             dir: out.join(slug(series.checks[series.checks.len() - 1])),
             note,
         });
@@ -897,7 +993,8 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
                     "euler",
                     "summation",
                     "delta-sph 0.1",
-                    "delta-sph antuono",
+                    "no delta-sph",
+                    "fixed_layers",
                     "iisph",
                 ]
             },

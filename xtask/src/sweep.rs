@@ -28,10 +28,13 @@ pub const FORMULATIONS: &[Formulation] = &[
     Formulation { name: "cubic_spline", sets: &["kernel=cubic_spline"] },
     Formulation { name: "rk4", sets: &["integrator=rk4"] },
     Formulation { name: "euler", sets: &["integrator=euler"] },
-    Formulation { name: "summation", sets: &["density=summation"] },
+    // summation has no continuity equation to diffuse
+    Formulation { name: "summation", sets: &["density=summation", "density_diffusion=none"] },
     Formulation { name: "continuity", sets: &["density=continuity"] },
     Formulation { name: "delta-sph 0.1", sets: &["density_diffusion=molteni_colagrossi"] },
     Formulation { name: "delta-sph antuono", sets: &["density_diffusion=antuono"] },
+    Formulation { name: "no delta-sph", sets: &["density_diffusion=none"] },
+    Formulation { name: "fixed_layers", sets: &["boundary=fixed_layers"] },
     Formulation { name: "iisph", sets: &["eos=iisph"] },
     Formulation { name: "isph_projection", sets: &["eos=isph_projection"] },
 ];

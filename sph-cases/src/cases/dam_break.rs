@@ -50,10 +50,23 @@ pub struct DamBreakGeometry {
     pub depth: Option<f64>,
 }
 
-/// The seed's scene (section 4.2): dx = 0.03, h = 1.3 dx, rho0 = 1000,
+/// The seed's scene (section 4.2: dx = 0.03, h = 1.3 dx, rho0 = 1000,
 /// alpha = 0.1, c0 = 10 sqrt(2 g H), Tait, leapfrog + XSPH 0.5, continuity
-/// density, 4 wall layers, to T = 3.
+/// density, 4 wall layers, to T = 3) with the two choices the validation
+/// recommends at its cost: the generalized wall condition (Adami, Hu &
+/// Adams 2012) on the wall layers and Antuono's delta-SPH. The seed's own
+/// formulation is [`seed_scene`] (`examples/seed-dam-break.json`).
 pub fn default_scene(three_d: bool) -> Scene {
+    let mut s = seed_scene(three_d);
+    s.methods.boundary.name = sph_boundary::GENERALIZED_WALLS.name.into();
+    s.methods.density_diffusion =
+        MethodChoice::named(<sph_core::diffusion::Antuono as sph_core::Registered>::SPEC.name);
+    s
+}
+
+/// The seed report's dam break as it ran it: fixed wall layers holding
+/// their own density, no density diffusion (see [`default_scene`]).
+pub fn seed_scene(three_d: bool) -> Scene {
     let a: f64 = 1.0;
     let t_end = 3.0 / (2.0 * 9.81 / a).sqrt();
     let mut geometry = json!({

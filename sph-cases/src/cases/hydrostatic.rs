@@ -20,7 +20,7 @@ use crate::runner::{
     fluid_totals, hydrostatic_density, make_boundary, make_config, make_eos, run_scene, KernelInfo, Observer,
     RunOptions, RunOutput, Setup,
 };
-use crate::scene::{Methods, Numerics, OutputOptions, Scene};
+use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// Tank and water (m).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -34,7 +34,10 @@ pub struct HydrostaticGeometry {
     pub water_depth: f64,
 }
 
-/// Default: 1 m of water in a tank 1 m wide, dx = 0.025, 2 s.
+/// Default: 1 m of water in a tank 1 m wide, dx = 0.025, 2 s, with the
+/// formulation the validation recommends for still water: the generalized
+/// wall condition (Adami, Hu & Adams 2012) on 4 wall layers and
+/// Antuono's delta-SPH.
 pub fn default_scene() -> Scene {
     Scene {
         case: "hydrostatic".into(),
@@ -53,7 +56,14 @@ pub fn default_scene() -> Scene {
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
         },
-        methods: Methods { regularisation: Vec::new(), ..Methods::default() },
+        methods: Methods {
+            boundary: MethodChoice::with(sph_boundary::GENERALIZED_WALLS.name, json!({"layers": 4})),
+            density_diffusion: MethodChoice::named(
+                <sph_core::diffusion::Antuono as sph_core::Registered>::SPEC.name,
+            ),
+            regularisation: Vec::new(),
+            ..Methods::default()
+        },
         output: OutputOptions::default(),
     }
 }

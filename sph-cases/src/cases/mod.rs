@@ -55,7 +55,7 @@ fn unknown_case(name: &str) -> SphError {
 /// `geometry`, `numerics.h_over_dx` and `methods.kernel`; the rest is
 /// unused).
 fn function_scene(case: &str, geometry: serde_json::Value) -> Scene {
-    let mut s = dam_break::default_scene(false);
+    let mut s = dam_break::seed_scene(false);
     s.case = case.into();
     s.geometry = geometry;
     s.numerics = Numerics { t_end: 1.0, ..s.numerics };
