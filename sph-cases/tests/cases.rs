@@ -359,3 +359,29 @@ fn swallowing_coarse_keeps_the_fluid_inside_moving_walls_with_the_area_conserved
     assert!(dir.join("pressure_0.svg").exists() && dir.join("speed_2.svg").exists());
     no_temporaries(&dir);
 }
+
+/// Summation density at a free surface: the plain sum reads a surface
+/// particle's truncated support as a dilation and the guard stops the dam
+/// break at its first step; with the clamp (fluid densities at least
+/// rho0) it runs, no particle leaves and the surface stays at p = 0.
+#[test]
+fn clamped_summation_runs_the_dam_break() {
+    let dir = tempdir("db-summation");
+    let base = ["dx=0.1", "t_end=0.3", "snapshot_every=1", "output.vtk=false", "density_diffusion=none"];
+    let plain = run(
+        &scene("dam-break", &[&base[..], &["density=summation"]].concat()),
+        &dir,
+        &RunOptions { quiet: true },
+    );
+    assert!(plain.unwrap_err().to_string().contains("dilated"));
+    let clamped = run_in(
+        &scene(
+            "dam-break",
+            &[&base[..], &["density={\"name\":\"summation\",\"free_surface\":\"clamp\"}"]].concat(),
+        ),
+        &dir,
+    );
+    assert_eq!(metric(&clamped, "max_outside"), 0.0);
+    assert!(metric(&clamped, "max_density_error") < 0.05, "{}", metric(&clamped, "max_density_error"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

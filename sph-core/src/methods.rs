@@ -6,7 +6,7 @@
 //! [`crate::regularisation`] (re-exported here). A name a registry does not hold is an error
 //! ([`crate::registry::find`]), never a fallback.
 
-use crate::registry::{MethodSpec, ParamValues};
+use crate::registry::{MethodSpec, ParamSpec, ParamValues};
 use crate::{DensityMode, PressureGradient, Result, SphError};
 
 pub use crate::diffusion::DENSITY_DIFFUSIONS;
@@ -23,8 +23,13 @@ pub const DENSITY_CONTINUITY: MethodSpec = MethodSpec {
 /// Summation density.
 pub const DENSITY_SUMMATION: MethodSpec = MethodSpec {
     name: "summation",
-    description: "density summed over the neighbours each evaluation (seed eq. 13)",
-    params: &[],
+    description: "density summed over the neighbours each evaluation (seed eq. 13); free_surface = clamp: fluid densities max(sum, rho0), for free-surface flows",
+    params: &[ParamSpec::choice(
+        "free_surface",
+        "free-surface treatment: none, or clamp the fluid density at rho0 from below",
+        "none",
+        &["none", "clamp"],
+    )],
 };
 
 /// The density-treatment registry.
@@ -55,7 +60,9 @@ fn unregistered(family: &str, p: &ParamValues) -> SphError {
 pub fn density(p: &ParamValues) -> Result<DensityMode> {
     Ok(match p.spec.name {
         n if n == DENSITY_CONTINUITY.name => DensityMode::Continuity,
-        n if n == DENSITY_SUMMATION.name => DensityMode::Summation,
+        n if n == DENSITY_SUMMATION.name => {
+            DensityMode::Summation { clamp: p.name("free_surface") == "clamp" }
+        }
         _ => return Err(unregistered("methods.density", p)),
     })
 }

@@ -79,11 +79,25 @@ struct Check {
 enum Expect {
     /// Finish; its metrics are checked.
     Finish,
-    /// Finish (metrics checked) or stop with a named error (reported, a
-    /// pass): a hard case must never panic, hang or go NaN silently.
-    FinishOrNamedError,
+    /// Finish (metrics checked), or be stopped by the stability guard for
+    /// one of these quantities (the guard's names, [`DENSITY_ERROR`],
+    /// [`OUTSIDE`]; reported, a pass). Any other error fails the row, a
+    /// set-up error or another quantity included: a hard case must never
+    /// panic, hang or go NaN silently.
+    FinishOrUnstable(&'static [&'static str]),
     /// Be refused with an error containing this text.
     Refused(&'static str),
+}
+
+/// The stability guard's quantity for a density error over the limit.
+const DENSITY_ERROR: &str = "density error |rho/rho0 - 1|";
+/// The stability guard's quantity for a particle outside the bounds.
+const OUTSIDE: &str = "position outside the domain";
+
+/// Whether `error` is the stability guard's stop for one of `quantities`.
+fn unstable_for(error: &str, quantities: &[&str]) -> bool {
+    error.starts_with("unstable at t = ")
+        && quantities.iter().any(|q| error.contains(&format!(" has {q} = ")))
 }
 
 /// The gated and reported metrics of the swallowing runs: no particle
@@ -185,6 +199,58 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam-break T = 3, fixed layers (issue #17 target)",
+        case: "dam-break",
+        sets: &["snapshot_every=1", "boundary=fixed_layers"],
+        metrics: &[("front_mean_rel_dev", Tol::AtMost(0.12)), ("max_outside", Tol::AtMost(0.0))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam-break T = 3, generalized walls, free slip (issue #17 target)",
+        case: "dam-break",
+        sets: &["snapshot_every=1", "boundary.slip=free_slip"],
+        metrics: &[("front_mean_rel_dev", Tol::AtMost(0.12)), ("max_outside", Tol::AtMost(0.0))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam-break T = 3, mirror ghosts, free slip (issue #17 target)",
+        case: "dam-break",
+        sets: &["snapshot_every=1", "boundary=ghost_free_slip"],
+        metrics: &[("front_mean_rel_dev", Tol::AtMost(0.12)), ("max_outside", Tol::AtMost(0.0))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam-break T = 3, mirror ghosts, no slip (issue #17 target)",
+        case: "dam-break",
+        sets: &["snapshot_every=1", "boundary=ghost_no_slip"],
+        metrics: &[("front_mean_rel_dev", Tol::AtMost(0.12)), ("max_outside", Tol::AtMost(0.0))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam-break T = 3, Lennard-Jones walls (issue #17 target)",
+        case: "dam-break",
+        sets: &["snapshot_every=1", "boundary=lennard_jones"],
+        metrics: &[("front_mean_rel_dev", Tol::AtMost(0.12)), ("max_outside", Tol::AtMost(0.0))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam-break T = 3, summation density, clamped at rho0 (issue #17 target)",
+        case: "dam-break",
+        sets: &[
+            "snapshot_every=1",
+            "density={\"name\":\"summation\",\"free_surface\":\"clamp\"}",
+            "density_diffusion=none",
+        ],
+        metrics: &[("front_mean_rel_dev", Tol::AtMost(0.12)), ("max_outside", Tol::AtMost(0.0))],
+        quick: false,
         expect: Expect::Finish,
     },
     Check {
@@ -445,7 +511,7 @@ const CHECKS: &[Check] = &[
             ("max_density_error", Tol::Report),
         ],
         quick: false,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[DENSITY_ERROR, OUTSIDE]),
     },
     Check {
         label: "stability: still water 10 s, dx=0.05",
@@ -563,7 +629,7 @@ const CHECKS: &[Check] = &[
         ],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: true,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
     Check {
         label: "stability: taylor-green Re=1000, plain, shifting A=20",
@@ -581,7 +647,7 @@ const CHECKS: &[Check] = &[
         ],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: true,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
     Check {
         label: "isph: hydrostatic, 2 s",
@@ -652,7 +718,7 @@ const CHECKS: &[Check] = &[
         ],
         metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
         quick: true,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
     Check {
         label: "stability: isph dam-break dx=0.03, to 3 s",
@@ -665,7 +731,7 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[OUTSIDE]),
     },
     Check {
         label: "stability: isph dam-break dx=0.03, to 3 s, half-last start",
@@ -678,7 +744,7 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[OUTSIDE]),
     },
     Check {
         label: "stability: isph projection dam-break dx=0.03, to 3 s",
@@ -686,7 +752,7 @@ const CHECKS: &[Check] = &[
         sets: &["eos=isph_projection", "t_end=3", "snapshot_every=1"],
         metrics: &[("max_density_error", Tol::Report), ("max_outside", Tol::AtMost(0.0))],
         quick: false,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
     Check {
         label: "stability: isph projection dam-break, Adami walls+sym+shift",
@@ -705,7 +771,7 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
     Check {
         label: "stability: swallowing, walls 3x faster",
@@ -718,7 +784,7 @@ const CHECKS: &[Check] = &[
             ("max_speed", Tol::Report),
         ],
         quick: true,
-        expect: Expect::FinishOrNamedError,
+        expect: Expect::FinishOrUnstable(&[DENSITY_ERROR, OUTSIDE]),
     },
 ];
 
@@ -848,8 +914,10 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
                             (v, String::new(), v.is_some_and(|v| tol.passes(v)))
                         }
                         Err(e) => {
-                            let named = e != "PANIC";
-                            let ok = named && matches!(expect, Expect::FinishOrNamedError);
+                            let ok = match expect {
+                                Expect::FinishOrUnstable(quantities) => unstable_for(e, quantities),
+                                _ => false,
+                            };
                             let tol_note =
                                 if ok { format!("stopped with a named error: {e}") } else { e.clone() };
                             (None, tol_note, ok)
@@ -992,6 +1060,7 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
                     "rk4",
                     "euler",
                     "summation",
+                    "summation, clamped",
                     "delta-sph 0.1",
                     "no delta-sph",
                     "fixed_layers",
@@ -1510,5 +1579,24 @@ fn main() -> ExitCode {
             eprintln!("usage: cargo xtask validate [--quick] [--out DIR] [--docs DIR] | docs [--out DIR] | bench [--out DIR] [--dx LIST]");
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_hard_row_accepts_only_the_guard_stops_it_names() {
+        let density = "unstable at t = 0.373087 s (step 363): particle 226 has density error |rho/rho0 - 1| = 0.2014 (compressed, limit 0.2)";
+        let outside =
+            "unstable at t = 2.9 s (step 3894): particle 197 has position outside the domain = [-0.15, 4.0]";
+        let nan = "unstable at t = 0.1 s (step 3): particle 1 has velocity = [NaN, 0.0]";
+        assert!(unstable_for(density, &[DENSITY_ERROR]));
+        assert!(!unstable_for(density, &[OUTSIDE]));
+        assert!(unstable_for(outside, &[DENSITY_ERROR, OUTSIDE]));
+        assert!(!unstable_for(nan, &[DENSITY_ERROR, OUTSIDE]));
+        assert!(!unstable_for("invalid parameter `numerics.dx` = -1: must be > 0", &[DENSITY_ERROR]));
+        assert!(!unstable_for("PANIC", &[DENSITY_ERROR, OUTSIDE]));
     }
 }

@@ -30,6 +30,10 @@ pub const FORMULATIONS: &[Formulation] = &[
     Formulation { name: "euler", sets: &["integrator=euler"] },
     // summation has no continuity equation to diffuse
     Formulation { name: "summation", sets: &["density=summation", "density_diffusion=none"] },
+    Formulation {
+        name: "summation, clamped",
+        sets: &["density={\"name\":\"summation\",\"free_surface\":\"clamp\"}", "density_diffusion=none"],
+    },
     Formulation { name: "continuity", sets: &["density=continuity"] },
     Formulation { name: "delta-sph 0.1", sets: &["density_diffusion=molteni_colagrossi"] },
     Formulation { name: "delta-sph antuono", sets: &["density_diffusion=antuono"] },

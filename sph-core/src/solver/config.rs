@@ -9,8 +9,18 @@ use crate::{require_non_negative, require_positive, Domain, Result, SphError, Ve
 /// How the density is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DensityMode {
-    /// `rho_i = sum_j m_j W_ij` each evaluation (seed eq. 13).
-    Summation,
+    /// `rho_i = sum_j m_j W_ij` each evaluation (seed eq. 13). With
+    /// `clamp`, fluid densities are `max(sum_j m_j W_ij, rho0)`: the free
+    /// surface treatment that stops a free-surface particle's truncated
+    /// sum from reading as a dilation. It is the common `p >= 0` clamp of
+    /// free-surface WCSPH codes, applied to the density so that the
+    /// pressure and the stability guard read the same number. A fluid in
+    /// tension then has no negative pressure: it suits free-surface flows,
+    /// not confined ones.
+    Summation {
+        /// Clamp fluid densities at `rho0` from below.
+        clamp: bool,
+    },
     /// `rho` integrated from the continuity equation (seed eq. 14).
     Continuity,
 }

@@ -24,7 +24,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             // reports the compression it measures instead, see `evaluate`)
             _ if projection => self.all.rho[..nf + nw].fill(rho0),
             DensityMode::Continuity => par::copy(&mut self.all.rho[..nf + nw], &s.rho),
-            DensityMode::Summation => {
+            DensityMode::Summation { clamp } => {
                 // seed eq. (13) with the kernel values of the neighbour list
                 let (nl, mass) = (&self.nlist, &self.all.mass);
                 let self_term = self.kernel.w(0.0, self.config.h);
@@ -34,7 +34,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                         for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
                             s += mass[j as usize] * w;
                         }
-                        *rho = s;
+                        *rho = if clamp && i < nf { s.max(rho0) } else { s };
                     },
                 );
             }

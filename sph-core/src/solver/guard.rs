@@ -18,7 +18,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         }
         match self.config.density {
             DensityMode::Continuity => Some(s.rho[i]),
-            DensityMode::Summation => self.all.rho.get(i).copied(),
+            DensityMode::Summation { .. } => self.all.rho.get(i).copied(),
         }
     }
 
@@ -83,7 +83,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         } else {
             match self.config.density {
                 DensityMode::Continuity => Some(&s.rho),
-                DensityMode::Summation => Some(&self.all.rho),
+                DensityMode::Summation { .. } => Some(&self.all.rho),
             }
         };
         let max_err = self.config.max_density_error;

@@ -212,7 +212,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
 
     fn drift_rate(&mut self, t: f64, _dt: f64, s: &SphState<D>, r: &mut SphState<D>) -> Result<()> {
         let nf = self.n_fluid();
-        if !self.config.regularisation.is_active() && self.config.density == DensityMode::Summation {
+        if !self.config.regularisation.is_active()
+            && matches!(self.config.density, DensityMode::Summation { .. })
+        {
             r.pos.par_iter_mut().zip(s.vel.par_iter()).for_each(|(dx, v)| *dx = *v);
             r.rho.iter_mut().for_each(|d| *d = 0.0);
             return Ok(());
