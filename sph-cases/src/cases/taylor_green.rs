@@ -141,11 +141,11 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
             "must be in [0, 1] (a fraction of dx)",
         ));
     }
-    if g.packing_iterations > 100_000 {
+    if g.packing_iterations > 10_000 {
         return Err(SphError::invalid(
             "geometry.packing_iterations",
             g.packing_iterations,
-            "must be at most 100000",
+            "must be at most 10000",
         ));
     }
     laminar_nu(scene, NEEDS_LAMINAR)?;
