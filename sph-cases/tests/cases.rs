@@ -363,7 +363,8 @@ fn swallowing_coarse_keeps_the_fluid_inside_moving_walls_with_the_area_conserved
 /// Summation density at a free surface: the plain sum reads a surface
 /// particle's truncated support as a dilation and the guard stops the dam
 /// break at its first step; with the clamp (fluid densities at least
-/// rho0) it runs, no particle leaves and the surface stays at p = 0.
+/// rho0) it runs, no particle leaves, and the max density error over the
+/// run stays within issue #17's 3 % target for the dam break.
 #[test]
 fn clamped_summation_runs_the_dam_break() {
     let dir = tempdir("db-summation");
@@ -382,6 +383,6 @@ fn clamped_summation_runs_the_dam_break() {
         &dir,
     );
     assert_eq!(metric(&clamped, "max_outside"), 0.0);
-    assert!(metric(&clamped, "max_density_error") < 0.05, "{}", metric(&clamped, "max_density_error"));
+    assert!(metric(&clamped, "max_density_error") <= 0.03, "{}", metric(&clamped, "max_density_error"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
