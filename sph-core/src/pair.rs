@@ -98,6 +98,9 @@ pub struct DriftPair<'a, const D: usize> {
     pub fac: f64,
     /// Smoothing length.
     pub h: f64,
+    /// `W` at the particle spacing `dx` (the anti-clumping reference of
+    /// [`crate::regularisation::DeltaPlusShifting`]).
+    pub w_dx: f64,
     /// The renormalised density gradient `<grad rho>^L` of `i`, and of `j`
     /// where `j` is fluid: zero unless the density-diffusion model asks for
     /// it ([`crate::diffusion::DiffusionModel::NEEDS_DENSITY_GRADIENT`]).

@@ -26,7 +26,7 @@ use crate::diffusion::{DensityDiffusion, DiffusionModel, DiffusionVisitor, NoDif
 use crate::operators::{continuity_pair, pressure_difference_pair};
 use crate::pair::{DriftPair, ForcePair, PairData, RadialPair};
 use crate::par::ROWS_PER_TASK;
-use crate::regularisation::{Regularisation, RegularisationVisitor, Regulariser};
+use crate::regularisation::{Regularisation, RegularisationVisitor, Regulariser, RowScales};
 use crate::viscosity::{PairForm, Viscosity, ViscosityModel, ViscosityVisitor};
 use crate::{Domain, NeighbourList, Vector};
 
@@ -311,6 +311,8 @@ pub(crate) struct DriftParams<'a, const D: usize> {
     pub n_fluid: usize,
     /// Reference sound speed of density diffusion.
     pub c0: f64,
+    /// `W` at the particle spacing ([`DriftPair::w_dx`]).
+    pub w_dx: f64,
     pub continuity: bool,
     pub diffusion: DensityDiffusion,
     pub regularisation: Regularisation,
@@ -385,13 +387,14 @@ fn drift_row<const D: usize, const CONT: bool, M: DiffusionModel, R: Regulariser
         let b_is_fluid = (j as usize) < nf;
         let grad_rho_j =
             if M::NEEDS_DENSITY_GRADIENT && b_is_fluid { prm.density_gradient[j as usize] } else { zero };
-        let pair = DriftPair { a, b, b_is_fluid, r_ij: d, v_ij, w, fac, h, grad_rho_i, grad_rho_j };
+        let pair =
+            DriftPair { a, b, b_is_fluid, r_ij: d, v_ij, w, fac, h, w_dx: prm.w_dx, grad_rho_i, grad_rho_j };
         reg.pair(&mut acc, &mut corr, &pair);
         if CONT && M::ACTIVE {
             rate += diffusion.pair(&pair, c0);
         }
     }
-    reg.finish(acc, &mut corr, a, h);
+    reg.finish(acc, &mut corr, a, &RowScales { h, c0 });
     (rate, a.v + corr)
 }
 

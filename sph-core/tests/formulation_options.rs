@@ -1,5 +1,6 @@
-//! Formulation switches of the solver: the pressure-gradient form and the
-//! free-surface zone of particle shifting.
+//! Formulation switches of the solver: the pressure-gradient form, the
+//! free-surface zone of particle shifting and the zones of delta-plus-SPH
+//! shifting.
 
 use sph_core::regularisation::Shifting;
 use sph_core::{
@@ -139,4 +140,159 @@ fn a_projection_adapts_its_time_step_to_the_flow_speed() {
     fixed.state.vel.iter_mut().for_each(|v| *v = Vector::<2>::new(2.0 * v_ref, 0.0));
     fixed.advance().unwrap();
     assert_eq!(fixed.dt, 0.5 * dt0);
+}
+
+/// `lambda_i`, the smallest eigenvalue of
+/// `B_i = sum_j (x_j - x_i) (x) grad W_ij V_j`, the normal direction
+/// `B_i^-1 sum_j grad W_ij V_j` and the delta-plus sum
+/// `sum_j [1 + R (W_ij/W(dx))^n] grad W_ij V_j` of each particle of a free
+/// block, by a plain double loop (Sun et al. 2017, eqs. 13 and 15).
+fn delta_plus_reference(
+    pos: &[Vector<2>],
+    dx: f64,
+    h: f64,
+    r: f64,
+    n: i32,
+) -> Vec<(f64, Vector<2>, Vector<2>)> {
+    use sph_core::Kernel;
+    let k = CubicSpline;
+    let vol = dx * dx;
+    let w_dx = Kernel::<2>::w(&k, dx, h);
+    pos.iter()
+        .map(|xi| {
+            let mut b = nalgebra::Matrix2::<f64>::zeros();
+            let (mut g, mut s) = (Vector::<2>::zeros(), Vector::<2>::zeros());
+            for xj in pos {
+                let d = xi - xj;
+                let dist = d.norm();
+                if dist == 0.0 || dist >= Kernel::<2>::support(&k, h) {
+                    continue;
+                }
+                let grad = Kernel::<2>::grad_w(&k, &d, dist, h);
+                b += -d * grad.transpose() * vol;
+                g += grad * vol;
+                s += grad * (vol * (1.0 + r * (Kernel::<2>::w(&k, dist, h) / w_dx).powi(n)));
+            }
+            let lambda = b.symmetric_eigenvalues().min();
+            (lambda, b.try_inverse().unwrap_or(b) * g, s)
+        })
+        .collect()
+}
+
+/// The delta-plus-SPH shift of a free, disordered block against its
+/// formula: none on the free surface (`lambda < 0.4`), only along the
+/// surface near it (`0.4 <= lambda <= 0.75`), and inside
+/// `-4 Ma c0 h sum_j [1 + R (W_ij/W(dx))^n] grad W_ij V_j`, to round-off;
+/// the cap bounds it at `cap Ma c0`.
+#[test]
+fn delta_plus_shifting_follows_its_free_surface_zones() {
+    use sph_core::regularisation::{DeltaPlusShifting, DELTA_PLUS_NEAR_SURFACE, DELTA_PLUS_SURFACE};
+    let (dx, c0) = (0.05, 10.0);
+    let h = 1.3 * dx;
+    let pos = jittered(N, dx, 0.2);
+    let n = pos.len();
+    let v = Vector::<2>::new(1.0, 0.0);
+    let shift = |dp: DeltaPlusShifting| {
+        let mut cfg = SphConfig::new(h);
+        cfg.regularisation.delta_plus = Some(dp);
+        let mut sys = SphSystem::new(
+            CubicSpline,
+            Tait::new(RHO0, c0).unwrap(),
+            NoBoundary,
+            cfg,
+            vec![RHO0 * dx * dx; n],
+        )
+        .unwrap();
+        let state = sys.initial_state(pos.clone(), vec![v; n]).unwrap();
+        let mut r: SphState<2> = state.zeros_like();
+        sys.rate(0.0, 1e-4, &state, &mut r).unwrap();
+        r.pos.iter().map(|p| p - v).collect::<Vec<_>>()
+    };
+    let uncapped = DeltaPlusShifting { cap: 100.0, ..DeltaPlusShifting::default() };
+    let du = shift(uncapped);
+    let reference = delta_plus_reference(&pos, dx, h, uncapped.r, uncapped.n);
+    let (mut surface, mut near, mut inside) = (0, 0, 0);
+    for (du, (lambda, normal, sum)) in du.iter().zip(&reference) {
+        let full = sum * (-4.0 * uncapped.mach * c0 * h);
+        if *lambda < DELTA_PLUS_SURFACE {
+            surface += 1;
+            assert_eq!(du.norm(), 0.0, "a surface particle (lambda {lambda:.3}) is shifted by {du:?}");
+        } else if *lambda <= DELTA_PLUS_NEAR_SURFACE {
+            near += 1;
+            let n = normal.normalize();
+            let tangential = full - n * n.dot(&full);
+            assert!(n.dot(du).abs() <= 1e-9 * full.norm(), "near the surface: normal part {:e}", n.dot(du));
+            assert!(
+                (du - tangential).norm() <= 1e-9 * full.norm(),
+                "near the surface: {du:?} vs {tangential:?}"
+            );
+        } else {
+            inside += 1;
+            assert!((du - full).norm() <= 1e-9 * full.norm(), "inside: {du:?} vs {full:?}");
+        }
+    }
+    println!("delta-plus zones of the block: {surface} on the surface, {near} near it, {inside} inside");
+    // lambda is about 0.5 on a straight edge and about 0.25 at a corner
+    assert!(surface > 0 && near > 0 && inside > n / 2, "zones {surface}/{near}/{inside}");
+    for (k, (lambda, _, _)) in reference.iter().enumerate() {
+        let (i, j) = (k % N, k / N);
+        if i == 0 || j == 0 || i == N - 1 || j == N - 1 {
+            assert!(*lambda <= DELTA_PLUS_NEAR_SURFACE, "edge particle {k}: lambda {lambda}");
+        }
+    }
+    let capped = DeltaPlusShifting::default();
+    let top = shift(capped).iter().fold(0.0f64, |m, d| m.max(d.norm()));
+    let bound = capped.cap * capped.mach * c0;
+    let free = du.iter().fold(0.0f64, |m, d| m.max(d.norm()));
+    println!("largest shift speed {free:.3} m/s uncapped, {top:.3} m/s capped at {bound} m/s");
+    assert!(free > bound && top <= bound * (1.0 + 1e-12), "capped {top}, uncapped {free}, cap {bound}");
+}
+
+/// Run as a pseudo-time relaxation, the delta-plus shift orders a
+/// disordered block: the interior's mean `|sum_j grad W_ij V_j|` (zero on
+/// a regular lattice) falls below a quarter in 20 shifts of `0.02 h` at
+/// most. (Shifts of `0.1 h` overshoot: the anti-clumping weight is stiff
+/// at short range.)
+#[test]
+fn delta_plus_shifting_orders_a_disordered_block() {
+    use sph_core::regularisation::DeltaPlusShifting;
+    let (dx, c0) = (0.05, 10.0);
+    let h = 1.3 * dx;
+    let mut pos = jittered(N, dx, 0.4);
+    let n = pos.len();
+    let interior = |k: usize| {
+        let (i, j) = (k % N, k / N);
+        (4..N - 4).contains(&i) && (4..N - 4).contains(&j)
+    };
+    let disorder = |pos: &[Vector<2>]| {
+        let r = delta_plus_reference(pos, dx, h, 0.0, 1);
+        let (sum, count) = r
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| interior(*k))
+            .fold((0.0, 0), |(s, c), (_, (_, g, _))| (s + g.norm(), c + 1));
+        sum / count as f64
+    };
+    let before = disorder(&pos);
+    let mut cfg = SphConfig::new(h);
+    cfg.regularisation.delta_plus = Some(DeltaPlusShifting::default());
+    for _ in 0..20 {
+        let mut sys = SphSystem::new(
+            CubicSpline,
+            Tait::new(RHO0, c0).unwrap(),
+            NoBoundary,
+            cfg.clone(),
+            vec![RHO0 * dx * dx; n],
+        )
+        .unwrap();
+        let state = sys.initial_state(pos.clone(), vec![Vector::<2>::zeros(); n]).unwrap();
+        let mut r: SphState<2> = state.zeros_like();
+        sys.rate(0.0, 1e-4, &state, &mut r).unwrap();
+        let top = r.pos.iter().fold(0.0f64, |m, d| m.max(d.norm()));
+        let tau = 0.02 * h / top;
+        pos.iter_mut().zip(&r.pos).for_each(|(x, u)| *x += u * tau);
+    }
+    let after = disorder(&pos);
+    println!("interior mean |grad C|: {before:.3} before, {after:.3} after 20 shifts");
+    assert!(after < 0.25 * before, "disorder {before} -> {after}");
 }

@@ -23,7 +23,9 @@ use sph_core::diffusion::{DensityDiffusion, DiffusionModel, DiffusionVisitor, DE
 use sph_core::operators::{pressure_difference_pair, pressure_pair};
 use sph_core::pair::{DriftPair, ForcePair, PairData, RadialPair};
 use sph_core::registry::{parse_params, MethodSpec, ParamDefault, ParamKind, ParamValues, RawValue};
-use sph_core::regularisation::{Regularisation, RegularisationVisitor, Regulariser, REGULARISATIONS};
+use sph_core::regularisation::{
+    Regularisation, RegularisationVisitor, Regulariser, RowScales, REGULARISATIONS,
+};
 use sph_core::viscosity::{PairForm, Viscosity, ViscosityModel, ViscosityVisitor, VISCOSITIES};
 use sph_core::{
     DensityMode, DynamicalSystem, EquationOfState, Kernel, NoBoundary, OdeState, PressureGradient, SphConfig,
@@ -190,6 +192,7 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
                 w: *w,
                 fac: *fac,
                 h,
+                w_dx: Kernel::<D>::w(&k, DX, h),
                 grad_rho_i: grad_rho[i],
                 grad_rho_j: *g,
             })
@@ -291,7 +294,7 @@ impl<const D: usize> RegularisationVisitor for RegularisationRow<'_, '_, D> {
         for p in self.pairs {
             r.pair(&mut acc, &mut corr, p);
         }
-        r.finish(acc, &mut corr, self.a, self.h);
+        r.finish(acc, &mut corr, self.a, &RowScales { h: self.h, c0: C0 });
         corr
     }
 }

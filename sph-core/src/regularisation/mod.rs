@@ -17,10 +17,12 @@
 //! with them in scenes, but it also changes the momentum equation, so the
 //! solver runs it in passes of its own rather than in the drift loop.
 
+mod delta_plus;
 mod shifting;
 mod transport;
 mod xsph;
 
+pub use delta_plus::{DeltaPlusShifting, DELTA_PLUS_NEAR_SURFACE, DELTA_PLUS_SURFACE};
 pub use shifting::{Shifting, SHIFTING_SURFACE_ZONE};
 pub use transport::TransportVelocity;
 pub use xsph::Xsph;
@@ -28,6 +30,15 @@ pub use xsph::Xsph;
 use crate::pair::{DriftPair, PairData};
 use crate::registry::{find, MethodSpec, ParamValues, Registered};
 use crate::{Result, SphError, Vector};
+
+/// The scales a row's correction reads at its end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RowScales {
+    /// Smoothing length.
+    pub h: f64,
+    /// Reference sound speed `c0` of the equation of state.
+    pub c0: f64,
+}
 
 /// A regularisation term: per pair it accumulates into its own
 /// accumulator (or straight into the row's `dx/dt` correction), and at the
@@ -51,7 +62,7 @@ pub trait RegularisationTerm: Registered + Copy + Send + Sync + std::fmt::Debug 
 
     /// Add the row's correction from `acc` to `corr`; `a` is the row
     /// particle.
-    fn finish<const D: usize>(&self, acc: Self::Acc<D>, corr: &mut Vector<D>, a: &PairData<D>, h: f64);
+    fn finish<const D: usize>(&self, acc: Self::Acc<D>, corr: &mut Vector<D>, a: &PairData<D>, s: &RowScales);
 }
 
 /// A set of regularisation terms, as the drift loop runs them.
@@ -63,7 +74,7 @@ pub trait Regulariser: Copy + Send + Sync + 'static {
     /// See [`RegularisationTerm::pair`].
     fn pair<const D: usize>(&self, acc: &mut Self::Acc<D>, corr: &mut Vector<D>, p: &DriftPair<'_, D>);
     /// See [`RegularisationTerm::finish`].
-    fn finish<const D: usize>(&self, acc: Self::Acc<D>, corr: &mut Vector<D>, a: &PairData<D>, h: f64);
+    fn finish<const D: usize>(&self, acc: Self::Acc<D>, corr: &mut Vector<D>, a: &PairData<D>, s: &RowScales);
 }
 
 impl<T: RegularisationTerm> Regulariser for T {
@@ -77,8 +88,14 @@ impl<T: RegularisationTerm> Regulariser for T {
         RegularisationTerm::pair(self, acc, corr, p)
     }
     #[inline(always)]
-    fn finish<const D: usize>(&self, acc: Self::Acc<D>, corr: &mut Vector<D>, a: &PairData<D>, h: f64) {
-        RegularisationTerm::finish(self, acc, corr, a, h)
+    fn finish<const D: usize>(
+        &self,
+        acc: Self::Acc<D>,
+        corr: &mut Vector<D>,
+        a: &PairData<D>,
+        s: &RowScales,
+    ) {
+        RegularisationTerm::finish(self, acc, corr, a, s)
     }
 }
 
@@ -93,7 +110,7 @@ impl Regulariser for NoRegularisation {
     #[inline(always)]
     fn pair<const D: usize>(&self, _: &mut (), _: &mut Vector<D>, _: &DriftPair<'_, D>) {}
     #[inline(always)]
-    fn finish<const D: usize>(&self, _: (), _: &mut Vector<D>, _: &PairData<D>, _: f64) {}
+    fn finish<const D: usize>(&self, _: (), _: &mut Vector<D>, _: &PairData<D>, _: &RowScales) {}
 }
 
 /// Two sets run one after the other (first `A`, then `B`, per pair and at
@@ -110,9 +127,15 @@ impl<A: Regulariser, B: Regulariser> Regulariser for (A, B) {
         self.1.pair(&mut acc.1, corr, p);
     }
     #[inline(always)]
-    fn finish<const D: usize>(&self, acc: Self::Acc<D>, corr: &mut Vector<D>, a: &PairData<D>, h: f64) {
-        self.0.finish(acc.0, corr, a, h);
-        self.1.finish(acc.1, corr, a, h);
+    fn finish<const D: usize>(
+        &self,
+        acc: Self::Acc<D>,
+        corr: &mut Vector<D>,
+        a: &PairData<D>,
+        s: &RowScales,
+    ) {
+        self.0.finish(acc.0, corr, a, s);
+        self.1.finish(acc.1, corr, a, s);
     }
 }
 
@@ -125,7 +148,8 @@ pub trait RegularisationVisitor {
 }
 
 /// The regularisation terms, as `sph list` and scene validation read them.
-pub const REGULARISATIONS: &[MethodSpec] = &[Xsph::SPEC, Shifting::SPEC, TransportVelocity::SPEC];
+pub const REGULARISATIONS: &[MethodSpec] =
+    &[Xsph::SPEC, Shifting::SPEC, DeltaPlusShifting::SPEC, TransportVelocity::SPEC];
 
 /// The regularisation of a system: each registered term on or off.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -134,6 +158,8 @@ pub struct Regularisation {
     pub xsph: Option<Xsph>,
     /// Particle shifting.
     pub shifting: Option<Shifting>,
+    /// The particle shifting of delta-plus-SPH.
+    pub delta_plus: Option<DeltaPlusShifting>,
     /// The transport-velocity formulation (its own passes, not in
     /// [`Regularisation::visit`]).
     pub transport_velocity: Option<TransportVelocity>,
@@ -162,6 +188,11 @@ impl Regularisation {
                         return Err(twice());
                     }
                 }
+                n if n == DeltaPlusShifting::SPEC.name => {
+                    if r.delta_plus.replace(DeltaPlusShifting::from_params(p)?).is_some() {
+                        return Err(twice());
+                    }
+                }
                 n if n == TransportVelocity::SPEC.name => {
                     if r.transport_velocity.replace(TransportVelocity::from_params(p)?).is_some() {
                         return Err(twice());
@@ -182,13 +213,17 @@ impl Regularisation {
 
     /// Whether any term is on.
     pub fn is_active(&self) -> bool {
-        self.xsph.is_some() || self.shifting.is_some() || self.transport_velocity.is_some()
+        self.xsph.is_some()
+            || self.shifting.is_some()
+            || self.delta_plus.is_some()
+            || self.transport_velocity.is_some()
     }
 
     /// Check the parameters of every term that is on.
     pub fn check(&self) -> Result<()> {
         self.xsph.as_ref().map_or(Ok(()), RegularisationTerm::check)?;
         self.shifting.as_ref().map_or(Ok(()), RegularisationTerm::check)?;
+        self.delta_plus.as_ref().map_or(Ok(()), RegularisationTerm::check)?;
         self.transport_velocity.as_ref().map_or(Ok(()), TransportVelocity::check)
     }
 
@@ -197,8 +232,8 @@ impl Regularisation {
     #[inline]
     pub fn visit<F: RegularisationVisitor>(&self, f: F) -> F::Output {
         #[inline(always)]
-        fn then_shifting<F: RegularisationVisitor, A: Regulariser>(
-            s: Option<Shifting>,
+        fn then_delta_plus<F: RegularisationVisitor, A: Regulariser>(
+            s: Option<DeltaPlusShifting>,
             a: A,
             f: F,
         ) -> F::Output {
@@ -207,9 +242,21 @@ impl Regularisation {
                 None => f.visit((a, NoRegularisation)),
             }
         }
+        #[inline(always)]
+        fn then_shifting<F: RegularisationVisitor, A: Regulariser>(
+            s: Option<Shifting>,
+            d: Option<DeltaPlusShifting>,
+            a: A,
+            f: F,
+        ) -> F::Output {
+            match s {
+                Some(s) => then_delta_plus(d, (a, s), f),
+                None => then_delta_plus(d, (a, NoRegularisation), f),
+            }
+        }
         match self.xsph {
-            Some(x) => then_shifting(self.shifting, x, f),
-            None => then_shifting(self.shifting, NoRegularisation, f),
+            Some(x) => then_shifting(self.shifting, self.delta_plus, x, f),
+            None => then_shifting(self.shifting, self.delta_plus, NoRegularisation, f),
         }
     }
 }

@@ -1,6 +1,6 @@
 //! Fickian particle shifting.
 
-use super::RegularisationTerm;
+use super::{RegularisationTerm, RowScales};
 use crate::pair::{DriftPair, PairData};
 use crate::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use crate::{require_non_negative, Result, Vector};
@@ -64,11 +64,17 @@ impl RegularisationTerm for Shifting {
     }
 
     #[inline(always)]
-    fn finish<const D: usize>(&self, acc: (Vector<D>, f64), corr: &mut Vector<D>, a: &PairData<D>, h: f64) {
+    fn finish<const D: usize>(
+        &self,
+        acc: (Vector<D>, f64),
+        corr: &mut Vector<D>,
+        a: &PairData<D>,
+        s: &RowScales,
+    ) {
         // none in the free-surface zone, where grad C is the surface's
         // and would push particles out of the fluid
         if acc.1 >= SHIFTING_SURFACE_ZONE * D as f64 {
-            *corr += acc.0 * (-self.coefficient * h * a.v.norm());
+            *corr += acc.0 * (-self.coefficient * s.h * a.v.norm());
         }
     }
 }

@@ -1,6 +1,6 @@
 //! XSPH velocity correction.
 
-use super::RegularisationTerm;
+use super::{RegularisationTerm, RowScales};
 use crate::pair::{DriftPair, PairData};
 use crate::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use crate::{require_non_negative, Result, SphError, Vector};
@@ -52,5 +52,5 @@ impl RegularisationTerm for Xsph {
     }
 
     #[inline(always)]
-    fn finish<const D: usize>(&self, _: (), _: &mut Vector<D>, _: &PairData<D>, _: f64) {}
+    fn finish<const D: usize>(&self, _: (), _: &mut Vector<D>, _: &PairData<D>, _: &RowScales) {}
 }

@@ -74,10 +74,14 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             self.renormalised_density_gradient();
         }
         let cfg = &self.config;
+        let rho0 = self.eos.rest_density();
+        // the particle spacing of fluid particle 0's rest volume
+        let dx = self.fluid_mass.first().map_or(cfg.h, |m| (m / rho0).powf(1.0 / D as f64));
         let prm = DriftParams {
             h: cfg.h,
             n_fluid: nf,
-            c0: self.eos.sound_speed(self.eos.rest_density()),
+            c0: self.eos.sound_speed(rho0),
+            w_dx: self.kernel.w(dx, cfg.h),
             continuity,
             diffusion: cfg.density_diffusion,
             regularisation: cfg.regularisation,

@@ -1,0 +1,214 @@
+//! The particle shifting of the delta-plus-SPH model, with its
+//! free-surface treatment.
+
+use super::{RegularisationTerm, RowScales};
+use crate::pair::{DriftPair, PairData};
+use crate::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
+use crate::{require_positive, Result, SphError, Vector};
+use nalgebra::SMatrix;
+
+/// Below this `lambda_i` (see [`DeltaPlusShifting`]) a particle is on the
+/// free surface and is not shifted (Sun et al. 2017, sec. 2.3, after the
+/// detection of Marrone et al. 2010).
+pub const DELTA_PLUS_SURFACE: f64 = 0.4;
+
+/// From [`DELTA_PLUS_SURFACE`] up to this `lambda_i` a particle is near the
+/// free surface: only the part of its shift along the surface is kept.
+pub const DELTA_PLUS_NEAR_SURFACE: f64 = 0.75;
+
+/// The particle shifting of the delta-plus-SPH model of Sun, Colagrossi,
+/// Marrone & Zhang (2017), Comput. Methods Appl. Mech. Engrg. 315:25,
+/// eq. (13) with its free-surface treatment (eq. 15).
+///
+/// The shift over a step `dt = CFL h / c0`,
+/// `dr_i = -CFL Ma (2h)^2 sum_j [1 + R (W_ij / W(dx))^n] grad W_ij V_j`,
+/// is applied as the drift velocity `du_i = dr_i / dt`,
+///
+/// `du_i = -4 Ma c0 h sum_j [1 + R (W_ij / W(dx))^n] grad W_ij V_j`,
+///
+/// with `Ma` the flow's Mach number (`U_max / c0`), `V_j = m_j / rho_j`,
+/// `dx` the particle spacing and `R = 0.2`, `n = 4` as in the paper (the
+/// `R` term is Monaghan's 2000 anti-clumping weight). It moves particles
+/// down the gradient of their concentration. Walls count as neighbours,
+/// so a particle by a wall keeps a full support.
+///
+/// Free surface: `lambda_i`, the smallest eigenvalue of
+/// `B_i = sum_j (x_j - x_i) (x) grad W_ij V_j` (1 inside the fluid, about
+/// 0.5 on a free surface; Marrone et al. 2010, Comput. Methods Appl.
+/// Mech. Engrg. 199:2047), sorts the particles:
+/// - `lambda_i < 0.4`: on the surface, no shift;
+/// - `0.4 <= lambda_i <= 0.75`: near it, the shift projected on the
+///   surface, `(I - n_i n_i^T) du_i`, with the normal `n_i` along
+///   `B_i^-1 sum_j grad W_ij V_j` (Marrone et al. 2010);
+/// - above 0.75: the full shift.
+///
+/// The shift is capped at `cap Ma c0`, a safeguard of this code (0.5 by
+/// default, half the flow's top speed). It changes positions only, never
+/// velocities; the continuity equation is not corrected for it (the 2017
+/// model neglects those terms).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeltaPlusShifting {
+    /// The Mach number `Ma = U_max / c0` (0.1 where `c0 = 10 U_max`).
+    pub mach: f64,
+    /// The anti-clumping weight `R`.
+    pub r: f64,
+    /// The anti-clumping exponent `n`.
+    pub n: i32,
+    /// The cap on `|du_i|`, a fraction of `Ma c0`.
+    pub cap: f64,
+}
+
+impl Default for DeltaPlusShifting {
+    fn default() -> Self {
+        Self { mach: 0.1, r: 0.2, n: 4, cap: 0.5 }
+    }
+}
+
+impl Registered for DeltaPlusShifting {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "delta_plus_shifting",
+        description: "the particle shifting of delta-plus-SPH, Sun et al. (2017), Comput. Methods Appl. Mech. Engrg. 315:25: none on the free surface (lambda < 0.4), along it near it (lambda <= 0.75)",
+        params: &[
+            ParamSpec::number("mach", "1", "the flow's Mach number U_max / c0 (0.1 where c0 = 10 U_max)", 0.1, 1e-6, 1.0),
+            ParamSpec::number("r", "1", "anti-clumping weight R of [1 + R (W_ij / W(dx))^n] (0.2 in the paper)", 0.2, 0.0, 10.0),
+            ParamSpec::integer("n", "1", "anti-clumping exponent n (4 in the paper)", 4, 1, 16),
+            ParamSpec::number("cap", "1", "cap on the shifting speed, a fraction of Ma c0", 0.5, 1e-6, 100.0),
+        ],
+    };
+}
+
+/// The smallest eigenvalue of the symmetric part of `b` (D = 1, 2, 3; in
+/// 3D by the trigonometric solution of the characteristic cubic, Smith
+/// 1961, Commun. ACM 4:168).
+fn min_eigenvalue<const D: usize>(b: &SMatrix<f64, D, D>) -> f64 {
+    let at = |i: usize, j: usize| 0.5 * (b[(i, j)] + b[(j, i)]);
+    match D {
+        1 => b[(0, 0)],
+        2 => {
+            let (a, c, o) = (at(0, 0), at(1, 1), at(0, 1));
+            let half = 0.5 * (a - c);
+            0.5 * (a + c) - (half * half + o * o).sqrt()
+        }
+        _ => {
+            let off = at(0, 1).powi(2) + at(0, 2).powi(2) + at(1, 2).powi(2);
+            let q = (at(0, 0) + at(1, 1) + at(2, 2)) / 3.0;
+            if off == 0.0 {
+                return at(0, 0).min(at(1, 1)).min(at(2, 2));
+            }
+            let p2 = (at(0, 0) - q).powi(2) + (at(1, 1) - q).powi(2) + (at(2, 2) - q).powi(2) + 2.0 * off;
+            let p = (p2 / 6.0).sqrt();
+            // det((B - q I) / p) / 2, in [-1, 1] up to round-off
+            let c = |i: usize, j: usize| (at(i, j) - if i == j { q } else { 0.0 }) / p;
+            let det = c(0, 0) * (c(1, 1) * c(2, 2) - c(1, 2) * c(2, 1))
+                - c(0, 1) * (c(1, 0) * c(2, 2) - c(1, 2) * c(2, 0))
+                + c(0, 2) * (c(1, 0) * c(2, 1) - c(1, 1) * c(2, 0));
+            let phi = (0.5 * det).clamp(-1.0, 1.0).acos() / 3.0;
+            // the smallest of q + 2p cos(phi + 2k pi/3)
+            q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos()
+        }
+    }
+}
+
+impl RegularisationTerm for DeltaPlusShifting {
+    /// `(B_i, sum_j grad W_ij V_j, sum_j [1 + R (W_ij/W(dx))^n] grad W_ij V_j)`.
+    type Acc<const D: usize> = (SMatrix<f64, D, D>, Vector<D>, Vector<D>);
+
+    fn start<const D: usize>() -> Self::Acc<D> {
+        (SMatrix::<f64, D, D>::zeros(), Vector::<D>::zeros(), Vector::<D>::zeros())
+    }
+
+    fn from_params(p: &ParamValues) -> Result<Self> {
+        Ok(Self { mach: p.number("mach"), r: p.number("r"), n: p.number("n") as i32, cap: p.number("cap") })
+    }
+
+    fn check(&self) -> Result<()> {
+        require_positive("delta_plus_shifting.mach", self.mach)?;
+        if self.mach > 1.0 {
+            return Err(SphError::invalid(
+                "delta_plus_shifting.mach",
+                self.mach,
+                "a weakly compressible flow has Ma = U_max / c0 below 1 (0.1 usual)",
+            ));
+        }
+        if !(self.r.is_finite() && self.r >= 0.0) {
+            return Err(SphError::invalid("delta_plus_shifting.r", self.r, "must be finite and >= 0"));
+        }
+        if !(1..=16).contains(&self.n) {
+            return Err(SphError::invalid("delta_plus_shifting.n", self.n, "must be 1 to 16 (4 usual)"));
+        }
+        require_positive("delta_plus_shifting.cap", self.cap).map(|_| ())
+    }
+
+    #[inline(always)]
+    fn pair<const D: usize>(&self, acc: &mut Self::Acc<D>, _: &mut Vector<D>, p: &DriftPair<'_, D>) {
+        let v_j = p.b.m / p.b.rho;
+        let grad = p.grad();
+        // (x_j - x_i) (x) grad W_ij = -r_ij r_ij^T fac
+        acc.0 -= p.r_ij * p.r_ij.transpose() * (p.fac * v_j);
+        acc.1 += grad * v_j;
+        acc.2 += grad * (v_j * (1.0 + self.r * (p.w / p.w_dx).powi(self.n)));
+    }
+
+    #[inline(always)]
+    fn finish<const D: usize>(
+        &self,
+        acc: Self::Acc<D>,
+        corr: &mut Vector<D>,
+        _: &PairData<D>,
+        s: &RowScales,
+    ) {
+        let (b, g, sum) = acc;
+        let lambda = min_eigenvalue(&b);
+        // (a NaN lambda, from an empty support, is not shifted either)
+        if lambda.is_nan() || lambda < DELTA_PLUS_SURFACE {
+            return;
+        }
+        let speed = self.mach * s.c0;
+        let mut du = sum * (-4.0 * speed * s.h);
+        if lambda <= DELTA_PLUS_NEAR_SURFACE {
+            let nu = b.try_inverse().map_or(g, |l| l * g);
+            let len = nu.norm();
+            if len > 0.0 && len.is_finite() {
+                let n = nu / len;
+                du -= n * n.dot(&du);
+            }
+        }
+        let cap = self.cap * speed;
+        let len = du.norm();
+        if len > cap {
+            du *= cap / len;
+        }
+        *corr += du;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::min_eigenvalue;
+    use nalgebra::{Matrix2, Matrix3};
+
+    /// The closed forms against nalgebra's symmetric eigensolver on
+    /// symmetric matrices of both signs, a repeated eigenvalue and a
+    /// diagonal one.
+    #[test]
+    fn min_eigenvalue_matches_the_symmetric_eigensolver() {
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for _ in 0..200 {
+            let a = Matrix3::from_fn(|_, _| rnd());
+            let s = a + a.transpose();
+            let want = s.symmetric_eigenvalues().min();
+            assert!((min_eigenvalue(&s) - want).abs() < 1e-12, "{s}: {} vs {want}", min_eigenvalue(&s));
+            let b = Matrix2::from_fn(|_, _| rnd());
+            let s2 = b + b.transpose();
+            let want2 = s2.symmetric_eigenvalues().min();
+            assert!((min_eigenvalue(&s2) - want2).abs() < 1e-12);
+        }
+        assert_eq!(min_eigenvalue(&Matrix3::from_diagonal(&nalgebra::Vector3::new(0.7, 0.3, 0.9))), 0.3);
+        let repeated = Matrix3::new(2.0, 1.0, 1.0, 1.0, 2.0, 1.0, 1.0, 1.0, 2.0); // eigenvalues 1, 1, 4
+        assert!((min_eigenvalue(&repeated) - 1.0).abs() < 1e-12);
+    }
+}
