@@ -205,7 +205,7 @@ fn function_cases_run_from_scenes() {
 #[test]
 fn a_run_stopped_by_the_guard_writes_its_outputs_then_fails() {
     let dir = tempdir("guard");
-    let s = scene("dam-break", &["dx=0.1", "t_end=0.5", "max_density_error=0.006"]);
+    let s = scene("dam-break", &["dx=0.1", "t_end=1", "max_density_error=0.006"]);
     let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
     assert!(err.contains("density error"), "{err}");
     let json: serde_json::Value =

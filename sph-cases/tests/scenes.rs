@@ -377,7 +377,10 @@ fn set_reaches_method_parameters() {
     let mut v = scene_value("dam-break");
     apply_sets(
         &mut v,
-        &["regularisation.shifting.coefficient=3".into(), "methods.regularisation.xsph=null".into()],
+        &[
+            "regularisation.shifting.coefficient=3".into(),
+            "methods.regularisation.delta_plus_shifting=null".into(),
+        ],
     )
     .unwrap();
     let s = Scene::from_value(v).unwrap();
@@ -510,8 +513,8 @@ fn the_committed_method_docs_match_the_registries() {
 
 /// `examples/seed-dam-break.json` is the seed report's dam break as the
 /// code builds it ([`sph_cases::cases::dam_break::seed_scene`]), and the
-/// default dam break differs from it in the wall treatment and the
-/// density diffusion only.
+/// default dam break differs from it in the wall treatment, the density
+/// diffusion and the particle regularisation only.
 #[test]
 fn the_seed_dam_break_example_is_the_seed_scene() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/seed-dam-break.json");
@@ -530,7 +533,10 @@ fn the_seed_dam_break_example_is_the_seed_scene() {
         serde_json::from_str(&default_scene("dam-break").unwrap().filled().to_json()).unwrap();
     assert_eq!(default["methods"]["boundary"]["name"], json!("generalized_walls"));
     assert_eq!(default["methods"]["density_diffusion"]["name"], json!("antuono"));
-    default["methods"]["boundary"] = seed["methods"]["boundary"].clone();
-    default["methods"]["density_diffusion"] = seed["methods"]["density_diffusion"].clone();
+    assert_eq!(default["methods"]["regularisation"][0]["name"], json!("delta_plus_shifting"));
+    assert_eq!(seed["methods"]["regularisation"][0]["name"], json!("xsph"));
+    for field in ["boundary", "density_diffusion", "regularisation"] {
+        default["methods"][field] = seed["methods"][field].clone();
+    }
     assert_eq!(default, seed);
 }

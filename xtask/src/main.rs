@@ -40,9 +40,26 @@ enum Tol {
     Within(f64, f64),
     /// the run must be refused (judged by the check, not a value)
     Refusal,
-    /// reported only
-    Report,
+    /// reported only, with the reason it has no gate
+    Report(&'static str),
 }
+
+/// Why a reported metric has no gate (the reason is written beside it).
+const WHY_DENSITY_T3: &str = "no target at T = 3: the default's density error is gated over its t = 5 s run";
+const WHY_NOISE: &str = "its target is a ratio to the seed formulation's noise, gated by the series row";
+const WHY_HEIGHT: &str =
+    "no target: the seed report and issue #17 gate the front; the residual height is shown for comparison";
+const WHY_IN_WALL: &str =
+    "particles inside the wall layers but within the tank; the gated leak is max_outside";
+const WHY_STABILITY: &str = "a stability row: the gate is that the run finishes, or stops with the error it names; the size of the error has no target";
+const WHY_COMPARISON: &str =
+    "a formulation kept for comparison, without a target (the targets are on the default)";
+const WHY_COST: &str = "a cost row: its wall time is the number; the accuracy is gated on the other rows";
+const WHY_RESOLUTION: &str = "another resolution beside the gated one, for the trend with dx";
+const WHY_SWALLOWING: &str =
+    "no reference: the VFSS data give the walls' contours only, not the bolus's speeds or densities";
+const WHY_ISPH: &str =
+    "no ISPH target for still water beyond its pressure error (ISPH accuracy is issue #19's)";
 
 impl Tol {
     fn passes(self, v: f64) -> bool {
@@ -50,7 +67,7 @@ impl Tol {
             Tol::AtMost(b) => v <= b,
             Tol::AtLeast(b) => v >= b,
             Tol::Within(t, w) => (v - t).abs() <= w,
-            Tol::Report | Tol::Refusal => true,
+            Tol::Report(_) | Tol::Refusal => true,
         }
     }
     fn describe(self) -> String {
@@ -58,7 +75,7 @@ impl Tol {
             Tol::AtMost(b) => format!("<= {b}"),
             Tol::AtLeast(b) => format!(">= {b}"),
             Tol::Within(t, w) => format!("{t} +- {w}"),
-            Tol::Report => "reported".into(),
+            Tol::Report(why) => format!("reported: {why}"),
             Tol::Refusal => "refused".into(),
         }
     }
@@ -106,10 +123,10 @@ fn unstable_for(error: &str, quantities: &[&str]) -> bool {
 const SWALLOWING_METRICS: &[(&str, Tol)] = &[
     ("max_outside_count", Tol::AtMost(0.0)),
     ("max_area_error", Tol::AtMost(0.01)),
-    ("max_void_fraction", Tol::Report),
-    ("max_speed", Tol::Report),
-    ("max_mean_speed", Tol::Report),
-    ("max_density_error", Tol::Report),
+    ("max_void_fraction", Tol::Report(WHY_SWALLOWING)),
+    ("max_speed", Tol::Report(WHY_SWALLOWING)),
+    ("max_mean_speed", Tol::Report(WHY_SWALLOWING)),
+    ("max_density_error", Tol::Report(WHY_SWALLOWING)),
 ];
 
 /// The default Taylor-Green vortex (transport velocity, Wendland C4 at
@@ -157,7 +174,7 @@ const CHECKS: &[Check] = &[
         metrics: &[
             ("ghost_reduction_df", Tol::AtLeast(10.0)),
             ("convergence_order_f", Tol::Within(2.0, 0.15)),
-            ("max_abs_error_df_ghost", Tol::Report),
+            ("max_abs_error_df_ghost", Tol::Report("the gate is the ghost extension's error reduction over the one-sided sum (ghost_reduction_df); the error itself depends on the test function")),
         ],
         quick: true,
         expect: Expect::Finish,
@@ -179,9 +196,9 @@ const CHECKS: &[Check] = &[
         sets: &["snapshot_every=0.1"],
         metrics: &[
             ("front_mean_rel_dev", Tol::AtMost(0.12)),
-            ("height_mean_rel_dev", Tol::Report),
-            ("max_density_error", Tol::Report),
-            ("max_pressure_noise", Tol::Report),
+            ("height_mean_rel_dev", Tol::Report(WHY_HEIGHT)),
+            ("max_density_error", Tol::Report(WHY_DENSITY_T3)),
+            ("max_pressure_noise", Tol::Report(WHY_NOISE)),
             ("max_outside", Tol::AtMost(0.0)),
             ("mass_relative_change", Tol::Within(0.0, 0.0)),
         ],
@@ -194,8 +211,8 @@ const CHECKS: &[Check] = &[
         sets: &["snapshot_every=1"],
         metrics: &[
             ("front_mean_rel_dev", Tol::AtMost(0.12)),
-            ("max_density_error", Tol::Report),
-            ("max_pressure_noise", Tol::Report),
+            ("max_density_error", Tol::Report(WHY_DENSITY_T3)),
+            ("max_pressure_noise", Tol::Report(WHY_NOISE)),
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: true,
@@ -258,8 +275,8 @@ const CHECKS: &[Check] = &[
         case: "dam-break",
         sets: &["dx=0.015", "snapshot_every=0.1"],
         metrics: &[
-            ("front_mean_rel_dev", Tol::Report),
-            ("height_mean_rel_dev", Tol::Report),
+            ("front_mean_rel_dev", Tol::Report(WHY_RESOLUTION)),
+            ("height_mean_rel_dev", Tol::Report(WHY_HEIGHT)),
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
@@ -269,7 +286,7 @@ const CHECKS: &[Check] = &[
         label: "dam-break-3d coarse",
         case: "dam-break-3d",
         sets: &["dx=0.125", "boundary.layers=2", "snapshot_every=0.3"],
-        metrics: &[("front_mean_rel_dev", Tol::Report), ("max_outside", Tol::AtMost(0.0))],
+        metrics: &[("front_mean_rel_dev", Tol::Report(WHY_RESOLUTION)), ("max_outside", Tol::AtMost(0.0))],
         quick: true,
         expect: Expect::Finish,
     },
@@ -278,8 +295,8 @@ const CHECKS: &[Check] = &[
         case: "dam-break-3d",
         sets: &["snapshot_every=0.2"],
         metrics: &[
-            ("front_mean_rel_dev", Tol::Report),
-            ("height_mean_rel_dev", Tol::Report),
+            ("front_mean_rel_dev", Tol::Report("no target for the 3D front: Martin & Moyce measured a 2D column; the 3D run shows the same surge between side walls")),
+            ("height_mean_rel_dev", Tol::Report(WHY_HEIGHT)),
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
@@ -349,7 +366,7 @@ const CHECKS: &[Check] = &[
         label: "poiseuille 10 across",
         case: "poiseuille",
         sets: &["dx=1e-4", "snapshot_every=1"],
-        metrics: &[("l2_rel_error_max", Tol::Report)],
+        metrics: &[("l2_rel_error_max", Tol::Report(WHY_RESOLUTION))],
         quick: false,
         expect: Expect::Finish,
     },
@@ -398,7 +415,7 @@ const CHECKS: &[Check] = &[
             "regularisation.shifting.coefficient=20",
             "snapshot_every=1",
         ],
-        metrics: &[("decay_rate_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_COMPARISON))],
         quick: false,
         expect: Expect::Finish,
     },
@@ -406,7 +423,7 @@ const CHECKS: &[Check] = &[
         label: TG_25,
         case: "taylor-green",
         sets: &["dx=0.04", "snapshot_every=1"],
-        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::Report("the issue sets targets at 50^2 and 100^2; 25^2 enters the refinement series row")), ("final_energy_rel_error", Tol::Report("the issue sets targets at 50^2 and 100^2; 25^2 enters the refinement series row"))],
         quick: false,
         expect: Expect::Finish,
     },
@@ -436,7 +453,7 @@ const CHECKS: &[Check] = &[
         label: "taylor-green Re=1000 50^2, default, 1 s (issue #17 target)",
         case: "taylor-green",
         sets: &["nu=0.001", "snapshot_every=1"],
-        metrics: &[("decay_rate_rel_error", Tol::AtMost(0.05)), ("final_energy_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::AtMost(0.05)), ("final_energy_rel_error", Tol::Report("the issue's Re = 1000 target is on the decay rate only"))],
         quick: false,
         expect: Expect::Finish,
     },
@@ -450,7 +467,7 @@ const CHECKS: &[Check] = &[
             "packing_iterations=0",
             "snapshot_every=1",
         ],
-        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_COMPARISON)), ("final_energy_rel_error", Tol::Report(WHY_COMPARISON))],
         quick: false,
         expect: Expect::Finish,
     },
@@ -466,7 +483,7 @@ const CHECKS: &[Check] = &[
             "dx=0.04",
             "snapshot_every=1",
         ],
-        metrics: &[("decay_rate_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_COMPARISON))],
         quick: false,
         expect: Expect::Finish,
     },
@@ -481,7 +498,7 @@ const CHECKS: &[Check] = &[
             "regularisation=[]",
             "snapshot_every=1",
         ],
-        metrics: &[("decay_rate_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_COMPARISON))],
         quick: false,
         expect: Expect::Finish,
     },
@@ -494,9 +511,9 @@ const CHECKS: &[Check] = &[
         metrics: &[
             ("max_outside", Tol::AtMost(0.0)),
             ("kinetic_energy_final_over_max", Tol::AtMost(0.1)),
-            ("max_in_wall", Tol::Report),
-            ("max_density_error", Tol::Report),
-            ("max_pressure_noise", Tol::Report),
+            ("max_in_wall", Tol::Report(WHY_IN_WALL)),
+            ("max_density_error", Tol::Report(WHY_COMPARISON)),
+            ("max_pressure_noise", Tol::Report(WHY_NOISE)),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -507,8 +524,8 @@ const CHECKS: &[Check] = &[
         sets: &["column_height=8", "tank_height=10", "dx=0.05", "t_end=1.5", "snapshot_every=0.5"],
         metrics: &[
             ("max_outside", Tol::AtMost(0.0)),
-            ("max_in_wall", Tol::Report),
-            ("max_density_error", Tol::Report),
+            ("max_in_wall", Tol::Report(WHY_IN_WALL)),
+            ("max_density_error", Tol::Report(WHY_STABILITY)),
         ],
         quick: false,
         expect: Expect::FinishOrUnstable(&[DENSITY_ERROR, OUTSIDE]),
@@ -519,7 +536,7 @@ const CHECKS: &[Check] = &[
         sets: &["dx=0.05", "t_end=10", "snapshot_every=5"],
         metrics: &[
             ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.01)),
-            ("pressure_l2_rel_error", Tol::Report),
+            ("pressure_l2_rel_error", Tol::Report("a stability row at a coarse dx: the gate is the speed; the 1 % pressure target is on the default-tank rows")),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -586,7 +603,7 @@ const CHECKS: &[Check] = &[
         sets: &["t_end=10", "snapshot_every=5", "boundary=lennard_jones"],
         metrics: &[
             ("max_pressure_l2_rel_error", Tol::AtMost(0.05)),
-            ("max_speed_over_run_over_sqrt_gH", Tol::Report),
+            ("max_speed_over_run_over_sqrt_gH", Tol::Report("the issue asks these walls for a bound on the pressure error only (stated: 5 %); their speed is shown beside it")),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -598,10 +615,10 @@ const CHECKS: &[Check] = &[
         metrics: &[
             ("front_mean_rel_dev", Tol::AtMost(0.12)),
             ("max_density_error", Tol::AtMost(0.03)),
-            ("max_pressure_noise", Tol::Report),
+            ("max_pressure_noise", Tol::Report(WHY_NOISE)),
             ("max_outside", Tol::AtMost(0.0)),
             ("kinetic_energy_final_over_max", Tol::AtMost(0.1)),
-            ("max_in_wall", Tol::Report),
+            ("max_in_wall", Tol::Report(WHY_IN_WALL)),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -627,7 +644,7 @@ const CHECKS: &[Check] = &[
             "nu=0.001",
             "snapshot_every=1",
         ],
-        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_STABILITY)), ("final_energy_rel_error", Tol::Report(WHY_STABILITY))],
         quick: true,
         expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
@@ -645,7 +662,7 @@ const CHECKS: &[Check] = &[
             "regularisation.shifting.coefficient=20",
             "snapshot_every=1",
         ],
-        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_STABILITY)), ("final_energy_rel_error", Tol::Report(WHY_STABILITY))],
         quick: true,
         expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
@@ -655,9 +672,9 @@ const CHECKS: &[Check] = &[
         sets: &["eos=iisph", "snapshot_every=1"],
         metrics: &[
             ("pressure_l2_rel_error", Tol::AtMost(0.02)),
-            ("max_speed_over_run_over_sqrt_gH", Tol::Report),
-            ("final_max_speed_over_sqrt_gH", Tol::Report),
-            ("max_density_error", Tol::Report),
+            ("max_speed_over_run_over_sqrt_gH", Tol::Report(WHY_ISPH)),
+            ("final_max_speed_over_sqrt_gH", Tol::Report(WHY_ISPH)),
+            ("max_density_error", Tol::Report(WHY_ISPH)),
         ],
         quick: true,
         expect: Expect::Finish,
@@ -668,8 +685,8 @@ const CHECKS: &[Check] = &[
         sets: &["eos=isph_projection", "dt=5e-4", "snapshot_every=1"],
         metrics: &[
             ("pressure_l2_rel_error", Tol::AtMost(0.02)),
-            ("max_speed_over_run_over_sqrt_gH", Tol::Report),
-            ("final_max_speed_over_sqrt_gH", Tol::Report),
+            ("max_speed_over_run_over_sqrt_gH", Tol::Report(WHY_ISPH)),
+            ("final_max_speed_over_sqrt_gH", Tol::Report(WHY_ISPH)),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -681,7 +698,7 @@ const CHECKS: &[Check] = &[
         metrics: &[
             ("max_density_error", Tol::AtMost(0.01)),
             ("front_mean_rel_dev", Tol::AtMost(0.12)),
-            ("height_mean_rel_dev", Tol::Report),
+            ("height_mean_rel_dev", Tol::Report(WHY_HEIGHT)),
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: true,
@@ -691,7 +708,7 @@ const CHECKS: &[Check] = &[
         label: "dam-break dx=0.03 to t = 0.5 s (wall time), WCSPH",
         case: "dam-break",
         sets: &["t_end=0.5", "snapshot_every=1"],
-        metrics: &[("front_mean_rel_dev", Tol::Report), ("max_density_error", Tol::Report)],
+        metrics: &[("front_mean_rel_dev", Tol::Report(WHY_COST)), ("max_density_error", Tol::Report(WHY_COST))],
         quick: true,
         expect: Expect::Finish,
     },
@@ -699,7 +716,7 @@ const CHECKS: &[Check] = &[
         label: "dam-break dx=0.03 to t = 0.5 s (wall time), ISPH",
         case: "dam-break",
         sets: &["eos=iisph", "t_end=0.5", "snapshot_every=1"],
-        metrics: &[("front_mean_rel_dev", Tol::Report), ("max_density_error", Tol::Report)],
+        metrics: &[("front_mean_rel_dev", Tol::Report(WHY_COST)), ("max_density_error", Tol::Report(WHY_COST))],
         quick: true,
         expect: Expect::Finish,
     },
@@ -716,7 +733,7 @@ const CHECKS: &[Check] = &[
             "eos=isph_projection",
             "snapshot_every=1",
         ],
-        metrics: &[("decay_rate_rel_error", Tol::Report), ("final_energy_rel_error", Tol::Report)],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_STABILITY)), ("final_energy_rel_error", Tol::Report(WHY_STABILITY))],
         quick: true,
         expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
@@ -725,9 +742,9 @@ const CHECKS: &[Check] = &[
         case: "dam-break",
         sets: &["eos=iisph", "t_end=3", "snapshot_every=1"],
         metrics: &[
-            ("max_density_error", Tol::Report),
-            ("front_mean_rel_dev", Tol::Report),
-            ("height_mean_rel_dev", Tol::Report),
+            ("max_density_error", Tol::Report(WHY_STABILITY)),
+            ("front_mean_rel_dev", Tol::Report(WHY_STABILITY)),
+            ("height_mean_rel_dev", Tol::Report(WHY_STABILITY)),
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
@@ -738,9 +755,9 @@ const CHECKS: &[Check] = &[
         case: "dam-break",
         sets: &["eos=iisph", "initial_guess=last", "t_end=3", "snapshot_every=1"],
         metrics: &[
-            ("max_density_error", Tol::Report),
-            ("front_mean_rel_dev", Tol::Report),
-            ("height_mean_rel_dev", Tol::Report),
+            ("max_density_error", Tol::Report(WHY_STABILITY)),
+            ("front_mean_rel_dev", Tol::Report(WHY_STABILITY)),
+            ("height_mean_rel_dev", Tol::Report(WHY_STABILITY)),
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
@@ -750,7 +767,7 @@ const CHECKS: &[Check] = &[
         label: "stability: isph projection dam-break dx=0.03, to 3 s",
         case: "dam-break",
         sets: &["eos=isph_projection", "t_end=3", "snapshot_every=1"],
-        metrics: &[("max_density_error", Tol::Report), ("max_outside", Tol::AtMost(0.0))],
+        metrics: &[("max_density_error", Tol::Report(WHY_STABILITY)), ("max_outside", Tol::AtMost(0.0))],
         quick: false,
         expect: Expect::FinishOrUnstable(&[DENSITY_ERROR]),
     },
@@ -766,8 +783,8 @@ const CHECKS: &[Check] = &[
             "snapshot_every=1",
         ],
         metrics: &[
-            ("max_density_error", Tol::Report),
-            ("front_mean_rel_dev", Tol::Report),
+            ("max_density_error", Tol::Report(WHY_STABILITY)),
+            ("front_mean_rel_dev", Tol::Report(WHY_STABILITY)),
             ("max_outside", Tol::AtMost(0.0)),
         ],
         quick: false,
@@ -780,8 +797,8 @@ const CHECKS: &[Check] = &[
         metrics: &[
             ("max_outside_count", Tol::AtMost(0.0)),
             ("max_area_error", Tol::AtMost(0.01)),
-            ("max_void_fraction", Tol::Report),
-            ("max_speed", Tol::Report),
+            ("max_void_fraction", Tol::Report(WHY_STABILITY)),
+            ("max_speed", Tol::Report(WHY_STABILITY)),
         ],
         quick: true,
         expect: Expect::FinishOrUnstable(&[DENSITY_ERROR, OUTSIDE]),
@@ -842,7 +859,7 @@ fn rows_json(rows: &[Row], command: &str) -> serde_json::Value {
                 Tol::AtLeast(b) => ("at_least", Some(b), None),
                 Tol::Within(t, w) => ("within", Some(t), Some(w)),
                 Tol::Refusal => ("refused", None, None),
-                Tol::Report => ("reported", None, None),
+                Tol::Report(_) => ("reported", None, None),
             };
             serde_json::json!({
                 "case": r.label,
@@ -850,6 +867,7 @@ fn rows_json(rows: &[Row], command: &str) -> serde_json::Value {
                 "value": r.value,
                 "tolerance": r.tol.describe(),
                 "tolerance_kind": kind,
+                "reason": match r.tol { Tol::Report(why) => Some(why), _ => None },
                 "bound": bound,
                 "width": width,
                 "verdict": verdict(r),
@@ -869,7 +887,7 @@ fn rows_json(rows: &[Row], command: &str) -> serde_json::Value {
 /// A row's verdict: pass, FAIL or reported.
 fn verdict(r: &Row) -> &'static str {
     match (r.pass, r.tol) {
-        (true, Tol::Report) => "reported",
+        (true, Tol::Report(_)) => "reported",
         (true, _) => "pass",
         (false, _) => "FAIL",
     }
@@ -1064,6 +1082,7 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
                     "delta-sph 0.1",
                     "no delta-sph",
                     "fixed_layers",
+                    "xsph, no shifting",
                     "iisph",
                 ]
             },

@@ -39,6 +39,10 @@ pub const FORMULATIONS: &[Formulation] = &[
     Formulation { name: "delta-sph antuono", sets: &["density_diffusion=antuono"] },
     Formulation { name: "no delta-sph", sets: &["density_diffusion=none"] },
     Formulation { name: "fixed_layers", sets: &["boundary=fixed_layers"] },
+    Formulation {
+        name: "xsph, no shifting",
+        sets: &["methods.regularisation.delta_plus_shifting=null", "methods.regularisation.xsph.epsilon=0.5"],
+    },
     Formulation { name: "iisph", sets: &["eos=iisph"] },
     Formulation { name: "isph_projection", sets: &["eos=isph_projection"] },
 ];

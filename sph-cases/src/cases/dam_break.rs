@@ -54,13 +54,18 @@ pub struct DamBreakGeometry {
 /// alpha = 0.1, c0 = 10 sqrt(2 g H), Tait, leapfrog + XSPH 0.5, continuity
 /// density, 4 wall layers, to T = 3) with the two choices the validation
 /// recommends at its cost: the generalized wall condition (Adami, Hu &
-/// Adams 2012) on the wall layers and Antuono's delta-SPH. The seed's own
-/// formulation is [`seed_scene`] (`examples/seed-dam-break.json`).
+/// Adams 2012) on the wall layers, Antuono's delta-SPH, and the
+/// delta-plus-SPH particle shifting (Sun et al. 2017) in place of XSPH.
+/// The seed's own formulation is [`seed_scene`]
+/// (`examples/seed-dam-break.json`).
 pub fn default_scene(three_d: bool) -> Scene {
     let mut s = seed_scene(three_d);
     s.methods.boundary.name = sph_boundary::GENERALIZED_WALLS.name.into();
     s.methods.density_diffusion =
         MethodChoice::named(<sph_core::diffusion::Antuono as sph_core::Registered>::SPEC.name);
+    s.methods.regularisation = vec![MethodChoice::named(
+        <sph_core::regularisation::DeltaPlusShifting as sph_core::Registered>::SPEC.name,
+    )];
     s
 }
 
