@@ -542,12 +542,34 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
-        label: "still tank 10 s, default (generalized walls, Antuono) (issue #17 targets)",
+        label: "still tank 10 s, default (generalized walls, Antuono, alpha = 0.3) (issue #17 targets)",
         case: "hydrostatic",
         sets: &["t_end=10", "snapshot_every=5"],
         metrics: &[
             ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
             ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "still tank 10 s, second shape: 2 m wide, 0.5 m deep (issue #17 targets)",
+        case: "hydrostatic",
+        sets: &["t_end=10", "snapshot_every=5", "tank_width=2", "water_depth=0.5", "tank_height=0.75"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "still tank 10 s, default at the dam break's alpha = 0.1",
+        case: "hydrostatic",
+        sets: &["t_end=10", "snapshot_every=5", "methods.viscosity.alpha=0.1"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::Report(WHY_COMPARISON)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::Report(WHY_COMPARISON)),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -619,6 +641,22 @@ const CHECKS: &[Check] = &[
             ("max_outside", Tol::AtMost(0.0)),
             ("kinetic_energy_final_over_max", Tol::AtMost(0.1)),
             ("max_in_wall", Tol::Report(WHY_IN_WALL)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        // the default's density peak is the jet tip's impact on the far
+        // wall (t = 0.74 s), which falls with c0: at 1.5 c0 (1.5x the
+        // steps) the issue's 3 % holds
+        label: "dam-break to t = 5 s, default at c0 = 15 sqrt(2 g H) (issue #17 density target)",
+        case: "dam-break",
+        sets: &["t_end=5", "snapshot_every=1", "c0=93.96"],
+        metrics: &[
+            ("max_density_error", Tol::AtMost(0.03)),
+            ("front_mean_rel_dev", Tol::AtMost(0.12)),
+            ("max_outside", Tol::AtMost(0.0)),
+            ("max_pressure_noise", Tol::Report(WHY_COMPARISON)),
         ],
         quick: false,
         expect: Expect::Finish,

@@ -36,8 +36,13 @@ pub struct HydrostaticGeometry {
 
 /// Default: 1 m of water in a tank 1 m wide, dx = 0.025, 2 s, with the
 /// formulation the validation recommends for still water: the generalized
-/// wall condition (Adami, Hu & Adams 2012) on 4 wall layers and
-/// Antuono's delta-SPH.
+/// wall condition (Adami, Hu & Adams 2012) on 4 wall layers, Antuono's
+/// delta-SPH, and artificial viscosity alpha = 0.3. With the dam break's
+/// alpha = 0.1 the square start lattice starts to rearrange after about
+/// 1.5 s (first near the floor, where the pressure is highest) and the
+/// water moves at up to 1 % of sqrt(g H) over 10 s; a larger alpha damps
+/// it (PySPH's hydrostatic-tank example of the Adami et al. test takes
+/// 0.24). Still water has no velocity for the viscosity to blur.
 pub fn default_scene() -> Scene {
     Scene {
         case: "hydrostatic".into(),
@@ -60,6 +65,10 @@ pub fn default_scene() -> Scene {
             boundary: MethodChoice::with(sph_boundary::GENERALIZED_WALLS.name, json!({"layers": 4})),
             density_diffusion: MethodChoice::named(
                 <sph_core::diffusion::Antuono as sph_core::Registered>::SPEC.name,
+            ),
+            viscosity: MethodChoice::with(
+                <sph_core::viscosity::ArtificialViscosity as sph_core::Registered>::SPEC.name,
+                json!({"alpha": 0.3, "beta": 0.0}),
             ),
             regularisation: Vec::new(),
             ..Methods::default()
