@@ -88,6 +88,8 @@ pub struct DriftPair<'a, const D: usize> {
     pub b: &'a PairData<D>,
     /// Whether `j` is a fluid particle.
     pub b_is_fluid: bool,
+    /// Whether `j` is a wall particle (not fluid, not a mirror ghost).
+    pub b_is_wall: bool,
     /// `r_ij` (minimum image).
     pub r_ij: Vector<D>,
     /// `v_ij`.

@@ -309,6 +309,8 @@ pub(crate) struct DriftParams<'a, const D: usize> {
     pub h: f64,
     /// Fluid particles (XSPH averages over fluid neighbours only).
     pub n_fluid: usize,
+    /// Wall particles, right after the fluid ones (mirror ghosts follow).
+    pub n_wall: usize,
     /// Reference sound speed of density diffusion.
     pub c0: f64,
     /// `W` at the particle spacing ([`DriftPair::w_dx`]).
@@ -385,10 +387,23 @@ fn drift_row<const D: usize, const CONT: bool, M: DiffusionModel, R: Regulariser
             rate += b.m * fac * v_ij.dot(&d);
         }
         let b_is_fluid = (j as usize) < nf;
+        let b_is_wall = !b_is_fluid && (j as usize) < nf + prm.n_wall;
         let grad_rho_j =
             if M::NEEDS_DENSITY_GRADIENT && b_is_fluid { prm.density_gradient[j as usize] } else { zero };
-        let pair =
-            DriftPair { a, b, b_is_fluid, r_ij: d, v_ij, w, fac, h, w_dx: prm.w_dx, grad_rho_i, grad_rho_j };
+        let pair = DriftPair {
+            a,
+            b,
+            b_is_fluid,
+            b_is_wall,
+            r_ij: d,
+            v_ij,
+            w,
+            fac,
+            h,
+            w_dx: prm.w_dx,
+            grad_rho_i,
+            grad_rho_j,
+        };
         reg.pair(&mut acc, &mut corr, &pair);
         if CONT && M::ACTIVE {
             rate += diffusion.pair(&pair, c0);

@@ -296,3 +296,62 @@ fn delta_plus_shifting_orders_a_disordered_block() {
     println!("interior mean |grad C|: {before:.3} before, {after:.3} after 20 shifts");
     assert!(after < 0.25 * before, "disorder {before} -> {after}");
 }
+
+/// By a wall (generalized wall layers of an open tank around a disordered
+/// block), `into_walls = blocked` leaves no part of the delta-plus shift
+/// along `t_i = sum_{j wall} grad W_ij V_j`, the direction towards the
+/// wall particles around (to round-off), while `allowed` leaves such
+/// parts: the blocked treatment is doing something.
+#[test]
+fn delta_plus_shifting_by_a_wall_does_not_push_into_it() {
+    use sph_boundary::{FixedLayers, TankBox};
+    use sph_core::regularisation::DeltaPlusShifting;
+    use sph_core::{Kernel, ParticleKind, Slip, WallPressure};
+    let (dx, c0) = (0.05, 10.0);
+    let h = 1.3 * dx;
+    let pos = jittered(N, dx, 0.2);
+    let n = pos.len();
+    let tank = TankBox {
+        lo: Vector::<2>::zeros(),
+        hi: Vector::<2>::new(N as f64 * dx, 2.0 * N as f64 * dx),
+        open_top: true,
+    };
+    let speed = DeltaPlusShifting::default().mach * c0;
+    let into_wall = |block_walls: bool| {
+        let mut cfg = SphConfig::new(h);
+        cfg.regularisation.delta_plus =
+            Some(DeltaPlusShifting { block_walls, ..DeltaPlusShifting::default() });
+        let walls = FixedLayers::tank(&tank, dx, 3, RHO0 * dx * dx)
+            .unwrap()
+            .with_pressure(WallPressure::Extrapolated(Slip::NoSlip));
+        let mut sys =
+            SphSystem::new(CubicSpline, Tait::new(RHO0, c0).unwrap(), walls, cfg, vec![RHO0 * dx * dx; n])
+                .unwrap();
+        let state = sys.initial_state(pos.clone(), vec![Vector::<2>::zeros(); n]).unwrap();
+        let mut r: SphState<2> = state.zeros_like();
+        sys.rate(0.0, 1e-4, &state, &mut r).unwrap();
+        let all = sys.particles();
+        let (mut worst, mut near) = (f64::NEG_INFINITY, 0);
+        for (i, du) in r.pos.iter().enumerate() {
+            let mut t = Vector::<2>::zeros();
+            for j in (0..all.len()).filter(|&j| all.kind[j] == ParticleKind::Wall) {
+                let d = all.pos[i] - all.pos[j];
+                let dist = d.norm();
+                if dist < Kernel::<2>::support(&CubicSpline, h) {
+                    t += Kernel::<2>::grad_w(&CubicSpline, &d, dist, h) * (all.mass[j] / all.rho[j]);
+                }
+            }
+            if let Some(t) = t.try_normalize(0.0) {
+                near += 1;
+                worst = worst.max(du.dot(&t) / speed);
+            }
+        }
+        (worst, near)
+    };
+    let (blocked, near) = into_wall(true);
+    let (allowed, _) = into_wall(false);
+    println!("{near} particles by a wall: largest shift towards it {blocked:.2e} Ma c0 blocked, {allowed:.3} allowed");
+    assert!(near > 40, "{near} particles by the walls");
+    assert!(allowed > 1e-3, "no shift into the walls even when allowed: {allowed}");
+    assert!(blocked <= 1e-12, "blocked: a shift of {blocked} Ma c0 towards the walls");
+}

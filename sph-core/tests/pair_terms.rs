@@ -187,6 +187,7 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
                 a: &a,
                 b,
                 b_is_fluid: true,
+                b_is_wall: false,
                 r_ij: *d,
                 v_ij: a.v - b.v,
                 w: *w,

@@ -42,6 +42,18 @@ pub const DELTA_PLUS_NEAR_SURFACE: f64 = 0.75;
 ///   `B_i^-1 sum_j grad W_ij V_j` (Marrone et al. 2010);
 /// - above 0.75: the full shift.
 ///
+/// Walls: wall particles (and mirror ghosts) count in every sum, so a
+/// particle by a wall keeps a full support. With `into_walls = blocked`
+/// (the default, this code's treatment) the part of `du_i` that points
+/// towards the wall particles around, along
+/// `sum_{j wall} grad W_ij V_j`, is dropped (mirror ghosts, which carry
+/// the fluid's own state, are not walls here): the
+/// fluid by a wall is dilated and the wall's particles are not, so the
+/// shift would press fluid particles against the wall, where a fluid in
+/// tension then holds them (in the default dam break the column's top
+/// particles cling to the back wall and its residual height ends 23 %
+/// above Martin & Moyce's at T = 3, against 4 % with the part dropped).
+///
 /// The shift is capped at `cap Ma c0`, a safeguard of this code (0.5 by
 /// default, half the flow's top speed). It changes positions only, never
 /// velocities; the continuity equation is not corrected for it (the 2017
@@ -56,11 +68,14 @@ pub struct DeltaPlusShifting {
     pub n: i32,
     /// The cap on `|du_i|`, a fraction of `Ma c0`.
     pub cap: f64,
+    /// Drop the part of the shift that points towards the wall particles
+    /// around (`into_walls = blocked`).
+    pub block_walls: bool,
 }
 
 impl Default for DeltaPlusShifting {
     fn default() -> Self {
-        Self { mach: 0.1, r: 0.2, n: 4, cap: 0.5 }
+        Self { mach: 0.1, r: 0.2, n: 4, cap: 0.5, block_walls: true }
     }
 }
 
@@ -73,6 +88,12 @@ impl Registered for DeltaPlusShifting {
             ParamSpec::number("r", "1", "anti-clumping weight R of [1 + R (W_ij / W(dx))^n] (0.2 in the paper)", 0.2, 0.0, 10.0),
             ParamSpec::integer("n", "1", "anti-clumping exponent n (4 in the paper)", 4, 1, 16),
             ParamSpec::number("cap", "1", "cap on the shifting speed, a fraction of Ma c0", 0.5, 1e-6, 100.0),
+            ParamSpec::choice(
+                "into_walls",
+                "blocked: the part of the shift towards the wall particles around is dropped; allowed: walls count in the sums only",
+                "blocked",
+                &["blocked", "allowed"],
+            ),
         ],
     };
 }
@@ -110,15 +131,22 @@ fn min_eigenvalue<const D: usize>(b: &SMatrix<f64, D, D>) -> f64 {
 }
 
 impl RegularisationTerm for DeltaPlusShifting {
-    /// `(B_i, sum_j grad W_ij V_j, sum_j [1 + R (W_ij/W(dx))^n] grad W_ij V_j)`.
-    type Acc<const D: usize> = (SMatrix<f64, D, D>, Vector<D>, Vector<D>);
+    /// `(B_i, sum_j grad W_ij V_j, sum_j [1 + R (W_ij/W(dx))^n] grad W_ij V_j,
+    /// sum_{j wall} grad W_ij V_j)`.
+    type Acc<const D: usize> = (SMatrix<f64, D, D>, Vector<D>, Vector<D>, Vector<D>);
 
     fn start<const D: usize>() -> Self::Acc<D> {
-        (SMatrix::<f64, D, D>::zeros(), Vector::<D>::zeros(), Vector::<D>::zeros())
+        (SMatrix::<f64, D, D>::zeros(), Vector::<D>::zeros(), Vector::<D>::zeros(), Vector::<D>::zeros())
     }
 
     fn from_params(p: &ParamValues) -> Result<Self> {
-        Ok(Self { mach: p.number("mach"), r: p.number("r"), n: p.number("n") as i32, cap: p.number("cap") })
+        Ok(Self {
+            mach: p.number("mach"),
+            r: p.number("r"),
+            n: p.number("n") as i32,
+            cap: p.number("cap"),
+            block_walls: p.name("into_walls") == "blocked",
+        })
     }
 
     fn check(&self) -> Result<()> {
@@ -147,6 +175,9 @@ impl RegularisationTerm for DeltaPlusShifting {
         acc.0 -= p.r_ij * p.r_ij.transpose() * (p.fac * v_j);
         acc.1 += grad * v_j;
         acc.2 += grad * (v_j * (1.0 + self.r * (p.w / p.w_dx).powi(self.n)));
+        if p.b_is_wall {
+            acc.3 += grad * v_j;
+        }
     }
 
     #[inline(always)]
@@ -157,7 +188,7 @@ impl RegularisationTerm for DeltaPlusShifting {
         _: &PairData<D>,
         s: &RowScales,
     ) {
-        let (b, g, sum) = acc;
+        let (b, g, sum, toward_wall) = acc;
         let lambda = min_eigenvalue(&b);
         // (a NaN lambda, from an empty support, is not shifted either)
         if lambda.is_nan() || lambda < DELTA_PLUS_SURFACE {
@@ -171,6 +202,15 @@ impl RegularisationTerm for DeltaPlusShifting {
             if len > 0.0 && len.is_finite() {
                 let n = nu / len;
                 du -= n * n.dot(&du);
+            }
+        }
+        if self.block_walls {
+            // the part towards the walls around, `sum_{j wall} grad W_ij V_j`
+            if let Some(t) = toward_wall.try_normalize(0.0) {
+                let into = du.dot(&t);
+                if into > 0.0 {
+                    du -= t * into;
+                }
             }
         }
         let cap = self.cap * speed;

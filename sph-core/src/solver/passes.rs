@@ -80,6 +80,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let prm = DriftParams {
             h: cfg.h,
             n_fluid: nf,
+            n_wall: self.boundary.n_wall_particles(),
             c0: self.eos.sound_speed(rho0),
             w_dx: self.kernel.w(dx, cfg.h),
             continuity,
