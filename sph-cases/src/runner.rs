@@ -123,6 +123,29 @@ pub fn make_config<const D: usize>(scene: &Scene) -> Result<SphConfig<D>> {
     Ok(cfg)
 }
 
+/// Refuse the transport-velocity formulation in a case with a free
+/// surface (`case` names it in the message). Its background pressure acts
+/// through a truncated sum at the surface and pulls particles out of the
+/// fluid: the default dam break under it has its front 29 % off Martin &
+/// Moyce at T = 3. The free-surface regulariser is `delta_plus_shifting`
+/// (a shifting-based transport velocity with a free-surface treatment).
+pub fn refuse_transport_velocity_at_free_surface<const D: usize>(
+    cfg: &SphConfig<D>,
+    case: &str,
+) -> Result<()> {
+    if cfg.regularisation.transport_velocity.is_some() {
+        return Err(SphError::invalid(
+            "methods.regularisation",
+            "transport_velocity",
+            format!(
+                "the transport-velocity formulation is for confined flows, and `{case}` has a free surface; \
+                 use delta_plus_shifting, its free-surface counterpart"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// The wall model named in the scene, around `walls`. `support` is the
 /// kernel support; `lj_default` the Lennard-Jones strength when the scene
 /// gives none.

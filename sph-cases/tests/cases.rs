@@ -386,3 +386,27 @@ fn clamped_summation_runs_the_dam_break() {
     assert!(metric(&clamped, "max_density_error") <= 0.03, "{}", metric(&clamped, "max_density_error"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The transport-velocity formulation is refused in the cases with a free
+/// surface, with the field, the reason and what to use instead; the
+/// confined Taylor-Green vortex runs it by default.
+#[test]
+fn the_transport_velocity_is_refused_at_a_free_surface() {
+    let dir = tempdir("tvf-free-surface");
+    for case in ["dam-break", "hydrostatic"] {
+        let s = scene(
+            case,
+            &["dx=0.1", "t_end=0.01", "methods.regularisation.transport_velocity.background_pressure=null"],
+        );
+        let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
+        assert!(
+            err.contains("methods.regularisation")
+                && err.contains("free surface")
+                && err.contains("delta_plus_shifting"),
+            "{case}: {err}"
+        );
+    }
+    let tg = default_scene("taylor-green").unwrap();
+    assert!(tg.methods.regularisation.iter().any(|r| r.name == "transport_velocity"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -28,7 +28,10 @@ use crate::{require_positive, Result};
 /// extra stress. Meant for confined flows (a periodic box, a channel): at
 /// a free surface the truncated sum pulls particles out of the fluid,
 /// which is why the free-surface variants of Zhang, Hu & Adams (2017)
-/// switch it off there; this one has no such switch. It runs in passes of
+/// switch it off there; this one has no such switch, and the cases with a
+/// free surface refuse it. Their counterpart is
+/// [`super::DeltaPlusShifting`], a shifting-based transport velocity with
+/// a free-surface treatment (and no extra stress). It runs in passes of
 /// its own, not in the drift loop, since both the momentum equation and
 /// `dx/dt` need it.
 #[derive(Debug, Clone, Copy, PartialEq)]
