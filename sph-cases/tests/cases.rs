@@ -115,9 +115,10 @@ fn hydrostatic_pressure_within_five_percent() {
     let dir = tempdir("hydro");
     let s = scene("hydrostatic", &["dx=0.05", "t_end=0.5", "snapshot_every=1"]);
     let sum = run_in(&s, &dir);
-    let l2 = metric(&sum, "pressure_l2_rel_error");
+    // both the worst over the run
+    let l2 = metric(&sum, "max_pressure_l2_rel_error");
     assert!(l2 < 0.05, "pressure L2 error {l2}");
-    let v = metric(&sum, "final_max_speed_over_sqrt_gH");
+    let v = metric(&sum, "max_speed_over_run_over_sqrt_gH");
     assert!(v < 0.01, "max speed / sqrt(gH) = {v}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -337,7 +337,7 @@ const CHECKS: &[Check] = &[
         case: "hydrostatic",
         sets: &["dx=0.05", "t_end=1.0", "snapshot_every=1.0"],
         metrics: &[
-            ("pressure_l2_rel_error", Tol::AtMost(0.05)),
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.05)),
             ("final_max_speed_over_sqrt_gH", Tol::AtMost(0.01)),
         ],
         quick: true,
@@ -348,7 +348,7 @@ const CHECKS: &[Check] = &[
         case: "hydrostatic",
         sets: &["snapshot_every=1.0"],
         metrics: &[
-            ("pressure_l2_rel_error", Tol::AtMost(0.05)),
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.05)),
             ("final_max_speed_over_sqrt_gH", Tol::AtMost(0.01)),
         ],
         quick: false,
@@ -709,7 +709,7 @@ const CHECKS: &[Check] = &[
         case: "hydrostatic",
         sets: &["eos=iisph", "snapshot_every=1"],
         metrics: &[
-            ("pressure_l2_rel_error", Tol::AtMost(0.02)),
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.02)),
             ("max_speed_over_run_over_sqrt_gH", Tol::Report(WHY_ISPH)),
             ("final_max_speed_over_sqrt_gH", Tol::Report(WHY_ISPH)),
             ("max_density_error", Tol::Report(WHY_ISPH)),
@@ -722,7 +722,7 @@ const CHECKS: &[Check] = &[
         case: "hydrostatic",
         sets: &["eos=isph_projection", "dt=5e-4", "snapshot_every=1"],
         metrics: &[
-            ("pressure_l2_rel_error", Tol::AtMost(0.02)),
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.02)),
             ("max_speed_over_run_over_sqrt_gH", Tol::Report(WHY_ISPH)),
             ("final_max_speed_over_sqrt_gH", Tol::Report(WHY_ISPH)),
         ],
