@@ -190,7 +190,7 @@ impl RegularisationTerm for DeltaPlusShifting {
     ) {
         let (b, g, sum, toward_wall) = acc;
         let lambda = min_eigenvalue(&b);
-        // (a NaN lambda, from an empty support, is not shifted either)
+        // an empty support gives lambda = 0; a NaN one is not shifted either
         if lambda.is_nan() || lambda < DELTA_PLUS_SURFACE {
             return;
         }
@@ -206,6 +206,8 @@ impl RegularisationTerm for DeltaPlusShifting {
         }
         if self.block_walls {
             // the part towards the walls around, `sum_{j wall} grad W_ij V_j`
+            // (after the surface projection: at a corner of wall and free
+            // surface what is left may have a small part along n_i)
             if let Some(t) = toward_wall.try_normalize(0.0) {
                 let into = du.dot(&t);
                 if into > 0.0 {
