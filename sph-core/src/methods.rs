@@ -61,7 +61,18 @@ pub fn density(p: &ParamValues) -> Result<DensityMode> {
     Ok(match p.spec.name {
         n if n == DENSITY_CONTINUITY.name => DensityMode::Continuity,
         n if n == DENSITY_SUMMATION.name => {
-            DensityMode::Summation { clamp: p.name("free_surface") == "clamp" }
+            let clamp = match p.name("free_surface") {
+                "clamp" => true,
+                "none" => false,
+                other => {
+                    return Err(SphError::invalid(
+                        "methods.density.free_surface",
+                        other,
+                        "not a free-surface treatment of summation (none, clamp)",
+                    ))
+                }
+            };
+            DensityMode::Summation { clamp }
         }
         _ => return Err(unregistered("methods.density", p)),
     })

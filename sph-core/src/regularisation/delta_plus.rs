@@ -145,7 +145,17 @@ impl RegularisationTerm for DeltaPlusShifting {
             r: p.number("r"),
             n: p.number("n") as i32,
             cap: p.number("cap"),
-            block_walls: p.name("into_walls") == "blocked",
+            block_walls: match p.name("into_walls") {
+                "blocked" => true,
+                "allowed" => false,
+                other => {
+                    return Err(SphError::invalid(
+                        "delta_plus_shifting.into_walls",
+                        other,
+                        "not a wall treatment of the shift (blocked, allowed)",
+                    ))
+                }
+            },
         })
     }
 
