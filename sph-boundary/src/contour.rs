@@ -92,6 +92,107 @@ fn cross(a: Point, b: Point) -> f64 {
     a[0] * b[1] - a[1] * b[0]
 }
 
+/// Whether edges `i` and `j` of the closed polyline `p` (edge `k` from
+/// `p[k]` to `p[k + 1]`) touch or cross.
+fn edges_meet(p: &[Point], i: usize, j: usize) -> bool {
+    let n = p.len();
+    let (a, b) = (p[i], p[(i + 1) % n]);
+    let (c, d) = (p[j], p[(j + 1) % n]);
+    if c[0].max(d[0]) < a[0].min(b[0])
+        || c[0].min(d[0]) > a[0].max(b[0])
+        || c[1].max(d[1]) < a[1].min(b[1])
+        || c[1].min(d[1]) > a[1].max(b[1])
+    {
+        return false;
+    }
+    let (r, s) = (b - a, d - c);
+    let den = cross(r, s);
+    let qp = c - a;
+    if den.abs() > 1e-300 {
+        let t = cross(qp, s) / den;
+        let u = cross(qp, r) / den;
+        (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)
+    } else {
+        // parallel: overlapping if collinear and the projections meet
+        cross(qp, r).abs() <= 1e-12 * r.norm() * qp.norm().max(1e-300) && {
+            let l2 = r.norm_squared();
+            let t0 = qp.dot(&r) / l2;
+            let t1 = (d - a).dot(&r) / l2;
+            t0.max(t1) >= 0.0 && t0.min(t1) <= 1.0
+        }
+    }
+}
+
+/// The first pair `(i, j)`, `i < j`, in that order, of non-adjacent edges
+/// of the closed polyline `p` that touch or cross, if any.
+///
+/// The edges are binned on a grid of cells about two edge lengths wide
+/// (at most about `4 n` cells), and only edges sharing a cell are tested:
+/// `O(n log n)` for a contour whose edges are of similar length, where
+/// testing every pair would be `n^2` (a minute at `n = 3e5`). An edge
+/// whose bounding box covers more than [`LONG_EDGE_CELLS`] cells is tested
+/// against every edge.
+fn first_crossing(p: &[Point]) -> Option<(usize, usize)> {
+    let n = p.len();
+    let adjacent = |i: usize, j: usize| j == i + 1 || (i == 0 && j == n - 1);
+    let (lo, hi) = bounding_box(p);
+    let extent = hi - lo;
+    let mean_edge = perimeter(p) / n as f64;
+    let cell = (2.0 * mean_edge).max((extent[0] * extent[1] / (4.0 * n as f64)).sqrt());
+    if !(cell.is_finite() && cell > 0.0) {
+        // all points on one spot: no edge has a length to cross with (the
+        // area test refuses the contour)
+        return None;
+    }
+    let cells = |x: f64, k: usize| (((x - lo[k]) / cell).floor().max(0.0) as u64).min(u32::MAX as u64);
+    let width = cells(hi[0], 0) + 1;
+    let mut binned: Vec<(u64, u32)> = Vec::with_capacity(2 * n);
+    let mut long = Vec::new();
+    for i in 0..n {
+        let (a, b) = (p[i], p[(i + 1) % n]);
+        let (x0, x1) = (cells(a[0].min(b[0]), 0), cells(a[0].max(b[0]), 0));
+        let (y0, y1) = (cells(a[1].min(b[1]), 1), cells(a[1].max(b[1]), 1));
+        if (x1 - x0 + 1) * (y1 - y0 + 1) > LONG_EDGE_CELLS {
+            long.push(i);
+            continue;
+        }
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                binned.push((y * width + x, i as u32));
+            }
+        }
+    }
+    binned.sort_unstable();
+    let mut best: Option<(usize, usize)> = None;
+    let mut consider = |i: usize, j: usize| {
+        let (i, j) = (i.min(j), i.max(j));
+        let earlier = match best {
+            None => true,
+            Some(b) => (i, j) < b,
+        };
+        if i != j && !adjacent(i, j) && earlier && edges_meet(p, i, j) {
+            best = Some((i, j));
+        }
+    };
+    for group in binned.chunk_by(|a, b| a.0 == b.0) {
+        for (k, &(_, i)) in group.iter().enumerate() {
+            for &(_, j) in &group[k + 1..] {
+                consider(i as usize, j as usize);
+            }
+        }
+    }
+    for &i in &long {
+        for j in 0..n {
+            consider(i, j);
+        }
+    }
+    best
+}
+
+/// Cells an edge's bounding box may cover before [`first_crossing`] tests
+/// it against every edge instead.
+const LONG_EDGE_CELLS: u64 = 64;
+
 /// Check that `p` is a usable contour: at least 3 finite vertices, a
 /// non-zero area, and no two non-adjacent edges that touch or cross.
 /// `what` names the contour in the error (e.g. "keyframe 2").
@@ -103,44 +204,13 @@ pub fn check_simple(p: &[Point], what: &str) -> Result<()> {
     if let Some(i) = p.iter().position(|x| !(x[0].is_finite() && x[1].is_finite())) {
         return Err(SphError::InvalidGeometry(format!("{what}: point {i} is not finite ({:?})", p[i])));
     }
-    // O(n^2) segment test, pruned by bounding boxes; contours here have
-    // hundreds to a few thousand vertices
-    for i in 0..n {
-        let (a, b) = (p[i], p[(i + 1) % n]);
-        let (ax0, ax1) = (a[0].min(b[0]), a[0].max(b[0]));
-        let (ay0, ay1) = (a[1].min(b[1]), a[1].max(b[1]));
-        for j in i + 2..n {
-            if i == 0 && j == n - 1 {
-                continue; // adjacent through the closing edge
-            }
-            let (c, d) = (p[j], p[(j + 1) % n]);
-            if c[0].max(d[0]) < ax0 || c[0].min(d[0]) > ax1 || c[1].max(d[1]) < ay0 || c[1].min(d[1]) > ay1 {
-                continue;
-            }
-            let (r, s) = (b - a, d - c);
-            let den = cross(r, s);
-            let qp = c - a;
-            let hit = if den.abs() > 1e-300 {
-                let t = cross(qp, s) / den;
-                let u = cross(qp, r) / den;
-                (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u)
-            } else {
-                // parallel: overlapping if collinear and the projections meet
-                cross(qp, r).abs() <= 1e-12 * r.norm() * qp.norm().max(1e-300) && {
-                    let l2 = r.norm_squared();
-                    let t0 = qp.dot(&r) / l2;
-                    let t1 = (d - a).dot(&r) / l2;
-                    t0.max(t1) >= 0.0 && t0.min(t1) <= 1.0
-                }
-            };
-            if hit {
-                return Err(SphError::InvalidGeometry(format!(
-                    "{what}: the contour crosses itself (edge {i} from ({:.6e}, {:.6e}) meets edge {j} from \
-                     ({:.6e}, {:.6e}))",
-                    a[0], a[1], c[0], c[1]
-                )));
-            }
-        }
+    if let Some((i, j)) = first_crossing(p) {
+        let (a, c) = (p[i], p[j]);
+        return Err(SphError::InvalidGeometry(format!(
+            "{what}: the contour crosses itself (edge {i} from ({:.6e}, {:.6e}) meets edge {j} from \
+             ({:.6e}, {:.6e}))",
+            a[0], a[1], c[0], c[1]
+        )));
     }
     let area = signed_area(p);
     let scale = perimeter(p);
@@ -250,21 +320,59 @@ pub fn low_pass(p: &[Point], harmonics: usize) -> Vec<Point> {
 /// to those of `reference`: a consistent starting point across frames. The
 /// shift is searched over whole samples, then refined by a parabola
 /// through the three best.
+///
+/// Up to [`EXACT_ALIGN_POINTS`] points every shift is tried (`n^2` work).
+/// Above, the search runs coarse to fine, in `O(n log n)`: every shift
+/// that is a multiple of a stride `2^L` is tried on every `2^L`-th point
+/// (at most `EXACT_ALIGN_POINTS / 2` of them), then the stride is halved
+/// and the two neighbours each side of the best shift are tried, down to
+/// stride 1. It finds the exact search's shift where the cost varies
+/// smoothly with the shift, as it does for two frames of one contour.
 pub fn align(reference: &[Point], p: &[Point]) -> Vec<Point> {
     let n = reference.len();
     let total = perimeter(p);
     let step = total / n as f64;
     let base = resample(p, n, 0.0);
-    let cost = |q: &[Point], shift: usize| -> f64 {
-        (0..n).map(|k| (q[(k + shift) % n] - reference[k]).norm_squared()).sum()
+    // the cost of a start shifted by `shift` samples, over every
+    // `stride`-th point
+    let cost = |shift: usize, stride: usize| -> f64 {
+        (0..n).step_by(stride).map(|k| (base[(k + shift) % n] - reference[k]).norm_squared()).sum()
     };
-    let costs: Vec<f64> = (0..n).map(|s| cost(&base, s)).collect();
-    let best = (0..n).min_by(|&a, &b| costs[a].total_cmp(&costs[b])).unwrap_or(0);
-    let (cm, c0, cp) = (costs[(best + n - 1) % n], costs[best], costs[(best + 1) % n]);
+    let mut stride = 1;
+    while n / stride > EXACT_ALIGN_POINTS {
+        stride *= 2;
+    }
+    let argmin = |shifts: &mut dyn Iterator<Item = usize>, stride: usize| -> usize {
+        let mut best = (f64::INFINITY, 0);
+        for s in shifts {
+            let c = cost(s, stride);
+            if c < best.0 {
+                best = (c, s);
+            }
+        }
+        best.1
+    };
+    let mut best = argmin(&mut (0..n).step_by(stride), stride);
+    while stride > 1 {
+        stride /= 2;
+        let b = best;
+        best = argmin(
+            &mut (1..=2)
+                .rev()
+                .map(|j| (b + n - (j * stride) % n) % n)
+                .chain((0..=2).map(|j| (b + j * stride) % n)),
+            stride,
+        );
+    }
+    let (cm, c0, cp) = (cost((best + n - 1) % n, 1), cost(best, 1), cost((best + 1) % n, 1));
     let den = cm - 2.0 * c0 + cp;
     let frac = if den > 0.0 { (0.5 * (cm - cp) / den).clamp(-0.5, 0.5) } else { 0.0 };
     resample(p, n, (best as f64 + frac) * step)
 }
+
+/// Contours up to this many points are aligned by trying every shift
+/// ([`align`]).
+pub const EXACT_ALIGN_POINTS: usize = 4096;
 
 #[cfg(test)]
 mod tests {
@@ -368,5 +476,69 @@ mod tests {
         let a = align(&reference, &shifted);
         let err = a.iter().zip(&reference).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
         assert!(err < 0.03 * total / n as f64, "max offset {err} vs spacing {}", total / n as f64);
+    }
+
+    /// Every pair of non-adjacent edges, in order: the reference for
+    /// [`first_crossing`].
+    fn first_crossing_by_every_pair(p: &[Point]) -> Option<(usize, usize)> {
+        let n = p.len();
+        (0..n)
+            .flat_map(|i| (i + 2..n).map(move |j| (i, j)))
+            .find(|&(i, j)| !(i == 0 && j == n - 1) && edges_meet(p, i, j))
+    }
+
+    #[test]
+    fn binned_crossing_test_finds_the_first_crossing_of_every_pair_test() {
+        // wobbly outlines, some folded over themselves by a large wobble or
+        // a displaced vertex, from a fixed-seed generator
+        let mut seed = 12345u64;
+        let mut rand = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut crossed = 0;
+        for case in 0..200 {
+            let n = 20 + (rand() * 300.0) as usize;
+            let amp = rand() * 0.6;
+            let k = 2.0 + (rand() * 20.0).floor();
+            let mut p: Vec<Point> = (0..n)
+                .map(|m| {
+                    let t = 2.0 * PI * m as f64 / n as f64;
+                    let r = 1.0 + amp * (k * t).sin();
+                    Point::new(
+                        r * t.cos() * (1.0 + 3.0 * rand() * (case % 2) as f64 / n as f64),
+                        0.3 * r * t.sin(),
+                    )
+                })
+                .collect();
+            if case % 3 == 0 {
+                let m = (rand() * n as f64) as usize % n;
+                p[m] = Point::new(2.0 * rand() - 1.0, 0.6 * rand() - 0.3);
+            }
+            let expect = first_crossing_by_every_pair(&p);
+            crossed += expect.is_some() as usize;
+            assert_eq!(first_crossing(&p), expect, "case {case}");
+        }
+        assert!(crossed > 20 && crossed < 180, "{crossed} of 200 cross: a test of both outcomes");
+    }
+
+    #[test]
+    fn coarse_to_fine_alignment_recovers_a_far_shift() {
+        // above EXACT_ALIGN_POINTS: the O(n log n) search, with the start
+        // moved a third of the way round, on a wobbly outline
+        let n = 5 * EXACT_ALIGN_POINTS + 123;
+        let outline: Vec<Point> = (0..20_000)
+            .map(|k| {
+                let t = 2.0 * PI * k as f64 / 20_000.0;
+                let r = 1.0 + 0.2 * (3.0 * t).cos() + 0.05 * (7.0 * t).sin();
+                Point::new(2.0 * r * t.cos(), r * t.sin())
+            })
+            .collect();
+        let reference = resample(&outline, n, 0.0);
+        let total = perimeter(&reference);
+        let shifted = resample(&outline, n, (n as f64 / 3.0 + 0.3) * total / n as f64);
+        let a = align(&reference, &shifted);
+        let err = a.iter().zip(&reference).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+        assert!(err < 0.05 * total / n as f64, "max offset {err} vs spacing {}", total / n as f64);
     }
 }

@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod cases;
+pub mod fuzz;
 pub mod output;
 pub mod plot;
 pub mod runner;

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use sph_cases::cases::{default_scene, run, CASES, DEFAULT_CASE};
-use sph_cases::runner::RunOptions;
+use sph_cases::runner::{RunOptions, StopSignal};
 use sph_cases::scene::{apply_sets, Scene};
 use sph_core::{Result, SphError};
 
@@ -42,6 +42,10 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Replace the outputs in --out even where a file was changed after
+        /// its run wrote it, or no manifest.json says which run wrote them.
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Write the swallowing case's built-in keyframes (the real first frame
     /// and the SYNTHETIC follow-on frames) as contour CSVs, with a scene
@@ -50,6 +54,9 @@ enum Command {
         /// Folder to write into.
         #[arg(default_value = "out/swallowing-frames")]
         dir: PathBuf,
+        /// Replace frames in DIR even where one was edited after it was written.
+        #[arg(long)]
+        overwrite: bool,
     },
 }
 
@@ -73,7 +80,10 @@ fn main() -> ExitCode {
         sets: Vec::new(),
         csv_snapshots: false,
         quiet: false,
+        overwrite: false,
     });
+    // the stop request of a run, for its exit status
+    let mut signal: Option<StopSignal> = None;
     let result = match command {
         Command::List => {
             println!("cases:");
@@ -84,14 +94,16 @@ fn main() -> ExitCode {
             print!("{}", sph_cases::scene::describe_methods());
             Ok(())
         }
-        Command::SwallowingFrames { dir } => sph_cases::swallowing::write_builtin_frames(&dir).map(|files| {
-            for f in files {
-                println!("{}", dir.join(f).display());
-            }
-            println!("run with: sph run {}", dir.join("swallowing.json").display());
-        }),
+        Command::SwallowingFrames { dir, overwrite } => {
+            sph_cases::swallowing::write_builtin_frames(&dir, overwrite).map(|files| {
+                for f in files {
+                    println!("{}", dir.join(f).display());
+                }
+                println!("run with: sph run {}", dir.join("swallowing.json").display());
+            })
+        }
         Command::Show { case } => default_scene(&case).map(|s| println!("{}", s.filled().to_json())),
-        Command::Run { case, out, sets, csv_snapshots, quiet } => (|| {
+        Command::Run { case, out, sets, csv_snapshots, quiet, overwrite } => (|| {
             let mut scene = load(&case, &sets)?;
             if csv_snapshots {
                 scene.output.csv_snapshots = true;
@@ -104,7 +116,10 @@ fn main() -> ExitCode {
             // a summary.json left by an earlier run must not be taken for this one's
             let modified = || std::fs::metadata(&summary_path).and_then(|m| m.modified()).ok();
             let before = modified();
-            let outcome = rayon::scope(|_| run(&scene, &out, &RunOptions { quiet }));
+            let stop = StopSignal::install()?;
+            signal.get_or_insert(stop.clone());
+            let outcome =
+                rayon::scope(|_| run(&scene, &out, &RunOptions { quiet, stop: Some(stop), overwrite }));
             if let Ok(s) = &outcome {
                 println!("{}: {:.2} s", s.case, s.wall_time_s);
                 for (k, v) in &s.metrics {
@@ -130,6 +145,11 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e @ SphError::Interrupted { .. }) => {
+            eprintln!("{e}");
+            let sig = signal.and_then(|s| s.requested()).unwrap_or(2);
+            ExitCode::from(StopSignal::exit_status(sig))
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

@@ -4,6 +4,8 @@
 
 use std::io::IsTerminal;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use sph_boundary::{build_boundary, BoundaryContext, WallGeometry};
@@ -16,7 +18,7 @@ use sph_eos::{AnyEos, EosContext};
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{with_kernel, KernelVisitor};
 
-use crate::output::{num, Csv};
+use crate::output::{num, Csv, CsvLog, Manifest, Summary};
 use crate::scene::Scene;
 use crate::vtk::VtkSeries;
 
@@ -56,6 +58,96 @@ pub trait Observer<const D: usize> {
 pub struct RunOptions {
     /// No progress bar.
     pub quiet: bool,
+    /// Asked after every step: once set, the run writes a last snapshot
+    /// and its summary and returns [`SphError::Interrupted`].
+    pub stop: Option<StopSignal>,
+    /// Replace an output folder's files even where the rule of
+    /// [`crate::output::Manifest`] refuses (`--overwrite`).
+    pub overwrite: bool,
+}
+
+impl RunOptions {
+    /// No progress bar, no stop signal: for runs inside tests and tools.
+    pub fn quiet() -> Self {
+        Self { quiet: true, stop: None, overwrite: false }
+    }
+}
+
+/// A request to end a run between two steps, holding the number of the
+/// signal that asked (0: none). [`StopSignal::install`] ties it to SIGINT
+/// and SIGTERM; [`StopSignal::request`] sets it by hand.
+#[derive(Debug, Clone)]
+pub struct StopSignal {
+    signal: Arc<AtomicUsize>,
+    /// Whether the next signal ends the process at once: outside the time
+    /// loop (in set-up, which does not ask), and after a first signal.
+    immediate: Arc<AtomicBool>,
+}
+
+impl Default for StopSignal {
+    fn default() -> Self {
+        Self { signal: Arc::default(), immediate: Arc::new(AtomicBool::new(true)) }
+    }
+}
+
+impl StopSignal {
+    /// Catch SIGINT and SIGTERM. In the time loop the first one sets the
+    /// request, so the run ends after its current step with its outputs
+    /// written; outside it (set-up, the case's plots after the loop), or
+    /// at a second signal, the process ends at once with status 128 + the
+    /// signal's number, leaving only whole files (each is written under a
+    /// temporary name and renamed).
+    pub fn install() -> Result<Self> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let stop = Self::default();
+        let register = || -> std::io::Result<()> {
+            for sig in [SIGINT, SIGTERM] {
+                // the shutdown goes first, so that it sees `immediate` as
+                // it was before this signal
+                signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, stop.immediate.clone())?;
+                signal_hook::flag::register(sig, stop.immediate.clone())?;
+                signal_hook::flag::register_usize(sig, stop.signal.clone(), sig as usize)?;
+            }
+            Ok(())
+        };
+        register().map_err(|e| SphError::io("signal handlers", e))?;
+        Ok(stop)
+    }
+
+    /// Let the next signal end the run between steps (`true`, in the time
+    /// loop) or end the process at once (`false`). A signal already
+    /// received keeps the process in the immediate mode.
+    fn set_graceful(&self, graceful: bool) {
+        if self.requested().is_none() {
+            self.immediate.store(!graceful, Ordering::SeqCst);
+        }
+    }
+
+    /// Ask for the stop, as signal `signal` would.
+    pub fn request(&self, signal: i32) {
+        self.signal.store(signal.max(1) as usize, Ordering::SeqCst);
+    }
+
+    /// The signal that asked for the stop, if one did.
+    pub fn requested(&self) -> Option<i32> {
+        match self.signal.load(Ordering::SeqCst) {
+            0 => None,
+            s => Some(s as i32),
+        }
+    }
+
+    /// The conventional exit status of a process ended by `signal`: 128 +
+    /// its number (130 for SIGINT, 143 for SIGTERM).
+    pub fn exit_status(signal: i32) -> u8 {
+        (128 + signal).clamp(0, 255) as u8
+    }
+
+    /// The signal's name (`SIGINT`), or its number.
+    pub fn signal_name(signal: i32) -> String {
+        signal_hook::low_level::signal_name(signal)
+            .map(String::from)
+            .unwrap_or_else(|| format!("signal {signal}"))
+    }
 }
 
 /// What a run produced.
@@ -106,6 +198,31 @@ impl RunOutput {
 pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
     let m = scene.methods.resolve()?;
     AnyEos::from_params(&m.eos, &EosContext { rho0: scene.numerics.rho0, c0 })
+}
+
+/// The scene's `numerics.c0`, or else the case's default `derived` from
+/// the field `from` by the formula `how` (for the message): a default
+/// that is not finite and positive (no gravity to set the speed scale) is
+/// an error naming `from`, not `c0`.
+pub fn sound_speed_or(scene: &Scene, derived: f64, from: &str, how: &str) -> Result<f64> {
+    if let Some(c0) = scene.numerics.c0 {
+        return Ok(c0);
+    }
+    if derived.is_finite() && derived > 0.0 {
+        return Ok(derived);
+    }
+    let value = match from {
+        "numerics.gravity" => scene.numerics.gravity.to_string(),
+        _ => "(see the scene)".to_string(),
+    };
+    Err(SphError::invalid(
+        from,
+        value,
+        format!(
+            "the `{}` default sound speed c0 = {how} is {derived:.3e} with it; give numerics.c0 to run it",
+            scene.case
+        ),
+    ))
 }
 
 /// The solver configuration from the scene's methods.
@@ -338,7 +455,11 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let mut columns = vec!["step".to_string(), "time".to_string()];
     columns.extend(observer.columns());
     let mut rows = Vec::new();
-    let mut files = Vec::new();
+    let mut files = vec!["diagnostics.csv".to_string()];
+    let mut diagnostics = CsvLog::create(
+        &out.join("diagnostics.csv"),
+        &columns.iter().map(String::as_str).collect::<Vec<_>>(),
+    )?;
     let mut vtk = VtkSeries::new(out, "snapshot");
     let mut n_csv = 0usize;
     let mut next_snapshot = 0.0;
@@ -352,7 +473,14 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let mut last_exit = (sim.step, Instant::now());
     // (seconds, steps) of the stretches between outputs
     let mut stepping = (0.0f64, 0u64);
-    let result = sim.run_until(t_end, scene.numerics.output_every, |sim, reason| {
+    let stop = || {
+        let sig = opts.stop.as_ref()?.requested()?;
+        Some(format!("stopped by {}", StopSignal::signal_name(sig)))
+    };
+    if let Some(s) = &opts.stop {
+        s.set_graceful(true);
+    }
+    let result = sim.run_until_or_stop(t_end, scene.numerics.output_every, stop, |sim, reason| {
         let entered = Instant::now();
         let step = sim.step;
         if step > last_exit.0 {
@@ -363,13 +491,19 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         let t = sim.time;
         let parts = sim.refresh()?;
         let values = observer.row(t, parts, n);
+        let mut cells = vec![step.to_string(), num(t)];
+        cells.extend(values.iter().map(|x| num(*x)));
+        diagnostics.row(&cells)?;
         rows.push((step, t, values));
         let snap = t >= next_snapshot - 1e-9 * snapshot_every
-            || matches!(reason, OutputReason::Final | OutputReason::LastGood);
+            || matches!(reason, OutputReason::Final | OutputReason::LastGood | OutputReason::Interrupted);
         if snap {
             observer.snapshot(t, parts, n);
             if scene.output.vtk {
                 files.push(vtk.write(t, parts)?);
+                if !files.iter().any(|f| f == "snapshot.pvd") {
+                    files.push("snapshot.pvd".into());
+                }
             }
             if scene.output.csv_snapshots {
                 let name = format!("snapshot_{n_csv:05}.csv");
@@ -380,6 +514,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
             // the next multiple of snapshot_every after t (no accumulation:
             // a tiny interval cannot stall it)
             next_snapshot = ((t / snapshot_every + 1e-9).floor() + 1.0) * snapshot_every;
+            running_summary(scene, out, &files, step, t, start.elapsed().as_secs_f64())?;
         }
         if show_bar && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
             let b = indicatif::ProgressBar::new(1000);
@@ -396,6 +531,9 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         last_exit = (step, Instant::now());
         Ok(())
     });
+    if let Some(s) = &opts.stop {
+        s.set_graceful(false);
+    }
     stretch_times.sort_by(f64::total_cmp);
     let step_time_min_s = stretch_times.first().copied().unwrap_or(f64::NAN);
     let step_time_median_s = stretch_times.get(stretch_times.len() / 2).copied().unwrap_or(f64::NAN);
@@ -406,23 +544,13 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let wall_time_s = start.elapsed().as_secs_f64();
     let error = match result {
         Ok(()) => None,
-        // a run stopped by the guard or by the pressure solver after its
-        // first output keeps what it wrote and gets its diagnostics and
-        // summary; set-up errors return as they are
-        Err(e @ (SphError::Unstable { .. } | SphError::SolverFailed { .. })) if !rows.is_empty() => Some(e),
+        // a run stopped after its first output (by the guard, a failed
+        // pressure solve, a signal, the neighbour search) keeps what it
+        // wrote and gets its diagnostics and summary; an error before it
+        // is a set-up error and returns as it is
+        Err(e) if !rows.is_empty() => Some(e),
         Err(e) => return Err(e),
     };
-    let mut csv = Csv::new(&columns.iter().map(String::as_str).collect::<Vec<_>>());
-    for (step, t, v) in &rows {
-        let mut cells = vec![step.to_string(), num(*t)];
-        cells.extend(v.iter().map(|x| num(*x)));
-        csv.row(&cells);
-    }
-    csv.write(&out.join("diagnostics.csv"))?;
-    files.push("diagnostics.csv".into());
-    if !vtk.is_empty() {
-        files.push("snapshot.pvd".into());
-    }
     Ok(RunOutput {
         columns: columns[2..].to_vec(),
         rows,
@@ -438,6 +566,20 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         files,
         error,
     })
+}
+
+/// The `summary.json` a run in progress leaves at each snapshot: status
+/// `running`, the steps and time reached, the files so far. The case's
+/// own summary replaces it when the run ends.
+fn running_summary(scene: &Scene, out: &Path, files: &[String], step: u64, t: f64, wall: f64) -> Result<()> {
+    let mut s = Summary::new(&scene.case);
+    s.metric("steps", step as f64)?;
+    s.metric("t_reached", t)?;
+    s.wall_time_s = wall;
+    s.files = files.to_vec();
+    s.files.push("summary.json".into());
+    s.write(out)?;
+    Manifest::new(crate::cases::RUN_WRITER, out, &s.files, false).write(out)
 }
 
 /// A CSV snapshot: `x,y[,z],vx,vy[,vz],rho,p,kind`.

@@ -466,7 +466,11 @@ fn in_range(field: &str, v: f64, lo: f64, hi: f64, why: &str) -> Result<()> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(SphError::invalid(field, v, format!("must be in [{lo}, {hi}]: {why}")))
+        Err(SphError::invalid(
+            field,
+            v,
+            format!("must be in [{}, {}]: {why}", sph_core::short_number(lo), sph_core::short_number(hi)),
+        ))
     }
 }
 
@@ -537,7 +541,7 @@ fn check_not_flat(value: &Value) -> Result<()> {
 impl Scene {
     /// Parse JSON text (with `--set` edits applied first).
     pub fn from_json(text: &str, sets: &[String]) -> Result<Self> {
-        let mut value: Value = serde_json::from_str(text).map_err(|e| SphError::InvalidParameter {
+        let mut value = parse_json_unique(text).map_err(|e| SphError::InvalidParameter {
             field: "scene".into(),
             value: "(JSON)".into(),
             reason: e.to_string(),
@@ -572,14 +576,19 @@ impl Scene {
     /// Range-check every number and look up every name.
     pub fn validate(&self) -> Result<()> {
         let n = &self.numerics;
-        positive("numerics.dx", n.dx)?;
+        // the ranges keep every product of the step finite (rho^2, c0^2 rho0,
+        // the kernel's 1/h^D) with room for any physical scene in SI or
+        // in scaled units
+        in_range("numerics.dx", n.dx, 1e-9, 1e3, "particle spacing (m)")?;
         in_range("numerics.h_over_dx", n.h_over_dx, 0.5, 4.0, "kernels need 0.5 <= h/dx <= 4")?;
-        positive("numerics.rho0", n.rho0)?;
+        in_range("numerics.rho0", n.rho0, 1e-3, 1e5, "rest density (kg/m^3)")?;
         if let Some(c0) = n.c0 {
-            positive("numerics.c0", c0)?;
+            in_range("numerics.c0", c0, 1e-6, 1e5, "speed of sound (m/s)")?;
         }
-        in_range("numerics.gravity", n.gravity, 0.0, 1e4, "magnitude of g (m/s^2)")?;
-        positive("numerics.t_end", n.t_end)?;
+        if n.gravity != 0.0 {
+            in_range("numerics.gravity", n.gravity, 1e-6, 1e4, "magnitude of g (m/s^2), or 0 for none")?;
+        }
+        in_range("numerics.t_end", n.t_end, 1e-12, 1e9, "end time (s)")?;
         if let Some(dt) = n.dt {
             positive("numerics.dt", dt)?;
         }
@@ -623,6 +632,64 @@ impl Scene {
     }
 }
 
+const DUPLICATE: &str = "duplicate key";
+
+/// Parse JSON, refusing an object that names a key twice (serde_json
+/// would keep the last one silently, and a scene edited by hand can hold
+/// both an old and a new value of one field).
+pub fn parse_json_unique(text: &str) -> serde_json::Result<Value> {
+    use serde::de::{Deserializer, Error, MapAccess, SeqAccess, Visitor};
+    struct Unique;
+    impl<'de> Deserialize<'de> for Unique {
+        fn deserialize<De: Deserializer<'de>>(d: De) -> std::result::Result<Self, De::Error> {
+            d.deserialize_any(UniqueVisitor)
+        }
+    }
+    struct UniqueVisitor;
+    impl<'de> Visitor<'de> for UniqueVisitor {
+        type Value = Unique;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a JSON value")
+        }
+        fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> std::result::Result<Unique, M::Error> {
+            let mut seen = std::collections::BTreeSet::new();
+            while let Some(key) = map.next_key::<String>()? {
+                if !seen.insert(key.clone()) {
+                    return Err(M::Error::custom(format!("{DUPLICATE} \"{key}\" in one object")));
+                }
+                map.next_value::<Unique>()?;
+            }
+            Ok(Unique)
+        }
+        fn visit_seq<S: SeqAccess<'de>>(self, mut seq: S) -> std::result::Result<Unique, S::Error> {
+            while seq.next_element::<Unique>()?.is_some() {}
+            Ok(Unique)
+        }
+        fn visit_bool<E>(self, _: bool) -> std::result::Result<Unique, E> {
+            Ok(Unique)
+        }
+        fn visit_i64<E>(self, _: i64) -> std::result::Result<Unique, E> {
+            Ok(Unique)
+        }
+        fn visit_u64<E>(self, _: u64) -> std::result::Result<Unique, E> {
+            Ok(Unique)
+        }
+        fn visit_f64<E>(self, _: f64) -> std::result::Result<Unique, E> {
+            Ok(Unique)
+        }
+        fn visit_str<E>(self, _: &str) -> std::result::Result<Unique, E> {
+            Ok(Unique)
+        }
+        fn visit_unit<E>(self) -> std::result::Result<Unique, E> {
+            Ok(Unique)
+        }
+    }
+    let mut de = serde_json::Deserializer::from_str(text);
+    Unique::deserialize(&mut de)?;
+    de.end()?;
+    serde_json::from_str(text)
+}
+
 /// Apply `key=value` edits. The value is read as JSON if it parses (`0.01`,
 /// `null`, `true`, `"x"`, `{"name": "laminar", "nu": 1e-6}`), else as a
 /// string (`eos=tait`). `key` is a dotted path (`numerics.dx`,
@@ -637,8 +704,13 @@ pub fn apply_sets(value: &mut Value, sets: &[String]) -> Result<()> {
         let (key, raw) =
             set.split_once('=').ok_or_else(|| SphError::invalid("--set", set, "expected key=value"))?;
         let key = key.trim();
-        let new: Value =
-            serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
+        let new = match parse_json_unique(raw.trim()) {
+            Ok(v) => v,
+            Err(e) if e.to_string().starts_with(DUPLICATE) => {
+                return Err(SphError::invalid(format!("--set {key}"), raw.trim(), e.to_string()))
+            }
+            Err(_) => Value::String(raw.trim().to_string()),
+        };
         let path = resolve_path(value, key)?;
         set_path(value, key, &path, new)?;
     }

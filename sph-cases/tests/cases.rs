@@ -22,7 +22,7 @@ fn scene(case: &str, sets: &[&str]) -> Scene {
 }
 
 fn run_in(s: &Scene, dir: &Path) -> Summary {
-    run(s, dir, &RunOptions { quiet: true }).unwrap_or_else(|e| panic!("{}: {e}", s.case))
+    run(s, dir, &RunOptions::quiet()).unwrap_or_else(|e| panic!("{}: {e}", s.case))
 }
 
 fn metric(s: &Summary, name: &str) -> f64 {
@@ -166,7 +166,7 @@ fn every_viscosity_model_meets_poiseuille_or_is_refused() {
                 }
             }
             None => {
-                let e = run(&s, &dir, &RunOptions { quiet: true }).err().map(|e| e.to_string());
+                let e = run(&s, &dir, &RunOptions::quiet()).err().map(|e| e.to_string());
                 assert!(
                     e.as_deref().is_some_and(|e| e.contains("methods.viscosity")),
                     "{}: has no kinematic viscosity, yet Poiseuille gave {e:?}",
@@ -197,7 +197,15 @@ fn function_cases_run_from_scenes() {
     assert!(metric(&sum, "ghost_reduction_df") > 10.0);
     let csv = std::fs::read_to_string(dir.join("function.csv")).unwrap();
     assert!(csv.lines().any(|l| l == "variant,x,f_exact,f_sph,df_exact,df_sph"));
-    let s = scene("function-2d", &["n=40"]);
+    // numerics.dx sets the spacing: half the default's gives twice the
+    // points of each variant
+    let rows = |csv: &str| csv.lines().filter(|l| l.starts_with("no_ghost,")).count();
+    let n200 = rows(&csv);
+    let fine = scene("function-1d", &[&format!("dx={}", sph_cases::cases::function_1d::LENGTH / 400.0)]);
+    run_in(&fine, &dir);
+    let csv = std::fs::read_to_string(dir.join("function.csv")).unwrap();
+    assert_eq!((n200, rows(&csv)), (200, 400));
+    let s = scene("function-2d", &["dx=0.1"]);
     let sum = run_in(&s, &dir);
     assert!(metric(&sum, "max_abs_error_grad_ghost") < metric(&sum, "max_abs_error_grad_no_ghost"));
     std::fs::remove_dir_all(&dir).unwrap();
@@ -207,7 +215,7 @@ fn function_cases_run_from_scenes() {
 fn a_run_stopped_by_the_guard_writes_its_outputs_then_fails() {
     let dir = tempdir("guard");
     let s = scene("dam-break", &["dx=0.1", "t_end=1", "max_density_error=0.006"]);
-    let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
+    let err = run(&s, &dir, &RunOptions::quiet()).unwrap_err().to_string();
     assert!(err.contains("density error"), "{err}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
@@ -229,7 +237,7 @@ fn a_run_stopped_by_the_pressure_solver_writes_its_summary_then_fails() {
         "dam-break",
         &["dx=0.1", "t_end=0.1", "eos=iisph", "walls=extrapolated", "surface_threshold=0"],
     );
-    let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
+    let err = run(&s, &dir, &RunOptions::quiet()).unwrap_err().to_string();
     assert!(err.contains("free surface"), "{err}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
@@ -292,7 +300,7 @@ fn packing_makes_a_disordered_start_runnable() {
     let raw = run(
         &scene("taylor-green", &[&base[..], &["packing_iterations=0"]].concat()),
         &dir,
-        &RunOptions { quiet: true },
+        &RunOptions::quiet(),
     );
     assert!(raw.unwrap_err().to_string().contains("density error"));
     let packed = run_in(&scene("taylor-green", &base), &dir);
@@ -370,11 +378,8 @@ fn swallowing_coarse_keeps_the_fluid_inside_moving_walls_with_the_area_conserved
 fn clamped_summation_runs_the_dam_break() {
     let dir = tempdir("db-summation");
     let base = ["dx=0.1", "t_end=0.3", "snapshot_every=1", "output.vtk=false", "density_diffusion=none"];
-    let plain = run(
-        &scene("dam-break", &[&base[..], &["density=summation"]].concat()),
-        &dir,
-        &RunOptions { quiet: true },
-    );
+    let plain =
+        run(&scene("dam-break", &[&base[..], &["density=summation"]].concat()), &dir, &RunOptions::quiet());
     assert!(plain.unwrap_err().to_string().contains("dilated"));
     let clamped = run_in(
         &scene(
@@ -399,7 +404,7 @@ fn the_transport_velocity_is_refused_at_a_free_surface() {
             case,
             &[size, "t_end=0.01", "methods.regularisation.transport_velocity.background_pressure=null"],
         );
-        let err = run(&s, &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
+        let err = run(&s, &dir, &RunOptions::quiet()).unwrap_err().to_string();
         assert!(
             err.contains("methods.regularisation")
                 && err.contains("free surface")
@@ -425,7 +430,7 @@ fn the_difference_gradient_is_refused_at_a_free_surface() {
     ] {
         let mut sets = sets.to_vec();
         sets.push("methods.pressure_gradient=difference");
-        let err = run(&scene(case, &sets), &dir, &RunOptions { quiet: true }).unwrap_err().to_string();
+        let err = run(&scene(case, &sets), &dir, &RunOptions::quiet()).unwrap_err().to_string();
         assert!(
             err.contains("methods.pressure_gradient")
                 && err.contains("free surface")
@@ -434,7 +439,7 @@ fn the_difference_gradient_is_refused_at_a_free_surface() {
         );
     }
     let s = scene("poiseuille", &["t_end=0.01", "methods.pressure_gradient=difference"]);
-    run(&s, &dir, &RunOptions { quiet: true }).unwrap();
+    run(&s, &dir, &RunOptions::quiet()).unwrap();
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -447,14 +452,11 @@ fn the_swallowing_walls_are_fixed_layers_or_generalized_walls() {
         "swallowing",
         &["t_end=0.001", r#"boundary={"name": "generalized_walls", "slip": "free_slip"}"#],
     );
-    run(&s, &dir, &RunOptions { quiet: true }).unwrap();
-    let err = run(
-        &scene("swallowing", &["t_end=0.001", "boundary=ghost_free_slip"]),
-        &dir,
-        &RunOptions { quiet: true },
-    )
-    .unwrap_err()
-    .to_string();
+    run(&s, &dir, &RunOptions::quiet()).unwrap();
+    let err =
+        run(&scene("swallowing", &["t_end=0.001", "boundary=ghost_free_slip"]), &dir, &RunOptions::quiet())
+            .unwrap_err()
+            .to_string();
     assert!(err.contains("methods.boundary") && err.contains("generalized_walls"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -16,9 +16,7 @@ fn error_of(v: Value) -> String {
     match Scene::from_value(v) {
         Ok(s) => {
             let dir = tempdir("err");
-            let e = run(&s, &dir, &RunOptions { quiet: true })
-                .expect_err("this scene must be refused")
-                .to_string();
+            let e = run(&s, &dir, &RunOptions::quiet()).expect_err("this scene must be refused").to_string();
             let _ = std::fs::remove_dir_all(&dir);
             e
         }
@@ -88,7 +86,9 @@ fn unknown_fields_and_names_list_what_is_accepted() {
 #[test]
 fn out_of_range_numbers_name_field_value_and_reason() {
     for (section, field, value, expect) in [
-        ("numerics", "dx", json!(0.0), "numerics.dx` = 0: must be finite and > 0"),
+        ("numerics", "dx", json!(0.0), "numerics.dx` = 0: must be in [1e-9, 1000]"),
+        ("numerics", "rho0", json!(1e155), "numerics.rho0` = 1e155: must be in [0.001, 100000]"),
+        ("numerics", "gravity", json!(1e-300), "numerics.gravity` = 1e-300: must be in [1e-6, 10000]"),
         ("numerics", "dx", json!(-0.03), "numerics.dx` = -0.03"),
         ("numerics", "h_over_dx", json!(-1.3), "numerics.h_over_dx` = -1.3: must be in [0.5, 4]"),
         ("numerics", "rho0", json!(0.0), "numerics.rho0` = 0"),
@@ -253,7 +253,7 @@ fn run_mutated(v: Value) {
         scene.numerics.t_end = scene.numerics.t_end.min(1e-4);
         scene.numerics.max_steps = scene.numerics.max_steps.min(10_000);
         let dir = tempdir("prop");
-        let _ = run(&scene, &dir, &RunOptions { quiet: true });
+        let _ = run(&scene, &dir, &RunOptions::quiet());
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
@@ -428,13 +428,13 @@ fn a_filled_scene_round_trips() {
     }
 }
 
-/// A swallowing contour that would need more wall points than memory holds
-/// (a tiny dx, or a pixel size of metres making the perimeter kilometres)
+/// A swallowing scene that would need more particles than a run allows
+/// (a tiny dx, or a pixel size of metres making the pharynx kilometres)
 /// is a clean error naming dx, not an allocation failure (found by
 /// `mutated_scenes_never_panic`: a capacity-overflow panic).
 #[test]
 fn a_swallowing_contour_with_too_many_points_is_an_error() {
-    for (field, value) in [("dx", json!(1e-12)), ("pixel_size", json!(10.0))] {
+    for (field, value) in [("dx", json!(1e-8)), ("pixel_size", json!(10.0))] {
         let mut v = scene_value("swallowing");
         v["numerics"]["t_end"] = json!(1e-4);
         v["output"]["vtk"] = json!(false);
@@ -444,7 +444,9 @@ fn a_swallowing_contour_with_too_many_points_is_an_error() {
             v["geometry"]["pixel_size"] = value;
         }
         let e = error_of(v);
-        assert!(e.contains("numerics.dx") && e.contains("points"), "{field}: {e}");
+        // refused on the fluid the first frame would hold, before the
+        // contour is resampled at dx
+        assert!(e.contains("numerics.dx") && e.contains("fluid particles, more than"), "{field}: {e}");
     }
 }
 

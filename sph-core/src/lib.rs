@@ -78,7 +78,7 @@ pub use boundary::{Boundary, BoundaryParticles, MirrorPressure, NoBoundary, Slip
 pub use diffusion::DensityDiffusion;
 pub use domain::Domain;
 pub use eos::{EquationOfState, PressureContext};
-pub use error::{require_non_negative, require_positive, Result, SphError};
+pub use error::{require_non_negative, require_positive, short_number, Result, SphError};
 pub use integrate::{DynamicalSystem, Integrator, OdeState};
 pub use kernel::Kernel;
 pub use neighbour::{brute_force_neighbours, CellList, NeighbourList};

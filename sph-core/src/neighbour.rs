@@ -15,6 +15,21 @@ use crate::{Domain, Kernel, Result, SphError, Vector};
 /// Rows handled by one parallel task when filling the neighbour list.
 const BLOCK: usize = 256;
 
+/// Most cells per particle a cell list may span (above [`MIN_CELL_CAP`]).
+/// A tank, a channel or a bolus spans about one cell per particle; 32
+/// leaves room for sparse scenes.
+pub const MAX_CELLS_PER_PARTICLE: usize = 32;
+
+/// Cells a cell list may always span, whatever the particle count (4 M:
+/// 32 MB of cell offsets).
+pub const MIN_CELL_CAP: usize = 1 << 22;
+
+/// A point in short scientific form, for messages.
+fn short_vec<const D: usize>(x: &[f64; D]) -> String {
+    let parts: Vec<String> = x.iter().map(|v| format!("{v:.3e}")).collect();
+    format!("({})", parts.join(", "))
+}
+
 /// Cell-linked list over a set of positions.
 #[derive(Debug, Clone, Default)]
 pub struct CellList<const D: usize> {
@@ -109,6 +124,10 @@ impl<const D: usize> CellList<D> {
                 hi[k] = hi[k].max(x[k]);
             }
         }
+        // the cell array is bounded by the particle count, so that
+        // scattered particles (a run going unstable within a step, before
+        // the guard sees it) give an error instead of a huge allocation
+        let max_cells = (MAX_CELLS_PER_PARTICLE * pos.len()).max(MIN_CELL_CAP);
         let mut total: usize = 1;
         for k in 0..D {
             self.grid.periodic[k] = domain.periodic[k];
@@ -135,12 +154,14 @@ impl<const D: usize> CellList<D> {
                 self.grid.cell_size[k] = radius;
                 self.grid.dims[k] = n;
             }
-            total =
-                total.checked_mul(self.grid.dims[k]).filter(|&t| t < (1usize << 40)).ok_or_else(|| {
-                    SphError::InvalidGeometry(format!(
-                        "the particles span too many cells of size {radius} (bounding box {lo:?} to {hi:?})"
-                    ))
-                })?;
+            total = total.checked_mul(self.grid.dims[k]).filter(|&t| t <= max_cells).ok_or_else(|| {
+                SphError::InvalidGeometry(format!(
+                    "the particles span more than {max_cells} cells of size {radius:.3e} (bounding box {} to {}): \
+                     they have scattered, or the scene is mostly empty space",
+                    short_vec(&lo),
+                    short_vec(&hi),
+                ))
+            })?;
         }
         self.cell_of.resize(pos.len(), 0);
         let grid = self.grid;

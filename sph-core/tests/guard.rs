@@ -156,3 +156,57 @@ fn the_guard_reports_the_first_bad_particle_for_any_thread_count() {
     let err = sys.check(0.1, 7, &state).unwrap_err().to_string();
     assert!(err.contains("particle 42") && err.contains("compressed"), "{err}");
 }
+
+/// The last step is shortened so that a run ends at `t_end`, also when
+/// one stability-limited step is longer than the whole run; a `stop`
+/// request ends it after the current step with `Interrupted`.
+#[test]
+fn a_run_ends_at_t_end_and_stops_when_asked() {
+    let dx = 0.02;
+    let make = || {
+        let pos = block(5, dx);
+        let n = pos.len();
+        let eos = Tait::new(1000.0, 30.0).unwrap();
+        let sys =
+            SphSystem::new(CubicSpline, eos, NoBoundary, SphConfig::new(1.3 * dx), vec![0.4; n]).unwrap();
+        let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+        Simulation::new(sys, Leapfrog::default(), state, None).unwrap()
+    };
+    let mut sim = make();
+    let dt = sim.dt;
+    // 3.4 steps: three whole steps and a last of 0.4 dt
+    let t_end = 3.4 * dt;
+    let mut times = Vec::new();
+    sim.run_until(t_end, 10.0 * dt, |s, _| {
+        times.push(s.time);
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(sim.step, 4);
+    assert!((sim.time - t_end).abs() <= 1e-12 * t_end, "ended at {} for t_end {t_end}", sim.time);
+    assert_eq!(sim.dt, dt, "dt stays the stability-limited step");
+    // a whole run shorter than one step: one step of t_end
+    let mut sim = make();
+    sim.run_until(0.25 * dt, 1.0, |_, _| Ok(())).unwrap();
+    assert_eq!((sim.step, sim.time), (1, 0.25 * dt));
+    // asked to stop after the second step
+    let mut sim = make();
+    let mut reasons = Vec::new();
+    let steps = std::cell::Cell::new(0);
+    let err = sim
+        .run_until_or_stop(
+            100.0 * dt,
+            1.0,
+            || {
+                steps.set(steps.get() + 1);
+                (steps.get() == 2).then(|| "SIGTERM".to_string())
+            },
+            |_, why| {
+                reasons.push(why);
+                Ok(())
+            },
+        )
+        .unwrap_err();
+    assert!(matches!(err, SphError::Interrupted { step: 2, .. }), "{err}");
+    assert_eq!(reasons, [OutputReason::Initial, OutputReason::Interrupted]);
+}

@@ -953,6 +953,66 @@ fn verdict(r: &Row) -> &'static str {
     }
 }
 
+/// Scene edits of the fuzz series in the full suite (the test suite runs
+/// 2000 of another seed).
+const FUZZ_CASES: u64 = 10_000;
+/// Its seed.
+const FUZZ_SEED: u64 = 0x5eed_0020;
+
+/// The fuzz series (issue #20): no case panics, none runs over its
+/// budget; how many ran through and how many were refused is reported.
+fn fuzz_rows(out: &Path, rows: &mut Vec<Row>) {
+    let dir = out.join("fuzz");
+    let start = Instant::now();
+    let report = sph_cases::fuzz::run_fuzz(FUZZ_SEED, FUZZ_CASES, &dir);
+    let seconds = start.elapsed().as_secs_f64();
+    let label = format!(
+        "fuzz: {FUZZ_CASES} random scene edits over every case (seed {FUZZ_SEED:#x}, sph_cases::fuzz)"
+    );
+    let refused: usize = report.errors.values().sum();
+    let why = "the share of edits a scene refuses depends on the generator, not on the code's quality";
+    let gated = [
+        ("panics", report.panics.len() as f64, Tol::AtMost(0.0), report.panics.join("; ")),
+        (
+            "cases over the budget (s)",
+            report.overlong.len() as f64,
+            Tol::AtMost(0.0),
+            report.overlong.join("; "),
+        ),
+        ("finished", report.finished as f64, Tol::Report(why), String::new()),
+        (
+            "refused or stopped with a named error",
+            refused as f64,
+            Tol::Report(why),
+            format!("{:?}", report.errors),
+        ),
+        (
+            "longest case (s)",
+            report.longest_s,
+            Tol::Report("a hang shows as a case over the budget"),
+            String::new(),
+        ),
+    ];
+    for (k, (metric, value, tol, note)) in gated.into_iter().enumerate() {
+        rows.push(Row {
+            label: label.clone(),
+            metric: metric.into(),
+            value: Some(value),
+            tol,
+            pass: tol.passes(value),
+            seconds: if k == 0 { seconds } else { 0.0 },
+            dir: dir.clone(),
+            note,
+        });
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    eprintln!(
+        "{:<34} {seconds:>7.1} s  {}",
+        "fuzz",
+        if report.panics.is_empty() && report.overlong.is_empty() { "ok" } else { "FAIL" }
+    );
+}
+
 fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
     let mut rows = Vec::new();
     for check in CHECKS.iter().filter(|c| c.quick || !quick) {
@@ -960,7 +1020,7 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
         let start = Instant::now();
         let outcome: Result<Summary, String> = scene_for(check).and_then(|s| {
             // a panic is a failed check, not a crashed suite
-            match std::panic::catch_unwind(|| run(&s, &dir, &RunOptions { quiet: true })) {
+            match std::panic::catch_unwind(|| run(&s, &dir, &RunOptions::quiet())) {
                 Ok(r) => r.map_err(|e| e.to_string()),
                 Err(_) => Err("PANIC".to_string()),
             }
@@ -1046,6 +1106,9 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
             dir: out.join(slug(series.checks[series.checks.len() - 1])),
             note,
         });
+    }
+    if !quick {
+        fuzz_rows(out, &mut rows);
     }
     let mut table = String::new();
     let _ = writeln!(table, "| case | metric | value | tolerance | result | wall time (s) |");
@@ -1326,8 +1389,7 @@ fn bench_run(
         .num_threads(threads)
         .build()
         .map_err(|e| format!("thread pool: {e}"))?;
-    let summary =
-        pool.install(|| run(&scene, dir, &RunOptions { quiet: true })).map_err(|e| e.to_string())?;
+    let summary = pool.install(|| run(&scene, dir, &RunOptions::quiet())).map_err(|e| e.to_string())?;
     let m = |k: &str| summary.metrics.get(k).copied().unwrap_or(f64::NAN);
     let (steps, secs, particles, pairs) =
         (m("steps"), m("time_loop_s"), m("particles"), m("neighbour_pairs"));

@@ -23,8 +23,6 @@ use crate::plot::{Figure, Scale, Series};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Function1dGeometry {
-    /// Number of particles on [0, 4 pi].
-    pub n: usize,
     /// Ghost points added at each end.
     pub ghosts: usize,
 }
@@ -66,7 +64,8 @@ pub struct Variant1d {
     pub df: Vec<f64>,
 }
 
-const LENGTH: f64 = 4.0 * std::f64::consts::PI;
+/// Length of the interval [0, 4 pi].
+pub const LENGTH: f64 = 4.0 * std::f64::consts::PI;
 
 /// Approximate sin on `n` particles over [0, 4 pi] with `ghosts` ghost
 /// points at each end.
@@ -113,14 +112,20 @@ impl Function1d {
     /// From a scene's geometry, `numerics.h_over_dx` and `methods.kernel`.
     pub fn from_scene(scene: &crate::scene::Scene) -> Result<Self> {
         let g: Function1dGeometry = scene.geometry()?;
-        if !(4..=1_000_000).contains(&g.n) {
-            return Err(SphError::invalid("geometry.n", g.n, "must be 4 to 1e6 particles"));
+        let dx = scene.numerics.dx;
+        let n = (LENGTH / dx).round();
+        if !(4.0..=1e6).contains(&n) {
+            return Err(SphError::invalid(
+                "numerics.dx",
+                dx,
+                format!("gives {n:.3e} particles on [0, 4 pi] (4 pi / dx); 4 to 1e6 are allowed"),
+            ));
         }
         if g.ghosts > 100 {
             return Err(SphError::invalid("geometry.ghosts", g.ghosts, "at most 100 per end"));
         }
         Ok(Self {
-            n: g.n,
+            n: n as usize,
             ghosts: g.ghosts,
             h_over_dx: scene.numerics.h_over_dx,
             kernel: scene.methods.kernel.name.clone(),

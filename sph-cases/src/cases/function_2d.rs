@@ -21,8 +21,6 @@ use crate::plot::{Figure, Series};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Function2dGeometry {
-    /// Particles per side of [0, 4]^2.
-    pub n: usize,
     /// Ghost layers around the square.
     pub ghost_layers: usize,
 }
@@ -46,7 +44,8 @@ impl Default for Function2d {
     }
 }
 
-const SIDE: f64 = 4.0;
+/// Side of the square [0, 4]^2.
+pub const SIDE: f64 = 4.0;
 
 /// The field and its gradient.
 pub fn field(x: &Vector<2>) -> (f64, Vector<2>) {
@@ -119,14 +118,20 @@ impl Function2d {
     /// From a scene's geometry, `numerics.h_over_dx` and `methods.kernel`.
     pub fn from_scene(scene: &crate::scene::Scene) -> Result<Self> {
         let g: Function2dGeometry = scene.geometry()?;
-        if !(4..=3000).contains(&g.n) {
-            return Err(SphError::invalid("geometry.n", g.n, "must be 4 to 3000 particles per side"));
+        let dx = scene.numerics.dx;
+        let n = (SIDE / dx).round();
+        if !(4.0..=3000.0).contains(&n) {
+            return Err(SphError::invalid(
+                "numerics.dx",
+                dx,
+                format!("gives {n:.3e} particles per side of [0, 4]^2 (4 / dx); 4 to 3000 are allowed"),
+            ));
         }
         if g.ghost_layers > 20 {
             return Err(SphError::invalid("geometry.ghost_layers", g.ghost_layers, "at most 20"));
         }
         Ok(Self {
-            n: g.n,
+            n: n as usize,
             ghost_layers: g.ghost_layers,
             h_over_dx: scene.numerics.h_over_dx,
             kernel: scene.methods.kernel.name.clone(),

@@ -141,7 +141,12 @@ fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Resul
         .map(|k| Vector::<2>::new(((k % nx) as f64 + 0.5) * dx, ((k / nx) as f64 + 0.5) * dx))
         .collect();
     let surface = ny as f64 * dx;
-    let c0 = n.c0.unwrap_or(10.0 * (2.0 * n.gravity * surface).sqrt());
+    let c0 = crate::runner::sound_speed_or(
+        scene,
+        10.0 * (2.0 * n.gravity * surface).sqrt(),
+        "numerics.gravity",
+        "10 sqrt(2 g H)",
+    )?;
     let eos = make_eos(scene, c0)?;
     let rho = pos.iter().map(|x| hydrostatic_density(&eos, n.rho0, n.gravity, surface, x)).collect();
     let tank = TankBox {

@@ -18,7 +18,7 @@ use std::time::Instant;
 use serde_json::json;
 use sph_core::{Result, SphError};
 
-use crate::output::Summary;
+use crate::output::{claim_folder, Manifest, RunStatus, Summary};
 use crate::runner::{RunOptions, RunOutput};
 use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
@@ -52,13 +52,13 @@ fn unknown_case(name: &str) -> SphError {
 }
 
 /// A scene for the function-approximation cases (they read
-/// `geometry`, `numerics.h_over_dx` and `methods.kernel`; the rest is
-/// unused).
-fn function_scene(case: &str, geometry: serde_json::Value) -> Scene {
+/// `geometry`, `numerics.dx` and `numerics.h_over_dx` and
+/// `methods.kernel`; the rest is unused).
+fn function_scene(case: &str, geometry: serde_json::Value, dx: f64) -> Scene {
     let mut s = dam_break::seed_scene(false);
     s.case = case.into();
     s.geometry = geometry;
-    s.numerics = Numerics { t_end: 1.0, ..s.numerics };
+    s.numerics = Numerics { t_end: 1.0, dx, ..s.numerics };
     s.methods =
         Methods { density: MethodChoice::named(sph_core::methods::DENSITY_SUMMATION.name), ..s.methods };
     s.output = OutputOptions { vtk: false, csv_snapshots: false };
@@ -74,20 +74,28 @@ pub fn default_scene(name: &str) -> Result<Scene> {
         "poiseuille" => poiseuille::default_scene(),
         "taylor-green" => taylor_green::default_scene(),
         "swallowing" => crate::swallowing::default_scene(),
-        "function-1d" => function_scene(name, json!({"n": 200, "ghosts": 4})),
-        "function-2d" => function_scene(name, json!({"n": 100, "ghost_layers": 3})),
+        "function-1d" => function_scene(name, json!({"ghosts": 4}), function_1d::LENGTH / 200.0),
+        "function-2d" => function_scene(name, json!({"ghost_layers": 3}), function_2d::SIDE / 100.0),
         _ => return Err(unknown_case(name)),
     })
 }
 
+/// The writer name in the `manifest.json` of a run's folder.
+pub const RUN_WRITER: &str = "sph run";
+
 /// Run `scene`, writing its files and `summary.json` into `out`. A run
-/// stopped by the stability guard or by a failed pressure solve writes its
-/// outputs and summary (with the error) and then returns the error.
+/// stopped after its first output (by the stability guard, a failed
+/// pressure solve, a signal) writes its outputs and summary (with the
+/// error and status `stopped` or `interrupted`) and then returns the
+/// error. While it runs, `diagnostics.csv` grows by one row per output
+/// and `summary.json` says `running`. `out` is claimed first by the rule
+/// of [`Manifest`]: the files of an earlier run there are removed.
 pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
     scene.validate()?;
     let start = Instant::now();
     let mut summary = Summary::new(&scene.case);
-    std::fs::create_dir_all(out).map_err(|e| SphError::io(out, e))?;
+    claim_folder(out, RUN_WRITER, "summary.json", opts.overwrite)?;
+    Manifest::new(RUN_WRITER, out, &[], false).write(out)?;
     let sim: Option<RunOutput> = match scene.case.as_str() {
         "function-1d" => function_1d::Function1d::from_scene(scene)?.run(out, &mut summary).map(|_| None),
         "function-2d" => function_2d::Function2d::from_scene(scene)?.run(out, &mut summary).map(|_| None),
@@ -102,10 +110,12 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
         // a pressure solve that failed before the first output (later ones
         // come back as `RunOutput::error`): the summary names it
         SphError::SolverFailed { .. } => {
+            summary.status = RunStatus::Stopped;
             summary.error = Some(e.to_string());
             summary.wall_time_s = start.elapsed().as_secs_f64();
             summary.files = vec!["summary.json".into()];
             summary.write(out)?;
+            Manifest::new(RUN_WRITER, out, &summary.files, true).write(out)?;
             Err(e)
         }
         e => Err(e),
@@ -139,10 +149,16 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
         error = r.error;
     }
     summary.error = error.as_ref().map(|e| e.to_string());
+    summary.status = match &error {
+        None => RunStatus::Finished,
+        Some(SphError::Interrupted { .. }) => RunStatus::Interrupted,
+        Some(_) => RunStatus::Stopped,
+    };
     summary.wall_time_s = start.elapsed().as_secs_f64();
     summary.files.push("summary.json".into());
     summary.files.dedup();
     summary.write(out)?;
+    Manifest::new(RUN_WRITER, out, &summary.files, true).write(out)?;
     match error {
         Some(e) => Err(e),
         None => Ok(summary),
@@ -151,5 +167,5 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
 
 /// Run the default scene of case `name`.
 pub fn run_case(name: &str, out: &Path) -> Result<Summary> {
-    run(&default_scene(name)?, out, &RunOptions { quiet: true })
+    run(&default_scene(name)?, out, &RunOptions::quiet())
 }

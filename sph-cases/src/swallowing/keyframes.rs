@@ -94,8 +94,12 @@ pub fn write_contour_csv(path: &Path, pts: &[Point], comments: &[String]) -> Res
 /// `1.5 push_px < y_low - y_top`. These frames are SYNTHETIC: files written
 /// from them say so in their header.
 pub fn synthetic_frames(frame0: &[Point], frames: usize, push_px: f64) -> Result<Vec<Vec<Point>>> {
-    if frames < 2 {
-        return Err(SphError::invalid("geometry.synthetic_frames", frames, "need >= 2 frames"));
+    if !(2..=MAX_KEYFRAMES).contains(&frames) {
+        return Err(SphError::invalid(
+            "geometry.synthetic_frames",
+            frames,
+            format!("need 2 to {MAX_KEYFRAMES} frames (the motion is interpolated between them)"),
+        ));
     }
     let y_top = frame0.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
     let y_low = frame0.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
@@ -243,6 +247,12 @@ pub fn build_motion(
     if p.harmonics < 2 {
         return Err(SphError::invalid("geometry.harmonics", p.harmonics, "must be >= 2"));
     }
+    if frames_px.len() > MAX_KEYFRAMES {
+        return Err(SphError::InvalidGeometry(format!(
+            "{} keyframes, more than the {MAX_KEYFRAMES} allowed",
+            frames_px.len()
+        )));
+    }
     let mut si = Vec::with_capacity(frames_px.len());
     for (f, c) in frames_px.iter().enumerate() {
         let mut q = to_si(c, p.pixel_size, p.image_height_px);
@@ -250,6 +260,22 @@ pub fn build_motion(
         check_simple(&q, &what)?;
         make_ccw(&mut q);
         si.push(q);
+    }
+    // the fluid fills frame 0: refuse a spacing that would give more
+    // particles than a run allows before resampling at it
+    let fluid = signed_area(&si[0]).abs() / (p.dx * p.dx);
+    if !fluid.is_finite() || fluid > crate::runner::MAX_PARTICLES as f64 {
+        return Err(SphError::invalid(
+            "numerics.dx",
+            p.dx,
+            format!(
+                "frame 0 ({:.3e} m^2 at geometry.pixel_size = {:.3e} m/px) would hold {fluid:.3e} fluid particles, \
+                 more than the {} this build allows",
+                signed_area(&si[0]).abs(),
+                p.pixel_size,
+                crate::runner::MAX_PARTICLES
+            ),
+        ));
     }
     // n from the longest perimeter (corrected frames are longer: two passes)
     let mut n = contour_points(perimeter(&si[0]), p.dx, f64::round)?;
@@ -265,6 +291,10 @@ pub fn build_motion(
         n = n_new;
     }
 }
+
+/// Most keyframes a motion may have (built-in or from files): a swallow
+/// filmed at 30 frames/s for 30 s.
+pub const MAX_KEYFRAMES: usize = 1000;
 
 /// Most wall points a contour may be resampled to.
 const MAX_CONTOUR_POINTS: f64 = 1e6;

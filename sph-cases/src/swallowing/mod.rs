@@ -742,8 +742,9 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
 /// Write the built-in keyframes as contour CSV files (frame 0 traced from
 /// the real mask; the rest marked SYNTHETIC) and a scene naming them, into
 /// `dir`. Returns the files written.
-pub fn write_builtin_frames(dir: &Path) -> Result<Vec<String>> {
-    std::fs::create_dir_all(dir).map_err(|e| SphError::io(dir, e))?;
+pub fn write_builtin_frames(dir: &Path, overwrite: bool) -> Result<Vec<String>> {
+    crate::output::claim_folder(dir, FRAMES_WRITER, "swallowing.json", overwrite)?;
+    crate::output::Manifest::new(FRAMES_WRITER, dir, &[], false).write(dir)?;
     let mut scene = default_scene();
     let g: SwallowingGeometry = scene.geometry()?;
     let (times, frames, names, height) = load_keyframes(&g)?;
@@ -782,8 +783,12 @@ pub fn write_builtin_frames(dir: &Path) -> Result<Vec<String>> {
     let text = serde_json::to_string_pretty(&scene).map_err(|e| SphError::InvalidGeometry(e.to_string()))?;
     crate::output::write_atomic(&dir.join("swallowing.json"), text.as_bytes())?;
     files.push("swallowing.json".into());
+    crate::output::Manifest::new(FRAMES_WRITER, dir, &files, true).write(dir)?;
     Ok(files)
 }
+
+/// The writer name in the `manifest.json` of a `swallowing-frames` folder.
+pub const FRAMES_WRITER: &str = "sph swallowing-frames";
 
 #[cfg(test)]
 mod tests {
@@ -903,7 +908,7 @@ mod tests {
     #[test]
     fn written_frames_load_back_through_a_scene() {
         let dir = std::env::temp_dir().join(format!("sph-frames-{}", std::process::id()));
-        let files = write_builtin_frames(&dir).unwrap();
+        let files = write_builtin_frames(&dir, false).unwrap();
         assert!(files.contains(&"swallowing.json".to_string()));
         let text = std::fs::read_to_string(dir.join("frame1.csv")).unwrap();
         assert!(text.contains("SYNTHETIC"));

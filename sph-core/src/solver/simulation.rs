@@ -17,6 +17,9 @@ pub enum OutputReason {
     Final,
     /// The run went bad: this is the last good state, the error follows.
     LastGood,
+    /// The run was asked to stop (a signal): this is the state after the
+    /// last completed step, [`SphError::Interrupted`] follows.
+    Interrupted,
 }
 
 /// A system, its integrator and its state, advanced with a fixed time step.
@@ -85,39 +88,43 @@ where
         Ok(Self { system, integrator, state, time: 0.0, step: 0, dt, adaptive, last_good })
     }
 
-    /// One step. On a bad state the state is rolled back to the last good
-    /// one and the error returned.
+    /// One step of `dt`. On a bad state the state is rolled back to the
+    /// last good one and the error returned.
     pub fn advance(&mut self) -> Result<()> {
+        self.advance_at_most(f64::INFINITY)
+    }
+
+    /// One step of `min(dt, max_dt)`: [`Simulation::run_until`] clips the
+    /// last step so that the run ends at `t_end`. `dt` itself is left as
+    /// the stability-limited step.
+    fn advance_at_most(&mut self, max_dt: f64) -> Result<()> {
         if self.adaptive {
             let (max, _) = self.system.time_step_limits(self.time, &self.state).min();
             if max.is_finite() && max > 0.0 {
                 self.dt = max;
             }
         }
+        let dt = self.dt.min(max_dt);
         self.last_good.assign(&self.state);
         self.system.step = self.step + 1;
         let t = self.time;
         let result = self
             .integrator
-            .step(&mut self.system, t, self.dt, &mut self.state)
-            .and_then(|_| self.system.check(t + self.dt, self.step + 1, &self.state));
+            .step(&mut self.system, t, dt, &mut self.state)
+            .and_then(|_| self.system.check(t + dt, self.step + 1, &self.state));
         match result {
             Ok(()) => {
                 self.step += 1;
-                self.time = t + self.dt;
+                self.time = t + dt;
                 Ok(())
             }
             Err(e) => {
                 self.state.assign(&self.last_good);
                 self.integrator.reset();
                 let e = match e {
-                    SphError::Unstable { particle, quantity, value, .. } => SphError::Unstable {
-                        time: t + self.dt,
-                        step: self.step + 1,
-                        particle,
-                        quantity,
-                        value,
-                    },
+                    SphError::Unstable { particle, quantity, value, .. } => {
+                        SphError::Unstable { time: t + dt, step: self.step + 1, particle, quantity, value }
+                    }
                     other => other,
                 };
                 Err(e)
@@ -126,23 +133,49 @@ where
     }
 
     /// Advance to `t_end`, calling `output` at the start, every
-    /// `output_every` seconds of simulated time, and at the end. If a step
-    /// fails, `output` gets the last good state (`OutputReason::LastGood`)
-    /// and the step's error is returned.
+    /// `output_every` seconds of simulated time, and at the end. The last
+    /// step is shortened to end at `t_end`. If a step fails, `output` gets
+    /// the last good state (`OutputReason::LastGood`) and the step's error
+    /// is returned.
     pub fn run_until(
         &mut self,
         t_end: f64,
         output_every: f64,
+        output: impl FnMut(&mut Self, OutputReason) -> Result<()>,
+    ) -> Result<()> {
+        self.run_until_or_stop(t_end, output_every, || None, output)
+    }
+
+    /// [`Simulation::run_until`] that asks `stop` after every step: when it
+    /// answers with a reason, `output` gets the current state
+    /// (`OutputReason::Interrupted`) and [`SphError::Interrupted`] with
+    /// that reason is returned. `stop` is how a signal handler ends a run
+    /// cleanly between two steps.
+    pub fn run_until_or_stop(
+        &mut self,
+        t_end: f64,
+        output_every: f64,
+        stop: impl Fn() -> Option<String>,
         mut output: impl FnMut(&mut Self, OutputReason) -> Result<()>,
     ) -> Result<()> {
         require_positive("output_every", output_every)?;
+        require_positive("t_end", t_end)?;
         output(self, OutputReason::Initial)?;
         let mut next_output = self.time + output_every;
-        let eps = 1e-9 * self.dt;
+        // round-off allowance on the times; a step larger than t_end (a
+        // weak limit) must not make it swallow the whole run
+        let eps = 1e-9 * self.dt.min(t_end).min(output_every);
         while self.time < t_end - eps {
-            if let Err(e) = self.advance() {
+            // a last step within round-off of dt is taken whole
+            let remaining = t_end - self.time;
+            let max_dt = if remaining < self.dt - eps { remaining } else { f64::INFINITY };
+            if let Err(e) = self.advance_at_most(max_dt) {
                 output(self, OutputReason::LastGood)?;
                 return Err(e);
+            }
+            if let Some(reason) = stop() {
+                output(self, OutputReason::Interrupted)?;
+                return Err(SphError::Interrupted { time: self.time, step: self.step, reason });
             }
             if self.time >= next_output - eps && self.time < t_end - eps {
                 output(self, OutputReason::Scheduled)?;
