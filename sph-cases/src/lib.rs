@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod cases;
+pub mod checkpoint;
 pub mod fuzz;
 pub mod output;
 pub mod plot;

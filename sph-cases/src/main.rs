@@ -46,6 +46,10 @@ enum Command {
         /// its run wrote it, or no manifest.json says which run wrote them.
         #[arg(long)]
         overwrite: bool,
+        /// Go on from the checkpoint in --out, written by an earlier run of
+        /// the same scene (and the same --set edits) that was interrupted.
+        #[arg(long)]
+        resume: bool,
     },
     /// Write the swallowing case's built-in keyframes (the real first frame
     /// and the SYNTHETIC follow-on frames) as contour CSVs, with a scene
@@ -81,6 +85,7 @@ fn main() -> ExitCode {
         csv_snapshots: false,
         quiet: false,
         overwrite: false,
+        resume: false,
     });
     // the stop request of a run, for its exit status
     let mut signal: Option<StopSignal> = None;
@@ -103,7 +108,7 @@ fn main() -> ExitCode {
             })
         }
         Command::Show { case } => default_scene(&case).map(|s| println!("{}", s.filled().to_json())),
-        Command::Run { case, out, sets, csv_snapshots, quiet, overwrite } => (|| {
+        Command::Run { case, out, sets, csv_snapshots, quiet, overwrite, resume } => (|| {
             let mut scene = load(&case, &sets)?;
             if csv_snapshots {
                 scene.output.csv_snapshots = true;
@@ -118,8 +123,9 @@ fn main() -> ExitCode {
             let before = modified();
             let stop = StopSignal::install()?;
             signal.get_or_insert(stop.clone());
-            let outcome =
-                rayon::scope(|_| run(&scene, &out, &RunOptions { quiet, stop: Some(stop), overwrite }));
+            let outcome = rayon::scope(|_| {
+                run(&scene, &out, &RunOptions { quiet, stop: Some(stop), overwrite, resume })
+            });
             if let Ok(s) = &outcome {
                 println!("{}: {:.2} s", s.case, s.wall_time_s);
                 for (k, v) in &s.metrics {

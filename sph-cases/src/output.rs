@@ -105,6 +105,32 @@ impl CsvLog {
         Ok(Self { path: path.to_path_buf(), file, columns: columns.len() })
     }
 
+    /// Go on with the table at `path` of a run resumed after its first
+    /// `keep` rows: the rows past them (written after the checkpoint) are
+    /// cut, the file rewritten whole, and those rows returned as cells. A
+    /// header other than `columns`, or fewer rows, is an error.
+    pub fn resume(path: &Path, columns: &[&str], keep: usize) -> Result<(Self, Vec<Vec<String>>)> {
+        let text = std::fs::read_to_string(path).map_err(|e| SphError::io(path, e))?;
+        let mut lines = text.lines();
+        let header = columns.join(",");
+        if lines.next() != Some(header.as_str()) {
+            return Err(SphError::io(path, "its header is not this run's: it cannot be resumed"));
+        }
+        let rows: Vec<Vec<String>> =
+            lines.take(keep).map(|l| l.split(',').map(String::from).collect()).collect();
+        if rows.len() < keep || rows.iter().any(|r| r.len() != columns.len()) {
+            return Err(SphError::io(path, format!("holds fewer than the checkpoint's {keep} whole rows")));
+        }
+        let mut kept = format!("{header}\n");
+        for r in &rows {
+            kept.push_str(&r.join(","));
+            kept.push('\n');
+        }
+        write_atomic(path, kept.as_bytes())?;
+        let file = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| SphError::io(path, e))?;
+        Ok((Self { path: path.to_path_buf(), file, columns: columns.len() }, rows))
+    }
+
     /// Append one row of formatted cells, in one write.
     pub fn row(&mut self, cells: &[String]) -> Result<()> {
         debug_assert_eq!(cells.len(), self.columns);

@@ -18,9 +18,11 @@ use sph_eos::{AnyEos, EosContext};
 use sph_integrate::AnyIntegrator;
 use sph_kernels::{with_kernel, KernelVisitor};
 
+use crate::checkpoint;
 use crate::output::{num, Csv, CsvLog, Manifest, Summary};
 use crate::scene::Scene;
 use crate::vtk::VtkSeries;
+use sph_core::integrate::Integrator as _;
 
 /// Everything a case hands to the runner.
 pub struct Setup<const D: usize> {
@@ -51,6 +53,16 @@ pub trait Observer<const D: usize> {
     fn row(&mut self, t: f64, particles: &Particles<D>, n_fluid: usize) -> Vec<f64>;
     /// Called at each snapshot time (for snapshot plots); default nothing.
     fn snapshot(&mut self, _t: f64, _particles: &Particles<D>, _n_fluid: usize) {}
+    /// What the observer carries from row to row that its later rows or
+    /// the case's metrics depend on, for a checkpoint; default none. A
+    /// number the rows depend on is saved as its bits (`f64::to_bits`).
+    fn save(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    /// Take back what [`Observer::save`] gave, in a resumed run.
+    fn restore(&mut self, _saved: &serde_json::Value) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// Options that do not change the physics.
@@ -62,14 +74,17 @@ pub struct RunOptions {
     /// and its summary and returns [`SphError::Interrupted`].
     pub stop: Option<StopSignal>,
     /// Replace an output folder's files even where the rule of
-    /// [`crate::output::Manifest`] refuses (`--overwrite`).
+    /// [`crate::output::Manifest`] refuses (`--overwrite`; `cargo xtask`
+    /// sets it for the folders under its own output folder).
     pub overwrite: bool,
+    /// Go on from the output folder's checkpoint (`--resume`).
+    pub resume: bool,
 }
 
 impl RunOptions {
     /// No progress bar, no stop signal: for runs inside tests and tools.
     pub fn quiet() -> Self {
-        Self { quiet: true, stop: None, overwrite: false }
+        Self { quiet: true, stop: None, overwrite: false, resume: false }
     }
 }
 
@@ -434,8 +449,31 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         let walls: Vec<f64> = parts.pos[n..n + nw].iter().map(|x| (setup.wall_rho)(x)).collect();
         sim.state.rho[n..].copy_from_slice(&walls);
     }
+    let scene_json = scene.to_json();
+    let resumed = if opts.resume {
+        let (h, state) = checkpoint::read::<D>(out, &scene_json)?;
+        if state.pos.len() != sim.state.pos.len() || state.rho.len() != sim.state.rho.len() {
+            return Err(SphError::invalid(
+                "--resume",
+                out.join(checkpoint::CHECKPOINT).display(),
+                "holds another particle count than this scene builds",
+            ));
+        }
+        sim.state = state;
+        sim.time = f64::from_bits(h.time_bits);
+        sim.step = h.step;
+        sim.dt = f64::from_bits(h.dt_bits);
+        // as the run that wrote the checkpoint did after writing it
+        sim.integrator.reset();
+        sim.system.forget_neighbours();
+        observer.restore(&h.observer)?;
+        sim.system.eos.restore_carried(&h.eos.iter().map(|&b| f64::from_bits(b)).collect::<Vec<_>>());
+        Some(h)
+    } else {
+        None
+    };
     let t_end = scene.numerics.t_end;
-    let steps_estimate = t_end / sim.dt;
+    let steps_estimate = (t_end - sim.time) / sim.dt;
     let max_steps = scene.numerics.max_steps;
     if steps_estimate > max_steps as f64 {
         return Err(SphError::invalid(
@@ -456,14 +494,33 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     columns.extend(observer.columns());
     let mut rows = Vec::new();
     let mut files = vec!["diagnostics.csv".to_string()];
-    let mut diagnostics = CsvLog::create(
-        &out.join("diagnostics.csv"),
-        &columns.iter().map(String::as_str).collect::<Vec<_>>(),
-    )?;
+    let column_names: Vec<&str> = columns.iter().map(String::as_str).collect();
+    let diagnostics_path = out.join("diagnostics.csv");
     let mut vtk = VtkSeries::new(out, "snapshot");
     let mut n_csv = 0usize;
     let mut next_snapshot = 0.0;
     let snapshot_every = scene.numerics.snapshot_every;
+    let checkpoint_every = scene.numerics.checkpoint_every.unwrap_or(snapshot_every);
+    let mut next_checkpoint = checkpoint_every;
+    let mut diagnostics = match &resumed {
+        None => CsvLog::create(&diagnostics_path, &column_names)?,
+        Some(h) => {
+            let (log, kept) = CsvLog::resume(&diagnostics_path, &column_names, h.rows)?;
+            for cells in kept {
+                let bad = || SphError::io(&diagnostics_path, "a row before the checkpoint does not parse");
+                let step = cells[0].parse().map_err(|_| bad())?;
+                let nums: Vec<f64> =
+                    cells[1..].iter().map(|c| c.parse().map_err(|_| bad())).collect::<Result<_>>()?;
+                rows.push((step, nums[0], nums[1..].to_vec()));
+            }
+            vtk.restore(h.vtk.iter().map(|(t, f)| (f64::from_bits(*t), f.clone())).collect());
+            files = h.files.clone();
+            n_csv = h.n_csv;
+            next_snapshot = f64::from_bits(h.next_snapshot_bits);
+            next_checkpoint = f64::from_bits(h.next_checkpoint_bits);
+            log
+        }
+    };
     sim.system.reset_stats();
     let start = Instant::now();
     let mut bar: Option<indicatif::ProgressBar> = None;
@@ -487,6 +544,11 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
             let secs = (entered - last_exit.1).as_secs_f64();
             stretch_times.push(secs / (step - last_exit.0) as f64);
             stepping = (stepping.0 + secs, stepping.1 + (step - last_exit.0));
+        }
+        if reason == OutputReason::Initial && resumed.is_some() {
+            // the checkpoint's state: its row and snapshot are written
+            last_exit = (step, Instant::now());
+            return Ok(());
         }
         let t = sim.time;
         let parts = sim.refresh()?;
@@ -515,6 +577,37 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
             // a tiny interval cannot stall it)
             next_snapshot = ((t / snapshot_every + 1e-9).floor() + 1.0) * snapshot_every;
             running_summary(scene, out, &files, step, t, start.elapsed().as_secs_f64())?;
+        }
+        let due = reason == OutputReason::Scheduled && t >= next_checkpoint - 1e-9 * checkpoint_every;
+        if due || reason == OutputReason::Interrupted {
+            next_checkpoint = ((t / checkpoint_every + 1e-9).floor() + 1.0) * checkpoint_every;
+            if !files.iter().any(|f| f == checkpoint::CHECKPOINT) {
+                files.push(checkpoint::CHECKPOINT.into());
+            }
+            let header = checkpoint::Header {
+                format: checkpoint::FORMAT,
+                version: env!("CARGO_PKG_VERSION").into(),
+                scene: scene_json.clone(),
+                dim: D,
+                n_fluid: n,
+                n_rho: sim.state.rho.len(),
+                time_bits: t.to_bits(),
+                step,
+                dt_bits: sim.dt.to_bits(),
+                rows: rows.len(),
+                next_snapshot_bits: next_snapshot.to_bits(),
+                next_checkpoint_bits: next_checkpoint.to_bits(),
+                n_csv,
+                vtk: vtk.entries().iter().map(|(t, f)| (t.to_bits(), f.clone())).collect(),
+                files: files.clone(),
+                observer: observer.save(),
+                eos: sim.system.eos.carried().into_iter().map(f64::to_bits).collect(),
+            };
+            checkpoint::write(out, &header, &sim.state)?;
+            running_summary(scene, out, &files, step, t, start.elapsed().as_secs_f64())?;
+            // a resumed run starts with neither (see crate::checkpoint)
+            sim.integrator.reset();
+            sim.system.forget_neighbours();
         }
         if show_bar && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
             let b = indicatif::ProgressBar::new(1000);

@@ -57,6 +57,11 @@ pub struct Numerics {
     /// (default [`DEFAULT_MAX_STEPS`]).
     #[serde(default = "default_max_steps")]
     pub max_steps: u64,
+    /// Simulated time between checkpoints (s), from which `sph run
+    /// --resume` continues a run; `null` (the default): one at each
+    /// snapshot. Optional in scene files.
+    #[serde(default)]
+    pub checkpoint_every: Option<f64>,
 }
 
 /// Default of [`Numerics::max_steps`]: ten times the longest run of `cargo
@@ -610,6 +615,9 @@ impl Scene {
         }
         in_range("numerics.max_density_error", n.max_density_error, 1e-9, 1.0, "a relative density error")?;
         in_range("numerics.neighbour_skin", n.neighbour_skin, 0.0, 1.0, "a fraction of the kernel support")?;
+        if let Some(c) = n.checkpoint_every {
+            positive("numerics.checkpoint_every", c)?;
+        }
         if n.max_steps == 0 {
             return Err(SphError::invalid("numerics.max_steps", 0, "must be > 0"));
         }

@@ -92,6 +92,17 @@ impl VtkSeries {
         Ok(name)
     }
 
+    /// The snapshots written so far: time and file name.
+    pub fn entries(&self) -> &[(f64, String)] {
+        &self.entries
+    }
+
+    /// Go on from snapshots written before (a resumed run): the next one
+    /// is numbered after them, and the index lists them all.
+    pub fn restore(&mut self, entries: Vec<(f64, String)>) {
+        self.entries = entries;
+    }
+
     /// Path of the `.pvd` index.
     pub fn pvd_path(&self) -> PathBuf {
         self.dir.join(format!("{}.pvd", self.prefix))

@@ -191,6 +191,7 @@ fn a_signal_ends_the_run_with_its_outputs() {
         assert!(s["metrics"]["max_density_error"].is_number(), "{s}");
         let rows = complete_rows(&dir);
         assert!(rows >= 5, "{rows} rows");
+        assert!(dir.join("checkpoint.bin").exists(), "no checkpoint at the signal");
         let t_last = s["metrics"]["t_reached"].as_f64().unwrap();
         let pvd = std::fs::read_to_string(dir.join("snapshot.pvd")).unwrap();
         assert!(pvd.contains(&format!("timestep=\"{t_last:e}\"")), "no snapshot at t = {t_last}: {pvd}");
@@ -227,4 +228,82 @@ fn a_signal_in_set_up_ends_the_process_at_once() {
     assert_eq!(status.code(), Some(143), "{status:?}");
     assert!(!dir.join("diagnostics.csv").exists(), "it went on into the time loop");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The final snapshot's file, as the index lists it last.
+fn last_snapshot(dir: &Path) -> Vec<u8> {
+    let pvd = std::fs::read_to_string(dir.join("snapshot.pvd")).unwrap();
+    let name = pvd.rsplit("file=\"").next().unwrap().split('"').next().unwrap().to_string();
+    std::fs::read(dir.join(name)).unwrap()
+}
+
+fn same_outputs(a: &Path, b: &Path) {
+    for f in ["diagnostics.csv", "snapshot.pvd"] {
+        assert!(std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(), "{f} differs");
+    }
+    assert!(last_snapshot(a) == last_snapshot(b), "the final snapshot differs");
+}
+
+/// A run killed (-9) at a step drawn at random and resumed gives the same
+/// diagnostics.csv, snapshot index and final snapshot, byte for byte, as
+/// the run left alone. A checkpoint of another scene is refused.
+#[test]
+fn a_killed_run_resumes_to_the_same_bytes() {
+    let args = ["dam-break", "--set", "t_end=0.3", "--set", "snapshot_every=0.02"];
+    let whole = tempdir("resume-whole");
+    assert!(spawn_run(&args, &whole).wait().unwrap().success());
+    let rows = complete_rows(&whole);
+    // a row past the first checkpoint (t = 0.02 s, row 5) and before the end
+    let kill_at = 6 + (std::process::id() as usize * 7919) % (rows - 10);
+    let cut = tempdir("resume-cut");
+    let mut child = spawn_run(&args, &cut);
+    let start = Instant::now();
+    while std::fs::read_to_string(cut.join("diagnostics.csv")).map(|s| s.lines().count()).unwrap_or(0)
+        <= kill_at
+    {
+        assert!(start.elapsed() < Duration::from_secs(120));
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let left = complete_rows(&cut);
+    assert!(left < rows, "killed after the end ({left} of {rows} rows)");
+    let mut resume: Vec<&str> = args.to_vec();
+    resume.push("--resume");
+    let status = spawn_run(&resume, &cut).wait().unwrap();
+    assert!(status.success(), "resume failed: {status:?}");
+    same_outputs(&whole, &cut);
+    assert_eq!(summary(&cut)["status"], "finished");
+    // another scene's checkpoint
+    let (ok, err) = sph(&[
+        "run",
+        "dam-break",
+        "--set",
+        "t_end=0.4",
+        "--resume",
+        "--quiet",
+        "--out",
+        cut.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("another scene") && err.contains("t_end"), "{err}");
+    std::fs::remove_dir_all(&whole).unwrap();
+    std::fs::remove_dir_all(&cut).unwrap();
+}
+
+/// What a case's observer carries is in the checkpoint: Taylor-Green's
+/// energy ratio is over the first row's energy, and a run resumed from its
+/// last checkpoint writes the same rows after it.
+#[test]
+fn a_resumed_run_keeps_the_observers_state() {
+    let args = ["taylor-green", "--set", "dx=0.04", "--set", "t_end=0.2", "--set", "snapshot_every=0.05"];
+    let a = tempdir("tg-a");
+    let b = tempdir("tg-b");
+    assert!(spawn_run(&args, &a).wait().unwrap().success());
+    assert!(spawn_run(&args, &b).wait().unwrap().success());
+    let mut resume: Vec<&str> = args.to_vec();
+    resume.push("--resume");
+    assert!(spawn_run(&resume, &b).wait().unwrap().success());
+    same_outputs(&a, &b);
+    std::fs::remove_dir_all(&a).unwrap();
+    std::fs::remove_dir_all(&b).unwrap();
 }

@@ -104,6 +104,16 @@ pub trait EquationOfState: Send + Sync {
         None
     }
 
+    /// What the model carries from one step to the next (a last pressure
+    /// for a warm start), for a checkpoint. Default: nothing.
+    fn carried(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    /// Take back what [`Self::carried`] gave, in a run resumed from a
+    /// checkpoint. Default: nothing to take.
+    fn restore_carried(&mut self, _carried: &[f64]) {}
+
     /// Fill `p` for all particles. Default: the pointwise `p(rho)`.
     fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()>
     where

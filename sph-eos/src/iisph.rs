@@ -579,6 +579,13 @@ impl EquationOfState for Iisph {
     fn name(&self) -> &'static str {
         Self::SPEC.name
     }
+    /// The last solve's pressure (the warm start of `initial_guess = last`).
+    fn carried(&self) -> Vec<f64> {
+        self.last_p.clone()
+    }
+    fn restore_carried(&mut self, carried: &[f64]) {
+        self.last_p = carried.to_vec();
+    }
 
     incompressible_eos_methods!();
 

@@ -106,6 +106,12 @@ macro_rules! registry {
             fn measured_density(&self) -> Option<&[f64]> {
                 match self { $(AnyEos::$variant(e) => e.measured_density(),)* }
             }
+            fn carried(&self) -> Vec<f64> {
+                match self { $(AnyEos::$variant(e) => e.carried(),)* }
+            }
+            fn restore_carried(&mut self, carried: &[f64]) {
+                match self { $(AnyEos::$variant(e) => e.restore_carried(carried),)* }
+            }
             fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
                 match self { $(AnyEos::$variant(e) => e.update_pressure(ctx, p),)* }
             }

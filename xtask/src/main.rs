@@ -1020,7 +1020,9 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
         let start = Instant::now();
         let outcome: Result<Summary, String> = scene_for(check).and_then(|s| {
             // a panic is a failed check, not a crashed suite
-            match std::panic::catch_unwind(|| run(&s, &dir, &RunOptions::quiet())) {
+            match std::panic::catch_unwind(|| {
+                run(&s, &dir, &RunOptions { overwrite: true, ..RunOptions::quiet() })
+            }) {
                 Ok(r) => r.map_err(|e| e.to_string()),
                 Err(_) => Err("PANIC".to_string()),
             }
@@ -1389,7 +1391,9 @@ fn bench_run(
         .num_threads(threads)
         .build()
         .map_err(|e| format!("thread pool: {e}"))?;
-    let summary = pool.install(|| run(&scene, dir, &RunOptions::quiet())).map_err(|e| e.to_string())?;
+    let summary = pool
+        .install(|| run(&scene, dir, &RunOptions { overwrite: true, ..RunOptions::quiet() }))
+        .map_err(|e| e.to_string())?;
     let m = |k: &str| summary.metrics.get(k).copied().unwrap_or(f64::NAN);
     let (steps, secs, particles, pairs) =
         (m("steps"), m("time_loop_s"), m("particles"), m("neighbour_pairs"));

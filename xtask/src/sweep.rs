@@ -88,9 +88,13 @@ pub fn sweep_case(c: &SweepCase, formulations: &[&str], out: &Path) -> Vec<Sweep
                     apply_sets(&mut v, &sets).map_err(|e| e.to_string())?;
                     Scene::from_value(v).map_err(|e| e.to_string())
                 })
-                .and_then(|s| match std::panic::catch_unwind(|| run(&s, &dir, &RunOptions::quiet())) {
-                    Ok(r) => r.map_err(|e| e.to_string()),
-                    Err(_) => Err("PANIC".into()),
+                .and_then(|s| {
+                    match std::panic::catch_unwind(|| {
+                        run(&s, &dir, &RunOptions { overwrite: true, ..RunOptions::quiet() })
+                    }) {
+                        Ok(r) => r.map_err(|e| e.to_string()),
+                        Err(_) => Err("PANIC".into()),
+                    }
                 });
             let wall = start.elapsed().as_secs_f64();
             let (error, failure, particles) = match &outcome {

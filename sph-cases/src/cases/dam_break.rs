@@ -118,6 +118,7 @@ pub fn seed_scene(three_d: bool) -> Scene {
             max_density_error: 0.2,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
+            checkpoint_every: None,
         },
         methods: Methods {
             boundary: MethodChoice::with(
@@ -204,6 +205,20 @@ impl<const D: usize> Observer<D> for DamObserver {
             .map(|i| (p.pos[i][0], p.pos[i][D - 1]))
             .collect();
         self.snapshots.push((t, fluid, walls));
+    }
+    fn save(&self) -> serde_json::Value {
+        serde_json::json!({"targets": self.targets, "snapshots": self.snapshots})
+    }
+    fn restore(&mut self, saved: &serde_json::Value) -> Result<()> {
+        // plot data only: a checkpoint without them leaves the plots to
+        // the snapshots after the resume
+        if let (Ok(t), Ok(s)) = (
+            serde_json::from_value(saved["targets"].clone()),
+            serde_json::from_value(saved["snapshots"].clone()),
+        ) {
+            (self.targets, self.snapshots) = (t, s);
+        }
+        Ok(())
     }
 }
 

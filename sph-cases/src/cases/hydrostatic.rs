@@ -62,6 +62,7 @@ pub fn default_scene() -> Scene {
             max_density_error: 0.1,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
+            checkpoint_every: None,
         },
         methods: Methods {
             boundary: MethodChoice::with(sph_boundary::GENERALIZED_WALLS.name, json!({"layers": 4})),

@@ -94,8 +94,15 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
     scene.validate()?;
     let start = Instant::now();
     let mut summary = Summary::new(&scene.case);
-    claim_folder(out, RUN_WRITER, "summary.json", opts.overwrite)?;
-    Manifest::new(RUN_WRITER, out, &[], false).write(out)?;
+    if !opts.resume {
+        claim_folder(out, RUN_WRITER, "summary.json", opts.overwrite)?;
+        Manifest::new(RUN_WRITER, out, &[], false).write(out)?;
+    } else if !matches!(
+        scene.case.as_str(),
+        "dam-break" | "dam-break-3d" | "hydrostatic" | "poiseuille" | "taylor-green" | "swallowing"
+    ) {
+        return Err(SphError::invalid("--resume", &scene.case, "this case has no time loop to resume"));
+    }
     let sim: Option<RunOutput> = match scene.case.as_str() {
         "function-1d" => function_1d::Function1d::from_scene(scene)?.run(out, &mut summary).map(|_| None),
         "function-2d" => function_2d::Function2d::from_scene(scene)?.run(out, &mut summary).map(|_| None),

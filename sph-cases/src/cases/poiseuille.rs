@@ -76,6 +76,7 @@ pub fn default_scene() -> Scene {
             max_density_error: 0.05,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
+            checkpoint_every: None,
         },
         methods: Methods {
             kernel: MethodChoice::named(<sph_kernels::QuinticSpline as sph_core::Registered>::SPEC.name),
@@ -121,6 +122,14 @@ impl Observer<2> for PoiseuilleObserver {
         let err = if t > 0.0 { self.error(t, &prof) } else { 0.0 };
         self.profiles.push((t, prof));
         vec![umax, exact_velocity(0.5 * self.l, t, self.l, self.nu, self.f), err]
+    }
+    fn save(&self) -> serde_json::Value {
+        serde_json::to_value(&self.profiles).unwrap_or_default()
+    }
+    fn restore(&mut self, saved: &serde_json::Value) -> Result<()> {
+        self.profiles = serde_json::from_value(saved.clone())
+            .map_err(|e| SphError::invalid("--resume", "the checkpoint's profiles", e.to_string()))?;
+        Ok(())
     }
 }
 

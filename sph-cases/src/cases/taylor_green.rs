@@ -73,6 +73,7 @@ pub fn default_scene() -> Scene {
             max_density_error: 0.2,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
+            checkpoint_every: None,
         },
         methods: Methods {
             kernel: MethodChoice::named(<sph_kernels::WendlandC4 as sph_core::Registered>::SPEC.name),
@@ -111,6 +112,13 @@ impl Observer<2> for TgObserver {
         let e0 = *self.e0.get_or_insert(ke);
         let vmax = p.vel[..n].iter().fold(0.0f64, |m, v| m.max(v.norm()));
         vec![ke, ke / e0, vmax, err]
+    }
+    fn save(&self) -> serde_json::Value {
+        serde_json::json!({"e0_bits": self.e0.map(f64::to_bits)})
+    }
+    fn restore(&mut self, saved: &serde_json::Value) -> Result<()> {
+        self.e0 = saved["e0_bits"].as_u64().map(f64::from_bits);
+        Ok(())
     }
 
     fn snapshot(&mut self, t: f64, p: &Particles<2>, n: usize) {

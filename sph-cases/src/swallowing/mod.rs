@@ -201,6 +201,7 @@ pub fn default_scene() -> Scene {
             max_density_error: 0.2,
             neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
             max_steps: crate::scene::DEFAULT_MAX_STEPS,
+            checkpoint_every: None,
         },
         methods: Methods::default(),
         output: OutputOptions::default(),
@@ -619,6 +620,19 @@ impl Observer<2> for SwallowObserver {
             derr,
             mass,
         ]
+    }
+    fn save(&self) -> serde_json::Value {
+        serde_json::json!({"done": self.done, "snapshots": self.snapshots})
+    }
+    fn restore(&mut self, saved: &serde_json::Value) -> Result<()> {
+        // plot data only (see the dam break's observer)
+        if let (Ok(d), Ok(s)) = (
+            serde_json::from_value(saved["done"].clone()),
+            serde_json::from_value(saved["snapshots"].clone()),
+        ) {
+            (self.done, self.snapshots) = (d, s);
+        }
+        Ok(())
     }
 }
 

@@ -177,6 +177,14 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.stats
     }
 
+    /// Forget the neighbour lists, so that the next evaluation searches
+    /// afresh. A checkpoint does this, so that a run resumed from it (which
+    /// starts with no lists) and the run that wrote it go on with the same
+    /// lists, and so bit for bit alike.
+    pub fn forget_neighbours(&mut self) {
+        self.verlet.forget();
+    }
+
     /// Zero the counters and phase timings (e.g. after the set-up
     /// evaluations, before a timed loop).
     pub fn reset_stats(&mut self) {

@@ -26,6 +26,13 @@ pub(super) struct VerletState<const D: usize> {
 /// that is computed, not only copied: parallel from ~8 k particles).
 const MOVE_CHUNK: usize = 4096;
 
+impl<const D: usize> VerletState<D> {
+    /// No list is valid any more.
+    pub(super) fn forget(&mut self) {
+        self.pos.clear();
+    }
+}
+
 impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
     /// Assemble all particles at time `t` from state `s` and build the
     /// neighbour lists.

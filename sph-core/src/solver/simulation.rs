@@ -161,7 +161,9 @@ where
         require_positive("output_every", output_every)?;
         require_positive("t_end", t_end)?;
         output(self, OutputReason::Initial)?;
-        let mut next_output = self.time + output_every;
+        // the next multiple of output_every after the start, as after every
+        // output below (a run resumed at an output time keeps the schedule)
+        let mut next_output = ((self.time / output_every + 1e-9).floor() + 1.0) * output_every;
         // round-off allowance on the times; a step larger than t_end (a
         // weak limit) must not make it swallow the whole run
         let eps = 1e-9 * self.dt.min(t_end).min(output_every);

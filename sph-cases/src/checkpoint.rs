@@ -1,0 +1,152 @@
+//! Checkpoints: the full state of a run at an output time, from which
+//! `sph run SCENE --out DIR --resume` goes on.
+//!
+//! `DIR/checkpoint.bin` holds a magic line, the length of a JSON header,
+//! the header (format and program version, the scene as JSON, counts, the
+//! times as the bits of their `f64`, what the runner and the case's
+//! observer carry) and then the particle state (fluid positions and
+//! velocities, fluid and wall densities) as little-endian `f64`, so that
+//! every number comes back bit for bit. It is written to a temporary name
+//! and renamed. At a checkpoint the run forgets its neighbour lists and
+//! the integrator's stored evaluation, as a resumed run starts without
+//! them: from there both compute the same numbers in the same order.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use sph_core::{Result, SphError, SphState, Vector};
+
+use crate::output::write_atomic;
+
+/// The file name in the output folder.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+const MAGIC: &str = "SPH-CHECKPOINT";
+/// Bumped when the layout changes; a checkpoint of another format is refused.
+pub const FORMAT: u32 = 1;
+
+/// What the runner carries across a checkpoint besides the particles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// Layout version.
+    pub format: u32,
+    /// The program's version (`CARGO_PKG_VERSION`).
+    pub version: String,
+    /// The scene, as `Scene::to_json` writes it.
+    pub scene: String,
+    /// Dimension.
+    pub dim: usize,
+    /// Fluid particles.
+    pub n_fluid: usize,
+    /// Densities (fluid, then walls).
+    pub n_rho: usize,
+    /// Simulated time, as `f64::to_bits`.
+    pub time_bits: u64,
+    /// Steps taken.
+    pub step: u64,
+    /// The time step, as bits.
+    pub dt_bits: u64,
+    /// Diagnostics rows written up to this state (the header not counted).
+    pub rows: usize,
+    /// The next snapshot time, as bits.
+    pub next_snapshot_bits: u64,
+    /// The next checkpoint time, as bits.
+    pub next_checkpoint_bits: u64,
+    /// CSV snapshots written.
+    pub n_csv: usize,
+    /// VTK snapshots written: time bits and file name.
+    pub vtk: Vec<(u64, String)>,
+    /// Files written, relative to the folder.
+    pub files: Vec<String>,
+    /// The case's observer's own state ([`crate::runner::Observer::save`]).
+    pub observer: Value,
+    /// What the pressure model carries between steps
+    /// (`EquationOfState::carried`), as bits.
+    pub eos: Vec<u64>,
+}
+
+/// Write `header` and `state` to `dir/checkpoint.bin`.
+pub fn write<const D: usize>(dir: &Path, header: &Header, state: &SphState<D>) -> Result<()> {
+    let path = dir.join(CHECKPOINT);
+    let json = serde_json::to_string(header).map_err(|e| SphError::io(&path, e))?;
+    let mut bytes = format!("{MAGIC}\n{}\n{json}", json.len()).into_bytes();
+    bytes.reserve(8 * (2 * D * state.pos.len() + state.rho.len()));
+    for v in state.pos.iter().chain(&state.vel) {
+        for k in 0..D {
+            bytes.extend_from_slice(&v[k].to_le_bytes());
+        }
+    }
+    for r in &state.rho {
+        bytes.extend_from_slice(&r.to_le_bytes());
+    }
+    write_atomic(&path, &bytes)
+}
+
+/// Read `dir/checkpoint.bin` for a run of `scene_json` in `D` dimensions:
+/// its header and state. A missing file, another scene, version, format
+/// or dimension is an error saying which.
+pub fn read<const D: usize>(dir: &Path, scene_json: &str) -> Result<(Header, SphState<D>)> {
+    let path = dir.join(CHECKPOINT);
+    let refuse = |why: String| SphError::invalid("--resume", path.display(), why);
+    let bytes = match std::fs::read(&path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(refuse("there is no checkpoint to resume from (run without --resume)".into()))
+        }
+        Err(e) => return Err(SphError::io(&path, e)),
+    };
+    let bad = || refuse("is not a checkpoint this version reads (cut or corrupt)".into());
+    let mut lines = bytes.splitn(3, |&b| b == b'\n');
+    if lines.next() != Some(MAGIC.as_bytes()) {
+        return Err(bad());
+    }
+    let len: usize = std::str::from_utf8(lines.next().ok_or_else(bad)?)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .ok_or_else(bad)?;
+    let rest = lines.next().ok_or_else(bad)?;
+    if rest.len() < len {
+        return Err(bad());
+    }
+    let header: Header = serde_json::from_slice(&rest[..len]).map_err(|_| bad())?;
+    if header.format != FORMAT || header.version != env!("CARGO_PKG_VERSION") {
+        return Err(refuse(format!(
+            "was written by version {} (checkpoint format {}); this is {} (format {FORMAT}): rerun from the start",
+            header.version,
+            header.format,
+            env!("CARGO_PKG_VERSION")
+        )));
+    }
+    if header.scene != scene_json {
+        return Err(refuse(format!(
+            "was written for another scene{}: resume with the scene file and --set edits of that run",
+            first_difference(&header.scene, scene_json)
+        )));
+    }
+    if header.dim != D {
+        return Err(bad());
+    }
+    let data = &rest[len..];
+    let (n, m) = (header.n_fluid, header.n_rho);
+    if data.len() != 8 * (2 * D * n + m) {
+        return Err(bad());
+    }
+    let mut words = data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")));
+    let mut vectors = |count: usize| -> Vec<Vector<D>> {
+        (0..count).map(|_| Vector::<D>::from_fn(|_, _| words.next().expect("length checked"))).collect()
+    };
+    let pos = vectors(n);
+    let vel = vectors(n);
+    let rho = words.collect();
+    Ok((header, SphState { pos, vel, rho }))
+}
+
+/// Where two scenes' JSON first differ, for the message: the line of the
+/// checkpoint's scene there.
+fn first_difference(a: &str, b: &str) -> String {
+    match a.lines().zip(b.lines()).find(|(x, y)| x != y) {
+        Some((x, _)) => format!(" (it has `{}`)", x.trim()),
+        None => String::new(),
+    }
+}

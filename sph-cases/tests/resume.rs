@@ -1,0 +1,62 @@
+//! Checkpoint and resume across formulations: a run resumed from its last
+//! checkpoint writes the same diagnostics and final snapshot, byte for
+//! byte, as a run left alone, whatever the scheme carries between steps
+//! (the leapfrog's stored evaluation, the neighbour lists, IISPH's last
+//! pressure, the observers' state). The kill-and-resume test of the
+//! binary is in `cli.rs`.
+
+use std::path::{Path, PathBuf};
+
+use sph_cases::cases::{default_scene, run};
+use sph_cases::runner::RunOptions;
+use sph_cases::scene::{apply_sets, Scene};
+
+fn tempdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sph-resume-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn scene(case: &str, sets: &[&str]) -> Scene {
+    let mut v = serde_json::to_value(default_scene(case).unwrap()).unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    apply_sets(&mut v, &sets).unwrap();
+    Scene::from_value(v).unwrap()
+}
+
+fn bytes(dir: &Path, f: &str) -> Vec<u8> {
+    std::fs::read(dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"))
+}
+
+#[test]
+fn every_scheme_resumes_to_the_same_bytes() {
+    let cases: &[(&str, &[&str])] = &[
+        ("dam-break", &["eos={\"name\": \"iisph\", \"initial_guess\": \"last\"}", "t_end=0.1"]),
+        ("dam-break", &["integrator=rk4", "boundary=ghost_no_slip", "t_end=0.06"]),
+        ("hydrostatic", &["boundary=lennard_jones", "dx=0.05", "t_end=0.2"]),
+        ("poiseuille", &["t_end=0.05"]),
+        ("swallowing", &["dx=0.0012", "t_end=0.02"]),
+    ];
+    for (k, (case, sets)) in cases.iter().enumerate() {
+        let mut sets = sets.to_vec();
+        sets.push("output.vtk=true");
+        let s = scene(case, &sets);
+        // snapshots, and so checkpoints, five times a run
+        let mut s = s;
+        s.numerics.snapshot_every = s.numerics.t_end / 5.0;
+        let (a, b) = (tempdir(&format!("a{k}")), tempdir(&format!("b{k}")));
+        run(&s, &a, &RunOptions::quiet()).unwrap_or_else(|e| panic!("{case} {sets:?}: {e}"));
+        run(&s, &b, &RunOptions::quiet()).unwrap();
+        let before = bytes(&b, "diagnostics.csv");
+        run(&s, &b, &RunOptions { resume: true, ..RunOptions::quiet() }).unwrap();
+        let label = format!("{case} {sets:?}");
+        assert!(bytes(&a, "diagnostics.csv") == bytes(&b, "diagnostics.csv"), "{label}: diagnostics differ");
+        assert!(before == bytes(&b, "diagnostics.csv"), "{label}");
+        assert!(bytes(&a, "snapshot.pvd") == bytes(&b, "snapshot.pvd"), "{label}: index differs");
+        let pvd = String::from_utf8(bytes(&a, "snapshot.pvd")).unwrap();
+        let last = pvd.rsplit("file=\"").next().unwrap().split('"').next().unwrap().to_string();
+        assert!(bytes(&a, &last) == bytes(&b, &last), "{label}: final snapshot differs");
+        std::fs::remove_dir_all(&a).unwrap();
+        std::fs::remove_dir_all(&b).unwrap();
+    }
+}
