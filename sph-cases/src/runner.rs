@@ -216,23 +216,19 @@ pub fn make_eos(scene: &Scene, c0: f64) -> Result<AnyEos> {
 }
 
 /// The scene's `numerics.c0`, or else the case's default `derived` from
-/// the field `from` by the formula `how` (for the message): a default
-/// that is not finite and positive (no gravity to set the speed scale) is
-/// an error naming `from`, not `c0`.
-pub fn sound_speed_or(scene: &Scene, derived: f64, from: &str, how: &str) -> Result<f64> {
+/// gravity by the formula `how` (for the message): a default that is not
+/// finite and positive (no gravity to set the speed scale) is an error
+/// naming `numerics.gravity`, not `c0`.
+pub fn sound_speed_from_gravity(scene: &Scene, derived: f64, how: &str) -> Result<f64> {
     if let Some(c0) = scene.numerics.c0 {
         return Ok(c0);
     }
     if derived.is_finite() && derived > 0.0 {
         return Ok(derived);
     }
-    let value = match from {
-        "numerics.gravity" => scene.numerics.gravity.to_string(),
-        _ => "(see the scene)".to_string(),
-    };
     Err(SphError::invalid(
-        from,
-        value,
+        "numerics.gravity",
+        scene.numerics.gravity,
         format!(
             "the `{}` default sound speed c0 = {how} is {derived:.3e} with it; give numerics.c0 to run it",
             scene.case
@@ -576,10 +572,11 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
             // the next multiple of snapshot_every after t (no accumulation:
             // a tiny interval cannot stall it)
             next_snapshot = ((t / snapshot_every + 1e-9).floor() + 1.0) * snapshot_every;
-            running_summary(scene, out, &files, step, t, start.elapsed().as_secs_f64())?;
         }
-        let due = reason == OutputReason::Scheduled && t >= next_checkpoint - 1e-9 * checkpoint_every;
-        if due || reason == OutputReason::Interrupted {
+        let checkpoint = (reason == OutputReason::Scheduled
+            && t >= next_checkpoint - 1e-9 * checkpoint_every)
+            || reason == OutputReason::Interrupted;
+        if checkpoint {
             next_checkpoint = ((t / checkpoint_every + 1e-9).floor() + 1.0) * checkpoint_every;
             if !files.iter().any(|f| f == checkpoint::CHECKPOINT) {
                 files.push(checkpoint::CHECKPOINT.into());
@@ -604,10 +601,12 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
                 eos: sim.system.eos.carried().into_iter().map(f64::to_bits).collect(),
             };
             checkpoint::write(out, &header, &sim.state)?;
-            running_summary(scene, out, &files, step, t, start.elapsed().as_secs_f64())?;
             // a resumed run starts with neither (see crate::checkpoint)
             sim.integrator.reset();
             sim.system.forget_neighbours();
+        }
+        if snap || checkpoint {
+            running_summary(scene, out, &files, step, t, start.elapsed().as_secs_f64())?;
         }
         if show_bar && bar.is_none() && start.elapsed() > Duration::from_secs(1) {
             let b = indicatif::ProgressBar::new(1000);

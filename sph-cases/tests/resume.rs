@@ -60,3 +60,13 @@ fn every_scheme_resumes_to_the_same_bytes() {
         std::fs::remove_dir_all(&b).unwrap();
     }
 }
+
+/// The function cases have no time loop: --resume is refused for them.
+#[test]
+fn a_case_without_a_time_loop_refuses_to_resume() {
+    let dir = tempdir("fun");
+    let e = run(&scene("function-1d", &[]), &dir, &RunOptions { resume: true, ..RunOptions::quiet() })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--resume") && e.contains("no time loop"), "{e}");
+}

@@ -280,8 +280,7 @@ fn build<const D: usize>(
     }
     let g = n.gravity;
     let surface = sizes[D - 1];
-    let c0 =
-        crate::runner::sound_speed_or(scene, sound_speed(g, surface), "numerics.gravity", "20 sqrt(g H)")?;
+    let c0 = crate::runner::sound_speed_from_gravity(scene, sound_speed(g, surface), "20 sqrt(g H)")?;
     let eos = make_eos(scene, c0)?;
     let rho: Vec<f64> = pos.iter().map(|x| hydrostatic_density(&eos, n.rho0, g, surface, x)).collect();
     let mut hi = Vector::<D>::zeros();

@@ -142,10 +142,9 @@ fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Resul
         .map(|k| Vector::<2>::new(((k % nx) as f64 + 0.5) * dx, ((k / nx) as f64 + 0.5) * dx))
         .collect();
     let surface = ny as f64 * dx;
-    let c0 = crate::runner::sound_speed_or(
+    let c0 = crate::runner::sound_speed_from_gravity(
         scene,
         10.0 * (2.0 * n.gravity * surface).sqrt(),
-        "numerics.gravity",
         "10 sqrt(2 g H)",
     )?;
     let eos = make_eos(scene, c0)?;

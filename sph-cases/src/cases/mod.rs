@@ -97,10 +97,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
     if !opts.resume {
         claim_folder(out, RUN_WRITER, "summary.json", opts.overwrite)?;
         Manifest::new(RUN_WRITER, out, &[], false).write(out)?;
-    } else if !matches!(
-        scene.case.as_str(),
-        "dam-break" | "dam-break-3d" | "hydrostatic" | "poiseuille" | "taylor-green" | "swallowing"
-    ) {
+    } else if matches!(scene.case.as_str(), "function-1d" | "function-2d") {
         return Err(SphError::invalid("--resume", &scene.case, "this case has no time loop to resume"));
     }
     let sim: Option<RunOutput> = match scene.case.as_str() {
