@@ -133,7 +133,8 @@ impl<const D: usize> CellList<D> {
             self.grid.periodic[k] = domain.periodic[k];
             if domain.periodic[k] {
                 let l = domain.length(k);
-                let n = (l / radius).floor() as usize;
+                let n = (l / radius).floor();
+                let n = if n <= max_cells as f64 { n as usize } else { max_cells + 1 };
                 if n < 3 {
                     return Err(SphError::invalid(
                         format!("domain length along axis {k}"),
@@ -149,7 +150,10 @@ impl<const D: usize> CellList<D> {
                     lo[k] = 0.0;
                     hi[k] = 0.0;
                 }
-                let n = ((hi[k] - lo[k]) / radius).floor() as usize + 1;
+                // in f64 first: a span of more than 2^64 radii would
+                // saturate the cast and wrap the + 1 to 0 cells
+                let n = ((hi[k] - lo[k]) / radius).floor() + 1.0;
+                let n = if n <= max_cells as f64 { n as usize } else { max_cells + 1 };
                 self.grid.origin[k] = lo[k];
                 self.grid.cell_size[k] = radius;
                 self.grid.dims[k] = n;

@@ -192,3 +192,20 @@ fn filtering_without_candidates_is_an_error() {
     let err = nl.filter_with_kernel(&pos, &sph_kernels_free::Cubic, 0.1, &Domain::open()).unwrap_err();
     assert!(err.to_string().contains("candidates"), "{err}");
 }
+
+/// Particles spread over more cells than the cap allows (scattered by an
+/// unstable step, or a span of more than 2^64 radii, which once wrapped
+/// the cell count to 0 and indexed out of bounds) give an error naming the
+/// cells, not a huge allocation or a panic; a sparse set within the cap is
+/// searched as usual.
+#[test]
+fn scattered_particles_are_an_error_not_a_panic() {
+    let r = 1e-3;
+    for far in [1e3, 1e20, 1e30, 1e300] {
+        let pos = vec![Vector::<2>::new(0.0, 0.0), Vector::<2>::new(far, 0.5 * far)];
+        let e = CellList::build(&pos, r, &Domain::open()).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(e.contains("cells of size"), "span {far}: {e}");
+    }
+    let sparse = vec![Vector::<2>::new(0.0, 0.0), Vector::<2>::new(1.0, 1.0), Vector::<2>::new(1.0005, 1.0)];
+    check::<2>(&sparse, r, &Domain::open());
+}
