@@ -14,7 +14,10 @@ use crate::motion::{Static, WallMotion};
 /// (or summed, with summation density) like the fluid's and clamped at
 /// `rho >= rho0`; their pressure follows from the EOS, so a fluid particle
 /// that comes close raises their density and is pushed back by the
-/// symmetric pressure force. Their positions and velocities are prescribed
+/// symmetric pressure force. Under Antuono's delta-SPH
+/// ([`sph_core::diffusion::Antuono`]) their density also diffuses with the
+/// fluid's, towards the continuation of the fluid's density profile, so
+/// that it does not drift where continuity alone leaves it. Their positions and velocities are prescribed
 /// by a [`WallMotion`] (at rest by default) and enter the viscous terms.
 ///
 /// With [`FixedLayers::with_pressure`]`(`[`WallPressure::Extrapolated`]`)`

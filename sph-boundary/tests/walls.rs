@@ -297,3 +297,73 @@ fn no_slip_ghosts_drag_a_sliding_layer_in_the_viscous_term_only() {
     // nu u / (dx/2)^2 is its scale: 16 m/s^2
     assert!(dv[1] > 1.0, "no slip barely drags the bottom row: {}", dv[1]);
 }
+
+#[test]
+fn own_density_walls_diffuse_towards_the_fluids_hydrostatic_profile() {
+    // Fixed layers that carry their own density, under Antuono's delta-SPH:
+    // for a hydrostatic column whose wall densities continue the fluid's
+    // profile, the diffusion across fluid-wall pairs vanishes (to the
+    // 0.01 h^2 regularisation of psi, at most 0.01 h^2 / (dx^2 + 0.01 h^2)
+    // = 1.7 % of a nearest pair's term, on a pair difference of
+    // rho0 g dx / c0^2 = 1.2 kg/m^3); walls 5 kg/m^3 too dense are pulled
+    // back down and push their fluid neighbours up. At rest, continuity
+    // adds nothing, so the rates are the diffusion's alone. Before the
+    // fluid-wall pairs were diffused, the wall rows' rate was zero either
+    // way.
+    let (dx, depth, rho0, g, c0) = (0.05, 0.5, 1000.0, 9.81, 20.0);
+    let tank = TankBox { lo: Vector::<2>::zeros(), hi: Vector::<2>::new(0.5, 1.0), open_top: true };
+    let (nx, ny) = (10, (depth / dx) as usize);
+    let pos: Vec<Vector<2>> = (0..nx * ny)
+        .map(|k| Vector::<2>::new(((k % nx) as f64 + 0.5) * dx, ((k / nx) as f64 + 0.5) * dx))
+        .collect();
+    let n = pos.len();
+    let eos = Tait::new(rho0, c0).unwrap();
+    let hydrostatic = |y: f64| eos.density_from_pressure(rho0 * g * (depth - y));
+    let mut rates = Vec::new();
+    for raise in [0.0, 5.0] {
+        let walls = FixedLayers::tank(&tank, dx, 3, rho0 * dx * dx).unwrap();
+        let wall_pos = walls.reference_positions().to_vec();
+        let mut cfg = SphConfig::new(1.3 * dx);
+        cfg.gravity = Vector::<2>::new(0.0, -g);
+        cfg.density = DensityMode::Continuity;
+        cfg.density_diffusion = sph_core::diffusion::Antuono { delta: 0.1 }.into();
+        let mut sys = SphSystem::new(CubicSpline, eos, walls, cfg, vec![rho0 * dx * dx; n]).unwrap();
+        let mut state = sys.initial_state(pos.clone(), vec![Vector::<2>::zeros(); n]).unwrap();
+        for (i, x) in pos.iter().enumerate() {
+            state.rho[i] = hydrostatic(x[1]);
+        }
+        for (k, x) in wall_pos.iter().enumerate() {
+            state.rho[n + k] = hydrostatic(x[1]) + raise;
+        }
+        let mut rate = state.zeros_like();
+        sys.rate(0.0, 1e-4, &state, &mut rate).unwrap();
+        // rows well below the surface (the wall density's clamp at rho0 and
+        // the surface take over above)
+        let deep = |y: f64| y < depth - 2.6 * dx;
+        let wall: Vec<f64> =
+            (0..wall_pos.len()).filter(|&k| deep(wall_pos[k][1])).map(|k| rate.rho[n + k]).collect();
+        let fluid_near: Vec<f64> = (0..n)
+            .filter(|&i| deep(pos[i][1]) && wall_pos.iter().any(|w| (w - pos[i]).norm() < 1.01 * dx))
+            .map(|i| rate.rho[i])
+            .collect();
+        rates.push((wall, fluid_near));
+    }
+    let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+    let (still_wall, still_fluid) = &rates[0];
+    let (raised_wall, raised_fluid) = &rates[1];
+    let scale = max_abs(raised_wall);
+    assert!(scale > 0.0, "no diffusion reaches the wall rows");
+    assert!(
+        max_abs(still_wall) < 0.05 * scale,
+        "hydrostatic walls diffuse: {} vs {scale}",
+        max_abs(still_wall)
+    );
+    assert!(max_abs(still_fluid) < 0.05 * scale, "hydrostatic fluid diffuses: {}", max_abs(still_fluid));
+    // the walls with fluid in their support are pulled down, their fluid up
+    let touching: Vec<f64> = raised_wall.iter().copied().filter(|r| r.abs() > 0.05 * scale).collect();
+    assert!(touching.len() > 20, "only {} wall rows feel the fluid", touching.len());
+    assert!(touching.iter().all(|&r| r < 0.0), "a raised wall density is pushed further up");
+    // the fluid row next to the walls gains (the next row, whose density
+    // gradient the raised walls tilt, may lose)
+    assert!(raised_fluid.iter().all(|&r| r > 0.0), "fluid next to denser walls loses density");
+}

@@ -90,6 +90,12 @@ pub struct DriftPair<'a, const D: usize> {
     pub b_is_fluid: bool,
     /// Whether `j` is a wall particle (not fluid, not a mirror ghost).
     pub b_is_wall: bool,
+    /// The wall particles carry their own density, evolved by continuity
+    /// like the fluid's ([`crate::WallPressure::OwnDensity`] walls under
+    /// continuity density), so a density-diffusion model may diffuse
+    /// across fluid-wall pairs
+    /// ([`crate::diffusion::DiffusionModel::wall_row_pair`]).
+    pub wall_density_evolves: bool,
     /// `r_ij` (minimum image).
     pub r_ij: Vector<D>,
     /// `v_ij`.

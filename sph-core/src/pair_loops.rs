@@ -316,6 +316,9 @@ pub(crate) struct DriftParams<'a, const D: usize> {
     /// `W` at the particle spacing ([`DriftPair::w_dx`]).
     pub w_dx: f64,
     pub continuity: bool,
+    /// The wall particles carry their own density by continuity
+    /// ([`DriftPair::wall_density_evolves`]).
+    pub wall_density_evolves: bool,
     pub diffusion: DensityDiffusion,
     pub regularisation: Regularisation,
     pub domain: &'a Domain<D>,
@@ -395,6 +398,7 @@ fn drift_row<const D: usize, const CONT: bool, M: DiffusionModel, R: Regulariser
             b,
             b_is_fluid,
             b_is_wall,
+            wall_density_evolves: prm.wall_density_evolves,
             r_ij: d,
             v_ij,
             w,
@@ -428,13 +432,16 @@ unsafe fn drift_row_avx2<const D: usize, const CONT: bool, M: DiffusionModel, R:
     drift_row::<D, CONT, M, R>(i, nbrs, ws, facs, data, prm, terms)
 }
 
-/// Pick the [`drift`] instance for `prm` (diffusion only with continuity).
+/// Pick the [`drift`] instance for `prm` (diffusion only with continuity),
+/// and run it over the fluid rows (`dx`, `drho`) and [`wall_rates`] over
+/// the wall rows (`drho_wall`, the rows right after the fluid's).
 pub(crate) fn drift_dispatch<const D: usize>(
     nl: &NeighbourList,
     data: &[PairData<D>],
     prm: &DriftParams<'_, D>,
     dx: &mut [Vector<D>],
     drho: &mut [f64],
+    drho_wall: &mut [f64],
 ) {
     struct Call<'a, 'p, const D: usize> {
         nl: &'a NeighbourList,
@@ -442,6 +449,7 @@ pub(crate) fn drift_dispatch<const D: usize>(
         prm: &'a DriftParams<'p, D>,
         dx: &'a mut [Vector<D>],
         drho: &'a mut [f64],
+        drho_wall: &'a mut [f64],
     }
     struct WithDiffusion<'a, 'p, const D: usize, M>(Call<'a, 'p, D>, M);
     impl<'a, 'p, const D: usize> DiffusionVisitor for Call<'a, 'p, D> {
@@ -454,15 +462,16 @@ pub(crate) fn drift_dispatch<const D: usize>(
     impl<const D: usize, M: DiffusionModel> RegularisationVisitor for WithDiffusion<'_, '_, D, M> {
         type Output = ();
         fn visit<R: Regulariser>(self, r: R) {
-            let WithDiffusion(Call { nl, data, prm, dx, drho }, m) = self;
+            let WithDiffusion(Call { nl, data, prm, dx, drho, drho_wall }, m) = self;
             if prm.continuity {
                 drift::<D, true, M, R>(nl, data, prm, (m, r), dx, drho);
             } else {
                 drift::<D, false, M, R>(nl, data, prm, (m, r), dx, drho);
             }
+            wall_rates(nl, data, prm, m, drho_wall);
         }
     }
-    let call = Call { nl, data, prm, dx, drho };
+    let call = Call { nl, data, prm, dx, drho, drho_wall };
     if prm.continuity {
         prm.diffusion.visit(call);
     } else {
@@ -470,30 +479,56 @@ pub(crate) fn drift_dispatch<const D: usize>(
     }
 }
 
-/// Continuity rates of the wall rows `first..first + drho.len()` (zero
-/// without continuity).
-pub(crate) fn wall_continuity<const D: usize>(
+/// Density rates of the boundary rows `n_fluid..n_fluid + drho.len()`:
+/// continuity, plus for the wall particles (not the mirrors) the diffusion
+/// model's [`DiffusionModel::wall_row_pair`] over fluid neighbours where
+/// the walls' density evolves (zero without continuity).
+fn wall_rates<const D: usize, M: DiffusionModel>(
     nl: &NeighbourList,
     data: &[PairData<D>],
-    first: usize,
-    continuity: bool,
-    domain: &Domain<D>,
+    prm: &DriftParams<'_, D>,
+    diffusion: M,
     drho: &mut [f64],
 ) {
-    let periodic = domain.any_periodic();
+    let periodic = prm.domain.any_periodic();
+    let nf = prm.n_fluid;
+    let diffuse = M::ACTIVE && prm.wall_density_evolves;
     drho.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each(|(k, drho)| {
-        let i = first + k;
+        let i = nf + k;
+        let diffuse = diffuse && k < prm.n_wall;
         let mut rate = 0.0;
-        if continuity {
+        if prm.continuity {
             let a = &data[i];
-            let (nbrs, _, facs) = nl.row(i);
-            for (&j, &fac) in nbrs.iter().zip(facs) {
+            let (nbrs, ws, facs) = nl.row(i);
+            let zero = Vector::<D>::zeros();
+            for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
                 let b = &data[j as usize];
                 let mut d = a.x - b.x;
                 if periodic {
-                    d = domain.min_image(d);
+                    d = prm.domain.min_image(d);
                 }
-                rate += continuity_pair(b.m, &(a.v - b.v), &(d * fac));
+                let v_ij = a.v - b.v;
+                rate += continuity_pair(b.m, &v_ij, &(d * fac));
+                if diffuse && (j as usize) < nf {
+                    let grad_rho_j =
+                        if M::NEEDS_DENSITY_GRADIENT { prm.density_gradient[j as usize] } else { zero };
+                    let pair = DriftPair {
+                        a,
+                        b,
+                        b_is_fluid: true,
+                        b_is_wall: false,
+                        wall_density_evolves: true,
+                        r_ij: d,
+                        v_ij,
+                        w,
+                        fac,
+                        h: prm.h,
+                        w_dx: prm.w_dx,
+                        grad_rho_i: zero,
+                        grad_rho_j,
+                    };
+                    rate += diffusion.wall_row_pair(&pair, prm.c0);
+                }
             }
         }
         *drho = rate;

@@ -188,6 +188,7 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
                 b,
                 b_is_fluid: true,
                 b_is_wall: false,
+                wall_density_evolves: false,
                 r_ij: *d,
                 v_ij: a.v - b.v,
                 w: *w,

@@ -609,6 +609,24 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        label: "still tank 10 s, fixed layers, second shape (issue #17 targets)",
+        case: "hydrostatic",
+        sets: &[
+            "t_end=10",
+            "snapshot_every=5",
+            "boundary=fixed_layers",
+            "tank_width=2",
+            "water_depth=0.5",
+            "tank_height=0.75",
+        ],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "still tank 10 s, mirror ghosts, free slip (issue #17 targets)",
         case: "hydrostatic",
         sets: &["t_end=10", "snapshot_every=5", "boundary=ghost_free_slip"],

@@ -21,9 +21,22 @@ use crate::{require_non_negative, Result};
 /// a linear density field: for `rho` linear the two parts of `psi_ij`
 /// cancel pair by pair (up to the `0.01 h^2` regularisation), in the
 /// interior and where the support is cut by a free surface alike, so a
-/// hydrostatic column is not diffused. Over fluid pairs only: wall
-/// particles carry no renormalised gradient (the papers' walls are ghost
-/// fluid).
+/// hydrostatic column is not diffused.
+///
+/// Walls. Mirror ghosts and walls whose density is set from the fluid (the
+/// generalized wall condition) take no part: the papers' walls are ghost
+/// fluid. Wall layers that carry their own density by continuity
+/// ([`DriftPair::wall_density_evolves`]) diffuse with their fluid
+/// neighbours both ways, with the fluid particle's renormalised gradient
+/// standing in for the wall's, which has none: for fluid row `i` and wall
+/// `w`, `psi_iw = 2 (rho_w - rho_i) r_wi / (|r_iw|^2 + 0.01 h^2) - 2 <grad rho>^L_i`,
+/// and for wall row `w` and fluid `j` the same with `j`'s gradient. This
+/// is zero where the wall's density continues the fluid's linear profile
+/// (a hydrostatic column), and otherwise pulls the wall's density towards
+/// that continuation: the role of the hydrostatic correction in the
+/// fluid-boundary diffusion of Fourtakas et al. (2019), Comput. Fluids
+/// 190:346, without needing the gravity or the equation of state. Without
+/// it the wall layers' densities follow continuity alone and drift.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Antuono {
     /// The coefficient delta (0.1 usual).
@@ -51,12 +64,33 @@ impl DiffusionModel for Antuono {
 
     #[inline(always)]
     fn pair<const D: usize>(&self, p: &DriftPair<'_, D>, c0: f64) -> f64 {
-        if !p.b_is_fluid {
+        let gradients = if p.b_is_fluid {
+            p.grad_rho_i + p.grad_rho_j
+        } else if p.b_is_wall && p.wall_density_evolves {
+            p.grad_rho_i * 2.0
+        } else {
+            return 0.0;
+        };
+        self.term(p, gradients, c0)
+    }
+
+    #[inline(always)]
+    fn wall_row_pair<const D: usize>(&self, p: &DriftPair<'_, D>, c0: f64) -> f64 {
+        if !p.wall_density_evolves {
             return 0.0;
         }
+        self.term(p, p.grad_rho_j * 2.0, c0)
+    }
+}
+
+impl Antuono {
+    /// `delta h c0 (psi_ij . grad W_ij) m_j / rho_j` with the renormalised
+    /// gradient part of `psi_ij` given (`<grad rho>^L_i + <grad rho>^L_j`).
+    #[inline(always)]
+    fn term<const D: usize>(&self, p: &DriftPair<'_, D>, gradients: crate::Vector<D>, c0: f64) -> f64 {
         let grad = p.grad();
-        let psi_dot_grad = molteni_colagrossi_psi(p.h, p.a.rho, p.b.rho, &p.r_ij, p.r2(), &grad)
-            - (p.grad_rho_i + p.grad_rho_j).dot(&grad);
+        let psi_dot_grad =
+            molteni_colagrossi_psi(p.h, p.a.rho, p.b.rho, &p.r_ij, p.r2(), &grad) - gradients.dot(&grad);
         self.delta * p.h * c0 * psi_dot_grad * p.b.m / p.b.rho
     }
 }

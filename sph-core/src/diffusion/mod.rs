@@ -37,9 +37,18 @@ pub trait DiffusionModel: Registered + Copy + Send + Sync + std::fmt::Debug + 's
     /// Check the parameters of a model built in code.
     fn check(&self) -> Result<()>;
 
-    /// The pair's contribution to `drho_i/dt`; `c0` is the reference sound
-    /// speed.
+    /// The pair's contribution to `drho_i/dt` of fluid row `i`; `c0` is
+    /// the reference sound speed.
     fn pair<const D: usize>(&self, p: &DriftPair<'_, D>, c0: f64) -> f64;
+
+    /// The contribution of fluid neighbour `j` (`p.b`, with its gradient in
+    /// `p.grad_rho_j`) to `drho_i/dt` of wall row `i` (`p.a`), for walls
+    /// whose density evolves ([`DriftPair::wall_density_evolves`]). None by
+    /// default: the wall rows follow continuity only.
+    #[inline(always)]
+    fn wall_row_pair<const D: usize>(&self, _p: &DriftPair<'_, D>, _c0: f64) -> f64 {
+        0.0
+    }
 }
 
 /// Code generic over the model, run by [`DensityDiffusion::visit`].

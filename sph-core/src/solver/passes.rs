@@ -9,8 +9,7 @@ use super::{DensityMode, SphState, SphSystem};
 use crate::integrate::{DynamicalSystem, OdeState};
 use crate::pair::PairData;
 use crate::pair_loops::{
-    drift_dispatch, forces_dispatch, wall_continuity, DriftParams, ForceParams, P_DIFFERENCE, P_NONE,
-    P_SYMMETRIC,
+    drift_dispatch, forces_dispatch, DriftParams, ForceParams, P_DIFFERENCE, P_NONE, P_SYMMETRIC,
 };
 use crate::regularisation::TransportVelocity;
 use crate::{par, Boundary, EquationOfState, Kernel, Result, Slip, SphError, Vector, WallPressure};
@@ -93,17 +92,17 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             c0: self.eos.sound_speed(rho0),
             w_dx: self.kernel.w(dx, cfg.h),
             continuity,
+            wall_density_evolves: continuity && self.boundary.wall_pressure() == WallPressure::OwnDensity,
             diffusion: cfg.density_diffusion,
             regularisation: cfg.regularisation,
             domain: &cfg.domain,
             density_gradient: &self.density_gradient,
         };
         let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
-        drift_dispatch(&self.nlist, &self.pair_data, &prm, &mut r.pos, rho_fluid);
+        drift_dispatch(&self.nlist, &self.pair_data, &prm, &mut r.pos, rho_fluid, rho_wall);
         if cfg.regularisation.transport_velocity.is_some() {
             r.pos[..nf].par_iter_mut().zip(&self.transport[..nf]).for_each(|(dx, dv)| *dx += dv);
         }
-        wall_continuity(&self.nlist, &self.pair_data, nf, continuity, &cfg.domain, rho_wall);
     }
 
     /// The transport-velocity corrections of the fluid rows,
