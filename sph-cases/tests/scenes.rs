@@ -537,7 +537,11 @@ fn the_seed_dam_break_example_is_the_seed_scene() {
     assert_eq!(default["methods"]["density_diffusion"]["name"], json!("antuono"));
     assert_eq!(default["methods"]["regularisation"][0]["name"], json!("delta_plus_shifting"));
     assert_eq!(seed["methods"]["regularisation"][0]["name"], json!("xsph"));
-    for field in ["boundary", "density_diffusion", "regularisation"] {
+    // delta and alpha at 0.2 each (the seed's alpha is 0.1)
+    assert_eq!(default["methods"]["density_diffusion"]["delta"], json!(0.2));
+    assert_eq!(default["methods"]["viscosity"]["alpha"], json!(0.2));
+    assert_eq!(seed["methods"]["viscosity"]["alpha"], json!(0.1));
+    for field in ["boundary", "density_diffusion", "regularisation", "viscosity"] {
         default["methods"][field] = seed["methods"][field].clone();
     }
     // and in the sound speed: the seed's 10 sqrt(2 g H) of the lattice's

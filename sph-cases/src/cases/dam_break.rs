@@ -54,17 +54,26 @@ pub struct DamBreakGeometry {
 /// alpha = 0.1, Tait, leapfrog + XSPH 0.5, continuity density, 4 wall
 /// layers, to T = 3) with the choices the validation recommends: the
 /// generalized wall condition (Adami, Hu & Adams 2012) on the wall layers,
-/// Antuono's delta-SPH, the delta-plus-SPH particle shifting (Sun et al.
-/// 2017) in place of XSPH, and the sound speed the case derives,
-/// [`sound_speed`] (the seed's 10 sqrt(2 g H) is 1.41x slower). The
-/// seed's own formulation is [`seed_scene`]
-/// (`examples/seed-dam-break.json`).
+/// Antuono's delta-SPH at delta = 0.2, the delta-plus-SPH particle
+/// shifting (Sun et al. 2017) in place of XSPH, artificial viscosity
+/// alpha = 0.2, and the sound speed the case derives, [`sound_speed`] (the
+/// seed's 10 sqrt(2 g H) is 1.41x slower). The pressure peaks of the two
+/// wall impacts (the jet on the far wall, the plunging wave back into the
+/// pool) are what the doubled delta and alpha damp: at 0.1 each they are
+/// speckled from particle to particle. The seed's own formulation is
+/// [`seed_scene`] (`examples/seed-dam-break.json`).
 pub fn default_scene(three_d: bool) -> Scene {
     let mut s = seed_scene(three_d);
     s.numerics.c0 = None;
     s.methods.boundary.name = sph_boundary::GENERALIZED_WALLS.name.into();
-    s.methods.density_diffusion =
-        MethodChoice::named(<sph_core::diffusion::Antuono as sph_core::Registered>::SPEC.name);
+    s.methods.density_diffusion = MethodChoice::with(
+        <sph_core::diffusion::Antuono as sph_core::Registered>::SPEC.name,
+        json!({"delta": 0.2}),
+    );
+    s.methods.viscosity = MethodChoice::with(
+        <sph_core::viscosity::ArtificialViscosity as sph_core::Registered>::SPEC.name,
+        json!({"alpha": 0.2, "beta": 0.0}),
+    );
     s.methods.regularisation = vec![MethodChoice::named(
         <sph_core::regularisation::DeltaPlusShifting as sph_core::Registered>::SPEC.name,
     )];
