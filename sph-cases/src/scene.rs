@@ -459,6 +459,9 @@ pub struct Scene {
     pub output: OutputOptions,
 }
 
+/// The most snapshots (and checkpoints) a run may write.
+pub const MAX_SNAPSHOTS: f64 = 1e4;
+
 fn positive(field: &str, v: f64) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -606,18 +609,29 @@ impl Scene {
                 format!("gives more than 1e6 diagnostics rows up to t_end = {}", n.t_end),
             ));
         }
-        if n.t_end / n.snapshot_every > 1e5 {
+        // each snapshot rewrites the .pvd index, the running summary and
+        // the manifest, which list every snapshot so far, so their writes
+        // grow as the square of the count: at 1e4 they stay below the size
+        // of the snapshots themselves; a checkpoint writes the whole state
+        if n.t_end / n.snapshot_every > MAX_SNAPSHOTS {
             return Err(SphError::invalid(
                 "numerics.snapshot_every",
                 n.snapshot_every,
-                format!("gives more than 1e5 snapshots up to t_end = {}", n.t_end),
+                format!("gives more than {MAX_SNAPSHOTS:e} snapshots up to t_end = {}", n.t_end),
             ));
+        }
+        if let Some(c) = n.checkpoint_every {
+            positive("numerics.checkpoint_every", c)?;
+            if n.t_end / c > MAX_SNAPSHOTS {
+                return Err(SphError::invalid(
+                    "numerics.checkpoint_every",
+                    c,
+                    format!("gives more than {MAX_SNAPSHOTS:e} checkpoints up to t_end = {}", n.t_end),
+                ));
+            }
         }
         in_range("numerics.max_density_error", n.max_density_error, 1e-9, 1.0, "a relative density error")?;
         in_range("numerics.neighbour_skin", n.neighbour_skin, 0.0, 1.0, "a fraction of the kernel support")?;
-        if let Some(c) = n.checkpoint_every {
-            positive("numerics.checkpoint_every", c)?;
-        }
         if n.max_steps == 0 {
             return Err(SphError::invalid("numerics.max_steps", 0, "must be > 0"));
         }

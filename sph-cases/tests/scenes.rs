@@ -133,7 +133,8 @@ fn out_of_range_numbers_name_field_value_and_reason() {
             "methods.boundary.strength` = 1e30",
         ),
         // a tiny interval once stalled the snapshot schedule (found by the property test)
-        ("numerics", "snapshot_every", json!(1e-300), "more than 1e5 snapshots"),
+        ("numerics", "snapshot_every", json!(1e-300), "more than 1e4 snapshots"),
+        ("numerics", "checkpoint_every", json!(1e-300), "more than 1e4 checkpoints"),
         ("numerics", "output_every", json!(1e-12), "more than 1e6 diagnostics rows"),
     ] {
         let mut v = scene_value("dam-break");
