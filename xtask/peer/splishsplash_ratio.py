@@ -1,0 +1,142 @@
+#!/usr/bin/env python3
+"""This code's WCSPH dam break against SPlisHSPlasH's, in one sitting.
+
+Runs the 2D dam break (a 1 m x 2 m column in a 4 m x 4 m tank) at spacing
+DX with this code (`sph run dam-break`, its default scene) and with
+SPlisHSPlasH 2.19 (WCSPH, `simulationMethod` 0, particle boundaries
+`boundaryHandlingMethod` 0, particle radius DX/2), interleaved ROUNDS
+times, on THREADS threads each, and prints each code's particle-steps per
+second (all particles it steps, fluid and wall, over its mean time per
+step) and the ratio of the medians.
+
+    pip install pysplishsplash==2.19.0
+    cargo build --release
+    python3 xtask/peer/splishsplash_ratio.py [--dx 0.01] [--t-end 0.1] [--threads 1] [--rounds 2]
+
+The peer needs the system's libGLdispatch.so.0 preloaded (found with
+`ldconfig -p`); its scene is written to a temporary folder. This
+machine's speed drifts by up to 2x over minutes, which is why the two
+codes alternate.
+"""
+
+import argparse
+import json
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import sysconfig
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def gl_dispatch():
+    out = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
+    for line in out.splitlines():
+        if "libGLdispatch.so.0" in line and "=>" in line:
+            return line.split("=>")[1].strip()
+    sys.exit("libGLdispatch.so.0 not found by ldconfig -p (SPlisHSPlasH needs it)")
+
+
+def peer_scene(dx, t_end):
+    model = os.path.join(sysconfig.get_path("scripts"), "data", "models", "UnitBox.obj")
+    if not os.path.exists(model):
+        sys.exit(f"{model} not found: is pysplishsplash 2.19.0 installed in this Python?")
+    return {
+        "Configuration": {
+            "sim2D": True,
+            "particleRadius": dx / 2,
+            "simulationMethod": 0,
+            "boundaryHandlingMethod": 0,
+            "gravitation": [0, -9.81, 0],
+            "cflMethod": 1,
+            "cflFactor": 1,
+            "cflMaxTimeStepSize": 0.005,
+            "stopAt": t_end,
+            "enableVTKExport": False,
+            "enablePartioExport": False,
+            "enableRigidBodyExport": False,
+            "enableStateExport": False,
+            "pause": False,
+        },
+        "Materials": [{"id": "Fluid", "density0": 1000, "viscosityMethod": 1, "Standard viscosity": {"viscosity": 0.0}}],
+        "RigidBodies": [
+            {
+                "geometryFile": model,
+                "translation": [2.0, 2.0, 0],
+                "scale": [4, 4, 1],
+                "isDynamic": False,
+                "isWall": True,
+                "mapInvert": True,
+                "mapThickness": 0.0,
+                "mapResolution": [30, 30, 20],
+            }
+        ],
+        "FluidBlocks": [{"denseMode": 0, "start": [0.0, 0.0, -0.5], "end": [1.0, 2.0, 0.5]}],
+    }
+
+
+def run_peer(scene_path, out_dir, threads, preload):
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), LD_PRELOAD=preload)
+    splash = shutil.which("splash") or sys.exit("splash not found: pip install pysplishsplash==2.19.0")
+    p = subprocess.run(
+        [splash, "--no-gui", "--no-cache", scene_path, "--output-dir", out_dir],
+        capture_output=True, text=True, env=env, timeout=1800,
+    )
+    text = p.stdout + p.stderr
+    fluid = re.search(r"Number of fluid particles: (\d+)", text)
+    wall = re.search(r"Number of boundary particles: (\d+)", text)
+    step = re.search(r"Average time: SimStep: ([0-9.eE+-]+) ms", text)
+    if p.returncode != 0 or not (fluid and wall and step):
+        sys.exit(f"SPlisHSPlasH failed (exit {p.returncode}):\n{text[-2000:]}")
+    n = int(fluid.group(1)) + int(wall.group(1))
+    return n, n / (float(step.group(1)) * 1e-3)
+
+
+def run_ours(dx, t_end, threads, out_dir):
+    sph = os.path.join(ROOT, "target", "release", "sph")
+    if not os.path.exists(sph):
+        sys.exit(f"{sph} not found: cargo build --release first")
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+    sets = [f"dx={dx}", f"t_end={t_end}", "output.vtk=false", f"snapshot_every={t_end}"]
+    cmd = [sph, "run", "dam-break", "--quiet", "--overwrite", "--out", out_dir]
+    for s in sets:
+        cmd += ["--set", s]
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1800)
+    if p.returncode != 0:
+        sys.exit(f"sph run failed (exit {p.returncode}):\n{p.stdout[-2000:]}{p.stderr[-2000:]}")
+    with open(os.path.join(out_dir, "summary.json")) as f:
+        m = json.load(f)["metrics"]
+    return int(m["particles"]), m["particle_steps_per_s"]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dx", type=float, default=0.01)
+    ap.add_argument("--t-end", type=float, default=0.1)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=2)
+    a = ap.parse_args()
+    preload = gl_dispatch()
+    tmp = tempfile.mkdtemp(prefix="sph-peer-")
+    scene_path = os.path.join(tmp, "scene.json")
+    with open(scene_path, "w") as f:
+        json.dump(peer_scene(a.dx, a.t_end), f, indent=1)
+    ours, peer = [], []
+    for r in range(a.rounds):
+        n_ours, rate = run_ours(a.dx, a.t_end, a.threads, os.path.join(tmp, "ours"))
+        ours.append(rate)
+        n_peer, prate = run_peer(scene_path, os.path.join(tmp, "peer"), a.threads, preload)
+        peer.append(prate)
+        print(f"round {r + 1}: this code {rate:.3e} ({n_ours} particles), "
+              f"SPlisHSPlasH WCSPH {prate:.3e} ({n_peer} particles) particle-steps/s")
+    ratio = statistics.median(ours) / statistics.median(peer)
+    print(f"dx {a.dx}, t_end {a.t_end} s, {a.threads} thread(s): ratio of medians {ratio:.2f}x")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
