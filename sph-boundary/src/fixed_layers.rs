@@ -17,8 +17,9 @@ use crate::motion::{Static, WallMotion};
 /// symmetric pressure force. Under Antuono's delta-SPH
 /// ([`sph_core::diffusion::Antuono`]) their density also diffuses with the
 /// fluid's, towards the continuation of the fluid's density profile, so
-/// that it does not drift where continuity alone leaves it. Their positions and velocities are prescribed
-/// by a [`WallMotion`] (at rest by default) and enter the viscous terms.
+/// that it does not drift where continuity alone leaves it. Their
+/// positions and velocities are prescribed by a [`WallMotion`] (at rest by
+/// default) and enter the viscous terms.
 ///
 /// With [`FixedLayers::with_pressure`]`(`[`WallPressure::Extrapolated`]`)`
 /// the same layers take the generalized wall condition of Adami, Hu &

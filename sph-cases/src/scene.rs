@@ -611,8 +611,9 @@ impl Scene {
         }
         // each snapshot rewrites the .pvd index, the running summary and
         // the manifest, which list every snapshot so far, so their writes
-        // grow as the square of the count: at 1e4 they stay below the size
-        // of the snapshots themselves; a checkpoint writes the whole state
+        // grow as the square of the count: at 1e4 the index adds up to
+        // about 4 GB over a run (80 bytes a line), at 1e5 to 400 GB; a
+        // checkpoint writes the whole state
         if n.t_end / n.snapshot_every > MAX_SNAPSHOTS {
             return Err(SphError::invalid(
                 "numerics.snapshot_every",
