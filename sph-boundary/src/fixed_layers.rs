@@ -56,6 +56,12 @@ impl<const D: usize> FixedLayers<D> {
         self
     }
 
+    /// Give the walls a prescribed motion chosen at run time.
+    pub fn with_boxed_motion(mut self, motion: Box<dyn WallMotion<D>>) -> Self {
+        self.motion = motion;
+        self
+    }
+
     /// Where the wall density and pressure come from (their own density by
     /// default).
     pub fn with_pressure(mut self, pressure: WallPressure) -> Self {

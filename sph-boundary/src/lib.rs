@@ -31,6 +31,7 @@
 
 #![warn(missing_docs)]
 
+mod bodies;
 pub mod contour;
 mod contour_walls;
 mod fixed_layers;
@@ -40,6 +41,7 @@ mod lennard_jones;
 pub mod motion;
 mod registry;
 
+pub use bodies::{Body, BodyMotion, BodySet, BodyShape, Rotation, Sliding, Translation};
 pub use contour_walls::{ContourMotion, ContourWalls};
 pub use fixed_layers::FixedLayers;
 pub use geometry::TankBox;

@@ -6,6 +6,7 @@
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues};
 use sph_core::{Boundary, MirrorPressure, NoBoundary, Result, SphError, Vector, WallPressure};
 
+use crate::motion::WallMotion;
 use crate::{FixedLayers, LennardJones, MirrorGhosts, Plane, Slip, TankBox};
 
 /// The shape of a case's walls, as each wall model needs it.
@@ -18,6 +19,12 @@ pub trait WallGeometry<const D: usize> {
     fn planes(&self) -> Result<Vec<Plane<D>>>;
     /// Points on the wall surfaces at spacing `ds` (Lennard-Jones).
     fn surface_points(&self, ds: f64) -> Result<Vec<Vector<D>>>;
+    /// The prescribed motion of the particles of
+    /// [`WallGeometry::wall_layers`]`(dx, layers)`, by their index; `None`:
+    /// at rest (the default).
+    fn motion(&self, _dx: f64, _layers: usize) -> Result<Option<Box<dyn WallMotion<D>>>> {
+        Ok(None)
+    }
 }
 
 impl<const D: usize> WallGeometry<D> for TankBox<D> {
@@ -163,7 +170,11 @@ fn fixed_layers<const D: usize>(
     ctx: &BoundaryContext,
 ) -> Result<Box<dyn Boundary<D>>> {
     let layers = p.number("layers") as usize;
-    Ok(Box::new(FixedLayers::new(g.wall_layers(ctx.dx, layers)?, ctx.mass)?))
+    let walls = FixedLayers::new(g.wall_layers(ctx.dx, layers)?, ctx.mass)?;
+    Ok(Box::new(match g.motion(ctx.dx, layers)? {
+        Some(m) => walls.with_boxed_motion(m),
+        None => walls,
+    }))
 }
 
 /// The `slip` of a [`GENERALIZED_WALLS`] choice.
@@ -186,7 +197,10 @@ fn generalized_walls<const D: usize>(
 ) -> Result<Box<dyn Boundary<D>>> {
     let layers = p.number("layers") as usize;
     let slip = generalized_walls_slip(p)?;
-    let walls = FixedLayers::new(g.wall_layers(ctx.dx, layers)?, ctx.mass)?;
+    let mut walls = FixedLayers::new(g.wall_layers(ctx.dx, layers)?, ctx.mass)?;
+    if let Some(m) = g.motion(ctx.dx, layers)? {
+        walls = walls.with_boxed_motion(m);
+    }
     Ok(Box::new(walls.with_pressure(WallPressure::Extrapolated(slip))))
 }
 

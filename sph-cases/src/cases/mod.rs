@@ -2,6 +2,7 @@
 //! runner that takes any scene of that case.
 
 pub mod approximation;
+pub mod custom;
 pub mod dam_break;
 pub mod function_1d;
 pub mod function_2d;
@@ -39,6 +40,7 @@ pub const CASES: &[CaseInfo] = &[
     CaseInfo { name: "poiseuille", description: "transient plane Poiseuille flow (Morris et al. 1997), periodic, laminar viscosity" },
     CaseInfo { name: "taylor-green", description: "2D Taylor-Green vortex, Re = 100, periodic box: kinetic-energy decay rate" },
     CaseInfo { name: "swallowing", description: "a bolus pushed by walls from VFSS contours (real first frame + synthetic frames), SI units, area conserved" },
+    CaseInfo { name: "custom", description: "a scene from its file: fluid regions, wall bodies with their own motion, probes and body forces (default: a block under still water)" },
     CaseInfo { name: "function-1d", description: "sin x and cos x from 200 particles on [0, 4 pi], with and without ghost points; convergence order" },
     CaseInfo { name: "function-2d", description: "sin(5x) cos(3y) and its gradient on [0,4]^2 from 100x100 particles, with and without 3 ghost layers" },
 ];
@@ -74,6 +76,7 @@ pub fn default_scene(name: &str) -> Result<Scene> {
         "poiseuille" => poiseuille::default_scene(),
         "taylor-green" => taylor_green::default_scene(),
         "swallowing" => crate::swallowing::default_scene(),
+        "custom" => custom::default_scene(),
         "function-1d" => function_scene(name, json!({"ghosts": 4}), function_1d::LENGTH / 200.0),
         "function-2d" => function_scene(name, json!({"ghost_layers": 3}), function_2d::SIDE / 100.0),
         _ => return Err(unknown_case(name)),
@@ -108,6 +111,7 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
         "poiseuille" => poiseuille::run(scene, out, opts, &mut summary).map(Some),
         "taylor-green" => taylor_green::run(scene, out, opts, &mut summary).map(Some),
         "swallowing" => crate::swallowing::run(scene, out, opts, &mut summary).map(Some),
+        "custom" => custom::run(scene, out, opts, &mut summary).map(Some),
         other => return Err(unknown_case(other)),
     }
     .or_else(|e| match e {

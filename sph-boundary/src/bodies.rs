@@ -1,0 +1,570 @@
+//! Named wall bodies, each with its own shape and prescribed motion, as a
+//! scene file describes them: tanks with an open top and solid boxes
+//! (dimension-generic). A [`BodySet`] is the [`WallGeometry`] of all of
+//! them: its wall layers are the bodies' layers one after the other, and
+//! its motion moves each body's particles by that body's motion.
+
+use std::ops::Range;
+
+use sph_core::{Result, SphError, Vector};
+
+use crate::motion::{Oscillation, Static, WallMotion};
+use crate::registry::WallGeometry;
+use crate::{Plane, TankBox};
+
+/// The shape of a wall body.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BodyShape<const D: usize> {
+    /// A tank: the fluid is inside `[lo, hi]`, the wall layers outside
+    /// ([`TankBox::wall_layers`]).
+    Tank(TankBox<D>),
+    /// A solid box `[lo, hi]`: the fluid is outside, the wall layers fill
+    /// the box to a depth of `layers dx` under its surface, on the lattice
+    /// of cell centres `(i + 1/2) dx` (the fluid's), so a box whose faces
+    /// lie on multiples of `dx` continues the fluid lattice.
+    Solid {
+        /// Lower corner.
+        lo: Vector<D>,
+        /// Upper corner.
+        hi: Vector<D>,
+    },
+}
+
+impl<const D: usize> BodyShape<D> {
+    /// Check the corners.
+    pub fn validate(&self) -> Result<()> {
+        let (lo, hi) = self.corners();
+        TankBox { lo, hi, open_top: false }.validate()
+    }
+
+    /// The corners of the box or tank.
+    pub fn corners(&self) -> (Vector<D>, Vector<D>) {
+        match self {
+            Self::Tank(t) => (t.lo, t.hi),
+            Self::Solid { lo, hi } => (*lo, *hi),
+        }
+    }
+
+    /// True if `x` lies in the solid part of the body at its reference
+    /// position (outside a tank's interior, below its open top's height
+    /// for the sides; inside a solid box), within `layers dx` of the wall
+    /// surface.
+    pub fn in_solid(&self, x: &Vector<D>, dx: f64, layers: usize) -> bool {
+        let band = layers as f64 * dx;
+        match self {
+            Self::Tank(t) => {
+                let mut inside = true;
+                let mut within = true;
+                for k in 0..D {
+                    let top = if k == D - 1 && t.open_top { f64::INFINITY } else { t.hi[k] + band };
+                    inside &= x[k] >= t.lo[k] && x[k] <= t.hi[k];
+                    within &= x[k] >= t.lo[k] - band && x[k] <= top;
+                }
+                within && !inside
+            }
+            Self::Solid { lo, hi } => (0..D).all(|k| x[k] >= lo[k] && x[k] <= hi[k]),
+        }
+    }
+
+    /// Centres of `layers` layers of wall particles at spacing `dx`.
+    pub fn wall_layers(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
+        match self {
+            Self::Tank(t) => t.wall_layers(dx, layers),
+            Self::Solid { lo, hi } => {
+                self.validate()?;
+                let band = layers as f64 * dx;
+                let first: [i64; D] = std::array::from_fn(|k| (lo[k] / dx - 0.5).ceil() as i64);
+                let last: [i64; D] = std::array::from_fn(|k| (hi[k] / dx - 0.5).floor() as i64);
+                let counts: [usize; D] = std::array::from_fn(|k| (last[k] - first[k] + 1).max(0) as usize);
+                let total = counts
+                    .iter()
+                    .try_fold(1usize, |acc, &c| acc.checked_mul(c).filter(|&t| t <= 100_000_000))
+                    .ok_or_else(|| {
+                        SphError::invalid("dx", dx, "too small for the box: too many wall particles")
+                    })?;
+                if total == 0 {
+                    return Err(SphError::InvalidGeometry(format!(
+                        "a solid box from {:?} to {:?} holds no lattice point at dx = {dx}",
+                        lo.as_slice(),
+                        hi.as_slice()
+                    )));
+                }
+                let mut out = Vec::new();
+                for idx in 0..total {
+                    let mut rem = idx;
+                    let mut x = Vector::<D>::zeros();
+                    let mut depth = f64::INFINITY;
+                    for k in 0..D {
+                        x[k] = (first[k] + (rem % counts[k]) as i64) as f64 * dx + 0.5 * dx;
+                        rem /= counts[k];
+                        depth = depth.min(x[k] - lo[k]).min(hi[k] - x[k]);
+                    }
+                    if depth < band {
+                        out.push(x);
+                    }
+                }
+                Ok(out)
+            }
+        }
+    }
+
+    /// The reference point of the body's torque: the box's or tank's
+    /// centre.
+    pub fn centre(&self) -> Vector<D> {
+        let (lo, hi) = self.corners();
+        (lo + hi) * 0.5
+    }
+}
+
+/// How a body moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BodyMotion<const D: usize> {
+    /// At rest.
+    Fixed,
+    /// `x = x0 + v t`.
+    Velocity(Vector<D>),
+    /// In place, moving tangentially at this velocity ([`Sliding`]).
+    Sliding(Vector<D>),
+    /// `x = x0 + A sin(2 pi f t)` ([`Oscillation`]).
+    Sinusoidal {
+        /// Amplitude (m).
+        amplitude: Vector<D>,
+        /// Frequency (Hz).
+        frequency: f64,
+    },
+    /// Rotation at the angular velocity `omega` (rad/s) about `centre`: in
+    /// the plane in 2D, about the axis `axis` (a unit vector) in 3D,
+    /// counter-clockwise seen from where the axis points.
+    Rotation {
+        /// Centre of rotation (m).
+        centre: Vector<D>,
+        /// Angular velocity (rad/s).
+        omega: f64,
+        /// Unit axis (3D only; ignored in 2D).
+        axis: [f64; 3],
+    },
+}
+
+impl<const D: usize> BodyMotion<D> {
+    /// Check the parameters (`field` names the motion in messages).
+    pub fn validate(&self, field: &str) -> Result<()> {
+        let finite = |v: &Vector<D>| v.iter().all(|c| c.is_finite());
+        match self {
+            Self::Fixed => Ok(()),
+            Self::Velocity(v) | Self::Sliding(v) if finite(v) => Ok(()),
+            Self::Velocity(v) | Self::Sliding(v) => {
+                Err(SphError::invalid(field, format!("{:?}", v.as_slice()), "must be finite"))
+            }
+            Self::Sinusoidal { amplitude, frequency } => {
+                if !finite(amplitude) {
+                    return Err(SphError::invalid(
+                        format!("{field}.amplitude"),
+                        format!("{:?}", amplitude.as_slice()),
+                        "must be finite",
+                    ));
+                }
+                if !(frequency.is_finite() && *frequency >= 0.0) {
+                    return Err(SphError::invalid(
+                        format!("{field}.frequency"),
+                        frequency,
+                        "must be finite and >= 0",
+                    ));
+                }
+                Ok(())
+            }
+            Self::Rotation { centre, omega, axis } => {
+                if !finite(centre) {
+                    return Err(SphError::invalid(
+                        format!("{field}.centre"),
+                        format!("{:?}", centre.as_slice()),
+                        "must be finite",
+                    ));
+                }
+                if !omega.is_finite() {
+                    return Err(SphError::invalid(format!("{field}.omega"), omega, "must be finite"));
+                }
+                let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+                if D == 3 && (n.is_nan() || (n - 1.0).abs() >= 1e-9) {
+                    return Err(SphError::invalid(
+                        format!("{field}.axis"),
+                        format!("{axis:?}"),
+                        "must be a unit vector",
+                    ));
+                }
+                if D != 2 && D != 3 {
+                    return Err(SphError::invalid(field, "rotation", "rotations are defined in 2D and 3D"));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The motion as a [`WallMotion`].
+    pub fn wall_motion(&self) -> Box<dyn WallMotion<D>> {
+        match *self {
+            Self::Fixed => Box::new(Static),
+            Self::Velocity(velocity) => Box::new(Translation { velocity }),
+            Self::Sliding(velocity) => Box::new(Sliding { velocity }),
+            Self::Sinusoidal { amplitude, frequency } => {
+                Box::new(Oscillation { amplitude, omega: 2.0 * std::f64::consts::PI * frequency })
+            }
+            Self::Rotation { centre, omega, axis } => Box::new(Rotation { centre, omega, axis }),
+        }
+    }
+}
+
+/// Uniform translation `x = x0 + v t` (a towed body, a moving lid).
+#[derive(Debug, Clone, Copy)]
+pub struct Translation<const D: usize> {
+    /// Velocity (m/s).
+    pub velocity: Vector<D>,
+}
+
+impl<const D: usize> WallMotion<D> for Translation<D> {
+    fn state(&self, _k: usize, x0: &Vector<D>, t: f64) -> (Vector<D>, Vector<D>) {
+        (x0 + self.velocity * t, self.velocity)
+    }
+    fn max_speed(&self, _t: f64) -> f64 {
+        self.velocity.norm()
+    }
+}
+
+/// A wall that keeps its place and moves along itself at `velocity` (the
+/// lid of a driven cavity, a conveyor): `x = x0`, `v = velocity`. Meant
+/// for a velocity tangent to the wall's surface.
+#[derive(Debug, Clone, Copy)]
+pub struct Sliding<const D: usize> {
+    /// Tangential velocity (m/s).
+    pub velocity: Vector<D>,
+}
+
+impl<const D: usize> WallMotion<D> for Sliding<D> {
+    fn state(&self, _k: usize, x0: &Vector<D>, _t: f64) -> (Vector<D>, Vector<D>) {
+        (*x0, self.velocity)
+    }
+    fn max_speed(&self, _t: f64) -> f64 {
+        self.velocity.norm()
+    }
+}
+
+/// Rigid rotation at angular velocity `omega` about `centre`:
+/// `x = c + R(omega t) (x0 - c)`, `v = omega e x (x - c)` (2D: `e` the
+/// out-of-plane unit vector; 3D: `axis`, Rodrigues' formula).
+#[derive(Debug, Clone, Copy)]
+pub struct Rotation<const D: usize> {
+    /// Centre (m).
+    pub centre: Vector<D>,
+    /// Angular velocity (rad/s).
+    pub omega: f64,
+    /// Unit axis (3D).
+    pub axis: [f64; 3],
+}
+
+impl<const D: usize> Rotation<D> {
+    fn rotate(&self, r: &Vector<D>, t: f64) -> (Vector<D>, Vector<D>) {
+        let (s, c) = (self.omega * t).sin_cos();
+        let mut x = Vector::<D>::zeros();
+        let mut v = Vector::<D>::zeros();
+        if D == 2 {
+            x[0] = c * r[0] - s * r[1];
+            x[1] = s * r[0] + c * r[1];
+            v[0] = -self.omega * x[1];
+            v[1] = self.omega * x[0];
+        } else if D == 3 {
+            let k = Vector::<3>::new(self.axis[0], self.axis[1], self.axis[2]);
+            let r3 = Vector::<3>::new(r[0], r[1], r[2]);
+            let x3 = r3 * c + k.cross(&r3) * s + k * (k.dot(&r3) * (1.0 - c));
+            let v3 = k.cross(&x3) * self.omega;
+            for a in 0..3 {
+                x[a] = x3[a];
+                v[a] = v3[a];
+            }
+        }
+        (x, v)
+    }
+}
+
+impl<const D: usize> WallMotion<D> for Rotation<D> {
+    fn state(&self, _k: usize, x0: &Vector<D>, t: f64) -> (Vector<D>, Vector<D>) {
+        let (x, v) = self.rotate(&(x0 - self.centre), t);
+        (self.centre + x, v)
+    }
+    /// The centripetal acceleration `-omega^2 r_perp`, `r_perp` the
+    /// particle's offset from the axis.
+    fn acceleration(&self, _k: usize, x0: &Vector<D>, t: f64) -> Vector<D> {
+        let (r, _) = self.rotate(&(x0 - self.centre), t);
+        let mut perp = r;
+        if D == 3 {
+            let along = r[0] * self.axis[0] + r[1] * self.axis[1] + r[2] * self.axis[2];
+            for a in 0..3 {
+                perp[a] -= along * self.axis[a];
+            }
+        }
+        perp * (-self.omega * self.omega)
+    }
+    /// Unbounded in general; the scene's bodies bound it by their extent
+    /// ([`BodySet`] passes the bound).
+    fn max_speed(&self, _t: f64) -> f64 {
+        f64::NAN
+    }
+}
+
+/// A named body: its shape and motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body<const D: usize> {
+    /// Name (in `forces.csv` column names).
+    pub name: String,
+    /// Shape.
+    pub shape: BodyShape<D>,
+    /// Motion.
+    pub motion: BodyMotion<D>,
+}
+
+/// The bodies of a scene as one [`WallGeometry`]. The wall particles are
+/// those of the bodies in order; [`BodySet::ranges`] says which belong to
+/// which body after [`WallGeometry::wall_layers`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodySet<const D: usize> {
+    bodies: Vec<Body<D>>,
+}
+
+impl<const D: usize> BodySet<D> {
+    /// From the bodies (names unique and non-empty).
+    pub fn new(bodies: Vec<Body<D>>) -> Result<Self> {
+        for (i, b) in bodies.iter().enumerate() {
+            let field = format!("geometry.bodies[{i}]");
+            if b.name.is_empty() || !b.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            {
+                return Err(SphError::invalid(
+                    format!("{field}.name"),
+                    format!("\"{}\"", b.name),
+                    "must be non-empty letters, digits, '_' or '-' (it names CSV columns)",
+                ));
+            }
+            if bodies[..i].iter().any(|o| o.name == b.name) {
+                return Err(SphError::invalid(
+                    format!("{field}.name"),
+                    format!("\"{}\"", b.name),
+                    "a body of that name comes earlier",
+                ));
+            }
+            b.shape.validate().map_err(|e| SphError::InvalidGeometry(format!("{field}: {e}")))?;
+            b.motion.validate(&format!("{field}.motion"))?;
+        }
+        Ok(Self { bodies })
+    }
+
+    /// The bodies.
+    pub fn bodies(&self) -> &[Body<D>] {
+        &self.bodies
+    }
+
+    /// The index ranges of each body's particles in
+    /// [`WallGeometry::wall_layers`]`(dx, layers)`.
+    pub fn ranges(&self, dx: f64, layers: usize) -> Result<Vec<Range<usize>>> {
+        let mut start = 0;
+        let mut out = Vec::with_capacity(self.bodies.len());
+        for b in &self.bodies {
+            let n = b.shape.wall_layers(dx, layers)?.len();
+            out.push(start..start + n);
+            start += n;
+        }
+        Ok(out)
+    }
+
+    /// True if `x` lies in the solid part of any body (at its reference
+    /// position).
+    pub fn in_solid(&self, x: &Vector<D>, dx: f64, layers: usize) -> bool {
+        self.bodies.iter().any(|b| b.shape.in_solid(x, dx, layers))
+    }
+
+    /// True if every body is at rest.
+    pub fn all_fixed(&self) -> bool {
+        self.bodies.iter().all(|b| b.motion == BodyMotion::Fixed)
+    }
+}
+
+/// Each body's particles move by that body's motion.
+struct PerBody<const D: usize> {
+    ends: Vec<usize>,
+    motions: Vec<Box<dyn WallMotion<D>>>,
+    speed_bounds: Vec<f64>,
+}
+
+impl<const D: usize> PerBody<D> {
+    fn body(&self, k: usize) -> usize {
+        self.ends.partition_point(|&e| e <= k).min(self.motions.len() - 1)
+    }
+}
+
+impl<const D: usize> WallMotion<D> for PerBody<D> {
+    fn state(&self, k: usize, x0: &Vector<D>, t: f64) -> (Vector<D>, Vector<D>) {
+        self.motions[self.body(k)].state(k, x0, t)
+    }
+    fn acceleration(&self, k: usize, x0: &Vector<D>, t: f64) -> Vector<D> {
+        self.motions[self.body(k)].acceleration(k, x0, t)
+    }
+    fn max_speed(&self, t: f64) -> f64 {
+        self.motions.iter().zip(&self.speed_bounds).fold(0.0, |m, (w, b)| {
+            let s = w.max_speed(t);
+            m.max(if s.is_finite() { s } else { *b })
+        })
+    }
+    fn rigid(&self) -> bool {
+        // each body is rigid, but bodies move against each other: the
+        // neighbour lists of wall-wall pairs must follow
+        self.motions.iter().all(|m| m.rigid()) && self.motions.len() <= 1
+    }
+}
+
+impl<const D: usize> WallGeometry<D> for BodySet<D> {
+    fn wall_layers(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
+        let mut out = Vec::new();
+        for b in &self.bodies {
+            out.extend(b.shape.wall_layers(dx, layers)?);
+        }
+        Ok(out)
+    }
+
+    /// The planes of a single tank at rest (mirror ghosts take no other
+    /// bodies).
+    fn planes(&self) -> Result<Vec<Plane<D>>> {
+        match self.bodies.as_slice() {
+            [Body { shape: BodyShape::Tank(t), motion: BodyMotion::Fixed, .. }] => t.planes(),
+            _ => Err(SphError::invalid(
+                "methods.boundary",
+                "mirror ghosts",
+                "mirror ghosts take one tank at rest and no other body; use fixed_layers or generalized_walls",
+            )),
+        }
+    }
+
+    fn surface_points(&self, ds: f64) -> Result<Vec<Vector<D>>> {
+        if !self.all_fixed() {
+            return Err(SphError::invalid(
+                "methods.boundary",
+                "lennard_jones",
+                "Lennard-Jones walls do not move; moving bodies need fixed_layers or generalized_walls",
+            ));
+        }
+        let mut out = Vec::new();
+        for b in &self.bodies {
+            let (lo, hi) = b.shape.corners();
+            let open_top = matches!(b.shape, BodyShape::Tank(TankBox { open_top: true, .. }));
+            out.extend(TankBox { lo, hi, open_top }.surface_points(ds)?);
+        }
+        Ok(out)
+    }
+
+    fn motion(&self, dx: f64, layers: usize) -> Result<Option<Box<dyn WallMotion<D>>>> {
+        if self.all_fixed() {
+            return Ok(None);
+        }
+        let ranges = self.ranges(dx, layers)?;
+        let mut speed_bounds = Vec::with_capacity(self.bodies.len());
+        for b in &self.bodies {
+            // a rotation's speed: omega times the farthest particle's
+            // distance from the centre
+            let bound = match b.motion {
+                BodyMotion::Rotation { centre, omega, .. } => {
+                    let pts = b.shape.wall_layers(dx, layers)?;
+                    omega.abs() * pts.iter().fold(0.0f64, |m, x| m.max((x - centre).norm()))
+                }
+                _ => 0.0,
+            };
+            speed_bounds.push(bound);
+        }
+        Ok(Some(Box::new(PerBody {
+            ends: ranges.iter().map(|r| r.end).collect(),
+            motions: self.bodies.iter().map(|b| b.motion.wall_motion()).collect(),
+            speed_bounds,
+        })))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v2(x: f64, y: f64) -> Vector<2> {
+        Vector::<2>::new(x, y)
+    }
+
+    /// A rotating body: positions `c + R(w t)(x0 - c)` and velocities
+    /// `w e_z x (x - c)` against the formula, and the velocity against the
+    /// central difference of the positions.
+    #[test]
+    fn a_rotating_body_follows_the_formula() {
+        let (c, w) = (v2(0.5, 0.25), 1.7);
+        let m = BodyMotion::Rotation { centre: c, omega: w, axis: [0.0, 0.0, 1.0] }.wall_motion();
+        let x0 = v2(1.0, 0.25);
+        for t in [0.0, 0.3, 1.1, 4.0] {
+            let (x, v) = m.state(0, &x0, t);
+            let exact = c + v2(0.5 * (w * t).cos(), 0.5 * (w * t).sin());
+            assert!((x - exact).norm() < 1e-14, "t {t}: {x:?} against {exact:?}");
+            let vexact = v2(-0.5 * w * (w * t).sin(), 0.5 * w * (w * t).cos());
+            assert!((v - vexact).norm() < 1e-13, "t {t}: {v:?} against {vexact:?}");
+            let e = 1e-6;
+            let fd = (m.state(0, &x0, t + e).0 - m.state(0, &x0, t - e).0) / (2.0 * e);
+            assert!((fd - v).norm() < 1e-8);
+            let a = m.acceleration(0, &x0, t);
+            assert!((a + (x - c) * (w * w)).norm() < 1e-12, "centripetal");
+        }
+        // 3D: about the z axis, the same as 2D in the x-y plane
+        let m3 = BodyMotion::<3>::Rotation { centre: Vector::<3>::zeros(), omega: w, axis: [0.0, 0.0, 1.0] }
+            .wall_motion();
+        let (x, v) = m3.state(0, &Vector::<3>::new(1.0, 0.0, 2.0), 0.4);
+        assert!((x - Vector::<3>::new((w * 0.4).cos(), (w * 0.4).sin(), 2.0)).norm() < 1e-14);
+        assert!((v - Vector::<3>::new(-w * (w * 0.4).sin(), w * (w * 0.4).cos(), 0.0)).norm() < 1e-13);
+    }
+
+    /// An oscillating body: `x0 + A sin(2 pi f t)` and its derivative.
+    #[test]
+    fn an_oscillating_body_follows_the_formula() {
+        let (a, f) = (v2(0.05, -0.02), 0.8);
+        let m = BodyMotion::Sinusoidal { amplitude: a, frequency: f }.wall_motion();
+        let w = 2.0 * std::f64::consts::PI * f;
+        for t in [0.0, 0.17, 0.9, 3.3] {
+            let (x, v) = m.state(0, &v2(1.0, 2.0), t);
+            assert!((x - (v2(1.0, 2.0) + a * (w * t).sin())).norm() < 1e-15);
+            assert!((v - a * (w * (w * t).cos())).norm() < 1e-14);
+            assert!((m.acceleration(0, &v2(1.0, 2.0), t) + a * (w * w * (w * t).sin())).norm() < 1e-12);
+        }
+        assert!((m.max_speed(0.0) - a.norm() * w).abs() < 1e-14);
+    }
+
+    /// Each body's particles move by its own motion, in the order of the
+    /// bodies.
+    #[test]
+    fn each_body_moves_its_own_particles() {
+        let set = BodySet::new(vec![
+            Body {
+                name: "tank".into(),
+                shape: BodyShape::Tank(TankBox { lo: v2(0.0, 0.0), hi: v2(1.0, 1.0), open_top: true }),
+                motion: BodyMotion::Fixed,
+            },
+            Body {
+                name: "lid".into(),
+                shape: BodyShape::Solid { lo: v2(0.0, 1.2), hi: v2(1.0, 1.3) },
+                motion: BodyMotion::Velocity(v2(0.5, 0.0)),
+            },
+        ])
+        .unwrap();
+        let (dx, layers) = (0.1, 2);
+        let pts = set.wall_layers(dx, layers).unwrap();
+        let r = set.ranges(dx, layers).unwrap();
+        assert_eq!(r[1].end, pts.len());
+        assert_eq!(r[1].len(), 10, "a 1 m x 0.1 m lid holds one row of 10");
+        let m = set.motion(dx, layers).unwrap().expect("a moving body");
+        let (xt, vt) = m.state(r[0].start, &pts[r[0].start], 2.0);
+        assert_eq!((xt, vt), (pts[r[0].start], v2(0.0, 0.0)));
+        let k = r[1].start + 3;
+        let (xl, vl) = m.state(k, &pts[k], 2.0);
+        assert_eq!((xl, vl), (pts[k] + v2(1.0, 0.0), v2(0.5, 0.0)));
+        assert!((m.max_speed(0.0) - 0.5).abs() < 1e-15);
+        assert!(
+            BodySet::new(vec![set.bodies()[0].clone(), set.bodies()[0].clone()]).is_err(),
+            "names are unique"
+        );
+    }
+}

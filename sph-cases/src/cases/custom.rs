@@ -1,0 +1,1406 @@
+//! A scene described entirely by its file (`"case": "custom"`): fluid
+//! regions, named wall bodies with their own motion, point probes and the
+//! force on every body, in 2D or 3D, without a Rust case module.
+//!
+//! The geometry:
+//!
+//! ```json
+//! {"dimension": 2,
+//!  "gravity": [0, -9.81],
+//!  "fluid": [{"shape": {"box": {"lo": [0, 0], "hi": [1, 2]}}, "hydrostatic": true}],
+//!  "bodies": [{"name": "tank", "shape": {"tank": {"lo": [0, 0], "hi": [4, 3]}}},
+//!             {"name": "block", "shape": {"box": {"lo": [2, 0], "hi": [2.2, 0.4]}},
+//!              "motion": {"sinusoidal": {"amplitude": [0.05, 0], "frequency": 1}}}],
+//!  "probes": [{"name": "P1", "point": [4, 0.16]}]}
+//! ```
+//!
+//! - `fluid`: regions filled on the lattice of cell centres `(i + 1/2) dx`
+//!   (the lattice of the tanks' wall layers). A shape is a `box`
+//!   (`lo`, `hi`), a `polygon` (2D: its vertices), a `union` of shapes or
+//!   a `difference` (the first shape less the others). A region may give
+//!   an initial `velocity` and asks for a `hydrostatic` start (the
+//!   default): pressure `rho0 |g| (s - z)` below its top `s` along `-g`,
+//!   density from the equation of state. A lattice point that falls in a
+//!   body's solid, or within `dx/2` of a wall particle, is removed; the
+//!   summary's `fluid_removed_in_bodies` counts them.
+//! - `bodies`: a `tank` (`lo`, `hi`, `open_top`, default true: the fluid
+//!   inside, wall layers outside) or a solid `box` (wall layers inside it),
+//!   each with a `motion`: `"fixed"` (the default), `{"velocity": v}`,
+//!   `{"sinusoidal": {"amplitude": A, "frequency": f}}` (Hz) or
+//!   `{"rotation": {"centre": c, "omega": w, "axis": [0, 0, 1]}}` (rad/s;
+//!   the axis in 3D only). Bodies need a layered wall model
+//!   (`fixed_layers`, `generalized_walls`); mirror ghosts take a single
+//!   tank at rest, Lennard-Jones walls bodies at rest.
+//! - `probes`: named points. Each reads the pressure, density and
+//!   velocity of the fluid there by the corrected (first-order) Shepard
+//!   interpolation over the fluid particles within the kernel support
+//!   ([`probe_weights`]): exact for a linear field, so a probe on a wall
+//!   surface reads the fluid's pressure extrapolated to it. Where no fluid
+//!   particle is within the support, the probe reads `NaN` (dry).
+//! - `gravity`: a vector; without it `(0, .., -numerics.gravity)`. With it,
+//!   `numerics.gravity` must be its length (it sets the default sound
+//!   speed).
+//!
+//! Outputs besides the common ones: `probes.csv` (`time,<probe>_p,
+//! <probe>_rho,<probe>_u,<probe>_v[,<probe>_w]`), `forces.csv` (`time,
+//! <body>_fx,<body>_fy[,<body>_fz]`, then the pressure parts `_fpx..`, the
+//! viscous parts `_fvx..` and the torque about the body's centre, `_tz` in
+//! 2D, `_tx,_ty,_tz` in 3D) and their plots `probes.svg`, `forces.svg`.
+//!
+//! The force that the fluid exerts on a body is the sum over its wall
+//! particles `j` and their fluid neighbours `i` of the pair forces, with
+//! the symmetric pressure term `m_i m_j (p_i / rho_i^2 + p_j / rho_j^2)
+//! grad_i W_ij` (the reaction to the fluid's pressure acceleration) and
+//! the scene's viscosity model's pair term, at the wall particles'
+//! velocities; it is evaluated at the output times.
+
+use std::ops::Range;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use sph_boundary::{Body, BodyMotion, BodySet, BodyShape, TankBox, WallGeometry};
+use sph_core::pair::{ForcePair, PairData, RadialPair};
+use sph_core::viscosity::{PairForm, Viscosity, ViscosityModel, ViscosityVisitor};
+use sph_core::{Domain, EquationOfState, Kernel, Particles, Result, SphError, Vector};
+
+use crate::output::Summary;
+use crate::plot::{Figure, Series};
+use crate::runner::{
+    fluid_totals, make_boundary, make_config, make_eos, run_scene, Observer, RunOptions, RunOutput, Setup,
+};
+use crate::scene::Scene;
+
+/// A region of space.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapeSpec {
+    /// An axis-aligned box.
+    Box {
+        /// Lower corner (m).
+        lo: Vec<f64>,
+        /// Upper corner (m).
+        hi: Vec<f64>,
+    },
+    /// A simple polygon (2D), its vertices in order.
+    Polygon(Vec<[f64; 2]>),
+    /// The union of the shapes.
+    Union(Vec<ShapeSpec>),
+    /// The first shape less all the others.
+    Difference(Vec<ShapeSpec>),
+}
+
+/// A fluid region.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidRegion {
+    /// Where the fluid is.
+    pub shape: ShapeSpec,
+    /// Initial velocity (m/s); zero by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<Vec<f64>>,
+    /// Start at the hydrostatic pressure below the region's top.
+    #[serde(default = "yes")]
+    pub hydrostatic: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A body's shape in the scene file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum BodyShapeSpec {
+    /// A tank, fluid inside.
+    Tank {
+        /// Lower corner of the inner surface (m).
+        lo: Vec<f64>,
+        /// Upper corner of the inner surface (m).
+        hi: Vec<f64>,
+        /// No lid (the default).
+        #[serde(default = "yes")]
+        open_top: bool,
+    },
+    /// A solid box, fluid outside.
+    Box {
+        /// Lower corner (m).
+        lo: Vec<f64>,
+        /// Upper corner (m).
+        hi: Vec<f64>,
+    },
+}
+
+/// A body's motion in the scene file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum MotionSpec {
+    /// At rest.
+    #[default]
+    Fixed,
+    /// Uniform velocity (m/s).
+    Velocity(Vec<f64>),
+    /// `A sin(2 pi f t)`.
+    Sinusoidal {
+        /// Amplitude (m).
+        amplitude: Vec<f64>,
+        /// Frequency (Hz).
+        frequency: f64,
+    },
+    /// A wall that stays in place and moves tangentially at this velocity
+    /// (m/s): a lid, a conveyor.
+    Sliding(Vec<f64>),
+    /// Rotation about `centre` at `omega` (rad/s).
+    Rotation {
+        /// Centre (m).
+        centre: Vec<f64>,
+        /// Angular velocity (rad/s), counter-clockwise.
+        omega: f64,
+        /// Unit axis (3D only).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        axis: Option<[f64; 3]>,
+    },
+}
+
+/// A wall body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// Name (in `forces.csv`).
+    pub name: String,
+    /// Shape.
+    pub shape: BodyShapeSpec,
+    /// Motion.
+    #[serde(default)]
+    pub motion: MotionSpec,
+}
+
+/// A probe: a point, or a free-surface gauge; either may ride on a body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeSpec {
+    /// Name (in `probes.csv`).
+    pub name: String,
+    /// A point probe here (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<Vec<f64>>,
+    /// A line probe: profiles along a segment at given times.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub line: Option<LineSpec>,
+    /// A free-surface gauge at these horizontal coordinates (m; `D - 1`
+    /// of them: `x` in 2D, `x, y` in 3D).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gauge: Option<Vec<f64>>,
+    /// The body it moves with (its position is then a material point of
+    /// the body at its reference position).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<String>,
+}
+
+/// A line probe: `points` points evenly from `from` to `to`, sampled at
+/// the first output at or after each of `times`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LineSpec {
+    /// Start (m).
+    pub from: Vec<f64>,
+    /// End (m).
+    pub to: Vec<f64>,
+    /// Number of points, 2 to 10000.
+    pub points: usize,
+    /// Sample times (s), increasing, within `numerics.t_end`.
+    pub times: Vec<f64>,
+}
+
+/// Periodic axes of the domain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    /// Lower corner (m).
+    pub lo: Vec<f64>,
+    /// Upper corner (m).
+    pub hi: Vec<f64>,
+    /// Which axes wrap around.
+    pub periodic: Vec<bool>,
+}
+
+/// The geometry of a custom scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CustomGeometry {
+    /// 2 or 3.
+    pub dimension: usize,
+    /// Gravity vector (m/s^2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<Vec<f64>>,
+    /// Periodic domain, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub domain: Option<DomainSpec>,
+    /// Fluid regions.
+    pub fluid: Vec<FluidRegion>,
+    /// Wall bodies.
+    #[serde(default)]
+    pub bodies: Vec<BodySpec>,
+    /// Point probes.
+    #[serde(default)]
+    pub probes: Vec<ProbeSpec>,
+}
+
+fn vector<const D: usize>(field: &str, v: &[f64]) -> Result<Vector<D>> {
+    if v.len() != D {
+        return Err(SphError::invalid(
+            field,
+            format!("{v:?}"),
+            format!("needs {D} components (dimension {D})"),
+        ));
+    }
+    if v.iter().any(|c| !c.is_finite()) {
+        return Err(SphError::invalid(field, format!("{v:?}"), "must be finite"));
+    }
+    Ok(Vector::<D>::from_iterator(v.iter().copied()))
+}
+
+/// A checked shape.
+enum Shape<const D: usize> {
+    Box(Vector<D>, Vector<D>),
+    Polygon(Vec<sph_boundary::contour::Point>),
+    Union(Vec<Shape<D>>),
+    Difference(Vec<Shape<D>>),
+}
+
+impl<const D: usize> Shape<D> {
+    fn from_spec(field: &str, s: &ShapeSpec) -> Result<Self> {
+        Ok(match s {
+            ShapeSpec::Box { lo, hi } => {
+                let (lo, hi) = (
+                    vector::<D>(&format!("{field}.box.lo"), lo)?,
+                    vector::<D>(&format!("{field}.box.hi"), hi)?,
+                );
+                if let Some(k) = (0..D).find(|&k| hi[k] <= lo[k]) {
+                    return Err(SphError::invalid(
+                        format!("{field}.box.hi[{k}]"),
+                        hi[k],
+                        format!("must be above lo[{k}] = {}", lo[k]),
+                    ));
+                }
+                Self::Box(lo, hi)
+            }
+            ShapeSpec::Polygon(v) => {
+                if D != 2 {
+                    return Err(SphError::invalid(
+                        format!("{field}.polygon"),
+                        "(vertices)",
+                        "polygons are 2D shapes",
+                    ));
+                }
+                let pts: Vec<_> = v.iter().map(|p| sph_boundary::contour::Point::new(p[0], p[1])).collect();
+                if pts.len() < 3 || pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+                    return Err(SphError::invalid(
+                        format!("{field}.polygon"),
+                        format!("{} vertices", pts.len()),
+                        "needs at least 3 finite vertices",
+                    ));
+                }
+                sph_boundary::contour::check_simple(&pts, &format!("{field}.polygon"))?;
+                Self::Polygon(pts)
+            }
+            ShapeSpec::Union(v) | ShapeSpec::Difference(v) => {
+                if v.is_empty() {
+                    return Err(SphError::invalid(field, "[]", "needs at least one shape"));
+                }
+                let parts = v
+                    .iter()
+                    .enumerate()
+                    .map(|(i, s)| Self::from_spec(&format!("{field}[{i}]"), s))
+                    .collect::<Result<Vec<_>>>()?;
+                if matches!(s, ShapeSpec::Union(_)) {
+                    Self::Union(parts)
+                } else {
+                    Self::Difference(parts)
+                }
+            }
+        })
+    }
+
+    fn contains(&self, x: &Vector<D>) -> bool {
+        match self {
+            Self::Box(lo, hi) => (0..D).all(|k| x[k] >= lo[k] && x[k] <= hi[k]),
+            Self::Polygon(p) => {
+                sph_boundary::contour::contains(p, sph_boundary::contour::Point::new(x[0], x[1]))
+            }
+            Self::Union(v) => v.iter().any(|s| s.contains(x)),
+            Self::Difference(v) => v[0].contains(x) && !v[1..].iter().any(|s| s.contains(x)),
+        }
+    }
+
+    fn bounds(&self) -> (Vector<D>, Vector<D>) {
+        match self {
+            Self::Box(lo, hi) => (*lo, *hi),
+            Self::Polygon(p) => {
+                let (a, b) = sph_boundary::contour::bounding_box(p);
+                let (mut lo, mut hi) = (Vector::<D>::zeros(), Vector::<D>::zeros());
+                for k in 0..2 {
+                    lo[k] = a[k];
+                    hi[k] = b[k];
+                }
+                (lo, hi)
+            }
+            Self::Union(v) => {
+                v.iter().map(|s| s.bounds()).reduce(|a, b| (a.0.inf(&b.0), a.1.sup(&b.1))).expect("non-empty")
+            }
+            Self::Difference(v) => v[0].bounds(),
+        }
+    }
+}
+
+/// Everything the build and the observer share.
+struct Plan<const D: usize> {
+    gravity: Vector<D>,
+    bodies: BodySet<D>,
+    layers: usize,
+    c0: f64,
+    /// Fluid lattice points kept, with their velocity and the top `s` of
+    /// their region along `-g` (`None`: no hydrostatic start).
+    fluid: Vec<(Vector<D>, Vector<D>, Option<f64>)>,
+    removed: usize,
+    /// Per hydrostatic region: its bounds and its top, for the walls'
+    /// initial density.
+    columns: Vec<(Vector<D>, Vector<D>, f64)>,
+    probes: Vec<Probe<D>>,
+    domain: Option<Domain<D>>,
+}
+
+/// What a probe measures.
+#[derive(Debug, Clone)]
+enum ProbeKind<const D: usize> {
+    /// Profiles from the first to the second point, at this many points,
+    /// at these times.
+    Line(Vector<D>, Vector<D>, usize, Vec<f64>),
+    /// Pressure, density and velocity at a point.
+    Point(Vector<D>),
+    /// The free-surface elevation above a horizontal position (the last
+    /// coordinate unused), searched between the two heights.
+    Gauge(Vector<D>, f64, f64),
+}
+
+/// A checked probe.
+#[derive(Debug, Clone)]
+struct Probe<const D: usize> {
+    name: String,
+    kind: ProbeKind<D>,
+    /// The motion of the body it rides on.
+    motion: Option<BodyMotion<D>>,
+}
+
+impl<const D: usize> Probe<D> {
+    /// Where the probe is at time `t`.
+    fn at(&self, x: &Vector<D>, t: f64) -> Vector<D> {
+        match &self.motion {
+            Some(m) => m.wall_motion().state(0, x, t).0,
+            None => *x,
+        }
+    }
+}
+
+fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
+    let dx = scene.numerics.dx;
+    let gravity = match &g.gravity {
+        Some(v) => {
+            let gv = vector::<D>("geometry.gravity", v)?;
+            if (gv.norm() - scene.numerics.gravity).abs() > 1e-9 * gv.norm().max(1.0) {
+                return Err(SphError::invalid(
+                    "numerics.gravity",
+                    scene.numerics.gravity,
+                    format!(
+                        "must be the length of geometry.gravity, {} (it sets the default sound speed)",
+                        gv.norm()
+                    ),
+                ));
+            }
+            gv
+        }
+        None => {
+            let mut gv = Vector::<D>::zeros();
+            gv[D - 1] = -scene.numerics.gravity;
+            gv
+        }
+    };
+    let layers = scene.methods.wall_layers();
+    let mut bodies = Vec::with_capacity(g.bodies.len());
+    for (i, b) in g.bodies.iter().enumerate() {
+        let f = format!("geometry.bodies[{i}]");
+        let shape = match &b.shape {
+            BodyShapeSpec::Tank { lo, hi, open_top } => BodyShape::Tank(TankBox {
+                lo: vector::<D>(&format!("{f}.shape.tank.lo"), lo)?,
+                hi: vector::<D>(&format!("{f}.shape.tank.hi"), hi)?,
+                open_top: *open_top,
+            }),
+            BodyShapeSpec::Box { lo, hi } => BodyShape::Solid {
+                lo: vector::<D>(&format!("{f}.shape.box.lo"), lo)?,
+                hi: vector::<D>(&format!("{f}.shape.box.hi"), hi)?,
+            },
+        };
+        let motion = match &b.motion {
+            MotionSpec::Fixed => BodyMotion::Fixed,
+            MotionSpec::Velocity(v) => BodyMotion::Velocity(vector::<D>(&format!("{f}.motion.velocity"), v)?),
+            MotionSpec::Sliding(v) => BodyMotion::Sliding(vector::<D>(&format!("{f}.motion.sliding"), v)?),
+            MotionSpec::Sinusoidal { amplitude, frequency } => BodyMotion::Sinusoidal {
+                amplitude: vector::<D>(&format!("{f}.motion.sinusoidal.amplitude"), amplitude)?,
+                frequency: *frequency,
+            },
+            MotionSpec::Rotation { centre, omega, axis } => {
+                if D == 3 && axis.is_none() {
+                    return Err(SphError::invalid(
+                        format!("{f}.motion.rotation.axis"),
+                        "null",
+                        "a 3D rotation needs an axis",
+                    ));
+                }
+                if D == 2 && axis.is_some() {
+                    return Err(SphError::invalid(
+                        format!("{f}.motion.rotation.axis"),
+                        format!("{axis:?}"),
+                        "a 2D rotation is in the plane: leave the axis out",
+                    ));
+                }
+                BodyMotion::Rotation {
+                    centre: vector::<D>(&format!("{f}.motion.rotation.centre"), centre)?,
+                    omega: *omega,
+                    axis: axis.unwrap_or([0.0, 0.0, 1.0]),
+                }
+            }
+        };
+        bodies.push(Body { name: b.name.clone(), shape, motion });
+    }
+    let bodies = BodySet::new(bodies)?;
+    let walls = if g.bodies.is_empty() { Vec::new() } else { bodies.wall_layers(dx, layers)? };
+    let grid = PointGrid::new(&walls, dx);
+    if g.fluid.is_empty() {
+        return Err(SphError::invalid("geometry.fluid", "[]", "a scene needs at least one fluid region"));
+    }
+    let up = if gravity.norm() > 0.0 { -gravity / gravity.norm() } else { Vector::<D>::zeros() };
+    let mut fluid = Vec::new();
+    let mut removed = 0usize;
+    let mut columns = Vec::new();
+    let mut vmax = 0.0f64;
+    for (r, region) in g.fluid.iter().enumerate() {
+        let f = format!("geometry.fluid[{r}]");
+        let shape = Shape::<D>::from_spec(&format!("{f}.shape"), &region.shape)?;
+        let vel = match &region.velocity {
+            Some(v) => vector::<D>(&format!("{f}.velocity"), v)?,
+            None => Vector::<D>::zeros(),
+        };
+        vmax = vmax.max(vel.norm());
+        let (lo, hi) = shape.bounds();
+        let first: [i64; D] = std::array::from_fn(|k| (lo[k] / dx - 0.5).ceil() as i64);
+        let counts: [usize; D] =
+            std::array::from_fn(|k| (((hi[k] / dx - 0.5).floor() as i64) - first[k] + 1).max(0) as usize);
+        let total = counts
+            .iter()
+            .try_fold(1usize, |a, &c| a.checked_mul(c).filter(|&t| t <= 50_000_000))
+            .ok_or_else(|| {
+                SphError::invalid(
+                    format!("{f}.shape"),
+                    "(bounds)",
+                    format!("too many particles at dx = {dx}"),
+                )
+            })?;
+        let mut pts = Vec::new();
+        for idx in 0..total {
+            let mut rem = idx;
+            let mut x = Vector::<D>::zeros();
+            for k in 0..D {
+                x[k] = ((first[k] + (rem % counts[k]) as i64) as f64 + 0.5) * dx;
+                rem /= counts[k];
+            }
+            if !shape.contains(&x) {
+                continue;
+            }
+            if bodies.in_solid(&x, dx, layers) || grid.nearest_within(&x, 0.5 * dx * (1.0 - 1e-9)) {
+                removed += 1;
+                continue;
+            }
+            pts.push(x);
+        }
+        if pts.is_empty() {
+            return Err(SphError::invalid(
+                format!("{f}.shape"),
+                "(region)",
+                format!("holds no fluid particle at dx = {dx} (outside the lattice, or all in bodies)"),
+            ));
+        }
+        let top = pts.iter().fold(f64::NEG_INFINITY, |m, x| m.max(x.dot(&up))) + 0.5 * dx;
+        if region.hydrostatic && gravity.norm() > 0.0 {
+            let (blo, bhi) = pts.iter().fold((pts[0], pts[0]), |(a, b), x| (a.inf(x), b.sup(x)));
+            columns.push((blo, bhi, top));
+        }
+        let s = (region.hydrostatic && gravity.norm() > 0.0).then_some(top);
+        fluid.extend(pts.into_iter().map(|x| (x, vel, s)));
+    }
+    // the default sound speed: 20 sqrt(|g| H) over the tallest fluid
+    // extent along g (the dam break's), or 10 times the fastest start or
+    // body speed, whichever is larger
+    let depth = if up.norm() > 0.0 {
+        let (a, b) = fluid.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (x, _, _)| {
+            (a.min(x.dot(&up)), b.max(x.dot(&up)))
+        });
+        b - a + dx
+    } else {
+        0.0
+    };
+    let mut body_speed = 0.0f64;
+    if let Some(m) = bodies.motion(dx, layers)? {
+        body_speed = m.max_speed(0.0);
+        for s in 1..=64 {
+            body_speed = body_speed.max(m.max_speed(s as f64 * scene.numerics.t_end / 64.0));
+        }
+    }
+    let derived = (20.0 * (gravity.norm() * depth).sqrt()).max(10.0 * vmax.max(body_speed));
+    let c0 = match scene.numerics.c0 {
+        Some(c) => c,
+        None if derived.is_finite() && derived > 0.0 => derived,
+        None => {
+            return Err(SphError::invalid(
+                "numerics.c0",
+                "null",
+                "this scene has no gravity, start velocity or moving body to set the sound speed: give numerics.c0",
+            ))
+        }
+    };
+    // the scene's extent: the fluid and the wall particles, with a margin
+    // of one spacing
+    let (mut ext_lo, mut ext_hi) = (fluid[0].0, fluid[0].0);
+    for x in fluid.iter().map(|f| &f.0).chain(&walls) {
+        ext_lo = ext_lo.inf(x);
+        ext_hi = ext_hi.sup(x);
+    }
+    ext_lo -= Vector::<D>::repeat(dx);
+    ext_hi += Vector::<D>::repeat(dx);
+    let mut probes = Vec::with_capacity(g.probes.len());
+    for (i, p) in g.probes.iter().enumerate() {
+        let f = format!("geometry.probes[{i}]");
+        if p.name.is_empty() || !p.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            return Err(SphError::invalid(
+                format!("{f}.name"),
+                format!("\"{}\"", p.name),
+                "must be non-empty letters, digits, '_' or '-' (it names CSV columns)",
+            ));
+        }
+        if g.probes[..i].iter().any(|o| o.name == p.name) || g.bodies.iter().any(|b| b.name == p.name) {
+            return Err(SphError::invalid(
+                format!("{f}.name"),
+                format!("\"{}\"", p.name),
+                "a body or probe has that name",
+            ));
+        }
+        let motion = match &p.body {
+            None => None,
+            Some(name) => match bodies.bodies().iter().find(|b| &b.name == name) {
+                Some(b) => Some(b.motion),
+                None => {
+                    let known: Vec<&str> = bodies.bodies().iter().map(|b| b.name.as_str()).collect();
+                    return Err(SphError::invalid(
+                        format!("{f}.body"),
+                        format!("\"{name}\""),
+                        format!("no body has that name; the bodies are: {}", known.join(", ")),
+                    ));
+                }
+            },
+        };
+        let outside = |x: &Vector<D>, axes: usize| (0..axes).any(|k| x[k] < ext_lo[k] || x[k] > ext_hi[k]);
+        let extent =
+            || format!("its fluid and walls span {:?} to {:?}", ext_lo.as_slice(), ext_hi.as_slice());
+        let kind = match (&p.point, &p.gauge, &p.line) {
+            (None, None, Some(l)) => {
+                let (a, b) = (vector::<D>(&format!("{f}.line.from"), &l.from)?, vector::<D>(&format!("{f}.line.to"), &l.to)?);
+                for (end, x) in [("from", &a), ("to", &b)] {
+                    if outside(x, D) {
+                        return Err(SphError::invalid(
+                            format!("{f}.line.{end}"),
+                            format!("{:?}", x.as_slice()),
+                            format!("is outside the scene ({})", extent()),
+                        ));
+                    }
+                }
+                if !(2..=10_000).contains(&l.points) {
+                    return Err(SphError::invalid(format!("{f}.line.points"), l.points, "must be 2 to 10000"));
+                }
+                if l.times.is_empty() {
+                    return Err(SphError::invalid(format!("{f}.line.times"), "[]", "needs at least one time"));
+                }
+                for (k, &t) in l.times.iter().enumerate() {
+                    let earlier = if k > 0 { l.times[k - 1] } else { f64::NEG_INFINITY };
+                    if !(t.is_finite() && t >= 0.0 && t > earlier && t <= scene.numerics.t_end) {
+                        return Err(SphError::invalid(
+                            format!("{f}.line.times[{k}]"),
+                            t,
+                            format!("must increase, from 0 to numerics.t_end = {}", scene.numerics.t_end),
+                        ));
+                    }
+                }
+                ProbeKind::Line(a, b, l.points, l.times.clone())
+            }
+            (Some(pt), None, None) => {
+                let x = vector::<D>(&format!("{f}.point"), pt)?;
+                if outside(&x, D) {
+                    return Err(SphError::invalid(
+                        format!("{f}.point"),
+                        format!("{pt:?}"),
+                        format!("is outside the scene ({})", extent()),
+                    ));
+                }
+                ProbeKind::Point(x)
+            }
+            (None, Some(xh), None) => {
+                if xh.len() + 1 != D || xh.iter().any(|c| !c.is_finite()) {
+                    return Err(SphError::invalid(
+                        format!("{f}.gauge"),
+                        format!("{xh:?}"),
+                        format!("needs {} finite horizontal coordinates", D - 1),
+                    ));
+                }
+                if (0..D - 1).any(|k| gravity[k] != 0.0) || gravity[D - 1] >= 0.0 {
+                    return Err(SphError::invalid(
+                        format!("{f}.gauge"),
+                        format!("{xh:?}"),
+                        "a free-surface gauge measures along the last axis: gravity must point down it",
+                    ));
+                }
+                let mut x = Vector::<D>::zeros();
+                x.as_mut_slice()[..D - 1].copy_from_slice(xh);
+                if outside(&x, D - 1) {
+                    return Err(SphError::invalid(
+                        format!("{f}.gauge"),
+                        format!("{xh:?}"),
+                        format!("is outside the scene ({})", extent()),
+                    ));
+                }
+                ProbeKind::Gauge(x, ext_lo[D - 1], ext_hi[D - 1])
+            }
+            _ => {
+                return Err(SphError::invalid(
+                    f.to_string(),
+                    format!("\"{}\"", p.name),
+                    "a probe takes one of `point` (a point probe), `line` (profiles along a segment) and `gauge` (a free-surface gauge)",
+                ))
+            }
+        };
+        probes.push(Probe { name: p.name.clone(), kind, motion });
+    }
+    let domain = match &g.domain {
+        None => None,
+        Some(d) => {
+            if d.periodic.len() != D {
+                return Err(SphError::invalid(
+                    "geometry.domain.periodic",
+                    format!("{:?}", d.periodic),
+                    format!("needs {D} entries"),
+                ));
+            }
+            let per: [bool; D] = std::array::from_fn(|k| d.periodic[k]);
+            Some(Domain::periodic(
+                vector::<D>("geometry.domain.lo", &d.lo)?,
+                vector::<D>("geometry.domain.hi", &d.hi)?,
+                per,
+            )?)
+        }
+    };
+    Ok(Plan { gravity, bodies, layers, c0, fluid, removed, columns, probes, domain })
+}
+
+/// The fluid particles a custom scene starts from (positions, as `D`
+/// coordinates each) and the number of lattice points removed because
+/// they fell in a body.
+pub fn initial_fluid(scene: &Scene) -> Result<(Vec<Vec<f64>>, usize)> {
+    let geom: CustomGeometry = scene.geometry()?;
+    fn go<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<(Vec<Vec<f64>>, usize)> {
+        let pl = plan::<D>(scene, g)?;
+        Ok((pl.fluid.iter().map(|f| f.0.as_slice().to_vec()).collect(), pl.removed))
+    }
+    match geom.dimension {
+        2 => go::<2>(scene, &geom),
+        3 => go::<3>(scene, &geom),
+        d => Err(SphError::invalid("geometry.dimension", d, "must be 2 or 3")),
+    }
+}
+
+/// A uniform grid of points for "is any point within `r`" queries.
+struct PointGrid<const D: usize> {
+    cell: f64,
+    map: std::collections::HashMap<[i64; D], Vec<usize>>,
+    pts: Vec<Vector<D>>,
+}
+
+impl<const D: usize> PointGrid<D> {
+    fn new(pts: &[Vector<D>], cell: f64) -> Self {
+        let mut map: std::collections::HashMap<[i64; D], Vec<usize>> = std::collections::HashMap::new();
+        for (i, x) in pts.iter().enumerate() {
+            map.entry(Self::key(x, cell)).or_default().push(i);
+        }
+        Self { cell, map, pts: pts.to_vec() }
+    }
+
+    fn key(x: &Vector<D>, cell: f64) -> [i64; D] {
+        std::array::from_fn(|k| (x[k] / cell).floor() as i64)
+    }
+
+    /// Indices of the points within `r <= cell` of `x` (unordered cells,
+    /// sorted indices: the same order on every run).
+    fn within(&self, x: &Vector<D>, r: f64, out: &mut Vec<usize>) {
+        out.clear();
+        let c = Self::key(x, self.cell);
+        let span = (r / self.cell).ceil() as i64;
+        let side = (2 * span + 1) as usize;
+        for idx in 0..side.pow(D as u32) {
+            let mut rem = idx;
+            let key: [i64; D] = std::array::from_fn(|k| {
+                let o = (rem % side) as i64 - span;
+                rem /= side;
+                c[k] + o
+            });
+            if let Some(v) = self.map.get(&key) {
+                out.extend(v.iter().copied().filter(|&j| (self.pts[j] - x).norm_squared() <= r * r));
+            }
+        }
+        out.sort_unstable();
+    }
+
+    fn nearest_within(&self, x: &Vector<D>, r: f64) -> bool {
+        let mut v = Vec::new();
+        self.within(x, r, &mut v);
+        !v.is_empty()
+    }
+}
+
+/// `W(r)` and `dW/dr` of the scene's kernel at its smoothing length.
+type KernelFn = Box<dyn Fn(f64) -> (f64, f64)>;
+
+fn kernel_fn<const D: usize>(scene: &Scene) -> Result<(KernelFn, f64)> {
+    struct Visit(f64);
+    impl<const D: usize> sph_kernels::KernelVisitor<D> for Visit {
+        type Output = (KernelFn, f64);
+        fn visit<K: Kernel<D>>(self, k: K) -> Self::Output {
+            let h = self.0;
+            let support = k.support(h);
+            (Box::new(move |r| (k.w(r, h), k.dw_dr(r, h))), support)
+        }
+    }
+    sph_kernels::with_kernel::<D, _>(&scene.methods.kernel.name, Visit(scene.h()))
+}
+
+/// The weights `phi_j` of a probe's reading `f(x) = sum_j phi_j f_j`
+/// from the fluid particles at offsets `d_j = x_j - x` with volumes `V_j`:
+/// first-order moving least squares (the corrected Shepard
+/// interpolation), `phi_j = V_j W_j [1, d_j] . M^-1 e_0` with the moment
+/// matrix `M = sum_j V_j W_j [1, d_j] [1, d_j]^T`, exact for a linear
+/// field, also where the support is cut (a probe on a wall surface
+/// extrapolates the fluid's profile to it). Where `M` is singular (fewer
+/// than `D + 1` particles in general position) it falls back to Shepard's
+/// `phi_j = V_j W_j / sum_k V_k W_k`; `None` where no particle is within
+/// the support (a dry probe).
+pub fn probe_weights<const D: usize>(
+    pts: &[(Vector<D>, f64)],
+    kernel: &dyn Fn(f64) -> (f64, f64),
+) -> Option<Vec<f64>> {
+    let w: Vec<f64> = pts.iter().map(|(d, v)| v * kernel(d.norm()).0).collect();
+    let wsum: f64 = w.iter().sum();
+    if wsum.is_nan() || wsum <= 0.0 {
+        return None;
+    }
+    let n = D + 1;
+    let basis = |d: &Vector<D>| {
+        let mut b = [0.0f64; 4];
+        b[0] = 1.0;
+        b[1..=D].copy_from_slice(d.as_slice());
+        b
+    };
+    // the moment matrix, scaled by the support so its entries are O(1)
+    let scale = pts.iter().fold(0.0f64, |m, (d, _)| m.max(d.norm())).max(f64::MIN_POSITIVE);
+    let mut m = [[0.0f64; 5]; 4];
+    for ((d, _), wj) in pts.iter().zip(&w) {
+        let b = basis(&(d / scale));
+        for r in 0..n {
+            for c in 0..n {
+                m[r][c] += wj / wsum * b[r] * b[c];
+            }
+        }
+    }
+    m[0][n] = 1.0;
+    // Gauss-Jordan with partial pivoting on [M | e_0]
+    let mut singular = false;
+    for col in 0..n {
+        let piv = (col..n).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs())).expect("rows");
+        if m[piv][col].abs() < 1e-8 {
+            singular = true;
+            break;
+        }
+        m.swap(col, piv);
+        for r in 0..n {
+            if r != col {
+                let f = m[r][col] / m[col][col];
+                let pivot_row = m[col];
+                for (x, p) in m[r][col..=n].iter_mut().zip(&pivot_row[col..=n]) {
+                    *x -= f * p;
+                }
+            }
+        }
+    }
+    if singular {
+        return Some(w.iter().map(|wj| wj / wsum).collect());
+    }
+    let e: Vec<f64> = (0..n).map(|r| m[r][n] / m[r][r]).collect();
+    Some(
+        pts.iter()
+            .zip(&w)
+            .map(|((d, _), wj)| {
+                let b = basis(&(d / scale));
+                wj / wsum * (0..n).map(|k| e[k] * b[k]).sum::<f64>()
+            })
+            .collect(),
+    )
+}
+
+/// The viscous pair acceleration `dv_i/dt` of pair `(a, b)` under `v`.
+fn viscous_pair<const D: usize>(
+    v: &Viscosity,
+    a: &PairData<D>,
+    b: &PairData<D>,
+    grad: Vector<D>,
+    h: f64,
+) -> Vector<D> {
+    struct Visit<'a, const D: usize> {
+        a: &'a PairData<D>,
+        b: &'a PairData<D>,
+        grad: Vector<D>,
+        h: f64,
+    }
+    impl<const D: usize> ViscosityVisitor for Visit<'_, D> {
+        type Output = Vector<D>;
+        fn visit<V: ViscosityModel>(self, v: V) -> Vector<D> {
+            let r_ij = self.a.x - self.b.x;
+            let r2 = r_ij.norm_squared();
+            match V::FORM {
+                PairForm::Off => Vector::<D>::zeros(),
+                PairForm::Radial => {
+                    let p = RadialPair {
+                        h: self.h,
+                        eta2: 0.01 * self.h * self.h,
+                        vr: (self.a.v - self.b.v).dot(&r_ij),
+                        r2,
+                        m_j: self.b.m,
+                        rho_i: self.a.rho,
+                        rho_j: self.b.rho,
+                        c_i: self.a.c,
+                        c_j: self.b.c,
+                    };
+                    self.grad * v.radial(&p)
+                }
+                PairForm::Vector => {
+                    v.vector(&ForcePair { a: self.a, b: self.b, r_ij, r2, grad: self.grad, h: self.h })
+                }
+            }
+        }
+    }
+    v.visit(Visit { a, b, grad, h })
+}
+
+struct CustomObserver<const D: usize> {
+    rho0: f64,
+    h: f64,
+    kernel: KernelFn,
+    support: f64,
+    eos: sph_eos::AnyEos,
+    viscosity: Viscosity,
+    probes: Vec<Probe<D>>,
+    bodies: Vec<(String, Range<usize>, Vector<D>, BodyMotion<D>)>,
+    dx: f64,
+    /// Per probe (line probes only): how many of its times are sampled,
+    /// and the rows `time, s, x.., p, rho, u..` so far.
+    lines: Vec<(usize, Vec<Vec<f64>>)>,
+    domain: Domain<D>,
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+const VEL: [&str; 3] = ["u", "v", "w"];
+
+impl<const D: usize> CustomObserver<D> {
+    fn probe_columns(&self) -> Vec<String> {
+        let mut c = Vec::new();
+        for p in &self.probes {
+            let n = &p.name;
+            match p.kind {
+                ProbeKind::Point(_) => {
+                    c.push(format!("{n}_p"));
+                    c.push(format!("{n}_rho"));
+                    c.extend(VEL[..D].iter().map(|a| format!("{n}_{a}")));
+                }
+                ProbeKind::Gauge(..) => c.push(format!("{n}_eta")),
+                ProbeKind::Line(..) => {}
+            }
+        }
+        c
+    }
+
+    fn force_columns(&self) -> Vec<String> {
+        let mut c = Vec::new();
+        for (n, ..) in &self.bodies {
+            for part in ["f", "fp", "fv"] {
+                c.extend(AXES[..D].iter().map(|a| format!("{n}_{part}{a}")));
+            }
+            if D == 2 {
+                c.push(format!("{n}_tz"));
+            } else {
+                c.extend(AXES.iter().map(|a| format!("{n}_t{a}")));
+            }
+        }
+        c
+    }
+
+    /// A gauge's free-surface elevation: the highest point of its vertical
+    /// line where the fluid's kernel sum `sum_j V_j W(x - x_j)` (1 inside
+    /// the fluid, about 1/2 at a free surface) reaches 1/2, sampled every
+    /// dx/4 from the top down and interpolated linearly between samples;
+    /// `NaN` where the line meets no fluid.
+    fn gauge(&self, probe: &Probe<D>, t: f64, fluid: &[Vector<D>], p: &Particles<D>, n: usize) -> f64 {
+        let ProbeKind::Gauge(x0, bottom, top) = probe.kind else { return f64::NAN };
+        let x = probe.at(&x0, t);
+        let horizontal = |d: &Vector<D>| d.as_slice()[..D - 1].iter().map(|c| c * c).sum::<f64>().sqrt();
+        let column: Vec<usize> =
+            (0..n).filter(|&j| horizontal(&self.domain.min_image(fluid[j] - x)) <= self.support).collect();
+        let Some(zmax) = column.iter().map(|&j| fluid[j][D - 1]).reduce(f64::max) else { return f64::NAN };
+        let fraction = |z: f64| {
+            let mut at = x;
+            at[D - 1] = z;
+            column
+                .iter()
+                .map(|&j| {
+                    let r = self.domain.min_image(fluid[j] - at).norm();
+                    if r <= self.support {
+                        (self.kernel)(r).0 * p.mass[j] / p.rho[j]
+                    } else {
+                        0.0
+                    }
+                })
+                .sum::<f64>()
+        };
+        let step = 0.25 * self.dx;
+        let (mut z, mut above) = ((zmax + self.support).min(top + self.support), 0.0);
+        while z >= bottom - self.support {
+            let f = fraction(z);
+            if f >= 0.5 {
+                // between z (inside) and z + step (outside, fraction `above`)
+                return z + step * (f - 0.5) / (f - above).max(f64::MIN_POSITIVE);
+            }
+            above = f;
+            z -= step;
+        }
+        f64::NAN
+    }
+
+    /// The body's centre at time `t` (the torque's reference point).
+    fn centre(&self, c0: &Vector<D>, m: &BodyMotion<D>, t: f64) -> Vector<D> {
+        m.wall_motion().state(0, c0, t).0
+    }
+}
+
+impl<const D: usize> Observer<D> for CustomObserver<D> {
+    fn columns(&self) -> Vec<String> {
+        let mut c: Vec<String> =
+            ["kinetic_energy", "max_speed", "mass", "max_density_error"].map(String::from).to_vec();
+        c.extend(self.probe_columns());
+        c.extend(self.force_columns());
+        c
+    }
+
+    fn save(&self) -> serde_json::Value {
+        let bits = |r: &Vec<f64>| r.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+        serde_json::json!({"lines": self.lines.iter().map(|(k, rows)| serde_json::json!([k, rows.iter().map(bits).collect::<Vec<_>>()])).collect::<Vec<_>>()})
+    }
+
+    fn restore(&mut self, saved: &serde_json::Value) -> Result<()> {
+        let bad =
+            || SphError::InvalidGeometry("the checkpoint's line-probe records do not match the scene".into());
+        let lines = saved["lines"].as_array().ok_or_else(bad)?;
+        if lines.len() != self.lines.len() {
+            return Err(bad());
+        }
+        for (slot, v) in self.lines.iter_mut().zip(lines) {
+            let k = v[0].as_u64().ok_or_else(bad)? as usize;
+            let rows = v[1].as_array().ok_or_else(bad)?;
+            let rows = rows
+                .iter()
+                .map(|r| {
+                    r.as_array()
+                        .ok_or_else(bad)?
+                        .iter()
+                        .map(|b| b.as_u64().map(f64::from_bits).ok_or_else(bad))
+                        .collect::<Result<Vec<f64>>>()
+                })
+                .collect::<Result<Vec<_>>>()?;
+            *slot = (k, rows);
+        }
+        Ok(())
+    }
+
+    fn row(&mut self, t: f64, p: &Particles<D>, n: usize) -> Vec<f64> {
+        let (mass, err, ke) = fluid_totals(p, n, self.rho0);
+        let vmax = p.vel[..n].iter().fold(0.0f64, |m, v| m.max(v.norm()));
+        let mut out = vec![ke, vmax, mass, err];
+        // fluid positions wrapped into a periodic domain for the grid
+        let fluid: Vec<Vector<D>> = p.pos[..n].iter().map(|x| self.domain.wrap(*x)).collect();
+        let grid = PointGrid::new(&fluid, self.support);
+        let mut near = Vec::new();
+        let sample = |x: &Vector<D>, out: &mut Vec<f64>, near: &mut Vec<usize>| {
+            let x = self.domain.wrap(*x);
+            grid.within(&x, self.support, near);
+            let pts: Vec<(Vector<D>, f64)> =
+                near.iter().map(|&j| (self.domain.min_image(fluid[j] - x), p.mass[j] / p.rho[j])).collect();
+            match probe_weights(&pts, &self.kernel) {
+                Some(phi) => {
+                    let at =
+                        |f: &dyn Fn(usize) -> f64| near.iter().zip(&phi).map(|(&j, w)| w * f(j)).sum::<f64>();
+                    out.push(at(&|j| p.p[j]));
+                    out.push(at(&|j| p.rho[j]));
+                    for a in 0..D {
+                        out.push(at(&|j| p.vel[j][a]));
+                    }
+                }
+                None => out.extend([f64::NAN; 5][..2 + D].iter().copied()),
+            }
+        };
+        for (k, probe) in self.probes.iter().enumerate() {
+            match &probe.kind {
+                ProbeKind::Point(x) => sample(&probe.at(x, t), &mut out, &mut near),
+                ProbeKind::Gauge(..) => out.push(self.gauge(probe, t, &fluid, p, n)),
+                ProbeKind::Line(a, b, points, times) => {
+                    let done = &mut self.lines[k];
+                    if done.0 < times.len() && t >= times[done.0] - 1e-9 * times[done.0].abs().max(1.0) {
+                        while done.0 < times.len() && t >= times[done.0] - 1e-9 * times[done.0].abs().max(1.0)
+                        {
+                            done.0 += 1;
+                        }
+                        let len = (b - a).norm();
+                        for q in 0..*points {
+                            let f = q as f64 / (*points - 1) as f64;
+                            let x = probe.at(&(a + (b - a) * f), t);
+                            let mut row = vec![t, f * len];
+                            row.extend(x.iter().copied());
+                            sample(&x, &mut row, &mut near);
+                            done.1.push(row);
+                        }
+                    }
+                }
+            }
+        }
+        let data = |i: usize| PairData {
+            x: p.pos[i],
+            v: p.vel[i],
+            m: p.mass[i],
+            rho: p.rho[i],
+            pq: p.p[i] / (p.rho[i] * p.rho[i]),
+            c: self.eos.viscosity_speed(p.rho[i]),
+        };
+        for (_, range, c0, motion) in &self.bodies {
+            let centre = self.centre(c0, motion, t);
+            let (mut fp, mut fv) = (Vector::<D>::zeros(), Vector::<D>::zeros());
+            let mut torque = [0.0f64; 3];
+            for k in range.clone() {
+                let j = n + k;
+                if j >= p.pos.len() {
+                    break;
+                }
+                let b = data(j);
+                grid.within(&self.domain.wrap(b.x), self.support, &mut near);
+                for &i in &near {
+                    let mut a = data(i);
+                    let r_ij = self.domain.min_image(a.x - b.x);
+                    a.x = b.x + r_ij;
+                    let r = r_ij.norm();
+                    if r <= 0.0 {
+                        continue;
+                    }
+                    let grad = r_ij * ((self.kernel)(r).1 / r);
+                    let f_p = grad * (a.m * b.m * (a.pq + b.pq));
+                    let f_v = -viscous_pair(&self.viscosity, &a, &b, grad, self.h) * a.m;
+                    fp += f_p;
+                    fv += f_v;
+                    let arm = self.domain.min_image(b.x - centre);
+                    let f = f_p + f_v;
+                    if D == 2 {
+                        torque[2] += arm[0] * f[1] - arm[1] * f[0];
+                    } else {
+                        torque[0] += arm[1] * f[2] - arm[2] * f[1];
+                        torque[1] += arm[2] * f[0] - arm[0] * f[2];
+                        torque[2] += arm[0] * f[1] - arm[1] * f[0];
+                    }
+                }
+            }
+            out.extend((fp + fv).iter().copied());
+            out.extend(fp.iter().copied());
+            out.extend(fv.iter().copied());
+            if D == 2 {
+                out.push(torque[2]);
+            } else {
+                out.extend(torque);
+            }
+        }
+        out
+    }
+}
+
+fn build<const D: usize>(
+    scene: &Scene,
+    pl: &Plan<D>,
+    k: &dyn crate::runner::KernelInfo<D>,
+) -> Result<Setup<D>> {
+    let n = &scene.numerics;
+    let eos = make_eos(scene, pl.c0)?;
+    let g = pl.gravity.norm();
+    let up = if g > 0.0 { -pl.gravity / g } else { Vector::<D>::zeros() };
+    let hydro = |x: &Vector<D>, top: f64| {
+        let rho = eos.density_from_pressure(n.rho0 * g * (top - x.dot(&up)).max(0.0) + eos.pressure(n.rho0));
+        if rho.is_finite() && rho > 0.0 {
+            rho
+        } else {
+            n.rho0
+        }
+    };
+    let pos: Vec<Vector<D>> = pl.fluid.iter().map(|f| f.0).collect();
+    let vel: Vec<Vector<D>> = pl.fluid.iter().map(|f| f.1).collect();
+    let rho: Vec<f64> = pl.fluid.iter().map(|(x, _, s)| s.map_or(n.rho0, |s| hydro(x, s))).collect();
+    let mass = k.mass();
+    let boundary: Box<dyn sph_core::Boundary<D>> = if pl.bodies.bodies().is_empty() {
+        Box::new(sph_core::NoBoundary)
+    } else {
+        let depth = pl.columns.iter().fold(0.0f64, |m, c| m.max(c.2 - c.0.dot(&up)));
+        make_boundary(scene, &pl.bodies, mass, k.support(), (5.0 * g * depth).max(pl.c0 * pl.c0 / 100.0))?
+    };
+    let mut config = make_config::<D>(scene)?;
+    config.gravity = pl.gravity;
+    let open = pl
+        .bodies
+        .bodies()
+        .iter()
+        .all(|b| !matches!(b.shape, BodyShape::Tank(TankBox { open_top: false, .. })));
+    if open && !pl.domain.as_ref().is_some_and(|d| d.periodic.iter().all(|&q| q)) {
+        crate::runner::refuse_confined_only_at_free_surface(&config, &scene.case)?;
+    }
+    if let Some(d) = &pl.domain {
+        config.domain = *d;
+    }
+    // bounds: the fluid and the bodies, with room for the wall layers and
+    // for splashes up to twice the height above
+    let walls =
+        if pl.bodies.bodies().is_empty() { Vec::new() } else { pl.bodies.wall_layers(n.dx, pl.layers)? };
+    let (mut lo, mut hi) = pos.iter().chain(&walls).fold((pos[0], pos[0]), |(a, b), x| (a.inf(x), b.sup(x)));
+    let size = hi - lo;
+    let margin = (pl.layers as f64 + 1.0) * n.dx + 0.5 * size.max();
+    lo -= Vector::<D>::repeat(margin);
+    hi += Vector::<D>::repeat(margin);
+    if pl.bodies.all_fixed() && pl.domain.is_none() {
+        config.bounds = Some((lo, hi));
+    }
+    let columns = pl.columns.clone();
+    let eos_w = eos.clone();
+    let (rho0, band) = (n.rho0, pl.layers as f64 * n.dx + n.dx);
+    let wall_rho = Box::new(move |x: &Vector<D>| {
+        let mut best = rho0;
+        for (a, b, top) in &columns {
+            // a wall particle beside or below a hydrostatic column takes its pressure
+            let beside = (0..D).all(|k| x[k] >= a[k] - band && x[k] <= b[k] + band);
+            if beside {
+                let r = eos_w
+                    .density_from_pressure(rho0 * g * (top - x.dot(&up)).max(0.0) + eos_w.pressure(rho0));
+                if r.is_finite() && r > best {
+                    best = r;
+                }
+            }
+        }
+        best
+    });
+    Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos })
+}
+
+/// Run a custom scene.
+pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) -> Result<RunOutput> {
+    let geom: CustomGeometry = scene.geometry()?;
+    match geom.dimension {
+        2 => run_d::<2>(scene, &geom, out, opts, summary),
+        3 => run_d::<3>(scene, &geom, out, opts, summary),
+        d => Err(SphError::invalid("geometry.dimension", d, "must be 2 or 3")),
+    }
+}
+
+fn run_d<const D: usize>(
+    scene: &Scene,
+    geom: &CustomGeometry,
+    out: &Path,
+    opts: &RunOptions,
+    summary: &mut Summary,
+) -> Result<RunOutput> {
+    let pl = plan::<D>(scene, geom)?;
+    let (kernel, support) = kernel_fn::<D>(scene)?;
+    let m = scene.methods.resolve()?;
+    let ranges = if pl.bodies.bodies().is_empty() {
+        Vec::new()
+    } else {
+        pl.bodies.ranges(scene.numerics.dx, pl.layers)?
+    };
+    let mut obs = CustomObserver {
+        rho0: scene.numerics.rho0,
+        h: scene.h(),
+        kernel,
+        support,
+        eos: make_eos(scene, pl.c0)?,
+        viscosity: Viscosity::from_params(&m.viscosity)?,
+        lines: vec![(0, Vec::new()); pl.probes.len()],
+        probes: pl.probes.clone(),
+        dx: scene.numerics.dx,
+        bodies: pl
+            .bodies
+            .bodies()
+            .iter()
+            .zip(ranges)
+            .map(|(b, r)| (b.name.clone(), r, b.shape.centre(), b.motion))
+            .collect(),
+        domain: pl.domain.unwrap_or_else(Domain::open),
+    };
+    let (probe_cols, force_cols) = (obs.probe_columns(), obs.force_columns());
+    summary.metric("fluid_removed_in_bodies", pl.removed as f64)?;
+    summary.metric("c0", pl.c0)?;
+    let result = run_scene::<D>(scene, |k| build(scene, &pl, k), &mut obs, out, opts)?;
+    let tables = [
+        ("probes", &probe_cols, "probe readings (p in Pa)", "value"),
+        ("forces", &force_cols, "force on each body (N, per m in 2D)", "force"),
+    ];
+    for (name, cols, title, ylabel) in tables {
+        if cols.is_empty() {
+            continue;
+        }
+        let mut header = vec!["time".to_string()];
+        header.extend(cols.iter().cloned());
+        let refs: Vec<&str> = header.iter().map(String::as_str).collect();
+        let mut csv = crate::output::Csv::new(&refs);
+        let series: Vec<Vec<(f64, f64)>> = cols.iter().map(|c| result.column(c)).collect();
+        for (r, row) in result.rows.iter().enumerate() {
+            let mut cells = vec![crate::output::num(row.1)];
+            cells.extend(series.iter().map(|s| crate::output::num(s[r].1)));
+            csv.row(&cells);
+        }
+        csv.write(&out.join(format!("{name}.csv")))?;
+        let mut fig = Figure::new(&format!("{}: {title}", scene.case), "t (s)", ylabel);
+        for (c, s) in cols.iter().zip(&series) {
+            // plot the pressures and the total forces; dry probe times are gaps
+            let shown = if name == "probes" {
+                c.ends_with("_p") || c.ends_with("_eta")
+            } else {
+                AXES[..D].iter().any(|a| c.ends_with(&format!("_f{a}")))
+            };
+            if shown {
+                fig = fig.with(Series::line(c, s.iter().copied().filter(|p| p.1.is_finite()).collect()));
+            }
+        }
+        fig.write(&out.join(format!("{name}.svg")))?;
+        summary.files.extend([format!("{name}.csv"), format!("{name}.svg")]);
+    }
+    for (probe, (_, rows)) in obs.probes.iter().zip(&obs.lines) {
+        let ProbeKind::Line(..) = probe.kind else { continue };
+        let mut header: Vec<String> = vec!["time".into(), "s".into()];
+        header.extend(AXES[..D].iter().map(|a| a.to_string()));
+        header.extend(["p".to_string(), "rho".to_string()]);
+        header.extend(VEL[..D].iter().map(|a| a.to_string()));
+        let refs: Vec<&str> = header.iter().map(String::as_str).collect();
+        let mut csv = crate::output::Csv::new(&refs);
+        csv.comment(&format!(
+            "line probe `{}`: profiles at the first output at or after each requested time",
+            probe.name
+        ));
+        for r in rows {
+            csv.row(&r.iter().map(|v| crate::output::num(*v)).collect::<Vec<_>>());
+        }
+        let file = format!("line_{}.csv", probe.name);
+        csv.write(&out.join(&file))?;
+        let mut fig = Figure::new(
+            &format!("{}: line probe {}, u along it", scene.case, probe.name),
+            "s (m)",
+            "u (m/s)",
+        );
+        let times: Vec<f64> = rows.iter().map(|r| r[0]).fold(Vec::new(), |mut v, t| {
+            if v.last() != Some(&t) {
+                v.push(t);
+            }
+            v
+        });
+        for t in times {
+            let pts =
+                rows.iter().filter(|r| r[0] == t && r[3 + D].is_finite()).map(|r| (r[1], r[4 + D])).collect();
+            fig = fig.with(Series::line(&format!("t = {t:.3} s"), pts));
+        }
+        let svg = format!("line_{}.svg", probe.name);
+        fig.write(&out.join(&svg))?;
+        summary.files.extend([file, svg]);
+    }
+    Ok(result)
+}
+
+/// The default custom scene: still water 1 m deep in a tank 1 m wide,
+/// with a solid block 0.2 m x 0.2 m held under water, probes at mid-depth,
+/// at three-quarter depth and on the floor, one above the water (dry), a
+/// free-surface gauge and a vertical line probe.
+/// The generalized wall condition (Adami, Hu & Adams 2012) on 4 layers,
+/// Antuono's delta-SPH, artificial viscosity alpha = 0.5 (the
+/// `hydrostatic` case's choices), and the quintic spline at h = 1.2 dx,
+/// whose kernel-gradient moment on the square start lattice is closer to
+/// the identity than the cubic spline's at h = 1.3 dx (1.05 % off in the
+/// vertical), so the start is closer to the discrete equilibrium.
+pub fn default_scene() -> Scene {
+    use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions};
+    use serde_json::json;
+    Scene {
+        case: "custom".into(),
+        geometry: json!({
+            "dimension": 2,
+            "fluid": [{"shape": {"box": {"lo": [0.0, 0.0], "hi": [1.0, 1.0]}}}],
+            "bodies": [
+                {"name": "tank", "shape": {"tank": {"lo": [0.0, 0.0], "hi": [1.0, 1.5]}}},
+                {"name": "block", "shape": {"box": {"lo": [0.4, 0.3], "hi": [0.6, 0.5]}}}
+            ],
+            "probes": [
+                {"name": "mid", "point": [0.2, 0.5]},
+                {"name": "deep", "point": [0.8, 0.25]},
+                {"name": "floor", "point": [0.2, 0.0]},
+                {"name": "air", "point": [0.5, 1.3]},
+                {"name": "surface", "gauge": [0.2]},
+                {"name": "column", "line": {"from": [0.1, 0.0], "to": [0.1, 1.0], "points": 41, "times": [0.5, 1.0]}}
+            ]
+        }),
+        numerics: Numerics {
+            dx: 0.025,
+            h_over_dx: 1.2,
+            rho0: 1000.0,
+            c0: None,
+            gravity: 9.81,
+            t_end: 1.0,
+            dt: None,
+            output_every: 0.01,
+            snapshot_every: 0.25,
+            max_density_error: 0.1,
+            neighbour_skin: sph_core::DEFAULT_NEIGHBOUR_SKIN,
+            max_steps: crate::scene::DEFAULT_MAX_STEPS,
+            checkpoint_every: None,
+        },
+        methods: Methods {
+            kernel: MethodChoice::named(<sph_kernels::QuinticSpline as sph_core::Registered>::SPEC.name),
+            boundary: MethodChoice::with(sph_boundary::GENERALIZED_WALLS.name, json!({"layers": 4})),
+            density_diffusion: MethodChoice::named(
+                <sph_core::diffusion::Antuono as sph_core::Registered>::SPEC.name,
+            ),
+            viscosity: MethodChoice::with(
+                <sph_core::viscosity::ArtificialViscosity as sph_core::Registered>::SPEC.name,
+                json!({"alpha": 0.5, "beta": 0.0}),
+            ),
+            regularisation: Vec::new(),
+            ..Methods::default()
+        },
+        output: OutputOptions::default(),
+    }
+}

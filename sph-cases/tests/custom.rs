@@ -1,0 +1,300 @@
+//! Scenes described by their file alone (`"case": "custom"`): region
+//! fill, probes, body forces, the shipped examples and the errors of bad
+//! scene files.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::{json, Value};
+use sph_cases::cases::custom::{initial_fluid, probe_weights};
+use sph_cases::cases::{default_scene, run};
+use sph_cases::runner::RunOptions;
+use sph_cases::scene::Scene;
+use sph_core::Vector;
+
+fn scene(v: Value) -> Scene {
+    Scene::from_value(v).unwrap()
+}
+
+fn with_geometry(geometry: Value) -> Scene {
+    let mut v = serde_json::to_value(default_scene("custom").unwrap()).unwrap();
+    v["geometry"] = geometry;
+    scene(v)
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sph-custom-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines.map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap()).collect()).collect();
+    (header, rows)
+}
+
+fn column(t: &(Vec<String>, Vec<Vec<f64>>), name: &str) -> Vec<f64> {
+    let k = t.0.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"));
+    t.1.iter().map(|r| r[k]).collect()
+}
+
+/// Region fill: the particle count times dx^2 against the area, within
+/// one row of particles along the outline (perimeter times dx).
+#[test]
+fn regions_fill_to_their_area_within_one_particle_row() {
+    let dx = 0.025;
+    let cases = [
+        // a triangle: area 0.5, perimeter 2 + sqrt 2
+        (json!({"polygon": [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]}), 0.5, 2.0 + 2f64.sqrt()),
+        // a box less a square hole: 0.8 x 0.6 - 0.2 x 0.2
+        (
+            json!({"difference": [{"box": {"lo": [0.0, 0.0], "hi": [0.8, 0.6]}},
+                                  {"box": {"lo": [0.3, 0.2], "hi": [0.5, 0.4]}}]}),
+            0.48 - 0.04,
+            2.8 + 0.8,
+        ),
+        // two overlapping boxes: 0.5 x 0.5 twice less the 0.25 x 0.25 overlap
+        (
+            json!({"union": [{"box": {"lo": [0.0, 0.0], "hi": [0.5, 0.5]}},
+                             {"box": {"lo": [0.25, 0.25], "hi": [0.75, 0.75]}}]}),
+            0.5 - 0.0625,
+            3.0,
+        ),
+    ];
+    for (shape, area, perimeter) in cases {
+        let s = with_geometry(json!({
+            "dimension": 2,
+            "fluid": [{"shape": shape.clone()}],
+            "bodies": [{"name": "tank", "shape": {"tank": {"lo": [-0.5, -0.5], "hi": [1.5, 1.5]}}}]
+        }));
+        let (pts, removed) = initial_fluid(&s).unwrap();
+        let filled = pts.len() as f64 * dx * dx;
+        assert_eq!(removed, 0, "{shape}");
+        assert!((filled - area).abs() <= perimeter * dx, "{shape}: {filled} against {area}");
+    }
+}
+
+/// Fluid in a solid body is removed and counted: a box obstacle 0.2 x 0.1
+/// on the lattice takes out 8 x 4 particles.
+#[test]
+fn fluid_inside_a_body_is_removed_and_counted() {
+    let s = with_geometry(json!({
+        "dimension": 2,
+        "fluid": [{"shape": {"box": {"lo": [0.0, 0.0], "hi": [1.0, 0.5]}}}],
+        "bodies": [
+            {"name": "tank", "shape": {"tank": {"lo": [0.0, 0.0], "hi": [1.0, 1.0]}}},
+            {"name": "step", "shape": {"box": {"lo": [0.5, 0.0], "hi": [0.7, 0.1]}}}
+        ]
+    }));
+    let (pts, removed) = initial_fluid(&s).unwrap();
+    assert_eq!(removed, 8 * 4);
+    assert_eq!(pts.len(), 40 * 20 - 32);
+}
+
+/// A first-order probe recovers a linear field to round-off inside the
+/// fluid and where the support is cut by a wall.
+#[test]
+fn probes_recover_a_linear_field_to_round_off() {
+    let (dx, h) = (0.1, 0.12);
+    let kernel = |r: f64| {
+        use sph_core::Kernel;
+        let k = sph_kernels::QuinticSpline;
+        (Kernel::<2>::w(&k, r, h), Kernel::<2>::dw_dr(&k, r, h))
+    };
+    let field = |x: &Vector<2>| 3.0 + 2.0 * x[0] - 5.0 * x[1];
+    // a jittered lattice on y >= 0
+    let mut lattice = Vec::new();
+    for i in 0..20 {
+        for j in 0..10 {
+            let jitter =
+                Vector::<2>::new(((i * 7 + j * 3) % 5) as f64 * 0.03, ((i * 3 + j * 11) % 7) as f64 * 0.02);
+            lattice.push(Vector::<2>::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx) + jitter * dx);
+        }
+    }
+    for probe in [Vector::<2>::new(1.03, 0.47), Vector::<2>::new(0.77, 0.0)] {
+        let near: Vec<&Vector<2>> = lattice.iter().filter(|x| (*x - probe).norm() < 3.0 * h).collect();
+        let pts: Vec<(Vector<2>, f64)> = near.iter().map(|x| (*x - probe, dx * dx)).collect();
+        let phi = probe_weights(&pts, &kernel).unwrap();
+        let got: f64 = near.iter().zip(&phi).map(|(x, w)| w * field(x)).sum();
+        assert!((got - field(&probe)).abs() < 1e-10, "{probe:?}: {got} against {}", field(&probe));
+    }
+    assert!(probe_weights::<2>(&[], &kernel).is_none(), "a probe with no fluid is dry");
+}
+
+/// The default custom scene, a block held under still water: the probes
+/// read rho g (H - y) within 1 % at every output, the probe above the
+/// water reads nothing, the gauge finds the surface and the line probe the
+/// hydrostatic profile, the force on the block is its buoyancy
+/// rho g A within 2 %, and the force on the tank the weight of the water
+/// and the block's reaction, rho g (1 m x 1 m), within 2 %.
+#[test]
+fn still_water_probes_and_forces_match_hydrostatics_over_the_run() {
+    let out = tmp("still");
+    let s = default_scene("custom").unwrap();
+    run(&s, &out, &RunOptions::quiet()).unwrap();
+    let probes = csv(&out.join("probes.csv"));
+    let forces = csv(&out.join("forces.csv"));
+    let (rho, g) = (1000.0, 9.81);
+    for (name, y) in [("mid", 0.5), ("deep", 0.25), ("floor", 0.0)] {
+        let exact = rho * g * (1.0 - y);
+        let worst = column(&probes, &format!("{name}_p"))
+            .iter()
+            .fold(0.0f64, |m, p| m.max((p - exact).abs() / exact));
+        assert!(worst <= 0.01, "probe {name}: worst {:.3} % off rho g (H - y)", 100.0 * worst);
+    }
+    assert!(column(&probes, "air_p").iter().all(|p| p.is_nan()), "the probe above the water is dry");
+    // the gauge finds the surface (1 m, the top of the start lattice's
+    // particle volumes) within half a particle spacing at every output
+    let worst = column(&probes, "surface_eta").iter().fold(0.0f64, |m, e| m.max((e - 1.0).abs()));
+    assert!(worst <= 0.5 * s.numerics.dx, "gauge: {worst} m off the surface");
+    // the line probe's pressure profile, below the top fifth (where the
+    // pressure is small and the surface particles' kernels are cut)
+    let line = csv(&out.join("line_column.csv"));
+    let times = column(&line, "time");
+    assert!(
+        times.iter().any(|t| (*t - 0.5).abs() < 0.011) && times.iter().any(|t| (*t - 1.0).abs() < 1e-9),
+        "{times:?}"
+    );
+    for (y, p) in column(&line, "y").iter().zip(column(&line, "p")) {
+        if *y <= 0.8 {
+            let exact = rho * g * (1.0 - y);
+            assert!((p - exact).abs() <= 0.01 * exact, "line probe at y = {y}: {p} against {exact}");
+        }
+    }
+    let buoyancy = rho * g * 0.2 * 0.2;
+    let worst =
+        column(&forces, "block_fy").iter().fold(0.0f64, |m, f| m.max((f - buoyancy).abs() / buoyancy));
+    assert!(worst <= 0.02, "block: worst {:.3} % off its buoyancy", 100.0 * worst);
+    let side = column(&forces, "block_fx").iter().fold(0.0f64, |m, f| m.max(f.abs()));
+    assert!(side <= 0.02 * buoyancy, "block: sideways force {side} N/m");
+    let weight = rho * g * 1.0;
+    let worst = column(&forces, "tank_fy").iter().fold(0.0f64, |m, f| m.max((f + weight).abs() / weight));
+    assert!(worst <= 0.02, "tank: worst {:.3} % off the weight", 100.0 * worst);
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Every custom scene in examples/ runs a few steps from a fresh clone and
+/// writes its probes and forces.
+#[test]
+fn every_example_scene_runs_briefly() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+    let mut ran = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("json") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut v: Value = serde_json::from_str(&text).unwrap();
+        v["numerics"]["max_steps"] = json!(20);
+        v["numerics"]["t_end"] = json!(1e-3);
+        v["numerics"]["output_every"] = json!(2e-4);
+        v["output"] = json!({"vtk": false, "csv_snapshots": false});
+        if let Some(probes) = v["geometry"].get_mut("probes").and_then(Value::as_array_mut) {
+            for p in probes.iter_mut().filter(|p| p.get("line").is_some()) {
+                p["line"]["times"] = json!([1e-3]);
+            }
+        }
+        let out = tmp(path.file_stem().unwrap().to_str().unwrap());
+        let s = Scene::from_value(v).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        run(&s, &out, &RunOptions::quiet()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        if s.case == "custom" {
+            let g = &s.geometry;
+            if g["probes"].as_array().is_some_and(|p| !p.is_empty()) {
+                assert!(out.join("probes.csv").is_file(), "{}", path.display());
+            }
+            if g["bodies"].as_array().is_some_and(|b| !b.is_empty()) {
+                assert!(out.join("forces.csv").is_file(), "{}", path.display());
+            }
+        }
+        std::fs::remove_dir_all(&out).unwrap();
+        ran += 1;
+    }
+    assert!(ran >= 2, "examples/ holds {ran} scenes");
+}
+
+/// Bad scene files get an error naming the field.
+#[test]
+fn bad_custom_scenes_name_the_field() {
+    let base = json!({
+        "dimension": 2,
+        "fluid": [{"shape": {"box": {"lo": [0.0, 0.0], "hi": [1.0, 0.5]}}}],
+        "bodies": [{"name": "tank", "shape": {"tank": {"lo": [0.0, 0.0], "hi": [1.0, 1.0]}}}],
+        "probes": [{"name": "P", "point": [0.5, 0.1]}]
+    });
+    type Edit = Box<dyn Fn(&mut Value)>;
+    let cases: Vec<(Edit, &str)> = vec![
+        (Box::new(|g| g["fluid"][0]["shape"]["box"]["lo"] = json!([0.0])), "geometry.fluid[0].shape.box.lo"),
+        (
+            Box::new(|g| g["fluid"][0]["shape"]["box"]["hi"] = json!([1.0, -1.0])),
+            "geometry.fluid[0].shape.box.hi[1]",
+        ),
+        (
+            Box::new(|g| g["fluid"][0]["shape"] = json!({"box": {"lo": [2.0, 2.0], "hi": [2.01, 2.01]}})),
+            "geometry.fluid[0].shape",
+        ),
+        (Box::new(|g| g["probes"][0]["point"] = json!([5.0, 0.1])), "geometry.probes[0].point"),
+        (Box::new(|g| g["probes"][0]["name"] = json!("tank")), "geometry.probes[0].name"),
+        (Box::new(|g| g["bodies"][0]["name"] = json!("a,b")), "geometry.bodies[0].name"),
+        (
+            Box::new(|g| {
+                g["bodies"][0]["motion"] = json!({"sinusoidal": {"amplitude": [0.1, 0.0], "frequency": -1.0}})
+            }),
+            "geometry.bodies[0].motion.frequency",
+        ),
+        (Box::new(|g| g["dimension"] = json!(4)), "geometry.dimension"),
+        (Box::new(|g| g["gravity"] = json!([0.0, -1.0])), "numerics.gravity"),
+        (Box::new(|g| g["fluid"] = json!([])), "geometry.fluid"),
+    ];
+    for (edit, field) in cases {
+        let mut g = base.clone();
+        edit(&mut g);
+        let s = with_geometry(g.clone());
+        let e = run(&s, &tmp("bad"), &RunOptions::quiet()).unwrap_err().to_string();
+        assert!(e.contains(field), "{g}: `{e}` does not name {field}");
+    }
+    // an unknown field and an unknown shape are refused by the format
+    for g in [
+        json!({"dimension": 2, "fluid": [], "extra": 1}),
+        json!({"dimension": 2, "fluid": [{"shape": {"circle": 1}}]}),
+    ] {
+        let e = run(&with_geometry(g.clone()), &tmp("bad"), &RunOptions::quiet()).unwrap_err().to_string();
+        assert!(e.contains("geometry"), "{g}: {e}");
+    }
+    // moving bodies need a layered wall model
+    let mut v = serde_json::to_value(default_scene("custom").unwrap()).unwrap();
+    v["geometry"]["bodies"][1]["motion"] = json!({"velocity": [0.1, 0.0]});
+    v["methods"]["boundary"] = json!("lennard_jones");
+    let e = run(&scene(v), &tmp("bad"), &RunOptions::quiet()).unwrap_err().to_string();
+    assert!(e.contains("methods.boundary"), "{e}");
+}
+
+/// A resumed custom run writes the same probes, forces and line profiles,
+/// byte for byte, as one left alone (the line probes' samples before the
+/// checkpoint come back from it).
+#[test]
+fn a_resumed_custom_run_writes_the_same_probes_and_profiles() {
+    let mut v = serde_json::to_value(default_scene("custom").unwrap()).unwrap();
+    v["numerics"]["t_end"] = json!(0.3);
+    v["numerics"]["snapshot_every"] = json!(0.06);
+    v["output"]["vtk"] = json!(false);
+    for p in v["geometry"]["probes"].as_array_mut().unwrap() {
+        if p.get("line").is_some() {
+            p["line"]["times"] = json!([0.1, 0.25]);
+        }
+    }
+    let s = scene(v);
+    let (a, b) = (tmp("resume-a"), tmp("resume-b"));
+    run(&s, &a, &RunOptions::quiet()).unwrap();
+    run(&s, &b, &RunOptions::quiet()).unwrap();
+    run(&s, &b, &RunOptions { resume: true, ..RunOptions::quiet() }).unwrap();
+    for f in ["probes.csv", "forces.csv", "line_column.csv", "diagnostics.csv"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs after the resume");
+    }
+    assert_eq!(csv(&a.join("line_column.csv")).1.len(), 2 * 41, "two profiles of 41 points");
+    std::fs::remove_dir_all(&a).unwrap();
+    std::fs::remove_dir_all(&b).unwrap();
+}
