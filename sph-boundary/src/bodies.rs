@@ -8,12 +8,13 @@ use std::ops::Range;
 
 use sph_core::{Result, SphError, Vector};
 
+use crate::contour::Point;
 use crate::motion::{Oscillation, Static, WallMotion};
 use crate::registry::WallGeometry;
 use crate::{Plane, TankBox};
 
 /// The shape of a wall body.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum BodyShape<const D: usize> {
     /// A tank: the fluid is inside `[lo, hi]`, the wall layers outside
     /// ([`TankBox::wall_layers`]).
@@ -28,27 +29,95 @@ pub enum BodyShape<const D: usize> {
         /// Upper corner.
         hi: Vector<D>,
     },
+    /// A solid simple polygon (2D): the fluid is outside, the wall layers
+    /// are the lattice points inside it within `layers dx` of its edges.
+    Polygon(Vec<Point>),
+    /// An open polyline wall (2D): a floor, a slope, a baffle. The wall
+    /// layers are the lattice points within `layers dx` of it on its solid
+    /// side: to the left of the direction from the first vertex to the
+    /// last if `solid_left`, else to the right.
+    Polyline {
+        /// The vertices, in order.
+        points: Vec<Point>,
+        /// Which side is solid.
+        solid_left: bool,
+    },
+}
+
+/// Distance from `x` to the open polyline `p`, and the cross product of
+/// the nearest segment's direction with `x` less its nearest point
+/// (positive to the left).
+fn polyline_distance(p: &[Point], x: Point) -> (f64, f64) {
+    let mut best = (f64::INFINITY, 0.0);
+    for w in p.windows(2) {
+        let (a, ab) = (w[0], w[1] - w[0]);
+        let l2 = ab.norm_squared();
+        let s = if l2 > 0.0 { ((x - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let d = (a + ab * s - x).norm();
+        if d < best.0 {
+            best = (d, ab[0] * (x - a)[1] - ab[1] * (x - a)[0]);
+        }
+    }
+    best
 }
 
 impl<const D: usize> BodyShape<D> {
-    /// Check the corners.
+    /// Check the shape.
     pub fn validate(&self) -> Result<()> {
-        let (lo, hi) = self.corners();
-        TankBox { lo, hi, open_top: false }.validate()
+        match self {
+            Self::Polygon(p) => {
+                if D != 2 || p.len() < 3 || p.iter().any(|v| !(v[0].is_finite() && v[1].is_finite())) {
+                    return Err(SphError::InvalidGeometry(format!(
+                        "a polygon body needs D = 2 and at least 3 finite vertices ({} in {D}D)",
+                        p.len()
+                    )));
+                }
+                crate::contour::check_simple(p, "polygon body")
+            }
+            Self::Polyline { points, .. } => {
+                if D != 2
+                    || points.len() < 2
+                    || points.iter().any(|v| !(v[0].is_finite() && v[1].is_finite()))
+                {
+                    return Err(SphError::InvalidGeometry(format!(
+                        "a polyline body needs D = 2 and at least 2 finite vertices ({} in {D}D)",
+                        points.len()
+                    )));
+                }
+                Ok(())
+            }
+            _ => {
+                let (lo, hi) = self.corners(0.0);
+                TankBox { lo, hi, open_top: false }.validate()
+            }
+        }
     }
 
-    /// The corners of the box or tank.
-    pub fn corners(&self) -> (Vector<D>, Vector<D>) {
+    /// The bounding box of the shape's solid part, widened by `band`
+    /// around polygons and polylines.
+    pub fn corners(&self, band: f64) -> (Vector<D>, Vector<D>) {
+        let planar = |pts: &[Point], band: f64| {
+            let (a, b) = crate::contour::bounding_box(pts);
+            let (mut lo, mut hi) = (Vector::<D>::zeros(), Vector::<D>::zeros());
+            for k in 0..D.min(2) {
+                lo[k] = a[k] - band;
+                hi[k] = b[k] + band;
+            }
+            (lo, hi)
+        };
         match self {
             Self::Tank(t) => (t.lo, t.hi),
             Self::Solid { lo, hi } => (*lo, *hi),
+            Self::Polygon(p) => planar(p, 0.0),
+            Self::Polyline { points, .. } => planar(points, band),
         }
     }
 
     /// True if `x` lies in the solid part of the body at its reference
     /// position (outside a tank's interior, below its open top's height
-    /// for the sides; inside a solid box), within `layers dx` of the wall
-    /// surface.
+    /// for the sides; inside a solid box or polygon; on the solid side of
+    /// a polyline), within `layers dx` of the wall surface for tanks and
+    /// polylines.
     pub fn in_solid(&self, x: &Vector<D>, dx: f64, layers: usize) -> bool {
         let band = layers as f64 * dx;
         match self {
@@ -63,55 +132,94 @@ impl<const D: usize> BodyShape<D> {
                 within && !inside
             }
             Self::Solid { lo, hi } => (0..D).all(|k| x[k] >= lo[k] && x[k] <= hi[k]),
+            Self::Polygon(p) => crate::contour::contains(p, Point::new(x[0], x[1])),
+            Self::Polyline { points, solid_left } => {
+                let (d, side) = polyline_distance(points, Point::new(x[0], x[1]));
+                d < band && (side > 0.0) == *solid_left && side != 0.0
+            }
         }
     }
 
     /// Centres of `layers` layers of wall particles at spacing `dx`.
     pub fn wall_layers(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
-        match self {
-            Self::Tank(t) => t.wall_layers(dx, layers),
-            Self::Solid { lo, hi } => {
-                self.validate()?;
-                let band = layers as f64 * dx;
-                let first: [i64; D] = std::array::from_fn(|k| (lo[k] / dx - 0.5).ceil() as i64);
-                let last: [i64; D] = std::array::from_fn(|k| (hi[k] / dx - 0.5).floor() as i64);
-                let counts: [usize; D] = std::array::from_fn(|k| (last[k] - first[k] + 1).max(0) as usize);
-                let total = counts
-                    .iter()
-                    .try_fold(1usize, |acc, &c| acc.checked_mul(c).filter(|&t| t <= 100_000_000))
-                    .ok_or_else(|| {
-                        SphError::invalid("dx", dx, "too small for the box: too many wall particles")
-                    })?;
-                if total == 0 {
-                    return Err(SphError::InvalidGeometry(format!(
-                        "a solid box from {:?} to {:?} holds no lattice point at dx = {dx}",
-                        lo.as_slice(),
-                        hi.as_slice()
-                    )));
+        if let Self::Tank(t) = self {
+            return t.wall_layers(dx, layers);
+        }
+        self.validate()?;
+        let band = layers as f64 * dx;
+        let (lo, hi) = self.corners(band);
+        let first: [i64; D] = std::array::from_fn(|k| (lo[k] / dx - 0.5).ceil() as i64);
+        let last: [i64; D] = std::array::from_fn(|k| (hi[k] / dx - 0.5).floor() as i64);
+        let counts: [usize; D] = std::array::from_fn(|k| (last[k] - first[k] + 1).max(0) as usize);
+        let total = counts
+            .iter()
+            .try_fold(1usize, |acc, &c| acc.checked_mul(c).filter(|&t| t <= 100_000_000))
+            .ok_or_else(|| SphError::invalid("dx", dx, "too small for the body: too many wall particles"))?;
+        let mut out = Vec::new();
+        for idx in 0..total {
+            let mut rem = idx;
+            let mut x = Vector::<D>::zeros();
+            for k in 0..D {
+                x[k] = (first[k] + (rem % counts[k]) as i64) as f64 * dx + 0.5 * dx;
+                rem /= counts[k];
+            }
+            let keep = match self {
+                Self::Solid { lo, hi } => {
+                    (0..D).map(|k| (x[k] - lo[k]).min(hi[k] - x[k])).fold(f64::INFINITY, f64::min) < band
                 }
-                let mut out = Vec::new();
-                for idx in 0..total {
-                    let mut rem = idx;
-                    let mut x = Vector::<D>::zeros();
-                    let mut depth = f64::INFINITY;
-                    for k in 0..D {
-                        x[k] = (first[k] + (rem % counts[k]) as i64) as f64 * dx + 0.5 * dx;
-                        rem /= counts[k];
-                        depth = depth.min(x[k] - lo[k]).min(hi[k] - x[k]);
-                    }
-                    if depth < band {
-                        out.push(x);
-                    }
+                Self::Polygon(p) => {
+                    let q = Point::new(x[0], x[1]);
+                    crate::contour::contains(p, q) && crate::contour::distance(p, q) < band
+                }
+                Self::Polyline { .. } => self.in_solid(&x, dx, layers),
+                Self::Tank(_) => unreachable!("handled above"),
+            };
+            if keep {
+                out.push(x);
+            }
+        }
+        if out.is_empty() {
+            return Err(SphError::InvalidGeometry(format!(
+                "a body spanning {:?} to {:?} holds no lattice point at dx = {dx}",
+                lo.as_slice(),
+                hi.as_slice()
+            )));
+        }
+        Ok(out)
+    }
+
+    /// Points on the wall surface at spacing about `ds` (Lennard-Jones
+    /// walls): the faces of tanks and boxes, the outline of polygons and
+    /// polylines.
+    pub fn surface_points(&self, ds: f64) -> Result<Vec<Vector<D>>> {
+        let lift = |p: Point| {
+            let mut x = Vector::<D>::zeros();
+            x[0] = p[0];
+            x[1] = p[1];
+            x
+        };
+        match self {
+            Self::Tank(t) => t.surface_points(ds),
+            Self::Solid { lo, hi } => TankBox { lo: *lo, hi: *hi, open_top: false }.surface_points(ds),
+            Self::Polygon(p) => {
+                let n = (crate::contour::perimeter(p) / ds).ceil().max(3.0) as usize;
+                Ok(crate::contour::resample(p, n, 0.0).into_iter().map(lift).collect())
+            }
+            Self::Polyline { points, .. } => {
+                let mut out = vec![lift(points[0])];
+                for w in points.windows(2) {
+                    let n = ((w[1] - w[0]).norm() / ds).ceil().max(1.0) as usize;
+                    out.extend((1..=n).map(|k| lift(w[0] + (w[1] - w[0]) * (k as f64 / n as f64))));
                 }
                 Ok(out)
             }
         }
     }
 
-    /// The reference point of the body's torque: the box's or tank's
-    /// centre.
+    /// The reference point of the body's torque: the centre of its
+    /// bounding box.
     pub fn centre(&self) -> Vector<D> {
-        let (lo, hi) = self.corners();
+        let (lo, hi) = self.corners(0.0);
         (lo + hi) * 0.5
     }
 }
@@ -364,10 +472,44 @@ impl<const D: usize> BodySet<D> {
     pub fn ranges(&self, dx: f64, layers: usize) -> Result<Vec<Range<usize>>> {
         let mut start = 0;
         let mut out = Vec::with_capacity(self.bodies.len());
+        for pts in self.layers_by_body(dx, layers)? {
+            out.push(start..start + pts.len());
+            start += pts.len();
+        }
+        Ok(out)
+    }
+
+    /// Each body's wall particles. Where bodies overlap at their reference
+    /// positions (a shelf that runs into a tank's side wall), a particle
+    /// within `dx/2` of an earlier body's is left out: the earlier body
+    /// keeps the place.
+    fn layers_by_body(&self, dx: f64, layers: usize) -> Result<Vec<Vec<Vector<D>>>> {
+        let mut taken: std::collections::HashMap<[i64; D], Vec<Vector<D>>> = std::collections::HashMap::new();
+        let key = |x: &Vector<D>| -> [i64; D] { std::array::from_fn(|k| (x[k] / dx).floor() as i64) };
+        let mut out = Vec::with_capacity(self.bodies.len());
         for b in &self.bodies {
-            let n = b.shape.wall_layers(dx, layers)?.len();
-            out.push(start..start + n);
-            start += n;
+            let pts = b.shape.wall_layers(dx, layers)?;
+            let kept: Vec<Vector<D>> = pts
+                .into_iter()
+                .filter(|x| {
+                    let c = key(x);
+                    let side = 3usize.pow(D as u32);
+                    !(0..side).any(|idx| {
+                        let mut rem = idx;
+                        let n: [i64; D] = std::array::from_fn(|k| {
+                            let o = (rem % 3) as i64 - 1;
+                            rem /= 3;
+                            c[k] + o
+                        });
+                        taken.get(&n).is_some_and(|v| v.iter().any(|y| (y - *x).norm() < 0.5 * dx))
+                    })
+                })
+                .collect();
+            out.push(kept);
+            // the particles of this body block the later ones only
+            for x in out.last().expect("pushed") {
+                taken.entry(key(x)).or_default().push(*x);
+            }
         }
         Ok(out)
     }
@@ -419,11 +561,7 @@ impl<const D: usize> WallMotion<D> for PerBody<D> {
 
 impl<const D: usize> WallGeometry<D> for BodySet<D> {
     fn wall_layers(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
-        let mut out = Vec::new();
-        for b in &self.bodies {
-            out.extend(b.shape.wall_layers(dx, layers)?);
-        }
-        Ok(out)
+        Ok(self.layers_by_body(dx, layers)?.concat())
     }
 
     /// The planes of a single tank at rest (mirror ghosts take no other
@@ -449,9 +587,7 @@ impl<const D: usize> WallGeometry<D> for BodySet<D> {
         }
         let mut out = Vec::new();
         for b in &self.bodies {
-            let (lo, hi) = b.shape.corners();
-            let open_top = matches!(b.shape, BodyShape::Tank(TankBox { open_top: true, .. }));
-            out.extend(TankBox { lo, hi, open_top }.surface_points(ds)?);
+            out.extend(b.shape.surface_points(ds)?);
         }
         Ok(out)
     }
@@ -566,5 +702,31 @@ mod tests {
             BodySet::new(vec![set.bodies()[0].clone(), set.bodies()[0].clone()]).is_err(),
             "names are unique"
         );
+    }
+
+    /// Where a shelf runs into a tank's side walls, the tank keeps the
+    /// shared places: no two wall particles closer than dx/2.
+    #[test]
+    fn overlapping_bodies_share_no_wall_particle() {
+        let dx = 0.1;
+        let set = BodySet::new(vec![
+            Body {
+                name: "tank".into(),
+                shape: BodyShape::Tank(TankBox { lo: v2(0.0, 0.0), hi: v2(1.0, 1.0), open_top: true }),
+                motion: BodyMotion::Fixed,
+            },
+            Body {
+                name: "shelf".into(),
+                shape: BodyShape::Polyline { points: vec![v2(0.0, 0.5), v2(1.0, 0.5)], solid_left: false },
+                motion: BodyMotion::Fixed,
+            },
+        ])
+        .unwrap();
+        let pts = set.wall_layers(dx, 3).unwrap();
+        for (i, a) in pts.iter().enumerate() {
+            assert!(pts[..i].iter().all(|b| (a - b).norm() >= 0.5 * dx), "particle {i} at {a:?} is doubled");
+        }
+        let r = set.ranges(dx, 3).unwrap();
+        assert_eq!(r[1].len(), 10 * 3, "the shelf keeps its 10 columns of 3 inside the tank");
     }
 }

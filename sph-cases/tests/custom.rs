@@ -298,3 +298,48 @@ fn a_resumed_custom_run_writes_the_same_probes_and_profiles() {
     std::fs::remove_dir_all(&a).unwrap();
     std::fs::remove_dir_all(&b).unwrap();
 }
+
+/// Polygon bodies: a triangle held under still water feels its buoyancy
+/// rho g A within 2 % over the whole run, beside a polygon slope on the
+/// floor; the probes stay within 1 % of rho g (H - y). A polyline wall
+/// removes the fluid in its band on its solid side.
+#[test]
+fn a_submerged_triangle_feels_its_buoyancy() {
+    let mut v = serde_json::to_value(default_scene("custom").unwrap()).unwrap();
+    let g = &mut v["geometry"];
+    g["bodies"][1] = json!({"name": "wedge", "shape": {"polygon": [[0.35, 0.3], [0.65, 0.3], [0.5, 0.55]]}});
+    g["bodies"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"name": "slope", "shape": {"polygon": [[0.7, 0.0], [1.0, 0.0], [1.0, 0.15]]}}));
+    g["probes"] = json!([{"name": "mid", "point": [0.2, 0.5]}, {"name": "deep", "point": [0.15, 0.25]}]);
+    let s = scene(v);
+    let out = tmp("wedge");
+    run(&s, &out, &RunOptions::quiet()).unwrap();
+    let forces = csv(&out.join("forces.csv"));
+    let probes = csv(&out.join("probes.csv"));
+    let buoyancy = 1000.0 * 9.81 * 0.3 * 0.25 / 2.0;
+    let worst =
+        column(&forces, "wedge_fy").iter().fold(0.0f64, |m, f| m.max((f - buoyancy).abs() / buoyancy));
+    assert!(worst <= 0.02, "wedge: worst {:.3} % off its buoyancy", 100.0 * worst);
+    for (name, y) in [("mid", 0.5), ("deep", 0.25)] {
+        let exact = 1000.0 * 9.81 * (1.0 - y);
+        let worst = column(&probes, &format!("{name}_p"))
+            .iter()
+            .fold(0.0f64, |m, p| m.max((p - exact).abs() / exact));
+        assert!(worst <= 0.01, "probe {name}: worst {:.3} %", 100.0 * worst);
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+    // a polyline floor step: the lattice points within 4 layers below it go
+    let s = with_geometry(json!({
+        "dimension": 2,
+        "fluid": [{"shape": {"box": {"lo": [0.0, 0.0], "hi": [1.0, 0.5]}}}],
+        "bodies": [
+            {"name": "tank", "shape": {"tank": {"lo": [0.0, 0.0], "hi": [1.0, 1.0]}}},
+            {"name": "shelf", "shape": {"polyline": {"points": [[0.0, 0.2], [1.0, 0.2]], "solid": "right"}}}
+        ]
+    }));
+    let (pts, removed) = initial_fluid(&s).unwrap();
+    assert_eq!(removed, 40 * 4, "four rows under the shelf");
+    assert!(pts.iter().all(|x| x[1] > 0.2 || x[1] < 0.1), "no fluid in the shelf's band");
+}

@@ -24,28 +24,50 @@
 //!   body's solid, or within `dx/2` of a wall particle, is removed; the
 //!   summary's `fluid_removed_in_bodies` counts them.
 //! - `bodies`: a `tank` (`lo`, `hi`, `open_top`, default true: the fluid
-//!   inside, wall layers outside) or a solid `box` (wall layers inside it),
+//!   inside, wall layers outside), a solid `box` (wall layers inside it), a
+//!   solid `polygon` (2D, its vertices) or an open `polyline` (2D: `points`
+//!   and the `solid` side, `"left"` or `"right"` of its direction: a
+//!   sloping floor, a baffle); boxes, polygons and polylines are filled on
+//!   the fluid's lattice to `layers dx` under their surface (fluid beyond
+//!   a polyline's band on its solid side stays: fill solids with a
+//!   polygon; where bodies overlap, the first keeps the shared wall
+//!   particles),
 //!   each with a `motion`: `"fixed"` (the default), `{"velocity": v}`,
-//!   `{"sinusoidal": {"amplitude": A, "frequency": f}}` (Hz) or
+//!   `{"sliding": v}` (in place, the wall moving along itself at `v`: a
+//!   lid), `{"sinusoidal": {"amplitude": A, "frequency": f}}` (Hz) or
 //!   `{"rotation": {"centre": c, "omega": w, "axis": [0, 0, 1]}}` (rad/s;
 //!   the axis in 3D only). Bodies need a layered wall model
 //!   (`fixed_layers`, `generalized_walls`); mirror ghosts take a single
 //!   tank at rest, Lennard-Jones walls bodies at rest.
-//! - `probes`: named points. Each reads the pressure, density and
-//!   velocity of the fluid there by the corrected (first-order) Shepard
-//!   interpolation over the fluid particles within the kernel support
-//!   ([`probe_weights`]): exact for a linear field, so a probe on a wall
-//!   surface reads the fluid's pressure extrapolated to it. Where no fluid
-//!   particle is within the support, the probe reads `NaN` (dry).
+//! - `probes`, each named and one of:
+//!   - `"point": x`: the pressure, density and velocity of the fluid there
+//!     by the corrected (first-order) Shepard interpolation over the fluid
+//!     particles within the kernel support ([`probe_weights`]): exact for
+//!     a linear field, so a probe on a wall surface reads the fluid's
+//!     pressure extrapolated to it;
+//!   - `"gauge": [x]` (2D; `[x, y]` in 3D): the free-surface elevation
+//!     above that horizontal position, where the fluid's kernel sum falls
+//!     to 1/2 (gravity along the last axis);
+//!   - `"line": {"from": a, "to": b, "points": n, "times": [..]}`: point
+//!     readings at `n` points from `a` to `b`, at the first output at or
+//!     after each time, into `line_<name>.csv`.
+//!
+//!   With `"body": name` a probe rides on that body (its position is a
+//!   material point of the body). Where no fluid particle is within the
+//!   support, a probe reads `NaN` (dry).
 //! - `gravity`: a vector; without it `(0, .., -numerics.gravity)`. With it,
 //!   `numerics.gravity` must be its length (it sets the default sound
 //!   speed).
 //!
-//! Outputs besides the common ones: `probes.csv` (`time,<probe>_p,
-//! <probe>_rho,<probe>_u,<probe>_v[,<probe>_w]`), `forces.csv` (`time,
-//! <body>_fx,<body>_fy[,<body>_fz]`, then the pressure parts `_fpx..`, the
-//! viscous parts `_fvx..` and the torque about the body's centre, `_tz` in
-//! 2D, `_tx,_ty,_tz` in 3D) and their plots `probes.svg`, `forces.svg`.
+//! Outputs besides the common ones:
+//! - `probes.csv`: `time`, then per point probe `NAME_p`, `NAME_rho`,
+//!   `NAME_u`, `NAME_v` (and `NAME_w` in 3D), per gauge `NAME_eta`;
+//! - `forces.csv`: `time`, then per body `NAME_fx`, `NAME_fy` (`NAME_fz`),
+//!   the pressure parts `NAME_fpx..`, the viscous parts `NAME_fvx..` and
+//!   the torque about the body's centre, `NAME_tz` in 2D, `NAME_tx`,
+//!   `NAME_ty`, `NAME_tz` in 3D;
+//! - `line_NAME.csv` per line probe: `time, s, x, y, (z,) p, rho, u, v (, w)`;
+//! - the plots `probes.svg`, `forces.svg` and `line_NAME.svg`.
 //!
 //! The force that the fluid exerts on a body is the sum over its wall
 //! particles `j` and their fluid neighbours `i` of the pair forces, with
@@ -127,6 +149,16 @@ pub enum BodyShapeSpec {
         lo: Vec<f64>,
         /// Upper corner (m).
         hi: Vec<f64>,
+    },
+    /// A solid simple polygon (2D), fluid outside: its vertices.
+    Polygon(Vec<[f64; 2]>),
+    /// An open polyline wall (2D) and its solid side.
+    Polyline {
+        /// The vertices, in order (m).
+        points: Vec<[f64; 2]>,
+        /// `"left"` or `"right"` of the direction from the first vertex to
+        /// the last.
+        solid: String,
     },
 }
 
@@ -438,6 +470,53 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                 lo: vector::<D>(&format!("{f}.shape.box.lo"), lo)?,
                 hi: vector::<D>(&format!("{f}.shape.box.hi"), hi)?,
             },
+            BodyShapeSpec::Polygon(v) => {
+                if D != 2 {
+                    return Err(SphError::invalid(
+                        format!("{f}.shape.polygon"),
+                        "(vertices)",
+                        "polygon bodies are 2D",
+                    ));
+                }
+                let pts: Vec<_> = v.iter().map(|p| sph_boundary::contour::Point::new(p[0], p[1])).collect();
+                if pts.len() < 3 || pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+                    return Err(SphError::invalid(
+                        format!("{f}.shape.polygon"),
+                        format!("{} vertices", pts.len()),
+                        "needs at least 3 finite vertices",
+                    ));
+                }
+                sph_boundary::contour::check_simple(&pts, &format!("{f}.shape.polygon"))?;
+                BodyShape::Polygon(pts)
+            }
+            BodyShapeSpec::Polyline { points, solid } => {
+                if D != 2 {
+                    return Err(SphError::invalid(
+                        format!("{f}.shape.polyline"),
+                        "(vertices)",
+                        "polyline bodies are 2D",
+                    ));
+                }
+                let pts: Vec<_> =
+                    points.iter().map(|p| sph_boundary::contour::Point::new(p[0], p[1])).collect();
+                if pts.len() < 2 || pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+                    return Err(SphError::invalid(
+                        format!("{f}.shape.polyline.points"),
+                        format!("{} vertices", pts.len()),
+                        "needs at least 2 finite vertices",
+                    ));
+                }
+                let solid_left = match solid.as_str() {
+                    "left" => true,
+                    "right" => false,
+                    other => return Err(SphError::invalid(
+                        format!("{f}.shape.polyline.solid"),
+                        format!("\"{other}\""),
+                        "must be \"left\" or \"right\" (of the direction from the first vertex to the last)",
+                    )),
+                };
+                BodyShape::Polyline { points: pts, solid_left }
+            }
         };
         let motion = match &b.motion {
             MotionSpec::Fixed => BodyMotion::Fixed,
