@@ -163,6 +163,28 @@ fn still_water_probes_and_forces_match_hydrostatics_over_the_run() {
             assert!((p - exact).abs() <= 0.01 * exact, "line probe at y = {y}: {p} against {exact}");
         }
     }
+    // its reference comparison (the hydrostatic profile at five depths, the
+    // last profile): the summary's largest deviation is the one the CSV
+    // gives, and within 1 % of the floor's pressure
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let reported = summary["metrics"]["column_ref_max_abs_error"].as_f64().expect("the reference metric");
+    assert_eq!(summary["metrics"]["column_ref_points_compared"].as_f64(), Some(5.0));
+    let last: Vec<(f64, f64)> = column(&line, "time")
+        .iter()
+        .zip(column(&line, "y").iter().zip(column(&line, "p")))
+        .filter(|(t, _)| **t == 1.0)
+        .map(|(_, (y, p))| (*y, p))
+        .collect();
+    let recomputed = [0.0, 0.2, 0.4, 0.6, 0.8]
+        .iter()
+        .map(|y| {
+            let p = last.iter().find(|q| (q.0 - y).abs() < 1e-9).expect("a sample at each reference depth").1;
+            (p - rho * g * (1.0 - y)).abs()
+        })
+        .fold(0.0f64, f64::max);
+    assert!((reported - recomputed).abs() <= 1e-9 * recomputed.max(1.0), "{reported} against {recomputed}");
+    assert!(reported <= 0.01 * rho * g, "{reported} Pa");
     let buoyancy = rho * g * 0.2 * 0.2;
     let worst =
         column(&forces, "block_fy").iter().fold(0.0f64, |m, f| m.max((f - buoyancy).abs() / buoyancy));
@@ -342,4 +364,32 @@ fn a_submerged_triangle_feels_its_buoyancy() {
     let (pts, removed) = initial_fluid(&s).unwrap();
     assert_eq!(removed, 40 * 4, "four rows under the shelf");
     assert!(pts.iter().all(|x| x[1] > 0.2 || x[1] < 0.1), "no fluid in the shelf's band");
+}
+
+/// The lid-driven cavity example carries Ghia, Ghia & Shin's table as
+/// its line probe's reference: the same numbers as the data file.
+#[test]
+fn the_cavity_reference_is_the_shipped_table() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let scene: Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("examples/lid-driven-cavity.json")).unwrap())
+            .unwrap();
+    let probe = scene["geometry"]["probes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "vertical_centreline")
+        .expect("the centreline probe");
+    let mut inline: Vec<(f64, f64)> = probe["line"]["reference"]["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect();
+    let table = csv(&root.join("data/reference/ghia_1982_re100_u_vertical_centreline.csv"));
+    let mut file: Vec<(f64, f64)> =
+        column(&table, "y_over_L").into_iter().zip(column(&table, "u_over_U")).collect();
+    inline.sort_by(|a, b| a.0.total_cmp(&b.0));
+    file.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert_eq!(inline, file);
 }

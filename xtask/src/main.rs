@@ -54,6 +54,7 @@ const WHY_IN_WALL: &str =
 const WHY_STABILITY: &str = "a stability row: the gate is that the run finishes, or stops with the error it names; the size of the error has no target";
 const WHY_COMPARISON: &str =
     "a formulation kept for comparison, without a target (the targets are on the default)";
+const WHY_CAVITY: &str = "a custom-scene example against published data (in units of the lid speed); no published tolerance for an SPH cavity at this resolution";
 const WHY_COST: &str = "a cost row: its wall time is the number; the accuracy is gated on the other rows";
 const WHY_RESOLUTION: &str = "another resolution beside the gated one, for the trend with dx";
 const WHY_SWALLOWING: &str =
@@ -203,6 +204,17 @@ const CHECKS: &[Check] = &[
             ("mass_relative_change", Tol::Within(0.0, 0.0)),
         ],
         quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "lid-driven cavity Re = 100, 50^2, t = 15 s (examples/lid-driven-cavity.json): u on the vertical centreline against Ghia et al. (1982)",
+        case: "examples/lid-driven-cavity.json",
+        sets: &[],
+        metrics: &[
+            ("vertical_centreline_ref_max_abs_error", Tol::Report(WHY_CAVITY)),
+            ("vertical_centreline_ref_rms_error", Tol::Report(WHY_CAVITY)),
+        ],
+        quick: false,
         expect: Expect::Finish,
     },
     Check {

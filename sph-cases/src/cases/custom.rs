@@ -241,6 +241,48 @@ pub struct LineSpec {
     pub points: usize,
     /// Sample times (s), increasing, within `numerics.t_end`.
     pub times: Vec<f64>,
+    /// Published values to compare the last profile with.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<LineReference>,
+}
+
+/// A published profile along a line probe: `points` are `(abscissa,
+/// value)` pairs in the scene's units, the abscissa being the coordinate
+/// `along` (`"s"`, the distance from `from`, or an axis `"x"`, `"y"`,
+/// `"z"`) and the value the probe quantity `field` (`"p"`, `"rho"`, `"u"`,
+/// `"v"`, `"w"`). The run's summary gets `NAME_ref_max_abs_error` and
+/// `NAME_ref_rms_error`: the last profile, interpolated linearly in the
+/// abscissa, against each reference point it spans (dry points skipped),
+/// and the plot shows both.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LineReference {
+    /// Where the values come from (a citation).
+    pub source: String,
+    /// The abscissa: `"s"`, `"x"`, `"y"` or `"z"`.
+    pub along: String,
+    /// The quantity: `"p"`, `"rho"`, `"u"`, `"v"` or `"w"`.
+    pub field: String,
+    /// `(abscissa, value)` pairs.
+    pub points: Vec<[f64; 2]>,
+}
+
+/// The column of a line-probe row (`time, s, x.., p, rho, u..`) for a
+/// reference's abscissa or field name, in `D` dimensions.
+fn line_column<const D: usize>(name: &str) -> Option<usize> {
+    let axis = |a: usize| (a < D).then_some(a);
+    match name {
+        "s" => Some(1),
+        "x" => axis(0).map(|a| 2 + a),
+        "y" => axis(1).map(|a| 2 + a),
+        "z" => axis(2).map(|a| 2 + a),
+        "p" => Some(2 + D),
+        "rho" => Some(3 + D),
+        "u" => Some(4 + D),
+        "v" => axis(1).map(|a| 4 + D + a),
+        "w" => axis(2).map(|a| 4 + D + a),
+        _ => None,
+    }
 }
 
 /// Periodic axes of the domain.
@@ -406,7 +448,7 @@ struct Plan<const D: usize> {
 enum ProbeKind<const D: usize> {
     /// Profiles from the first to the second point, at this many points,
     /// at these times.
-    Line(Vector<D>, Vector<D>, usize, Vec<f64>),
+    Line(Vector<D>, Vector<D>, usize, Vec<f64>, Option<LineReference>),
     /// Pressure, density and velocity at a point.
     Point(Vector<D>),
     /// The free-surface elevation above a horizontal position (the last
@@ -716,7 +758,30 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                         ));
                     }
                 }
-                ProbeKind::Line(a, b, l.points, l.times.clone())
+                if let Some(r) = &l.reference {
+                    if line_column::<D>(&r.along).filter(|&c| c < 2 + D).is_none() {
+                        return Err(SphError::invalid(
+                            format!("{f}.line.reference.along"),
+                            format!("\"{}\"", r.along),
+                            "must be \"s\" or an axis of the scene (\"x\", \"y\", \"z\")",
+                        ));
+                    }
+                    if line_column::<D>(&r.field).filter(|&c| c >= 2 + D).is_none() {
+                        return Err(SphError::invalid(
+                            format!("{f}.line.reference.field"),
+                            format!("\"{}\"", r.field),
+                            "must be a probe quantity: \"p\", \"rho\" or a velocity component of the scene",
+                        ));
+                    }
+                    if r.points.is_empty() || r.points.iter().flatten().any(|v| !v.is_finite()) {
+                        return Err(SphError::invalid(
+                            format!("{f}.line.reference.points"),
+                            format!("{} points", r.points.len()),
+                            "needs finite (abscissa, value) pairs",
+                        ));
+                    }
+                }
+                ProbeKind::Line(a, b, l.points, l.times.clone(), l.reference.clone())
             }
             (Some(pt), None, None) => {
                 let x = vector::<D>(&format!("{f}.point"), pt)?;
@@ -1150,7 +1215,7 @@ impl<const D: usize> Observer<D> for CustomObserver<D> {
             match &probe.kind {
                 ProbeKind::Point(x) => sample(&probe.at(x, t), &mut out, &mut near),
                 ProbeKind::Gauge(..) => out.push(self.gauge(probe, t, &fluid, p, n)),
-                ProbeKind::Line(a, b, points, times) => {
+                ProbeKind::Line(a, b, points, times, _) => {
                     let done = &mut self.lines[k];
                     if done.0 < times.len() && t >= times[done.0] - 1e-9 * times[done.0].abs().max(1.0) {
                         while done.0 < times.len() && t >= times[done.0] - 1e-9 * times[done.0].abs().max(1.0)
@@ -1382,7 +1447,7 @@ fn run_d<const D: usize>(
         summary.files.extend([format!("{name}.csv"), format!("{name}.svg")]);
     }
     for (probe, (_, rows)) in obs.probes.iter().zip(&obs.lines) {
-        let ProbeKind::Line(..) = probe.kind else { continue };
+        let ProbeKind::Line(_, _, _, _, reference) = &probe.kind else { continue };
         let mut header: Vec<String> = vec!["time".into(), "s".into()];
         header.extend(AXES[..D].iter().map(|a| a.to_string()));
         header.extend(["p".to_string(), "rho".to_string()]);
@@ -1398,21 +1463,58 @@ fn run_d<const D: usize>(
         }
         let file = format!("line_{}.csv", probe.name);
         csv.write(&out.join(&file))?;
-        let mut fig = Figure::new(
-            &format!("{}: line probe {}, u along it", scene.case, probe.name),
-            "s (m)",
-            "u (m/s)",
-        );
+        // the plot: the reference's field against its abscissa, else u
+        // along the line
+        let (xa, ya, xl, yl) = match reference {
+            Some(r) => (
+                line_column::<D>(&r.along).expect("checked"),
+                line_column::<D>(&r.field).expect("checked"),
+                r.along.clone(),
+                r.field.clone(),
+            ),
+            None => (1, 4 + D, "s".to_string(), "u".to_string()),
+        };
+        let mut fig = Figure::new(&format!("{}: line probe {}", scene.case, probe.name), &xl, &yl);
         let times: Vec<f64> = rows.iter().map(|r| r[0]).fold(Vec::new(), |mut v, t| {
             if v.last() != Some(&t) {
                 v.push(t);
             }
             v
         });
-        for t in times {
+        for t in &times {
             let pts =
-                rows.iter().filter(|r| r[0] == t && r[3 + D].is_finite()).map(|r| (r[1], r[4 + D])).collect();
+                rows.iter().filter(|r| r[0] == *t && r[ya].is_finite()).map(|r| (r[xa], r[ya])).collect();
             fig = fig.with(Series::line(&format!("t = {t:.3} s"), pts));
+        }
+        if let (Some(r), Some(last)) = (reference, times.last()) {
+            fig = fig.with(Series::points(&r.source, r.points.iter().map(|p| (p[0], p[1])).collect()));
+            let mut prof: Vec<(f64, f64)> =
+                rows.iter().filter(|q| q[0] == *last && q[ya].is_finite()).map(|q| (q[xa], q[ya])).collect();
+            prof.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let errs: Vec<f64> = r
+                .points
+                .iter()
+                .filter_map(|p| {
+                    let k = prof.partition_point(|q| q.0 < p[0]);
+                    if prof.get(k).is_some_and(|q| q.0 == p[0]) {
+                        return Some((prof[k].1 - p[1]).abs());
+                    }
+                    let (lo, hi) = (prof.get(k.checked_sub(1)?)?, prof.get(k)?);
+                    let f = if hi.0 > lo.0 { (p[0] - lo.0) / (hi.0 - lo.0) } else { 0.0 };
+                    Some((lo.1 + (hi.1 - lo.1) * f - p[1]).abs())
+                })
+                .collect();
+            if !errs.is_empty() {
+                summary.metric(
+                    &format!("{}_ref_max_abs_error", probe.name),
+                    errs.iter().fold(0.0, |m: f64, e| m.max(*e)),
+                )?;
+                summary.metric(
+                    &format!("{}_ref_rms_error", probe.name),
+                    (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt(),
+                )?;
+                summary.metric(&format!("{}_ref_points_compared", probe.name), errs.len() as f64)?;
+            }
         }
         let svg = format!("line_{}.svg", probe.name);
         fig.write(&out.join(&svg))?;
@@ -1449,7 +1551,9 @@ pub fn default_scene() -> Scene {
                 {"name": "floor", "point": [0.2, 0.0]},
                 {"name": "air", "point": [0.5, 1.3]},
                 {"name": "surface", "gauge": [0.2]},
-                {"name": "column", "line": {"from": [0.1, 0.0], "to": [0.1, 1.0], "points": 41, "times": [0.5, 1.0]}}
+                {"name": "column", "line": {"from": [0.1, 0.0], "to": [0.1, 1.0], "points": 41, "times": [0.5, 1.0],
+                    "reference": {"source": "rho0 g (H - y)", "along": "y", "field": "p",
+                        "points": [[0.0, 9810.0], [0.2, 7848.0], [0.4, 5886.0], [0.6, 3924.0], [0.8, 1962.0]]}}}
             ]
         }),
         numerics: Numerics {
