@@ -1331,18 +1331,29 @@ fn build<const D: usize>(
     if let Some(d) = &pl.domain {
         config.domain = *d;
     }
-    // bounds: the fluid and the bodies, with room for the wall layers and
-    // for splashes up to twice the height above
+    // bounds: the fluid and the bodies' wall particles wherever their
+    // motion takes them up to t_end (sampled 64 times), widened on every
+    // side by the wall layers and half the scene's size (room for
+    // splashes); a fluid particle past them stops the run
     let walls =
         if pl.bodies.bodies().is_empty() { Vec::new() } else { pl.bodies.wall_layers(n.dx, pl.layers)? };
     let (mut lo, mut hi) = pos.iter().chain(&walls).fold((pos[0], pos[0]), |(a, b), x| (a.inf(x), b.sup(x)));
+    if let Some(m) = pl.bodies.motion(n.dx, pl.layers)? {
+        for step in 1..=64 {
+            let t = n.t_end * step as f64 / 64.0;
+            for (k, x0) in walls.iter().enumerate() {
+                let x = m.state(k, x0, t).0;
+                lo = lo.inf(&x);
+                hi = hi.sup(&x);
+            }
+        }
+    }
     let size = hi - lo;
     let margin = (pl.layers as f64 + 1.0) * n.dx + 0.5 * size.max();
     lo -= Vector::<D>::repeat(margin);
     hi += Vector::<D>::repeat(margin);
-    if pl.bodies.all_fixed() && pl.domain.is_none() {
-        config.bounds = Some((lo, hi));
-    }
+    // (periodic axes are not checked against them)
+    config.bounds = Some((lo, hi));
     let columns = pl.columns.clone();
     let eos_w = eos.clone();
     let (rho0, band) = (n.rho0, pl.layers as f64 * n.dx + n.dx);
