@@ -10,7 +10,7 @@ use sph_core::{Result, SphError, Vector};
 
 use crate::contour::Point;
 use crate::motion::{Oscillation, Static, WallMotion};
-use crate::registry::WallGeometry;
+use crate::registry::{Channel, WallGeometry};
 use crate::{Plane, TankBox};
 
 /// The shape of a wall body.
@@ -19,6 +19,11 @@ pub enum BodyShape<const D: usize> {
     /// A tank: the fluid is inside `[lo, hi]`, the wall layers outside
     /// ([`TankBox::wall_layers`]).
     Tank(TankBox<D>),
+    /// A plane channel (2D): walls along `y = 0` and `y = width` over
+    /// `0 <= x <= length`, the fluid between them, the wall layers outside
+    /// ([`Channel`]); with the first axis periodic over `length`, an
+    /// endless channel.
+    Channel(Channel),
     /// A solid box `[lo, hi]`: the fluid is outside, the wall layers fill
     /// the box to a depth of `layers dx` under its surface, on the lattice
     /// of cell centres `(i + 1/2) dx` (the fluid's), so a box whose faces
@@ -42,6 +47,14 @@ pub enum BodyShape<const D: usize> {
         /// Which side is solid.
         solid_left: bool,
     },
+}
+
+/// A planar point as a point of `D` dimensions (the others zero).
+fn lift<const D: usize>(p: Point) -> Vector<D> {
+    let mut x = Vector::<D>::zeros();
+    x[0] = p[0];
+    x[1] = p[1];
+    x
 }
 
 /// Distance from `x` to the open polyline `p`, and the cross product of
@@ -86,6 +99,19 @@ impl<const D: usize> BodyShape<D> {
                 }
                 Ok(())
             }
+            Self::Channel(c) => {
+                if D != 2 {
+                    return Err(SphError::InvalidGeometry(format!("a channel body is 2D (here {D}D)")));
+                }
+                for (what, v) in [("length", c.length), ("width", c.width)] {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(SphError::InvalidGeometry(format!(
+                            "a channel's {what} must be finite and > 0 (here {v})"
+                        )));
+                    }
+                }
+                Ok(())
+            }
             _ => {
                 let (lo, hi) = self.corners(0.0);
                 TankBox { lo, hi, open_top: false }.validate()
@@ -107,6 +133,7 @@ impl<const D: usize> BodyShape<D> {
         };
         match self {
             Self::Tank(t) => (t.lo, t.hi),
+            Self::Channel(c) => planar(&[Point::new(0.0, 0.0), Point::new(c.length, c.width)], 0.0),
             Self::Solid { lo, hi } => (*lo, *hi),
             Self::Polygon(p) => planar(p, 0.0),
             Self::Polyline { points, .. } => planar(points, band),
@@ -131,6 +158,10 @@ impl<const D: usize> BodyShape<D> {
                 }
                 within && !inside
             }
+            Self::Channel(c) => {
+                let y = x[D - 1];
+                (y < 0.0 && y >= -band) || (y > c.width && y <= c.width + band)
+            }
             Self::Solid { lo, hi } => (0..D).all(|k| x[k] >= lo[k] && x[k] <= hi[k]),
             Self::Polygon(p) => crate::contour::contains(p, Point::new(x[0], x[1])),
             Self::Polyline { points, solid_left } => {
@@ -142,10 +173,14 @@ impl<const D: usize> BodyShape<D> {
 
     /// Centres of `layers` layers of wall particles at spacing `dx`.
     pub fn wall_layers(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
-        if let Self::Tank(t) = self {
-            return t.wall_layers(dx, layers);
+        match self {
+            Self::Tank(t) => return t.wall_layers(dx, layers),
+            Self::Channel(c) => {
+                self.validate()?;
+                return Ok(c.wall_layers(dx, layers)?.into_iter().map(lift).collect());
+            }
+            _ => self.validate()?,
         }
-        self.validate()?;
         let band = layers as f64 * dx;
         let (lo, hi) = self.corners(band);
         let first: [i64; D] = std::array::from_fn(|k| (lo[k] / dx - 0.5).ceil() as i64);
@@ -172,7 +207,7 @@ impl<const D: usize> BodyShape<D> {
                     crate::contour::contains(p, q) && crate::contour::distance(p, q) < band
                 }
                 Self::Polyline { .. } => self.in_solid(&x, dx, layers),
-                Self::Tank(_) => unreachable!("handled above"),
+                Self::Tank(_) | Self::Channel(_) => unreachable!("handled above"),
             };
             if keep {
                 out.push(x);
@@ -192,14 +227,12 @@ impl<const D: usize> BodyShape<D> {
     /// walls): the faces of tanks and boxes, the outline of polygons and
     /// polylines.
     pub fn surface_points(&self, ds: f64) -> Result<Vec<Vector<D>>> {
-        let lift = |p: Point| {
-            let mut x = Vector::<D>::zeros();
-            x[0] = p[0];
-            x[1] = p[1];
-            x
-        };
         match self {
             Self::Tank(t) => t.surface_points(ds),
+            Self::Channel(c) => {
+                self.validate()?;
+                Ok(c.surface_points(ds)?.into_iter().map(lift).collect())
+            }
             Self::Solid { lo, hi } => TankBox { lo: *lo, hi: *hi, open_top: false }.surface_points(ds),
             Self::Polygon(p) => {
                 let n = (crate::contour::perimeter(p) / ds).ceil().max(3.0) as usize;
@@ -564,15 +597,25 @@ impl<const D: usize> WallGeometry<D> for BodySet<D> {
         Ok(self.layers_by_body(dx, layers)?.concat())
     }
 
-    /// The planes of a single tank at rest (mirror ghosts take no other
-    /// bodies).
+    /// The planes of a single tank or channel at rest (mirror ghosts take
+    /// no other bodies).
     fn planes(&self) -> Result<Vec<Plane<D>>> {
         match self.bodies.as_slice() {
             [Body { shape: BodyShape::Tank(t), motion: BodyMotion::Fixed, .. }] => t.planes(),
+            [Body { shape: s @ BodyShape::Channel(c), motion: BodyMotion::Fixed, .. }] => {
+                s.validate()?;
+                Ok(c.planes()?
+                    .into_iter()
+                    .map(|q| Plane {
+                        point: lift(q.point),
+                        normal: lift(q.normal),
+                    })
+                    .collect())
+            }
             _ => Err(SphError::invalid(
                 "methods.boundary",
                 "mirror ghosts",
-                "mirror ghosts take one tank at rest and no other body; use fixed_layers or generalized_walls",
+                "mirror ghosts take one tank or channel at rest and no other body; use fixed_layers or generalized_walls",
             )),
         }
     }
@@ -667,6 +710,26 @@ mod tests {
             assert!((m.acceleration(0, &v2(1.0, 2.0), t) + a * (w * w * (w * t).sin())).norm() < 1e-12);
         }
         assert!((m.max_speed(0.0) - a.norm() * w).abs() < 1e-14);
+    }
+
+    /// A channel body is the plane channel: the same wall particles, its
+    /// solid within the layers above and below, its two walls as planes;
+    /// outside 2D it is refused.
+    #[test]
+    fn a_channel_body_is_the_plane_channel() {
+        let c = Channel { length: 1.0, width: 0.4 };
+        let shape = BodyShape::<2>::Channel(c);
+        let (dx, layers) = (0.05, 3);
+        assert_eq!(shape.wall_layers(dx, layers).unwrap(), c.wall_layers(dx, layers).unwrap());
+        assert!(shape.in_solid(&v2(0.3, -0.1), dx, layers) && shape.in_solid(&v2(7.0, 0.5), dx, layers));
+        assert!(!shape.in_solid(&v2(0.3, 0.2), dx, layers) && !shape.in_solid(&v2(0.3, -0.2), dx, layers));
+        let set =
+            BodySet::new(vec![Body { name: "walls".into(), shape, motion: BodyMotion::Fixed }]).unwrap();
+        let planes = set.planes().unwrap();
+        assert_eq!(planes.len(), 2);
+        assert_eq!((planes[1].point[1], planes[1].normal[1]), (0.4, -1.0));
+        assert!(BodyShape::<3>::Channel(c).wall_layers(dx, layers).is_err());
+        assert!(BodyShape::<2>::Channel(Channel { length: 1.0, width: 0.0 }).validate().is_err());
     }
 
     /// Each body's particles move by its own motion, in the order of the

@@ -269,6 +269,11 @@ fn bad_custom_scenes_name_the_field() {
         (Box::new(|g| g["dimension"] = json!(4)), "geometry.dimension"),
         (Box::new(|g| g["gravity"] = json!([0.0, -1.0])), "numerics.gravity"),
         (Box::new(|g| g["fluid"] = json!([])), "geometry.fluid"),
+        (Box::new(|g| g["probes"][0]["body"] = json!("lid")), "geometry.probes[0].body"),
+        (
+            Box::new(|g| g["bodies"][0]["shape"] = json!({"channel": {"length": 1.0, "width": -1.0}})),
+            "geometry.bodies[0].shape.channel.width",
+        ),
     ];
     for (edit, field) in cases {
         let mut g = base.clone();

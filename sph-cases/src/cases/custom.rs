@@ -25,7 +25,9 @@
 //!   summary's `fluid_removed_in_bodies` counts them.
 //! - `bodies`: a `tank` (`lo`, `hi`, `open_top`, default true: the fluid
 //!   inside, wall layers outside), a solid `box` (wall layers inside it), a
-//!   solid `polygon` (2D, its vertices) or an open `polyline` (2D: `points`
+//!   solid `polygon` (2D, its vertices), a plane `channel` (2D: `length`,
+//!   `width`; walls along `y = 0` and `y = width` over `0..length`, the
+//!   fluid between, endless with `x` periodic) or an open `polyline` (2D: `points`
 //!   and the `solid` side, `"left"` or `"right"` of its direction: a
 //!   sloping floor, a baffle); boxes, polygons and polylines are filled on
 //!   the fluid's lattice to `layers dx` under their surface (fluid beyond
@@ -152,6 +154,15 @@ pub enum BodyShapeSpec {
     },
     /// A solid simple polygon (2D), fluid outside: its vertices.
     Polygon(Vec<[f64; 2]>),
+    /// A plane channel (2D), fluid inside: walls along `y = 0` and
+    /// `y = width` over `0 <= x <= length` (with `x` periodic over
+    /// `length`, an endless channel).
+    Channel {
+        /// Length (m).
+        length: f64,
+        /// Distance between the walls (m).
+        width: f64,
+    },
     /// An open polyline wall (2D) and its solid side.
     Polyline {
         /// The vertices, in order (m).
@@ -333,6 +344,23 @@ fn vector<const D: usize>(field: &str, v: &[f64]) -> Result<Vector<D>> {
     Ok(Vector::<D>::from_iterator(v.iter().copied()))
 }
 
+/// A checked simple polygon (2D only) from its vertices.
+fn polygon<const D: usize>(field: &str, v: &[[f64; 2]]) -> Result<Vec<sph_boundary::contour::Point>> {
+    if D != 2 {
+        return Err(SphError::invalid(field, "(vertices)", "polygons are 2D shapes"));
+    }
+    let pts: Vec<_> = v.iter().map(|p| sph_boundary::contour::Point::new(p[0], p[1])).collect();
+    if pts.len() < 3 || pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        return Err(SphError::invalid(
+            field,
+            format!("{} vertices", pts.len()),
+            "needs at least 3 finite vertices",
+        ));
+    }
+    sph_boundary::contour::check_simple(&pts, field)?;
+    Ok(pts)
+}
+
 /// A checked shape.
 enum Shape<const D: usize> {
     Box(Vector<D>, Vector<D>),
@@ -358,25 +386,7 @@ impl<const D: usize> Shape<D> {
                 }
                 Self::Box(lo, hi)
             }
-            ShapeSpec::Polygon(v) => {
-                if D != 2 {
-                    return Err(SphError::invalid(
-                        format!("{field}.polygon"),
-                        "(vertices)",
-                        "polygons are 2D shapes",
-                    ));
-                }
-                let pts: Vec<_> = v.iter().map(|p| sph_boundary::contour::Point::new(p[0], p[1])).collect();
-                if pts.len() < 3 || pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
-                    return Err(SphError::invalid(
-                        format!("{field}.polygon"),
-                        format!("{} vertices", pts.len()),
-                        "needs at least 3 finite vertices",
-                    ));
-                }
-                sph_boundary::contour::check_simple(&pts, &format!("{field}.polygon"))?;
-                Self::Polygon(pts)
-            }
+            ShapeSpec::Polygon(v) => Self::Polygon(polygon::<D>(&format!("{field}.polygon"), v)?),
             ShapeSpec::Union(v) | ShapeSpec::Difference(v) => {
                 if v.is_empty() {
                     return Err(SphError::invalid(field, "[]", "needs at least one shape"));
@@ -441,6 +451,9 @@ struct Plan<const D: usize> {
     columns: Vec<(Vector<D>, Vector<D>, f64)>,
     probes: Vec<Probe<D>>,
     domain: Option<Domain<D>>,
+    /// The Lennard-Jones strength a preset fixes (`None`: the builder's
+    /// rule).
+    lj_strength: Option<f64>,
 }
 
 /// What a probe measures.
@@ -512,24 +525,26 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                 lo: vector::<D>(&format!("{f}.shape.box.lo"), lo)?,
                 hi: vector::<D>(&format!("{f}.shape.box.hi"), hi)?,
             },
-            BodyShapeSpec::Polygon(v) => {
+            BodyShapeSpec::Polygon(v) => BodyShape::Polygon(polygon::<D>(&format!("{f}.shape.polygon"), v)?),
+            BodyShapeSpec::Channel { length, width } => {
+                let c = BodyShape::Channel(sph_boundary::Channel { length: *length, width: *width });
                 if D != 2 {
                     return Err(SphError::invalid(
-                        format!("{f}.shape.polygon"),
-                        "(vertices)",
-                        "polygon bodies are 2D",
+                        format!("{f}.shape.channel"),
+                        "(channel)",
+                        "channel bodies are 2D",
                     ));
                 }
-                let pts: Vec<_> = v.iter().map(|p| sph_boundary::contour::Point::new(p[0], p[1])).collect();
-                if pts.len() < 3 || pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
-                    return Err(SphError::invalid(
-                        format!("{f}.shape.polygon"),
-                        format!("{} vertices", pts.len()),
-                        "needs at least 3 finite vertices",
-                    ));
+                for (what, v) in [("length", *length), ("width", *width)] {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(SphError::invalid(
+                            format!("{f}.shape.channel.{what}"),
+                            v,
+                            "must be finite and > 0",
+                        ));
+                    }
                 }
-                sph_boundary::contour::check_simple(&pts, &format!("{f}.shape.polygon"))?;
-                BodyShape::Polygon(pts)
+                c
             }
             BodyShapeSpec::Polyline { points, solid } => {
                 if D != 2 {
@@ -649,7 +664,16 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                 format!("holds no fluid particle at dx = {dx} (outside the lattice, or all in bodies)"),
             ));
         }
-        let top = pts.iter().fold(f64::NEG_INFINITY, |m, x| m.max(x.dot(&up))) + 0.5 * dx;
+        // the region's top: half a spacing above its highest lattice
+        // point along -g; with gravity along an axis, the lattice face
+        // (i + 1) dx itself
+        let top = match (0..D).find(|&k| up[k] == 1.0 || up[k] == -1.0) {
+            Some(k) => {
+                let face = |x: &Vector<D>| up[k] * ((x[k] / dx - 0.5).round() + 0.5 + 0.5 * up[k]) * dx;
+                pts.iter().fold(f64::NEG_INFINITY, |m, x| m.max(face(x)))
+            }
+            None => pts.iter().fold(f64::NEG_INFINITY, |m, x| m.max(x.dot(&up))) + 0.5 * dx,
+        };
         if region.hydrostatic && gravity.norm() > 0.0 {
             let (blo, bhi) = pts.iter().fold((pts[0], pts[0]), |(a, b), x| (a.inf(x), b.sup(x)));
             columns.push((blo, bhi, top));
@@ -848,7 +872,7 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
             )?)
         }
     };
-    Ok(Plan { gravity, bodies, layers, c0, fluid, removed, columns, probes, domain })
+    Ok(Plan { gravity, bodies, layers, c0, fluid, removed, columns, probes, domain, lj_strength: None })
 }
 
 /// The fluid particles a custom scene starts from (positions, as `D`
@@ -1315,16 +1339,17 @@ fn build<const D: usize>(
     let boundary: Box<dyn sph_core::Boundary<D>> = if pl.bodies.bodies().is_empty() {
         Box::new(sph_core::NoBoundary)
     } else {
-        let depth = pl.columns.iter().fold(0.0f64, |m, c| m.max(c.2 - c.0.dot(&up)));
-        make_boundary(scene, &pl.bodies, mass, k.support(), (5.0 * g * depth).max(pl.c0 * pl.c0 / 100.0))?
+        // the deepest column, from its top to the lower face of its lowest
+        // lattice row
+        let depth = pl.columns.iter().fold(0.0f64, |m, c| m.max(c.2 - (c.0.dot(&up) - 0.5 * n.dx)));
+        let lj = pl.lj_strength.unwrap_or((5.0 * g * depth).max(pl.c0 * pl.c0 / 100.0));
+        make_boundary(scene, &pl.bodies, mass, k.support(), lj)?
     };
     let mut config = make_config::<D>(scene)?;
     config.gravity = pl.gravity;
-    let open = pl
-        .bodies
-        .bodies()
-        .iter()
-        .all(|b| !matches!(b.shape, BodyShape::Tank(TankBox { open_top: false, .. })));
+    let open = pl.bodies.bodies().iter().all(|b| {
+        !matches!(b.shape, BodyShape::Tank(TankBox { open_top: false, .. }) | BodyShape::Channel(_))
+    });
     if open && !pl.domain.as_ref().is_some_and(|d| d.periodic.iter().all(|&q| q)) {
         crate::runner::refuse_confined_only_at_free_surface(&config, &scene.case)?;
     }
@@ -1373,6 +1398,45 @@ fn build<const D: usize>(
         best
     });
     Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos })
+}
+
+/// The set-up of a scene from a custom geometry: the builder behind
+/// `"case": "custom"`, which the built-in geometric cases (dam break,
+/// hydrostatic tank, Poiseuille channel, Taylor-Green box) call as
+/// presets with their own geometry, observers and metrics; a preset may
+/// fix the Lennard-Jones walls' default strength (m^2/s^2).
+pub(crate) fn preset_setup<const D: usize>(
+    scene: &Scene,
+    g: &CustomGeometry,
+    k: &dyn crate::runner::KernelInfo<D>,
+    lj_strength: Option<f64>,
+) -> Result<Setup<D>> {
+    let mut pl = plan::<D>(scene, g)?;
+    pl.lj_strength = lj_strength;
+    build(scene, &pl, k)
+}
+
+impl CustomGeometry {
+    /// One fluid box `[0, hi]` at rest (hydrostatic if `hydrostatic`) in
+    /// the given bodies: the geometry of the presets.
+    pub(crate) fn preset<const D: usize>(
+        fluid_hi: Vector<D>,
+        hydrostatic: bool,
+        bodies: Vec<BodySpec>,
+    ) -> Self {
+        CustomGeometry {
+            dimension: D,
+            gravity: None,
+            domain: None,
+            fluid: vec![FluidRegion {
+                shape: ShapeSpec::Box { lo: vec![0.0; D], hi: fluid_hi.as_slice().to_vec() },
+                velocity: None,
+                hydrostatic,
+            }],
+            bodies,
+            probes: Vec::new(),
+        }
+    }
 }
 
 /// Run a custom scene.

@@ -21,16 +21,13 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_boundary::TankBox;
 use sph_core::{ParticleKind, Particles, Result, SphError, Vector};
 
+use super::custom::{self, BodyShapeSpec, BodySpec, CustomGeometry, MotionSpec};
 use super::reference::{martin_moyce_front, martin_moyce_height, mean_relative_deviation};
 use crate::output::Summary;
 use crate::plot::{write_pressure_speed_plots, Figure, PlotSnapshot, Series};
-use crate::runner::{
-    fluid_totals, hydrostatic_density, make_boundary, make_config, make_eos, run_scene, Observer, RunOptions,
-    RunOutput, Setup,
-};
+use crate::runner::{fluid_totals, hydrostatic_density, run_scene, Observer, RunOptions, RunOutput, Setup};
 use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// Geometry of the dam break (m).
@@ -268,60 +265,55 @@ fn build<const D: usize>(
         (_, Some(d)) => return Err(SphError::invalid("geometry.depth", d, "only dam-break-3d has a depth")),
         _ => 0.0,
     };
-    // fluid lattice at cell centres
+    // the column's lattice box at cell centres
     let mut lengths = [depth; D];
     lengths[0] = geom.column_width;
     lengths[D - 1] = geom.column_height;
-    let (counts, total) = crate::runner::lattice_counts(lengths, dx)?;
-    let mut sizes = [0.0; D];
-    for k in 0..D {
-        sizes[k] = counts[k] as f64 * dx;
-    }
-    let mut pos = Vec::with_capacity(total);
-    for idx in 0..total {
-        let mut rem = idx;
-        let mut x = Vector::<D>::zeros();
-        for a in 0..D {
-            x[a] = ((rem % counts[a]) as f64 + 0.5) * dx;
-            rem /= counts[a];
-        }
-        pos.push(x);
-    }
+    let (counts, _) = crate::runner::lattice_counts(lengths, dx)?;
+    let sizes = Vector::<D>::from_fn(|k, _| counts[k] as f64 * dx);
     let g = n.gravity;
     let surface = sizes[D - 1];
     let c0 = crate::runner::sound_speed_from_gravity(scene, sound_speed(g, surface), "20 sqrt(g H)")?;
-    let eos = make_eos(scene, c0)?;
-    let rho: Vec<f64> = pos.iter().map(|x| hydrostatic_density(&eos, n.rho0, g, surface, x)).collect();
     let mut hi = Vector::<D>::zeros();
     hi[0] = geom.tank_width;
     hi[D - 1] = geom.tank_height;
     if D == 3 {
         hi[1] = depth;
     }
-    let tank = TankBox { lo: Vector::<D>::zeros(), hi, open_top: true };
-    let mass = k.mass();
-    let boundary = make_boundary(scene, &tank, mass, k.support(), 5.0 * g * surface)?;
-    let mut config = make_config::<D>(scene)?;
-    crate::runner::refuse_confined_only_at_free_surface(&config, &scene.case)?;
+    // the preset: the column, hydrostatic, in an open tank, built by the
+    // custom-scene builder at this sound speed
+    let geometry = CustomGeometry::preset(
+        sizes,
+        true,
+        vec![BodySpec {
+            name: "tank".into(),
+            shape: BodyShapeSpec::Tank { lo: vec![0.0; D], hi: hi.as_slice().to_vec(), open_top: true },
+            motion: MotionSpec::Fixed,
+        }],
+    );
+    let mut preset = scene.clone();
+    preset.numerics.c0 = Some(c0);
+    let mut setup = custom::preset_setup::<D>(&preset, &geometry, k, None)?;
     let margin = (scene.methods.wall_layers() as f64 + 1.0) * dx;
-    let mut lo_b = Vector::<D>::repeat(-margin);
-    lo_b[D - 1] = -margin;
+    let lo_b = Vector::<D>::repeat(-margin);
     let mut hi_b = hi + Vector::<D>::repeat(margin);
     hi_b[D - 1] = 3.0 * geom.tank_height;
-    config.bounds = Some((lo_b, hi_b));
+    setup.config.bounds = Some((lo_b, hi_b));
+    // the walls start hydrostatic below the column's width only (the
+    // builder's rule would take the floor a few layers beyond it too)
     let (a, rho0) = (sizes[0], n.rho0);
-    let eos_w = eos.clone();
-    let wall_rho = Box::new(
-        move |x: &Vector<D>| {
-            if x[0] <= a {
-                hydrostatic_density(&eos_w, rho0, g, surface, x)
-            } else {
-                rho0
-            }
-        },
-    );
-    let vel = vec![Vector::<D>::zeros(); pos.len()];
-    Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos })
+    let eos_w = setup.eos.clone();
+    setup.wall_rho =
+        Box::new(
+            move |x: &Vector<D>| {
+                if x[0] <= a {
+                    hydrostatic_density(&eos_w, rho0, g, surface, x)
+                } else {
+                    rho0
+                }
+            },
+        );
+    Ok(setup)
 }
 
 /// Run the dam break described by `scene` into `out`.

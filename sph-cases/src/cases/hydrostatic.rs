@@ -11,15 +11,12 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_boundary::TankBox;
 use sph_core::{Particles, Result, SphError, Vector};
 
+use super::custom::{self, BodyShapeSpec, BodySpec, CustomGeometry, MotionSpec};
 use crate::output::Summary;
 use crate::plot::{Figure, Series};
-use crate::runner::{
-    fluid_totals, hydrostatic_density, make_boundary, make_config, make_eos, run_scene, KernelInfo, Observer,
-    RunOptions, RunOutput, Setup,
-};
+use crate::runner::{fluid_totals, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
 use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// Tank and water (m).
@@ -138,33 +135,30 @@ fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Resul
         return Err(SphError::invalid("numerics.gravity", n.gravity, "a hydrostatic tank needs gravity > 0"));
     }
     let ([nx, ny], _) = crate::runner::lattice_counts([g.tank_width, g.water_depth], dx)?;
-    let pos: Vec<Vector<2>> = (0..nx * ny)
-        .map(|k| Vector::<2>::new(((k % nx) as f64 + 0.5) * dx, ((k / nx) as f64 + 0.5) * dx))
-        .collect();
     let surface = ny as f64 * dx;
     let c0 = crate::runner::sound_speed_from_gravity(
         scene,
         10.0 * (2.0 * n.gravity * surface).sqrt(),
         "10 sqrt(2 g H)",
     )?;
-    let eos = make_eos(scene, c0)?;
-    let rho = pos.iter().map(|x| hydrostatic_density(&eos, n.rho0, n.gravity, surface, x)).collect();
-    let tank = TankBox {
-        lo: Vector::<2>::zeros(),
-        hi: Vector::<2>::new(nx as f64 * dx, g.tank_height),
-        open_top: true,
-    };
-    let mass = k.mass();
-    let boundary = make_boundary(scene, &tank, mass, k.support(), 5.0 * n.gravity * surface)?;
-    let mut config = make_config::<2>(scene)?;
-    crate::runner::refuse_confined_only_at_free_surface(&config, &scene.case)?;
+    // the preset: the water's lattice box in an open tank as wide, built
+    // by the custom-scene builder at this sound speed
+    let width = nx as f64 * dx;
+    let geometry = CustomGeometry::preset(
+        Vector::<2>::new(width, surface),
+        true,
+        vec![BodySpec {
+            name: "tank".into(),
+            shape: BodyShapeSpec::Tank { lo: vec![0.0, 0.0], hi: vec![width, g.tank_height], open_top: true },
+            motion: MotionSpec::Fixed,
+        }],
+    );
+    let mut preset = scene.clone();
+    preset.numerics.c0 = Some(c0);
+    let mut setup = custom::preset_setup::<2>(&preset, &geometry, k, None)?;
     let m = (scene.methods.wall_layers() + 1) as f64 * dx;
-    config.bounds = Some((Vector::<2>::new(-m, -m), Vector::<2>::new(tank.hi[0] + m, 3.0 * g.tank_height)));
-    let (rho0, grav) = (n.rho0, n.gravity);
-    let eos_w = eos.clone();
-    let wall_rho = Box::new(move |x: &Vector<2>| hydrostatic_density(&eos_w, rho0, grav, surface, x));
-    let vel = vec![Vector::<2>::zeros(); pos.len()];
-    Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos })
+    setup.config.bounds = Some((Vector::<2>::new(-m, -m), Vector::<2>::new(width + m, 3.0 * g.tank_height)));
+    Ok(setup)
 }
 
 /// Run the hydrostatic tank.

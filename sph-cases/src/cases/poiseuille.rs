@@ -14,15 +14,12 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_boundary::Channel;
-use sph_core::{Domain, Particles, Result, SphError, Vector};
+use sph_core::{Particles, Result, SphError, Vector};
 
+use super::custom::{self, BodyShapeSpec, BodySpec, CustomGeometry, DomainSpec, MotionSpec};
 use crate::output::Summary;
 use crate::plot::{Figure, Series};
-use crate::runner::{
-    laminar_nu, make_boundary, make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput,
-    Setup,
-};
+use crate::runner::{laminar_nu, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
 use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// Channel geometry.
@@ -162,32 +159,29 @@ fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result
         ));
     }
     let l = nz as f64 * dx;
-    let pos: Vec<Vector<2>> = (0..nx * nz)
-        .map(|q| Vector::<2>::new(((q % nx) as f64 + 0.5) * dx, ((q / nx) as f64 + 0.5) * dx))
-        .collect();
     let umax = g.body_force.abs() * l * l / (8.0 * nu);
     let c0 = n.c0.unwrap_or((10.0 * umax).max(1e-12));
-    let eos = make_eos(scene, c0)?;
-    let mass = k.mass();
-    let layers = scene.methods.wall_layers();
-    let boundary = make_boundary(scene, &Channel { length: lx, width: l }, mass, k.support(), c0 * c0)?;
-    let mut config = make_config::<2>(scene)?;
-    config.gravity = Vector::<2>::new(g.body_force, -n.gravity);
-    config.domain = Domain::periodic(Vector::<2>::new(0.0, -1.0), Vector::<2>::new(lx, 1.0), [true, false])?;
-    let m = (layers + 1) as f64 * dx;
-    config.bounds = Some((Vector::<2>::new(-1.0, -m), Vector::<2>::new(1.0, l + m)));
-    let rho0 = n.rho0;
-    let vel = vec![Vector::<2>::zeros(); pos.len()];
-    Ok(Setup {
-        rho: vec![rho0; pos.len()],
-        pos,
-        vel,
-        wall_rho: Box::new(move |_| rho0),
-        mass,
-        boundary,
-        config,
-        eos,
-    })
+    // the preset: the fluid's lattice box in a channel as long, periodic
+    // along x, built by the custom-scene builder at this sound speed
+    let mut geometry = CustomGeometry::preset(
+        Vector::<2>::new(lx, l),
+        false,
+        vec![BodySpec {
+            name: "walls".into(),
+            shape: BodyShapeSpec::Channel { length: lx, width: l },
+            motion: MotionSpec::Fixed,
+        }],
+    );
+    geometry.domain =
+        Some(DomainSpec { lo: vec![0.0, -1.0], hi: vec![lx, 1.0], periodic: vec![true, false] });
+    let mut preset = scene.clone();
+    preset.numerics.c0 = Some(c0);
+    let mut setup = custom::preset_setup::<2>(&preset, &geometry, k, Some(c0 * c0))?;
+    // the body force drives the flow along the channel
+    setup.config.gravity = Vector::<2>::new(g.body_force, -n.gravity);
+    let m = (scene.methods.wall_layers() + 1) as f64 * dx;
+    setup.config.bounds = Some((Vector::<2>::new(-1.0, -m), Vector::<2>::new(1.0, l + m)));
+    Ok(setup)
 }
 
 /// Run the Poiseuille case.

@@ -18,13 +18,13 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_core::{Domain, EquationOfState, NoBoundary, Particles, Result, SphError, Vector};
+use sph_core::{EquationOfState, Particles, Result, SphError, Vector};
 
+use super::custom::{self, CustomGeometry, DomainSpec};
 use crate::output::Summary;
 use crate::plot::{FieldPlot, Figure, Scale, Series};
 use crate::runner::{
-    fluid_totals, laminar_nu, make_config, make_eos, run_scene, KernelInfo, Observer, RunOptions, RunOutput,
-    Setup,
+    fluid_totals, laminar_nu, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup,
 };
 use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
@@ -170,43 +170,39 @@ fn build(scene: &Scene, g: &TaylorGreenGeometry, k: &dyn KernelInfo<2>) -> Resul
         return Err(SphError::invalid("geometry.box_size", g.box_size, "must be at least 3 kernel supports"));
     }
     let c0 = n.c0.unwrap_or(10.0 * g.u0);
-    let eos = make_eos(scene, c0)?;
+    // the preset: the fluid's lattice box, periodic both ways, no walls,
+    // built by the custom-scene builder at this sound speed
+    let mut geometry = CustomGeometry::preset(Vector::<2>::new(l, l), false, Vec::new());
+    geometry.domain = Some(DomainSpec { lo: vec![0.0, 0.0], hi: vec![l, l], periodic: vec![true, true] });
+    let mut preset = scene.clone();
+    preset.numerics.c0 = Some(c0);
+    let mut setup = custom::preset_setup::<2>(&preset, &geometry, k, None)?;
     let (u, rho0) = (g.u0, n.rho0);
     let w = 2.0 * PI / l;
-    let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(l, l), [true, true])?;
-    let mut pos: Vec<Vector<2>> = (0..m * m)
-        .map(|q| {
-            let [sx, sy] = offsets(q as u64);
-            domain.wrap(Vector::<2>::new(
-                ((q % m) as f64 + 0.5 + g.perturbation * sx) * dx,
-                ((q / m) as f64 + 0.5 + g.perturbation * sy) * dx,
-            ))
-        })
-        .collect();
-    k.relax(&domain, &mut pos, g.packing_iterations)?;
-    let mut vel = Vec::with_capacity(m * m);
-    let mut rho = Vec::with_capacity(m * m);
-    for x in &pos {
-        vel.push(Vector::<2>::new(
+    let domain = setup.config.domain;
+    // each lattice point (i + 1/2, j + 1/2) dx moved by `perturbation`
+    // times its offset, in lattice units, then packed
+    for (q, x) in setup.pos.iter_mut().enumerate() {
+        let [sx, sy] = offsets(q as u64);
+        let (i, j) = ((x[0] / dx - 0.5).round(), (x[1] / dx - 0.5).round());
+        *x = domain.wrap(Vector::<2>::new(
+            (i + 0.5 + g.perturbation * sx) * dx,
+            (j + 0.5 + g.perturbation * sy) * dx,
+        ));
+    }
+    k.relax(&domain, &mut setup.pos, g.packing_iterations)?;
+    let eos = &setup.eos;
+    for (q, x) in setup.pos.iter().enumerate() {
+        setup.vel[q] = Vector::<2>::new(
             -u * (w * x[0]).cos() * (w * x[1]).sin(),
             u * (w * x[0]).sin() * (w * x[1]).cos(),
-        ));
+        );
         let p = -0.25 * rho0 * u * u * ((2.0 * w * x[0]).cos() + (2.0 * w * x[1]).cos());
-        rho.push(eos.density_from_pressure(p + eos.pressure(rho0)));
+        setup.rho[q] = eos.density_from_pressure(p + eos.pressure(rho0));
     }
-    let mut config = make_config::<2>(scene)?;
-    config.gravity = Vector::<2>::zeros();
-    config.domain = domain;
-    Ok(Setup {
-        pos,
-        vel,
-        rho,
-        wall_rho: Box::new(move |_| rho0),
-        mass: k.mass(),
-        boundary: Box::new(NoBoundary),
-        config,
-        eos,
-    })
+    setup.config.gravity = Vector::<2>::zeros();
+    setup.config.bounds = None;
+    Ok(setup)
 }
 
 /// Two numbers in `[-1/2, 1/2)` for particle `q`, from the SplitMix64
