@@ -5,11 +5,12 @@
 //! its motion moves each body's particles by that body's motion.
 
 use std::ops::Range;
+use std::sync::Arc;
 
 use sph_core::{Result, SphError, Vector};
 
 use crate::contour::Point;
-use crate::motion::{Oscillation, Static, WallMotion};
+use crate::motion::{Keyframed, Keyframes, Oscillation, Static, WallMotion};
 use crate::registry::{Channel, WallGeometry};
 use crate::{Plane, TankBox};
 
@@ -258,7 +259,7 @@ impl<const D: usize> BodyShape<D> {
 }
 
 /// How a body moves.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum BodyMotion<const D: usize> {
     /// At rest.
     Fixed,
@@ -284,6 +285,8 @@ pub enum BodyMotion<const D: usize> {
         /// Unit axis (3D only; ignored in 2D).
         axis: [f64; 3],
     },
+    /// Keyframes of displacement and (2D) angle ([`Keyframes`]).
+    Keyframes(Arc<Keyframes<D>>),
 }
 
 impl<const D: usize> BodyMotion<D> {
@@ -337,19 +340,30 @@ impl<const D: usize> BodyMotion<D> {
                 }
                 Ok(())
             }
+            Self::Keyframes(k) => {
+                if D != 2 && k.rotates() {
+                    return Err(SphError::invalid(field, "angle", "keyframe angles are 2D only"));
+                }
+                Ok(())
+            }
         }
     }
 
-    /// The motion as a [`WallMotion`].
-    pub fn wall_motion(&self) -> Box<dyn WallMotion<D>> {
-        match *self {
+    /// The motion of the given particles (their reference positions bound
+    /// the speed of a rotation) as a [`WallMotion`].
+    pub fn wall_motion(&self, particles: &[Vector<D>]) -> Box<dyn WallMotion<D>> {
+        let reach = |c: &Vector<D>| particles.iter().fold(0.0f64, |m, x| m.max((x - c).norm()));
+        match self {
             Self::Fixed => Box::new(Static),
-            Self::Velocity(velocity) => Box::new(Translation { velocity }),
-            Self::Sliding(velocity) => Box::new(Sliding { velocity }),
+            Self::Velocity(velocity) => Box::new(Translation { velocity: *velocity }),
+            Self::Sliding(velocity) => Box::new(Sliding { velocity: *velocity }),
             Self::Sinusoidal { amplitude, frequency } => {
-                Box::new(Oscillation { amplitude, omega: 2.0 * std::f64::consts::PI * frequency })
+                Box::new(Oscillation { amplitude: *amplitude, omega: 2.0 * std::f64::consts::PI * frequency })
             }
-            Self::Rotation { centre, omega, axis } => Box::new(Rotation { centre, omega, axis }),
+            Self::Rotation { centre, omega, axis } => {
+                Box::new(Rotation { centre: *centre, omega: *omega, axis: *axis, radius: reach(centre) })
+            }
+            Self::Keyframes(k) => Box::new(Keyframed { frames: k.clone(), radius: reach(&k.centre) }),
         }
     }
 }
@@ -399,6 +413,9 @@ pub struct Rotation<const D: usize> {
     pub omega: f64,
     /// Unit axis (3D).
     pub axis: [f64; 3],
+    /// Bound on the particles' distance from the centre (m), for the
+    /// speed bound `|omega| radius`.
+    pub radius: f64,
 }
 
 impl<const D: usize> Rotation<D> {
@@ -443,10 +460,8 @@ impl<const D: usize> WallMotion<D> for Rotation<D> {
         }
         perp * (-self.omega * self.omega)
     }
-    /// Unbounded in general; the scene's bodies bound it by their extent
-    /// ([`BodySet`] passes the bound).
     fn max_speed(&self, _t: f64) -> f64 {
-        f64::NAN
+        self.omega.abs() * self.radius
     }
 }
 
@@ -563,7 +578,6 @@ impl<const D: usize> BodySet<D> {
 struct PerBody<const D: usize> {
     ends: Vec<usize>,
     motions: Vec<Box<dyn WallMotion<D>>>,
-    speed_bounds: Vec<f64>,
 }
 
 impl<const D: usize> PerBody<D> {
@@ -580,10 +594,7 @@ impl<const D: usize> WallMotion<D> for PerBody<D> {
         self.motions[self.body(k)].acceleration(k, x0, t)
     }
     fn max_speed(&self, t: f64) -> f64 {
-        self.motions.iter().zip(&self.speed_bounds).fold(0.0, |m, (w, b)| {
-            let s = w.max_speed(t);
-            m.max(if s.is_finite() { s } else { *b })
-        })
+        self.motions.iter().fold(0.0, |m, w| m.max(w.max_speed(t)))
     }
     fn rigid(&self) -> bool {
         // each body is rigid, but bodies move against each other: the
@@ -639,24 +650,16 @@ impl<const D: usize> WallGeometry<D> for BodySet<D> {
         if self.all_fixed() {
             return Ok(None);
         }
-        let ranges = self.ranges(dx, layers)?;
-        let mut speed_bounds = Vec::with_capacity(self.bodies.len());
-        for b in &self.bodies {
-            // a rotation's speed: omega times the farthest particle's
-            // distance from the centre
-            let bound = match b.motion {
-                BodyMotion::Rotation { centre, omega, .. } => {
-                    let pts = b.shape.wall_layers(dx, layers)?;
-                    omega.abs() * pts.iter().fold(0.0f64, |m, x| m.max((x - centre).norm()))
-                }
-                _ => 0.0,
-            };
-            speed_bounds.push(bound);
+        let per_body = self.layers_by_body(dx, layers)?;
+        let mut ends = Vec::with_capacity(per_body.len());
+        let mut end = 0;
+        for pts in &per_body {
+            end += pts.len();
+            ends.push(end);
         }
         Ok(Some(Box::new(PerBody {
-            ends: ranges.iter().map(|r| r.end).collect(),
-            motions: self.bodies.iter().map(|b| b.motion.wall_motion()).collect(),
-            speed_bounds,
+            ends,
+            motions: self.bodies.iter().zip(&per_body).map(|(b, pts)| b.motion.wall_motion(pts)).collect(),
         })))
     }
 }
@@ -675,7 +678,7 @@ mod tests {
     #[test]
     fn a_rotating_body_follows_the_formula() {
         let (c, w) = (v2(0.5, 0.25), 1.7);
-        let m = BodyMotion::Rotation { centre: c, omega: w, axis: [0.0, 0.0, 1.0] }.wall_motion();
+        let m = BodyMotion::Rotation { centre: c, omega: w, axis: [0.0, 0.0, 1.0] }.wall_motion(&[]);
         let x0 = v2(1.0, 0.25);
         for t in [0.0, 0.3, 1.1, 4.0] {
             let (x, v) = m.state(0, &x0, t);
@@ -691,7 +694,7 @@ mod tests {
         }
         // 3D: about the z axis, the same as 2D in the x-y plane
         let m3 = BodyMotion::<3>::Rotation { centre: Vector::<3>::zeros(), omega: w, axis: [0.0, 0.0, 1.0] }
-            .wall_motion();
+            .wall_motion(&[]);
         let (x, v) = m3.state(0, &Vector::<3>::new(1.0, 0.0, 2.0), 0.4);
         assert!((x - Vector::<3>::new((w * 0.4).cos(), (w * 0.4).sin(), 2.0)).norm() < 1e-14);
         assert!((v - Vector::<3>::new(-w * (w * 0.4).sin(), w * (w * 0.4).cos(), 0.0)).norm() < 1e-13);
@@ -701,7 +704,7 @@ mod tests {
     #[test]
     fn an_oscillating_body_follows_the_formula() {
         let (a, f) = (v2(0.05, -0.02), 0.8);
-        let m = BodyMotion::Sinusoidal { amplitude: a, frequency: f }.wall_motion();
+        let m = BodyMotion::Sinusoidal { amplitude: a, frequency: f }.wall_motion(&[]);
         let w = 2.0 * std::f64::consts::PI * f;
         for t in [0.0, 0.17, 0.9, 3.3] {
             let (x, v) = m.state(0, &v2(1.0, 2.0), t);

@@ -11,5 +11,6 @@ pub mod output;
 pub mod plot;
 pub mod runner;
 pub mod scene;
+pub mod schema;
 pub mod swallowing;
 pub mod vtk;

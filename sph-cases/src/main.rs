@@ -26,6 +26,12 @@ enum Command {
         /// Case name.
         case: String,
     },
+    /// Print every scene field with its default, unit, allowed values and
+    /// meaning, then the methods and their parameters.
+    Schema {
+        /// Only this case's geometry [default: every case].
+        case: Option<String>,
+    },
     /// Run a case or a scene file and write its outputs.
     Run {
         /// Case name (see `sph list`) or path to a scene .json file.
@@ -67,8 +73,7 @@ enum Command {
 fn load(case: &str, sets: &[String]) -> Result<Scene> {
     let path = std::path::Path::new(case);
     if case.ends_with(".json") || path.is_file() {
-        let text = std::fs::read_to_string(path).map_err(|e| SphError::io(path, e))?;
-        Scene::from_json(&text, sets)
+        Scene::from_file(path, sets)
     } else {
         let mut value = serde_json::to_value(default_scene(case)?).expect("scenes serialise");
         apply_sets(&mut value, sets)?;
@@ -107,6 +112,7 @@ fn main() -> ExitCode {
                 println!("run with: sph run {}", dir.join("swallowing.json").display());
             })
         }
+        Command::Schema { case } => sph_cases::schema::describe(case.as_deref()).map(|t| print!("{t}")),
         Command::Show { case } => default_scene(&case).map(|s| println!("{}", s.filled().to_json())),
         Command::Run { case, out, sets, csv_snapshots, quiet, overwrite, resume } => (|| {
             let mut scene = load(&case, &sets)?;

@@ -457,6 +457,12 @@ pub struct Scene {
     /// Output switches.
     #[serde(default)]
     pub output: OutputOptions,
+    /// The folder of the scene file it was read from: files that the
+    /// scene names by a relative path (a body's keyframes) are found
+    /// there. `None` (a built-in case's scene): the working directory.
+    /// Not part of the scene's JSON.
+    #[serde(skip)]
+    pub dir: Option<std::path::PathBuf>,
 }
 
 /// The most snapshots (and checkpoints) a run may write.
@@ -558,6 +564,15 @@ impl Scene {
         Self::from_value(value)
     }
 
+    /// Read a scene file and apply `sets`; the scene's relative paths are
+    /// then found beside the file ([`Scene::dir`]).
+    pub fn from_file(path: &std::path::Path, sets: &[String]) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| SphError::io(path, e))?;
+        let mut scene = Self::from_json(&text, sets)?;
+        scene.dir = Some(path.parent().map(std::path::Path::to_path_buf).unwrap_or_default());
+        Ok(scene)
+    }
+
     /// Parse a JSON value.
     pub fn from_value(value: Value) -> Result<Self> {
         check_not_flat(&value)?;
@@ -568,6 +583,15 @@ impl Scene {
         })?;
         scene.validate()?;
         Ok(scene)
+    }
+
+    /// Where a path that the scene names is: as given if absolute, else
+    /// in the scene file's folder ([`Scene::dir`]).
+    pub fn resolve(&self, path: &str) -> std::path::PathBuf {
+        match &self.dir {
+            Some(d) if std::path::Path::new(path).is_relative() => d.join(path),
+            _ => std::path::PathBuf::from(path),
+        }
     }
 
     /// The same scene with every method parameter written out (defaults

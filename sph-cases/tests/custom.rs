@@ -145,6 +145,14 @@ fn still_water_probes_and_forces_match_hydrostatics_over_the_run() {
         assert!(worst <= 0.01, "probe {name}: worst {:.3} % off rho g (H - y)", 100.0 * worst);
     }
     assert!(column(&probes, "air_p").iter().all(|p| p.is_nan()), "the probe above the water is dry");
+    // the mid probe's reference series (rho g H / 2, given in units of
+    // rho g H): compared at its three times, within 1 % as the probe is
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["metrics"]["mid_ref_points_compared"].as_f64(), Some(3.0));
+    let worst = summary["metrics"]["mid_ref_max_abs_error"].as_f64().unwrap();
+    assert!(worst <= 0.01 * rho * g * 0.5, "mid against its reference: {worst} Pa");
+    assert!(out.join("probe_mid.svg").is_file());
     // the gauge finds the surface (1 m, the top of the start lattice's
     // particle volumes) within half a particle spacing at every output
     let worst = column(&probes, "surface_eta").iter().fold(0.0f64, |m, e| m.max((e - 1.0).abs()));
@@ -220,7 +228,8 @@ fn every_example_scene_runs_briefly() {
             }
         }
         let out = tmp(path.file_stem().unwrap().to_str().unwrap());
-        let s = Scene::from_value(v).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut s = Scene::from_value(v).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        s.dir = Some(dir.clone());
         run(&s, &out, &RunOptions::quiet()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         if s.case == "custom" {
             let g = &s.geometry;
@@ -270,6 +279,19 @@ fn bad_custom_scenes_name_the_field() {
         (Box::new(|g| g["gravity"] = json!([0.0, -1.0])), "numerics.gravity"),
         (Box::new(|g| g["fluid"] = json!([])), "geometry.fluid"),
         (Box::new(|g| g["probes"][0]["body"] = json!("lid")), "geometry.probes[0].body"),
+        (
+            Box::new(|g| {
+                g["probes"][0]["reference"] = json!({"source": "s", "field": "eta", "points": [[0.0, 1.0]]})
+            }),
+            "geometry.probes[0].reference.field",
+        ),
+        (
+            Box::new(|g| {
+                g["probes"][0]["reference"] =
+                    json!({"source": "s", "field": "p", "points": [[0.0, 1.0]], "scale": [0.0, 1.0]})
+            }),
+            "geometry.probes[0].reference.scale",
+        ),
         (
             Box::new(|g| g["bodies"][0]["shape"] = json!({"channel": {"length": 1.0, "width": -1.0}})),
             "geometry.bodies[0].shape.channel.width",
@@ -397,4 +419,78 @@ fn the_cavity_reference_is_the_shipped_table() {
     inline.sort_by(|a, b| a.0.total_cmp(&b.0));
     file.sort_by(|a, b| a.0.total_cmp(&b.0));
     assert_eq!(inline, file);
+}
+
+/// The wall-pressure example carries Buchner's (2002) series as shipped,
+/// in their dimensionless units, with the scale of H = 0.6 m.
+#[test]
+fn the_wall_pressure_references_are_the_shipped_series() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let scene: Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("examples/dam-break-wall-pressure.json")).unwrap(),
+    )
+    .unwrap();
+    let (h, g): (f64, f64) = (0.6, 9.81);
+    for (probe, file) in [("P1", "p1"), ("P2", "p2")] {
+        let p = scene["geometry"]["probes"].as_array().unwrap().iter().find(|p| p["name"] == probe).unwrap();
+        let r = &p["reference"];
+        let inline: Vec<(f64, f64)> = r["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|q| (q[0].as_f64().unwrap(), q[1].as_f64().unwrap()))
+            .collect();
+        let table =
+            csv(&root.join(format!("data/reference/buchner_2002_dam_break_wall_pressure_{file}.csv")));
+        let shipped: Vec<(f64, f64)> =
+            column(&table, "t_sqrt_g_over_H").into_iter().zip(column(&table, "p_over_rho_g_H")).collect();
+        assert_eq!(inline, shipped, "{probe}");
+        let scale = [r["scale"][0].as_f64().unwrap(), r["scale"][1].as_f64().unwrap()];
+        assert!((scale[0] - (h / g).sqrt()).abs() < 1e-12 && (scale[1] - 1000.0 * g * h).abs() < 1e-9);
+        let wall = &scene["geometry"]["bodies"][0]["shape"]["tank"]["hi"][0];
+        assert_eq!(p["point"][0], *wall, "{probe} is on the end wall");
+    }
+}
+
+/// A body moved by keyframes from a CSV file beside the scene (two keys: a
+/// straight line) runs the same simulation as the same body at the
+/// uniform velocity, to round-off in the forces on it; the file is found
+/// relative to the scene's folder, and keys that do not span the run, a
+/// missing file and a keyed angle in 3D name the field.
+#[test]
+fn a_keyframed_body_moves_as_its_keys_say() {
+    let dir = tmp("keys");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("push.csv"), "# a push at 0.2 m/s\ntime,x,y\n0,0,0\n1,0.2,0\n").unwrap();
+    let mut v = serde_json::to_value(default_scene("custom").unwrap()).unwrap();
+    v["numerics"]["t_end"] = json!(0.02);
+    v["numerics"]["output_every"] = json!(0.005);
+    v["output"] = json!({"vtk": false, "csv_snapshots": false});
+    v["geometry"]["probes"] = json!([]);
+    let mut keyed = v.clone();
+    v["geometry"]["bodies"][1]["motion"] = json!({"velocity": [0.2, 0.0]});
+    keyed["geometry"]["bodies"][1]["motion"] = json!({"keyframes": {"file": "push.csv"}});
+    let (a, b) = (dir.join("velocity"), dir.join("keyed"));
+    run(&scene(v), &a, &RunOptions::quiet()).unwrap();
+    let mut s = scene(keyed.clone());
+    let e = run(&s, &b, &RunOptions::quiet()).unwrap_err().to_string();
+    assert!(e.contains("geometry.bodies[1].motion.keyframes.file"), "without the scene's folder: {e}");
+    s.dir = Some(dir.clone());
+    run(&s, &b, &RunOptions { overwrite: true, ..RunOptions::quiet() }).unwrap();
+    let (fa, fb) = (csv(&a.join("forces.csv")), csv(&b.join("forces.csv")));
+    assert_eq!(fa.1.len(), fb.1.len());
+    let fy = column(&fa, "block_fy");
+    let scale = fy.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+    for name in ["block_fx", "block_fy"] {
+        for (x, y) in column(&fa, name).iter().zip(column(&fb, name)) {
+            assert!((x - y).abs() <= 1e-9 * scale, "{name}: {x} against {y}");
+        }
+    }
+    // keys that end before t_end
+    keyed["numerics"]["t_end"] = json!(2.0);
+    let mut s = scene(keyed);
+    s.dir = Some(dir.clone());
+    let e = run(&s, &dir.join("short"), &RunOptions::quiet()).unwrap_err().to_string();
+    assert!(e.contains("keyframes.file") && e.contains("span the run"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -553,3 +553,47 @@ fn the_seed_dam_break_example_is_the_seed_scene() {
     default["numerics"]["c0"] = seed["numerics"]["c0"].clone();
     assert_eq!(default, seed);
 }
+
+/// `sph schema` documents every field of every case's default scene and
+/// of every example scene (with its method parameters written out), and
+/// prints each case's defaults as `sph show` has them.
+#[test]
+fn the_schema_documents_every_field_of_the_shipped_scenes() {
+    use sph_cases::schema::{describe, leaf_paths, lookup};
+    let mut scenes: Vec<(String, Value)> = CASES
+        .iter()
+        .map(|c| (c.name.to_string(), serde_json::to_value(default_scene(c.name).unwrap().filled()).unwrap()))
+        .collect();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) == Some("json") {
+            let s = Scene::from_json(&std::fs::read_to_string(&path).unwrap(), &[]).unwrap();
+            scenes.push((path.display().to_string(), serde_json::to_value(s.filled()).unwrap()));
+        }
+    }
+    let mut checked = 0;
+    for (name, v) in &scenes {
+        let case = v["case"].as_str().unwrap();
+        for p in leaf_paths(v) {
+            assert!(
+                lookup(case, &p).is_some(),
+                "{name}: `{p}` is not in the schema (sph-cases/src/schema.rs)"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 200, "{checked} fields checked");
+    // a field that is not in the format is not in the schema
+    assert!(lookup("custom", "geometry.bodies[].colour").is_none());
+    let text = describe(Some("dam-break")).unwrap();
+    for line in ["numerics.dx", "geometry.column_width", "methods.kernel:"] {
+        assert!(text.contains(line), "the schema text has {line}");
+    }
+    let dx = default_scene("dam-break").unwrap().numerics.dx;
+    assert!(
+        text.lines().any(|l| l.trim_start().starts_with("numerics.dx") && l.contains(&format!(" {dx} "))),
+        "the default dx {dx} is printed"
+    );
+    assert!(describe(Some("nonsense")).unwrap_err().to_string().contains("unknown case"));
+}

@@ -55,6 +55,7 @@ const WHY_STABILITY: &str = "a stability row: the gate is that the run finishes,
 const WHY_COMPARISON: &str =
     "a formulation kept for comparison, without a target (the targets are on the default)";
 const WHY_CAVITY: &str = "a custom-scene example against published data (in units of the lid speed); no published tolerance for an SPH cavity at this resolution";
+const WHY_WALL_PRESSURE: &str = "a custom-scene example against an experiment (Buchner 2002), in Pa with rho g H = 5886 Pa; the impact peaks scatter between repeats of such experiments (Lobovsky et al. 2014) and no published tolerance exists for SPH at H/40";
 const WHY_COST: &str = "a cost row: its wall time is the number; the accuracy is gated on the other rows";
 const WHY_RESOLUTION: &str = "another resolution beside the gated one, for the trend with dx";
 const WHY_SWALLOWING: &str =
@@ -213,6 +214,18 @@ const CHECKS: &[Check] = &[
         metrics: &[
             ("vertical_centreline_ref_max_abs_error", Tol::Report(WHY_CAVITY)),
             ("vertical_centreline_ref_rms_error", Tol::Report(WHY_CAVITY)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dam break against a wall, H = 0.6 m at H/40, free-slip walls (examples/dam-break-wall-pressure.json): wall pressure at sensors P1 (y = 0.156 m) and P2 (y = 0.580 m) against Buchner (2002)",
+        case: "examples/dam-break-wall-pressure.json",
+        sets: &["snapshot_every=1"],
+        metrics: &[
+            ("P1_ref_mean_abs_error", Tol::Report(WHY_WALL_PRESSURE)),
+            ("P1_ref_rms_error", Tol::Report(WHY_WALL_PRESSURE)),
+            ("P2_ref_mean_abs_error", Tol::Report(WHY_WALL_PRESSURE)),
         ],
         quick: false,
         expect: Expect::Finish,
@@ -913,8 +926,8 @@ struct Row {
 /// `case` names (a path ending in `.json`, relative to the workspace
 /// root), with the check's sets applied.
 fn scene_for(check: &Check) -> Result<Scene, String> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(check.case);
     let mut v = if check.case.ends_with(".json") {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(check.case);
         let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?
     } else {
@@ -923,7 +936,11 @@ fn scene_for(check: &Check) -> Result<Scene, String> {
     };
     let sets: Vec<String> = check.sets.iter().map(|s| s.to_string()).collect();
     apply_sets(&mut v, &sets).map_err(|e| e.to_string())?;
-    Scene::from_value(v).map_err(|e| e.to_string())
+    let mut scene = Scene::from_value(v).map_err(|e| e.to_string())?;
+    if check.case.ends_with(".json") {
+        scene.dir = path.parent().map(Path::to_path_buf);
+    }
+    Ok(scene)
 }
 
 fn slug(label: &str) -> String {

@@ -38,7 +38,15 @@
 //!   `{"sliding": v}` (in place, the wall moving along itself at `v`: a
 //!   lid), `{"sinusoidal": {"amplitude": A, "frequency": f}}` (Hz) or
 //!   `{"rotation": {"centre": c, "omega": w, "axis": [0, 0, 1]}}` (rad/s;
-//!   the axis in 3D only). Bodies need a layered wall model
+//!   the axis in 3D only) or `{"keyframes": {"file": "paddle.csv",
+//!   "centre": c}}`: a CSV file (a relative path is relative to the scene
+//!   file) with the header `time,x,y` (2D, optionally a fourth column
+//!   `angle`, rad, counter-clockwise about `centre`, by default the
+//!   body's bounding-box centre) or `time,x,y,z` (3D), one row per key:
+//!   the body's displacement from its place in the scene, interpolated by
+//!   natural cubic splines, so the wall's velocity and acceleration are
+//!   continuous ([`sph_boundary::motion::Keyframes`]); the keys must span
+//!   `0` to `t_end`. Bodies need a layered wall model
 //!   (`fixed_layers`, `generalized_walls`); mirror ghosts take a single
 //!   tank at rest, Lennard-Jones walls bodies at rest.
 //! - `probes`, each named and one of:
@@ -53,6 +61,12 @@
 //!   - `"line": {"from": a, "to": b, "points": n, "times": [..]}`: point
 //!     readings at `n` points from `a` to `b`, at the first output at or
 //!     after each time, into `line_<name>.csv`.
+//!
+//!   A point probe or gauge may carry a published time series,
+//!   `"reference": {"source", "field", "points": [[t, value]..], "scale":
+//!   [t_scale, value_scale]}` ([`SeriesReference`]), and a line probe a
+//!   published profile (`line.reference`, [`LineReference`]); the summary
+//!   then gets the deviations `NAME_ref_*` and a plot shows both.
 //!
 //!   With `"body": name` a probe rides on that body (its position is a
 //!   material point of the body). Where no fluid particle is within the
@@ -202,6 +216,15 @@ pub enum MotionSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         axis: Option<[f64; 3]>,
     },
+    /// Keyframes from a CSV file ([`sph_boundary::motion::Keyframes`]).
+    Keyframes {
+        /// The file: relative paths are relative to the scene file.
+        file: String,
+        /// Centre of the keys' rotation (m); by default the centre of the
+        /// body's bounding box.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        centre: Option<Vec<f64>>,
+    },
 }
 
 /// A wall body.
@@ -237,6 +260,63 @@ pub struct ProbeSpec {
     /// the body at its reference position).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub body: Option<String>,
+    /// Published readings to compare a point probe's or gauge's time
+    /// series with.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<SeriesReference>,
+}
+
+/// A published time series at a point probe or gauge: `points` are
+/// `(time, value)` pairs of the quantity `field` (`"p"`, `"rho"`, `"u"`,
+/// `"v"`, `"w"` at a point probe, `"eta"` at a gauge), multiplied by
+/// `scale` (`[time scale, value scale]`, default `[1, 1]`: published
+/// data in units of `sqrt(H/g)` and `rho g H` stay as published). The run's
+/// summary gets `NAME_ref_mean_abs_error`, `NAME_ref_rms_error`,
+/// `NAME_ref_max_abs_error` and `NAME_ref_points_compared`: the probe's
+/// series, interpolated linearly in time, against each reference point
+/// within the run (dry readings skipped), and `probe_NAME.svg` shows both.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeriesReference {
+    /// Where the values come from (a citation).
+    pub source: String,
+    /// The quantity.
+    pub field: String,
+    /// `(time, value)` pairs.
+    pub points: Vec<[f64; 2]>,
+    /// Factors for the time and the value.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<[f64; 2]>,
+}
+
+/// The absolute deviations of a curve `(x, y)` (sorted by `x`), linearly
+/// interpolated, from each reference point it spans.
+fn deviations(curve: &[(f64, f64)], points: &[[f64; 2]]) -> Vec<f64> {
+    points
+        .iter()
+        .filter_map(|p| {
+            let k = curve.partition_point(|q| q.0 < p[0]);
+            if curve.get(k).is_some_and(|q| q.0 == p[0]) {
+                return Some((curve[k].1 - p[1]).abs());
+            }
+            let (lo, hi) = (curve.get(k.checked_sub(1)?)?, curve.get(k)?);
+            let f = if hi.0 > lo.0 { (p[0] - lo.0) / (hi.0 - lo.0) } else { 0.0 };
+            Some((lo.1 + (hi.1 - lo.1) * f - p[1]).abs())
+        })
+        .collect()
+}
+
+/// Write a reference comparison's metrics `NAME_ref_*` (none if no point
+/// was compared).
+fn reference_metrics(summary: &mut Summary, name: &str, errs: &[f64]) -> Result<()> {
+    if errs.is_empty() {
+        return Ok(());
+    }
+    let n = errs.len() as f64;
+    summary.metric(&format!("{name}_ref_max_abs_error"), errs.iter().fold(0.0, |m: f64, e| m.max(*e)))?;
+    summary.metric(&format!("{name}_ref_mean_abs_error"), errs.iter().sum::<f64>() / n)?;
+    summary.metric(&format!("{name}_ref_rms_error"), (errs.iter().map(|e| e * e).sum::<f64>() / n).sqrt())?;
+    summary.metric(&format!("{name}_ref_points_compared"), n)
 }
 
 /// A line probe: `points` points evenly from `from` to `to`, sampled at
@@ -261,8 +341,9 @@ pub struct LineSpec {
 /// value)` pairs in the scene's units, the abscissa being the coordinate
 /// `along` (`"s"`, the distance from `from`, or an axis `"x"`, `"y"`,
 /// `"z"`) and the value the probe quantity `field` (`"p"`, `"rho"`, `"u"`,
-/// `"v"`, `"w"`). The run's summary gets `NAME_ref_max_abs_error` and
-/// `NAME_ref_rms_error`: the last profile, interpolated linearly in the
+/// `"v"`, `"w"`), each multiplied by `scale` (`[abscissa, value]`, default
+/// `[1, 1]`). The run's summary gets `NAME_ref_max_abs_error`,
+/// `NAME_ref_mean_abs_error` and `NAME_ref_rms_error`: the last profile, interpolated linearly in the
 /// abscissa, against each reference point it spans (dry points skipped),
 /// and the plot shows both.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -276,6 +357,9 @@ pub struct LineReference {
     pub field: String,
     /// `(abscissa, value)` pairs.
     pub points: Vec<[f64; 2]>,
+    /// Factors for the abscissa and the value (default `[1, 1]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<[f64; 2]>,
 }
 
 /// The column of a line-probe row (`time, s, x.., p, rho, u..`) for a
@@ -476,13 +560,15 @@ struct Probe<const D: usize> {
     kind: ProbeKind<D>,
     /// The motion of the body it rides on.
     motion: Option<BodyMotion<D>>,
+    /// A published series (scaled), its column and its source.
+    reference: Option<(String, Vec<[f64; 2]>, String)>,
 }
 
 impl<const D: usize> Probe<D> {
     /// Where the probe is at time `t`.
     fn at(&self, x: &Vector<D>, t: f64) -> Vector<D> {
         match &self.motion {
-            Some(m) => m.wall_motion().state(0, x, t).0,
+            Some(m) => m.wall_motion(&[]).state(0, x, t).0,
             None => *x,
         }
     }
@@ -575,8 +661,8 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                 BodyShape::Polyline { points: pts, solid_left }
             }
         };
-        let motion = match &b.motion {
-            MotionSpec::Fixed => BodyMotion::Fixed,
+        let mut motion = match &b.motion {
+            MotionSpec::Fixed | MotionSpec::Keyframes { .. } => BodyMotion::Fixed,
             MotionSpec::Velocity(v) => BodyMotion::Velocity(vector::<D>(&format!("{f}.motion.velocity"), v)?),
             MotionSpec::Sliding(v) => BodyMotion::Sliding(vector::<D>(&format!("{f}.motion.sliding"), v)?),
             MotionSpec::Sinusoidal { amplitude, frequency } => BodyMotion::Sinusoidal {
@@ -605,6 +691,34 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                 }
             }
         };
+        if let MotionSpec::Keyframes { file, centre } = &b.motion {
+            let field = format!("{f}.motion.keyframes.file");
+            let path = scene.resolve(file);
+            let text = std::fs::read_to_string(&path).map_err(|e| {
+                SphError::invalid(
+                    &field,
+                    format!("\"{file}\""),
+                    format!("cannot read {}: {e}", path.display()),
+                )
+            })?;
+            let c = match centre {
+                Some(c) => vector::<D>(&format!("{f}.motion.keyframes.centre"), c)?,
+                None => shape.centre(),
+            };
+            let k = sph_boundary::motion::Keyframes::from_csv(&text, c, &field)?;
+            let (t0, t1) = k.span();
+            if t0 > 0.0 || t1 < scene.numerics.t_end {
+                return Err(SphError::invalid(
+                    field,
+                    format!("keys from {t0} s to {t1} s"),
+                    format!("must span the run, 0 to numerics.t_end = {} s", scene.numerics.t_end),
+                ));
+            }
+            if D != 2 && k.rotates() {
+                return Err(SphError::invalid(field, "angle column", "keyframe angles are 2D only"));
+            }
+            motion = BodyMotion::Keyframes(std::sync::Arc::new(k));
+        }
         bodies.push(Body { name: b.name.clone(), shape, motion });
     }
     let bodies = BodySet::new(bodies)?;
@@ -740,7 +854,7 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
         let motion = match &p.body {
             None => None,
             Some(name) => match bodies.bodies().iter().find(|b| &b.name == name) {
-                Some(b) => Some(b.motion),
+                Some(b) => Some(b.motion.clone()),
                 None => {
                     let known: Vec<&str> = bodies.bodies().iter().map(|b| b.name.as_str()).collect();
                     return Err(SphError::invalid(
@@ -805,7 +919,19 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                         ));
                     }
                 }
-                ProbeKind::Line(a, b, l.points, l.times.clone(), l.reference.clone())
+                let mut reference = l.reference.clone();
+                if let Some(r) = &mut reference {
+                    let [xs, vs] = r.scale.take().unwrap_or([1.0, 1.0]);
+                    if !(xs.is_finite() && xs != 0.0 && vs.is_finite() && vs != 0.0) {
+                        return Err(SphError::invalid(
+                            format!("{f}.line.reference.scale"),
+                            format!("[{xs}, {vs}]"),
+                            "needs finite, non-zero factors",
+                        ));
+                    }
+                    r.points.iter_mut().for_each(|q| *q = [q[0] * xs, q[1] * vs]);
+                }
+                ProbeKind::Line(a, b, l.points, l.times.clone(), reference)
             }
             (Some(pt), None, None) => {
                 let x = vector::<D>(&format!("{f}.point"), pt)?;
@@ -852,7 +978,47 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                 ))
             }
         };
-        probes.push(Probe { name: p.name.clone(), kind, motion });
+        let reference = match (&p.reference, &kind) {
+            (None, _) => None,
+            (Some(_), ProbeKind::Line(..)) => {
+                return Err(SphError::invalid(
+                    format!("{f}.reference"),
+                    "(series)",
+                    "a line probe's reference goes in line.reference (a profile)",
+                ))
+            }
+            (Some(r), k) => {
+                let fields: Vec<&str> = match k {
+                    ProbeKind::Gauge(..) => vec!["eta"],
+                    _ => ["p", "rho"].into_iter().chain(VEL[..D].iter().copied()).collect(),
+                };
+                if !fields.contains(&r.field.as_str()) {
+                    return Err(SphError::invalid(
+                        format!("{f}.reference.field"),
+                        format!("\"{}\"", r.field),
+                        format!("must be one of this probe's readings: {}", fields.join(", ")),
+                    ));
+                }
+                let [ts, vs] = r.scale.unwrap_or([1.0, 1.0]);
+                if !(ts.is_finite() && ts > 0.0 && vs.is_finite() && vs != 0.0) {
+                    return Err(SphError::invalid(
+                        format!("{f}.reference.scale"),
+                        format!("[{ts}, {vs}]"),
+                        "needs a finite time scale > 0 and a finite, non-zero value scale",
+                    ));
+                }
+                if r.points.is_empty() || r.points.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err(SphError::invalid(
+                        format!("{f}.reference.points"),
+                        format!("{} points", r.points.len()),
+                        "needs finite (time, value) pairs",
+                    ));
+                }
+                let pts = r.points.iter().map(|q| [q[0] * ts, q[1] * vs]).collect();
+                Some((format!("{}_{}", p.name, r.field), pts, r.source.clone()))
+            }
+        };
+        probes.push(Probe { name: p.name.clone(), kind, motion, reference });
     }
     let domain = match &g.domain {
         None => None,
@@ -1166,7 +1332,7 @@ impl<const D: usize> CustomObserver<D> {
 
     /// The body's centre at time `t` (the torque's reference point).
     fn centre(&self, c0: &Vector<D>, m: &BodyMotion<D>, t: f64) -> Vector<D> {
-        m.wall_motion().state(0, c0, t).0
+        m.wall_motion(&[]).state(0, c0, t).0
     }
 }
 
@@ -1479,7 +1645,7 @@ fn run_d<const D: usize>(
             .bodies()
             .iter()
             .zip(ranges)
-            .map(|(b, r)| (b.name.clone(), r, b.shape.centre(), b.motion))
+            .map(|(b, r)| (b.name.clone(), r, b.shape.centre(), b.motion.clone()))
             .collect(),
         domain: pl.domain.unwrap_or_else(Domain::open),
     };
@@ -1520,6 +1686,17 @@ fn run_d<const D: usize>(
         }
         fig.write(&out.join(format!("{name}.svg")))?;
         summary.files.extend([format!("{name}.csv"), format!("{name}.svg")]);
+    }
+    for probe in &obs.probes {
+        let Some((col, points, source)) = &probe.reference else { continue };
+        let series: Vec<(f64, f64)> = result.column(col).into_iter().filter(|q| q.1.is_finite()).collect();
+        reference_metrics(summary, &probe.name, &deviations(&series, points))?;
+        let svg = format!("probe_{}.svg", probe.name);
+        Figure::new(&format!("{}: probe {} against the reference", scene.case, probe.name), "t (s)", col)
+            .with(Series::line(col, series))
+            .with(Series::points(source, points.iter().map(|q| (q[0], q[1])).collect()))
+            .write(&out.join(&svg))?;
+        summary.files.push(svg);
     }
     for (probe, (_, rows)) in obs.probes.iter().zip(&obs.lines) {
         let ProbeKind::Line(_, _, _, _, reference) = &probe.kind else { continue };
@@ -1566,30 +1743,7 @@ fn run_d<const D: usize>(
             let mut prof: Vec<(f64, f64)> =
                 rows.iter().filter(|q| q[0] == *last && q[ya].is_finite()).map(|q| (q[xa], q[ya])).collect();
             prof.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let errs: Vec<f64> = r
-                .points
-                .iter()
-                .filter_map(|p| {
-                    let k = prof.partition_point(|q| q.0 < p[0]);
-                    if prof.get(k).is_some_and(|q| q.0 == p[0]) {
-                        return Some((prof[k].1 - p[1]).abs());
-                    }
-                    let (lo, hi) = (prof.get(k.checked_sub(1)?)?, prof.get(k)?);
-                    let f = if hi.0 > lo.0 { (p[0] - lo.0) / (hi.0 - lo.0) } else { 0.0 };
-                    Some((lo.1 + (hi.1 - lo.1) * f - p[1]).abs())
-                })
-                .collect();
-            if !errs.is_empty() {
-                summary.metric(
-                    &format!("{}_ref_max_abs_error", probe.name),
-                    errs.iter().fold(0.0, |m: f64, e| m.max(*e)),
-                )?;
-                summary.metric(
-                    &format!("{}_ref_rms_error", probe.name),
-                    (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt(),
-                )?;
-                summary.metric(&format!("{}_ref_points_compared", probe.name), errs.len() as f64)?;
-            }
+            reference_metrics(summary, &probe.name, &deviations(&prof, &r.points))?;
         }
         let svg = format!("line_{}.svg", probe.name);
         fig.write(&out.join(&svg))?;
@@ -1621,7 +1775,9 @@ pub fn default_scene() -> Scene {
                 {"name": "block", "shape": {"box": {"lo": [0.4, 0.3], "hi": [0.6, 0.5]}}}
             ],
             "probes": [
-                {"name": "mid", "point": [0.2, 0.5]},
+                {"name": "mid", "point": [0.2, 0.5],
+                 "reference": {"source": "rho0 g (H - y), in units of rho0 g H", "field": "p",
+                               "points": [[0.0, 0.5], [0.5, 0.5], [1.0, 0.5]], "scale": [1.0, 9810.0]}},
                 {"name": "deep", "point": [0.8, 0.25]},
                 {"name": "floor", "point": [0.2, 0.0]},
                 {"name": "air", "point": [0.5, 1.3]},
@@ -1660,5 +1816,6 @@ pub fn default_scene() -> Scene {
             ..Methods::default()
         },
         output: OutputOptions::default(),
+        dir: None,
     }
 }

@@ -134,6 +134,7 @@ pub fn seed_scene(three_d: bool) -> Scene {
             ..Methods::default()
         },
         output: OutputOptions::default(),
+        dir: None,
     }
 }
 

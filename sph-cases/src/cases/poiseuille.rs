@@ -85,6 +85,7 @@ pub fn default_scene() -> Scene {
             ..Methods::default()
         },
         output: OutputOptions::default(),
+        dir: None,
     }
 }
 

@@ -89,6 +89,7 @@ pub fn default_scene() -> Scene {
             ..Methods::default()
         },
         output: OutputOptions::default(),
+        dir: None,
     }
 }
 

@@ -205,6 +205,7 @@ pub fn default_scene() -> Scene {
         },
         methods: Methods::default(),
         output: OutputOptions::default(),
+        dir: None,
     }
 }
 
