@@ -25,6 +25,10 @@ enum Command {
     Show {
         /// Case name.
         case: String,
+        /// Print the case as the custom scene of its preset (same fluid,
+        /// walls and numbers; add bodies and probes to it).
+        #[arg(long)]
+        as_custom: bool,
     },
     /// Print every scene field with its default, unit, allowed values and
     /// meaning, then the methods and their parameters.
@@ -113,7 +117,9 @@ fn main() -> ExitCode {
             })
         }
         Command::Schema { case } => sph_cases::schema::describe(case.as_deref()).map(|t| print!("{t}")),
-        Command::Show { case } => default_scene(&case).map(|s| println!("{}", s.filled().to_json())),
+        Command::Show { case, as_custom } => default_scene(&case)
+            .and_then(|s| if as_custom { sph_cases::cases::as_custom(&s) } else { Ok(s) })
+            .map(|s| println!("{}", s.filled().to_json())),
         Command::Run { case, out, sets, csv_snapshots, quiet, overwrite, resume } => (|| {
             let mut scene = load(&case, &sets)?;
             if csv_snapshots {

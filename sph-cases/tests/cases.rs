@@ -460,3 +460,36 @@ fn the_swallowing_walls_are_fixed_layers_or_generalized_walls() {
     assert!(err.contains("methods.boundary") && err.contains("generalized_walls"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The geometric cases are presets of the custom-scene builder: a case and
+/// the scene `sph show CASE --as-custom` prints for it (read back from its
+/// JSON) run the same simulation, bit for bit (the last snapshot's
+/// particles); Taylor-Green, whose start is no region of a scene file, is
+/// refused with the reason.
+#[test]
+fn a_preset_and_its_custom_scene_run_the_same_simulation() {
+    for (case, t_end) in
+        [("hydrostatic", 0.05), ("dam-break", 0.05), ("poiseuille", 0.02), ("dam-break-3d", 0.01)]
+    {
+        let sets = [
+            format!("t_end={t_end}"),
+            format!("snapshot_every={t_end}"),
+            format!("output_every={t_end}"),
+            "output.vtk=false".to_string(),
+            "output.csv_snapshots=true".to_string(),
+        ];
+        let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let preset = scene(case, &refs);
+        let custom = Scene::from_json(&sph_cases::cases::as_custom(&preset).unwrap().to_json(), &[]).unwrap();
+        assert_eq!(custom.case, "custom");
+        let (a, b) = (tempdir(&format!("{case}-preset")), tempdir(&format!("{case}-custom")));
+        run_in(&preset, &a);
+        run_in(&custom, &b);
+        let last = |d: &Path| std::fs::read_to_string(d.join("snapshot_00001.csv")).unwrap();
+        assert!(last(&a) == last(&b), "{case}: the preset and its custom scene part");
+        let _ = std::fs::remove_dir_all(&a);
+        let _ = std::fs::remove_dir_all(&b);
+    }
+    let e = sph_cases::cases::as_custom(&scene("taylor-green", &[])).unwrap_err().to_string();
+    assert!(e.contains("velocity field"), "{e}");
+}

@@ -1605,6 +1605,28 @@ impl CustomGeometry {
     }
 }
 
+impl CustomGeometry {
+    /// The upper corner of the first fluid region's box (a preset's
+    /// lattice box).
+    pub(crate) fn fluid_box_hi(&self) -> Vec<f64> {
+        match self.fluid.first().map(|f| &f.shape) {
+            Some(ShapeSpec::Box { hi, .. }) => hi.clone(),
+            _ => Vec::new(),
+        }
+    }
+}
+
+/// A built-in case's scene as a custom scene of the preset's geometry: the
+/// case's numerics with its sound speed written out, its methods and
+/// output, no probes.
+pub(crate) fn scene_of(scene: &Scene, g: &CustomGeometry, c0: f64) -> Scene {
+    let mut s = scene.clone();
+    s.case = "custom".into();
+    s.geometry = serde_json::to_value(g).expect("geometries serialise");
+    s.numerics.c0 = Some(c0);
+    s
+}
+
 /// Run a custom scene.
 pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) -> Result<RunOutput> {
     let geom: CustomGeometry = scene.geometry()?;

@@ -230,11 +230,10 @@ impl<const D: usize> Observer<D> for DamObserver {
 }
 
 /// The initial state of the column, its walls and the terms of the scene.
-fn build<const D: usize>(
-    scene: &Scene,
-    geom: &DamBreakGeometry,
-    k: &dyn crate::runner::KernelInfo<D>,
-) -> Result<Setup<D>> {
+/// The case as a preset of the custom-scene builder: its geometry (the
+/// column's lattice box, hydrostatic, in an open tank) and its sound
+/// speed.
+fn preset<const D: usize>(scene: &Scene, geom: &DamBreakGeometry) -> Result<(CustomGeometry, f64)> {
     let n = &scene.numerics;
     let dx = n.dx;
     for (field, v) in [
@@ -281,8 +280,6 @@ fn build<const D: usize>(
     if D == 3 {
         hi[1] = depth;
     }
-    // the preset: the column, hydrostatic, in an open tank, built by the
-    // custom-scene builder at this sound speed
     let geometry = CustomGeometry::preset(
         sizes,
         true,
@@ -292,6 +289,37 @@ fn build<const D: usize>(
             motion: MotionSpec::Fixed,
         }],
     );
+    Ok((geometry, c0))
+}
+
+/// The case as a custom scene (`sph show dam-break --as-custom`): the
+/// same set-up (the walls' start density aside: the builder's rule takes
+/// the floor a few layers beyond the column too), with the custom case's
+/// probes and forces in place of the front and height metrics.
+pub fn as_custom(scene: &Scene) -> Result<Scene> {
+    let g: DamBreakGeometry = scene.geometry()?;
+    let (geometry, c0) = match scene.case.as_str() {
+        "dam-break-3d" => preset::<3>(scene, &g)?,
+        _ => preset::<2>(scene, &g)?,
+    };
+    Ok(custom::scene_of(scene, &geometry, c0))
+}
+
+fn build<const D: usize>(
+    scene: &Scene,
+    geom: &DamBreakGeometry,
+    k: &dyn crate::runner::KernelInfo<D>,
+) -> Result<Setup<D>> {
+    let (n, dx) = (&scene.numerics, scene.numerics.dx);
+    let (geometry, c0) = preset::<D>(scene, geom)?;
+    let sizes = Vector::<D>::from_iterator(geometry.fluid_box_hi());
+    let (g, surface) = (n.gravity, sizes[D - 1]);
+    let mut hi = Vector::<D>::zeros();
+    hi[0] = geom.tank_width;
+    hi[D - 1] = geom.tank_height;
+    if D == 3 {
+        hi[1] = geom.depth.unwrap_or(0.0);
+    }
     let mut preset = scene.clone();
     preset.numerics.c0 = Some(c0);
     let mut setup = custom::preset_setup::<D>(&preset, &geometry, k, None)?;

@@ -113,7 +113,9 @@ impl Observer<2> for HydroObserver {
     }
 }
 
-fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
+/// The case as a preset of the custom-scene builder: its geometry (the
+/// water's lattice box in an open tank as wide) and its sound speed.
+fn preset(scene: &Scene, g: &HydrostaticGeometry) -> Result<(CustomGeometry, f64)> {
     let n = &scene.numerics;
     let dx = n.dx;
     for (f, v) in [
@@ -142,8 +144,6 @@ fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Resul
         10.0 * (2.0 * n.gravity * surface).sqrt(),
         "10 sqrt(2 g H)",
     )?;
-    // the preset: the water's lattice box in an open tank as wide, built
-    // by the custom-scene builder at this sound speed
     let width = nx as f64 * dx;
     let geometry = CustomGeometry::preset(
         Vector::<2>::new(width, surface),
@@ -154,9 +154,23 @@ fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Resul
             motion: MotionSpec::Fixed,
         }],
     );
+    Ok((geometry, c0))
+}
+
+/// The case as a custom scene (`sph show hydrostatic --as-custom`): the
+/// same set-up, with the custom case's probes and forces in place of the
+/// pressure-profile metrics.
+pub fn as_custom(scene: &Scene) -> Result<Scene> {
+    let (geometry, c0) = preset(scene, &scene.geometry()?)?;
+    Ok(custom::scene_of(scene, &geometry, c0))
+}
+
+fn build(scene: &Scene, g: &HydrostaticGeometry, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
+    let (geometry, c0) = preset(scene, g)?;
     let mut preset = scene.clone();
     preset.numerics.c0 = Some(c0);
     let mut setup = custom::preset_setup::<2>(&preset, &geometry, k, None)?;
+    let (dx, width) = (scene.numerics.dx, geometry.fluid_box_hi()[0]);
     let m = (scene.methods.wall_layers() + 1) as f64 * dx;
     setup.config.bounds = Some((Vector::<2>::new(-m, -m), Vector::<2>::new(width + m, 3.0 * g.tank_height)));
     Ok(setup)

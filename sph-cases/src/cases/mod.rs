@@ -83,6 +83,27 @@ pub fn default_scene(name: &str) -> Result<Scene> {
     })
 }
 
+/// A built-in case's scene as the custom scene of its preset (`sph show
+/// CASE --as-custom`): the same fluid, walls, wall model and numbers,
+/// editable as a scene file (add bodies, probes), with the custom case's
+/// outputs in place of the case's own metrics.
+pub fn as_custom(scene: &Scene) -> Result<Scene> {
+    match scene.case.as_str() {
+        "dam-break" | "dam-break-3d" => dam_break::as_custom(scene),
+        "hydrostatic" => hydrostatic::as_custom(scene),
+        "poiseuille" => poiseuille::as_custom(scene),
+        "custom" => Ok(scene.clone()),
+        other => Err(SphError::invalid(
+            "case",
+            format!("\"{other}\""),
+            match other {
+                "taylor-green" => "its start (a perturbed, packed lattice with the vortex's velocity field) is not a fluid region of a scene file",
+                _ => "this case is not a preset of the custom-scene builder (the presets: dam-break, dam-break-3d, hydrostatic, poiseuille)",
+            },
+        )),
+    }
+}
+
 /// The writer name in the `manifest.json` of a run's folder.
 pub const RUN_WRITER: &str = "sph run";
 

@@ -131,7 +131,10 @@ impl Observer<2> for PoiseuilleObserver {
     }
 }
 
-fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
+/// The case as a preset of the custom-scene builder: its geometry (the
+/// fluid's lattice box in a channel as long, periodic along x) and its
+/// sound speed.
+fn preset(scene: &Scene, g: &PoiseuilleGeometry) -> Result<(CustomGeometry, f64)> {
     let n = &scene.numerics;
     let dx = n.dx;
     if !(g.channel_width.is_finite() && g.channel_width >= 2.0 * dx) {
@@ -149,21 +152,9 @@ fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result
     let nx = g.length_in_dx;
     let lx = nx as f64 * dx;
     let ([_, nz], _) = crate::runner::lattice_counts([lx, g.channel_width], dx)?;
-    if lx < 3.0 * k.support() {
-        return Err(SphError::invalid(
-            "geometry.length_in_dx",
-            nx,
-            format!(
-                "the periodic length {lx:e} m must be at least 3 kernel supports ({:e} m)",
-                3.0 * k.support()
-            ),
-        ));
-    }
     let l = nz as f64 * dx;
     let umax = g.body_force.abs() * l * l / (8.0 * nu);
     let c0 = n.c0.unwrap_or((10.0 * umax).max(1e-12));
-    // the preset: the fluid's lattice box in a channel as long, periodic
-    // along x, built by the custom-scene builder at this sound speed
     let mut geometry = CustomGeometry::preset(
         Vector::<2>::new(lx, l),
         false,
@@ -175,6 +166,41 @@ fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result
     );
     geometry.domain =
         Some(DomainSpec { lo: vec![0.0, -1.0], hi: vec![lx, 1.0], periodic: vec![true, false] });
+    Ok((geometry, c0))
+}
+
+/// The case as a custom scene (`sph show poiseuille --as-custom`): the same
+/// set-up, the body force as the gravity vector's first component, with
+/// the custom case's probes and forces in place of the profile metrics
+/// (the Lennard-Jones walls' default strength is the builder's there,
+/// `c0^2 / 100`, not this case's `c0^2`).
+pub fn as_custom(scene: &Scene) -> Result<Scene> {
+    let g: PoiseuilleGeometry = scene.geometry()?;
+    let (mut geometry, c0) = preset(scene, &g)?;
+    let mut s = scene.clone();
+    let gn = g.body_force.hypot(scene.numerics.gravity);
+    if gn > 0.0 {
+        geometry.gravity = Some(vec![g.body_force, -scene.numerics.gravity]);
+        s.numerics.gravity = gn;
+    }
+    Ok(custom::scene_of(&s, &geometry, c0))
+}
+
+fn build(scene: &Scene, g: &PoiseuilleGeometry, k: &dyn KernelInfo<2>) -> Result<Setup<2>> {
+    let (n, dx) = (&scene.numerics, scene.numerics.dx);
+    let (geometry, c0) = preset(scene, g)?;
+    let (lx, l) = (g.length_in_dx as f64 * dx, geometry.fluid_box_hi()[1]);
+    let nx = g.length_in_dx;
+    if lx < 3.0 * k.support() {
+        return Err(SphError::invalid(
+            "geometry.length_in_dx",
+            nx,
+            format!(
+                "the periodic length {lx:e} m must be at least 3 kernel supports ({:e} m)",
+                3.0 * k.support()
+            ),
+        ));
+    }
     let mut preset = scene.clone();
     preset.numerics.c0 = Some(c0);
     let mut setup = custom::preset_setup::<2>(&preset, &geometry, k, Some(c0 * c0))?;
