@@ -274,7 +274,8 @@ pub struct ProbeSpec {
 /// summary gets `NAME_ref_mean_abs_error`, `NAME_ref_rms_error`,
 /// `NAME_ref_max_abs_error` and `NAME_ref_points_compared`: the probe's
 /// series, interpolated linearly in time, against each reference point
-/// within the run (dry readings skipped), and `probe_NAME.svg` shows both.
+/// within the run (a point next to a dry reading skipped), and
+/// `probe_NAME.svg` shows both.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SeriesReference {
@@ -1711,8 +1712,11 @@ fn run_d<const D: usize>(
     }
     for probe in &obs.probes {
         let Some((col, points, source)) = &probe.reference else { continue };
-        let series: Vec<(f64, f64)> = result.column(col).into_iter().filter(|q| q.1.is_finite()).collect();
-        reference_metrics(summary, &probe.name, &deviations(&series, points))?;
+        // a reference point next to a dry reading (NaN) is not compared
+        let series = result.column(col);
+        let errs: Vec<f64> = deviations(&series, points).into_iter().filter(|e| e.is_finite()).collect();
+        reference_metrics(summary, &probe.name, &errs)?;
+        let series: Vec<(f64, f64)> = series.into_iter().filter(|q| q.1.is_finite()).collect();
         let svg = format!("probe_{}.svg", probe.name);
         Figure::new(&format!("{}: probe {} against the reference", scene.case, probe.name), "t (s)", col)
             .with(Series::line(col, series))
