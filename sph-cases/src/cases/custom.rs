@@ -539,6 +539,8 @@ struct Plan<const D: usize> {
     /// The Lennard-Jones strength a preset fixes (`None`: the builder's
     /// rule).
     lj_strength: Option<f64>,
+    /// The bodies' wall particles at their reference positions.
+    walls: Vec<Vector<D>>,
 }
 
 /// What a probe measures.
@@ -1039,7 +1041,19 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
             )?)
         }
     };
-    Ok(Plan { gravity, bodies, layers, c0, fluid, removed, columns, probes, domain, lj_strength: None })
+    Ok(Plan {
+        gravity,
+        bodies,
+        layers,
+        c0,
+        fluid,
+        removed,
+        columns,
+        probes,
+        domain,
+        lj_strength: None,
+        walls,
+    })
 }
 
 /// The fluid particles a custom scene starts from (positions, as `D`
@@ -1527,9 +1541,8 @@ fn build<const D: usize>(
     // motion takes them up to t_end (sampled 64 times), widened on every
     // side by the wall layers and half the scene's size (room for
     // splashes); a fluid particle past them stops the run
-    let walls =
-        if pl.bodies.bodies().is_empty() { Vec::new() } else { pl.bodies.wall_layers(n.dx, pl.layers)? };
-    let (mut lo, mut hi) = pos.iter().chain(&walls).fold((pos[0], pos[0]), |(a, b), x| (a.inf(x), b.sup(x)));
+    let walls = &pl.walls;
+    let (mut lo, mut hi) = pos.iter().chain(walls).fold((pos[0], pos[0]), |(a, b), x| (a.inf(x), b.sup(x)));
     if let Some(m) = pl.bodies.motion(n.dx, pl.layers)? {
         for step in 1..=64 {
             let t = n.t_end * step as f64 / 64.0;
