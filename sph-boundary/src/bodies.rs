@@ -9,6 +9,7 @@ use std::sync::Arc;
 
 use sph_core::{Result, SphError, Vector};
 
+use crate::conforming::{offset_layers, Near, Outline, SKIP_SPACING};
 use crate::contour::Point;
 use crate::motion::{Keyframed, Keyframes, Oscillation, Static, WallMotion};
 use crate::registry::{Channel, WallGeometry};
@@ -50,29 +51,31 @@ pub enum BodyShape<const D: usize> {
     },
 }
 
+/// How a polygon or polyline body is filled with wall particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Fill {
+    /// The fluid's lattice ([`BodyShape::wall_layers`]): a staircase along
+    /// a slanted outline that continues the fluid lattice exactly.
+    #[default]
+    Lattice,
+    /// Layers along the outline ([`BodyShape::conforming_layers`]).
+    Conforming,
+}
+
+/// The number of vertices of a polygon or polyline.
+fn outline_len<const D: usize>(s: &BodyShape<D>) -> usize {
+    match s {
+        BodyShape::Polygon(p) | BodyShape::Polyline { points: p, .. } => p.len(),
+        _ => 0,
+    }
+}
+
 /// A planar point as a point of `D` dimensions (the others zero).
 fn lift<const D: usize>(p: Point) -> Vector<D> {
     let mut x = Vector::<D>::zeros();
     x[0] = p[0];
     x[1] = p[1];
     x
-}
-
-/// Distance from `x` to the open polyline `p`, and the cross product of
-/// the nearest segment's direction with `x` less its nearest point
-/// (positive to the left).
-fn polyline_distance(p: &[Point], x: Point) -> (f64, f64) {
-    let mut best = (f64::INFINITY, 0.0);
-    for w in p.windows(2) {
-        let (a, ab) = (w[0], w[1] - w[0]);
-        let l2 = ab.norm_squared();
-        let s = if l2 > 0.0 { ((x - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
-        let d = (a + ab * s - x).norm();
-        if d < best.0 {
-            best = (d, ab[0] * (x - a)[1] - ab[1] * (x - a)[0]);
-        }
-    }
-    best
 }
 
 impl<const D: usize> BodyShape<D> {
@@ -166,22 +169,75 @@ impl<const D: usize> BodyShape<D> {
             Self::Solid { lo, hi } => (0..D).all(|k| x[k] >= lo[k] && x[k] <= hi[k]),
             Self::Polygon(p) => crate::contour::contains(p, Point::new(x[0], x[1])),
             Self::Polyline { points, solid_left } => {
-                let (d, side) = polyline_distance(points, Point::new(x[0], x[1]));
+                let (d, side) = crate::contour::polyline_distance(points, Point::new(x[0], x[1]));
                 d < band && (side > 0.0) == *solid_left && side != 0.0
             }
         }
     }
 
-    /// Centres of `layers` layers of wall particles at spacing `dx`.
+    /// Centres of `layers` layers of wall particles at spacing `dx`, on
+    /// the lattice of cell centres `(i + 1/2) dx` (the fluid's), within
+    /// `layers dx` of the surface in the solid (the channel's own rows for
+    /// a channel): along a slanted or curved outline, a staircase that
+    /// continues the fluid lattice.
     pub fn wall_layers(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
         match self {
-            Self::Tank(t) => return t.wall_layers(dx, layers),
+            Self::Tank(t) => t.wall_layers(dx, layers),
             Self::Channel(c) => {
                 self.validate()?;
-                return Ok(c.wall_layers(dx, layers)?.into_iter().map(lift).collect());
+                Ok(c.wall_layers(dx, layers)?.into_iter().map(lift).collect())
             }
-            _ => self.validate()?,
+            _ => {
+                self.validate()?;
+                let out = self.lattice_band(dx, layers)?;
+                if out.is_empty() {
+                    let (lo, hi) = self.corners(layers as f64 * dx);
+                    return Err(SphError::InvalidGeometry(format!(
+                        "a body spanning {:?} to {:?} holds no lattice point at dx = {dx}",
+                        lo.as_slice(),
+                        hi.as_slice()
+                    )));
+                }
+                Ok(out)
+            }
         }
+    }
+
+    /// Wall layers that follow the outline of a polygon or polyline
+    /// ([`Fill::Conforming`]): layer `k` at `(k + 1/2) dx` under it, each
+    /// resampled at arc-length spacing about `dx`
+    /// ([`crate::conforming::offset_layers`]), and where those layers are
+    /// cut (a sharp corner, a part thinner than the layers) the lattice
+    /// points of the band that are at least [`SKIP_SPACING`]` dx` from
+    /// them. Other shapes: [`BodyShape::wall_layers`].
+    pub fn conforming_layers(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
+        let outline = match self {
+            Self::Polygon(p) => Outline::polygon(p, true),
+            Self::Polyline { points, solid_left } => Outline::polyline(points, *solid_left),
+            _ => return self.wall_layers(dx, layers),
+        };
+        self.validate()?;
+        let offsets: Vec<f64> = (0..layers).map(|k| (k as f64 + 0.5) * dx).collect();
+        let mut pts: Vec<Vector<D>> =
+            offset_layers(&outline, &offsets, dx, 0.0)?.into_iter().map(lift).collect();
+        let mut near = Near::new(SKIP_SPACING * dx);
+        pts.iter().for_each(|x| near.add(Point::new(x[0], x[1])));
+        let top_up = self.lattice_band(dx, layers)?;
+        pts.extend(top_up.into_iter().filter(|x| !near.any_within(Point::new(x[0], x[1]))));
+        if pts.is_empty() {
+            return Err(SphError::InvalidGeometry(format!(
+                "a body of {} vertices holds no wall particle at dx = {dx}",
+                outline_len(self)
+            )));
+        }
+        Ok(pts)
+    }
+
+    /// The points of the lattice of cell centres `(i + 1/2) dx` in the
+    /// body's solid within `layers dx` of its surface (the wall layers of a
+    /// box; where the outline-following layers of a polygon or polyline
+    /// are cut).
+    fn lattice_band(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
         let band = layers as f64 * dx;
         let (lo, hi) = self.corners(band);
         let first: [i64; D] = std::array::from_fn(|k| (lo[k] / dx - 0.5).ceil() as i64);
@@ -207,19 +263,11 @@ impl<const D: usize> BodyShape<D> {
                     let q = Point::new(x[0], x[1]);
                     crate::contour::contains(p, q) && crate::contour::distance(p, q) < band
                 }
-                Self::Polyline { .. } => self.in_solid(&x, dx, layers),
-                Self::Tank(_) | Self::Channel(_) => unreachable!("handled above"),
+                _ => self.in_solid(&x, dx, layers),
             };
             if keep {
                 out.push(x);
             }
-        }
-        if out.is_empty() {
-            return Err(SphError::InvalidGeometry(format!(
-                "a body spanning {:?} to {:?} holds no lattice point at dx = {dx}",
-                lo.as_slice(),
-                hi.as_slice()
-            )));
         }
         Ok(out)
     }
@@ -474,6 +522,30 @@ pub struct Body<const D: usize> {
     pub shape: BodyShape<D>,
     /// Motion.
     pub motion: BodyMotion<D>,
+    /// How a polygon or polyline is filled (other shapes: their lattice).
+    pub fill: Fill,
+}
+
+impl<const D: usize> Body<D> {
+    /// A body filled on the lattice ([`Fill::Lattice`]).
+    pub fn new(name: impl Into<String>, shape: BodyShape<D>, motion: BodyMotion<D>) -> Self {
+        Self { name: name.into(), shape, motion, fill: Fill::Lattice }
+    }
+
+    /// The body's wall particles at its reference position, by its fill.
+    pub fn wall_layers(&self, dx: f64, layers: usize) -> Result<Vec<Vector<D>>> {
+        match self.fill {
+            Fill::Lattice => self.shape.wall_layers(dx, layers),
+            Fill::Conforming => self.shape.conforming_layers(dx, layers),
+        }
+    }
+
+    /// True if the body's wall follows its outline (a polygon or polyline
+    /// with [`Fill::Conforming`]).
+    pub fn conforming(&self) -> bool {
+        self.fill == Fill::Conforming
+            && matches!(self.shape, BodyShape::Polygon(_) | BodyShape::Polyline { .. })
+    }
 }
 
 /// The bodies of a scene as one [`WallGeometry`]. The wall particles are
@@ -529,14 +601,14 @@ impl<const D: usize> BodySet<D> {
 
     /// Each body's wall particles. Where bodies overlap at their reference
     /// positions (a shelf that runs into a tank's side wall), a particle
-    /// within `dx/2` of an earlier body's is left out: the earlier body
-    /// keeps the place.
+    /// nearer than [`crate::conforming::SKIP_SPACING`]` dx` to an earlier
+    /// body's is left out: the earlier body keeps the place.
     fn layers_by_body(&self, dx: f64, layers: usize) -> Result<Vec<Vec<Vector<D>>>> {
         let mut taken: std::collections::HashMap<[i64; D], Vec<Vector<D>>> = std::collections::HashMap::new();
         let key = |x: &Vector<D>| -> [i64; D] { std::array::from_fn(|k| (x[k] / dx).floor() as i64) };
         let mut out = Vec::with_capacity(self.bodies.len());
         for b in &self.bodies {
-            let pts = b.shape.wall_layers(dx, layers)?;
+            let pts = b.wall_layers(dx, layers)?;
             let kept: Vec<Vector<D>> = pts
                 .into_iter()
                 .filter(|x| {
@@ -549,7 +621,7 @@ impl<const D: usize> BodySet<D> {
                             rem /= 3;
                             c[k] + o
                         });
-                        taken.get(&n).is_some_and(|v| v.iter().any(|y| (y - *x).norm() < 0.5 * dx))
+                        taken.get(&n).is_some_and(|v| v.iter().any(|y| (y - *x).norm() < SKIP_SPACING * dx))
                     })
                 })
                 .collect();
@@ -566,6 +638,20 @@ impl<const D: usize> BodySet<D> {
     /// position).
     pub fn in_solid(&self, x: &Vector<D>, dx: f64, layers: usize) -> bool {
         self.bodies.iter().any(|b| b.shape.in_solid(x, dx, layers))
+    }
+
+    /// True if `x` is nearer than `r` to the outline of a conforming
+    /// polygon or polyline body ([`Body::conforming`], at its reference
+    /// position): where the fluid lattice meets a wall that is not on it,
+    /// the fluid keeps the clearance `dx/2` that it has from a lattice
+    /// wall's face.
+    pub fn near_outline(&self, x: &Vector<D>, r: f64) -> bool {
+        let q = Point::new(x[0], x[1]);
+        self.bodies.iter().filter(|b| b.conforming()).any(|b| match &b.shape {
+            BodyShape::Polygon(p) => crate::contour::distance(p, q) < r,
+            BodyShape::Polyline { points, .. } => crate::contour::polyline_distance(points, q).0 < r,
+            _ => false,
+        })
     }
 
     /// True if every body is at rest.
@@ -726,8 +812,7 @@ mod tests {
         assert_eq!(shape.wall_layers(dx, layers).unwrap(), c.wall_layers(dx, layers).unwrap());
         assert!(shape.in_solid(&v2(0.3, -0.1), dx, layers) && shape.in_solid(&v2(7.0, 0.5), dx, layers));
         assert!(!shape.in_solid(&v2(0.3, 0.2), dx, layers) && !shape.in_solid(&v2(0.3, -0.2), dx, layers));
-        let set =
-            BodySet::new(vec![Body { name: "walls".into(), shape, motion: BodyMotion::Fixed }]).unwrap();
+        let set = BodySet::new(vec![Body::new("walls", shape, BodyMotion::Fixed)]).unwrap();
         let planes = set.planes().unwrap();
         assert_eq!(planes.len(), 2);
         assert_eq!((planes[1].point[1], planes[1].normal[1]), (0.4, -1.0));
@@ -744,11 +829,13 @@ mod tests {
                 name: "tank".into(),
                 shape: BodyShape::Tank(TankBox { lo: v2(0.0, 0.0), hi: v2(1.0, 1.0), open_top: true }),
                 motion: BodyMotion::Fixed,
+                fill: Fill::Lattice,
             },
             Body {
                 name: "lid".into(),
                 shape: BodyShape::Solid { lo: v2(0.0, 1.2), hi: v2(1.0, 1.3) },
                 motion: BodyMotion::Velocity(v2(0.5, 0.0)),
+                fill: Fill::Lattice,
             },
         ])
         .unwrap();
@@ -771,28 +858,80 @@ mod tests {
     }
 
     /// Where a shelf runs into a tank's side walls, the tank keeps the
-    /// shared places: no two wall particles closer than dx/2.
+    /// shared places: no two wall particles closer than 0.75 dx, with the
+    /// shelf on the lattice or along its outline (on a lattice face, the
+    /// same places).
     #[test]
     fn overlapping_bodies_share_no_wall_particle() {
         let dx = 0.1;
-        let set = BodySet::new(vec![
-            Body {
-                name: "tank".into(),
-                shape: BodyShape::Tank(TankBox { lo: v2(0.0, 0.0), hi: v2(1.0, 1.0), open_top: true }),
-                motion: BodyMotion::Fixed,
-            },
-            Body {
-                name: "shelf".into(),
-                shape: BodyShape::Polyline { points: vec![v2(0.0, 0.5), v2(1.0, 0.5)], solid_left: false },
-                motion: BodyMotion::Fixed,
-            },
-        ])
-        .unwrap();
-        let pts = set.wall_layers(dx, 3).unwrap();
-        for (i, a) in pts.iter().enumerate() {
-            assert!(pts[..i].iter().all(|b| (a - b).norm() >= 0.5 * dx), "particle {i} at {a:?} is doubled");
+        for fill in [Fill::Lattice, Fill::Conforming] {
+            let set = BodySet::new(vec![
+                Body::new(
+                    "tank",
+                    BodyShape::Tank(TankBox { lo: v2(0.0, 0.0), hi: v2(1.0, 1.0), open_top: true }),
+                    BodyMotion::Fixed,
+                ),
+                Body {
+                    fill,
+                    ..Body::new(
+                        "shelf",
+                        BodyShape::Polyline { points: vec![v2(0.0, 0.5), v2(1.0, 0.5)], solid_left: false },
+                        BodyMotion::Fixed,
+                    )
+                },
+            ])
+            .unwrap();
+            let pts = set.wall_layers(dx, 3).unwrap();
+            for (i, a) in pts.iter().enumerate() {
+                assert!(
+                    pts[..i].iter().all(|b| (a - b).norm() >= SKIP_SPACING * dx),
+                    "{fill:?}: particle {i} at {a:?} is doubled"
+                );
+            }
+            let r = set.ranges(dx, 3).unwrap();
+            assert_eq!(r[1].len(), 10 * 3, "{fill:?}: the shelf keeps its 10 columns of 3 inside the tank");
+            let shelf = &pts[r[1].clone()];
+            assert!(
+                shelf.iter().all(|x| (0..3).any(|k| (x[1] - (0.45 - k as f64 * dx)).abs() < 1e-12)),
+                "{fill:?}: rows at (k + 1/2) dx under the shelf"
+            );
         }
-        let r = set.ranges(dx, 3).unwrap();
-        assert_eq!(r[1].len(), 10 * 3, "the shelf keeps its 10 columns of 3 inside the tank");
+    }
+
+    /// A conforming triangle's wall: every particle of its layers at
+    /// `(k + 1/2) dx` inside an edge (or on the lattice where the layers
+    /// are cut at the corners), about `dx` apart, and each layer's count
+    /// the length of its offset outline over `dx` within two per edge: the
+    /// layer is cut at each corner, and each cut end may gain or lose a
+    /// particle to the rounding of its run's resampling and to the shared
+    /// corner.
+    #[test]
+    fn a_conforming_polygon_wall_follows_its_edges() {
+        let (dx, layers) = (0.02, 3);
+        let tri = vec![v2(0.0, 0.0), v2(1.0, 0.0), v2(0.3, 0.6)];
+        let shape = BodyShape::<2>::Polygon(tri.clone());
+        let pts = shape.conforming_layers(dx, layers).unwrap();
+        let (mut on_layers, mut counts) = (0usize, [0usize; 3]);
+        for x in &pts {
+            let q = Point::new(x[0], x[1]);
+            assert!(crate::contour::contains(&tri, q), "{x:?} outside the triangle");
+            let d = crate::contour::distance(&tri, q) / dx - 0.5;
+            if (d - d.round()).abs() < 1e-9 && d.round() < layers as f64 {
+                on_layers += 1;
+                counts[d.round() as usize] += 1;
+            }
+            let nearest =
+                pts.iter().filter(|y| *y != x).map(|y| (y - x).norm()).fold(f64::INFINITY, f64::min);
+            assert!(nearest >= SKIP_SPACING * dx && nearest <= 1.05 * dx, "{x:?}: nearest {nearest}");
+        }
+        assert!(on_layers as f64 >= 0.95 * pts.len() as f64, "{on_layers} of {} on the layers", pts.len());
+        // layer k: the triangle's inner parallel at (k + 1/2) dx; its
+        // perimeter is P (1 - d / r) with r the inradius
+        let (area, per) = (0.3, 1.0 + (0.3f64.powi(2) + 0.36).sqrt() + (0.49f64 + 0.36).sqrt());
+        let r = 2.0 * area / per;
+        for (k, &n) in counts.iter().enumerate() {
+            let expected = per * (1.0 - (k as f64 + 0.5) * dx / r) / dx;
+            assert!((n as f64 - expected).abs() <= 6.0, "layer {k}: {n} particles, {expected:.1} expected");
+        }
     }
 }

@@ -74,6 +74,23 @@ pub fn contains(p: &[Point], x: Point) -> bool {
     inside
 }
 
+/// Distance from `x` to the open polyline `p`, and the cross product of
+/// the nearest segment's direction with `x` less its nearest point
+/// (positive to the left).
+pub fn polyline_distance(p: &[Point], x: Point) -> (f64, f64) {
+    let mut best = (f64::INFINITY, 0.0);
+    for w in p.windows(2) {
+        let (a, ab) = (w[0], w[1] - w[0]);
+        let l2 = ab.norm_squared();
+        let s = if l2 > 0.0 { ((x - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let d = (a + ab * s - x).norm();
+        if d < best.0 {
+            best = (d, ab[0] * (x - a)[1] - ab[1] * (x - a)[0]);
+        }
+    }
+    best
+}
+
 /// Distance from `x` to the polygon's edges.
 pub fn distance(p: &[Point], x: Point) -> f64 {
     let n = p.len();

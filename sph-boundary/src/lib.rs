@@ -9,7 +9,10 @@
 //!   each step, free-slip or no-slip;
 //! - [`LennardJones`]: a repulsive force from wall points (Monaghan 1994);
 //! - [`ContourWalls`]: wall layers outside a closed contour that moves
-//!   through keyframes ([`ContourMotion`]; polygon tools in [`contour`]).
+//!   through keyframes ([`ContourMotion`]; polygon tools in [`contour`]);
+//! - [`BodySet`]: named wall bodies (tanks, boxes, channels, polygons and
+//!   polylines, the last two with layers that follow their outline,
+//!   [`conforming`]), each with its own motion.
 //!
 //! [`TankBox`] lays out the particles or points of a rectangular tank.
 //!
@@ -32,6 +35,7 @@
 #![warn(missing_docs)]
 
 mod bodies;
+pub mod conforming;
 pub mod contour;
 mod contour_walls;
 mod fixed_layers;
@@ -41,7 +45,7 @@ mod lennard_jones;
 pub mod motion;
 mod registry;
 
-pub use bodies::{Body, BodyMotion, BodySet, BodyShape, Rotation, Sliding, Translation};
+pub use bodies::{Body, BodyMotion, BodySet, BodyShape, Fill, Rotation, Sliding, Translation};
 pub use contour_walls::{ContourMotion, ContourWalls};
 pub use fixed_layers::FixedLayers;
 pub use geometry::TankBox;

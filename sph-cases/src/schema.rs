@@ -179,6 +179,12 @@ const CUSTOM: &[FieldDoc] = &[
         "\"left\" or \"right\"",
         "solid side, seen along the points",
     ),
+    f(
+        "geometry.bodies[].fill",
+        "",
+        "\"lattice\" (default) or \"conforming\" (polygons, polylines)",
+        "wall particles on the fluid lattice, or in layers along the outline with the fluid packed along them",
+    ),
     f("geometry.bodies[].motion", "", "\"fixed\" (default) or one below", "prescribed motion"),
     f("geometry.bodies[].motion.velocity", "m/s", "D numbers", "uniform translation"),
     f(

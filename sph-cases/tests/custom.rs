@@ -269,6 +269,8 @@ fn bad_custom_scenes_name_the_field() {
         (Box::new(|g| g["probes"][0]["point"] = json!([5.0, 0.1])), "geometry.probes[0].point"),
         (Box::new(|g| g["probes"][0]["name"] = json!("tank")), "geometry.probes[0].name"),
         (Box::new(|g| g["bodies"][0]["name"] = json!("a,b")), "geometry.bodies[0].name"),
+        (Box::new(|g| g["bodies"][0]["fill"] = json!("conforming")), "geometry.bodies[0].fill"),
+        (Box::new(|g| g["bodies"][0]["fill"] = json!("staircase")), "geometry.bodies[0].fill"),
         (
             Box::new(|g| {
                 g["bodies"][0]["motion"] = json!({"sinusoidal": {"amplitude": [0.1, 0.0], "frequency": -1.0}})
@@ -391,6 +393,21 @@ fn a_submerged_triangle_feels_its_buoyancy() {
     let (pts, removed) = initial_fluid(&s).unwrap();
     assert_eq!(removed, 40 * 4, "four rows under the shelf");
     assert!(pts.iter().all(|x| x[1] > 0.2 || x[1] < 0.1), "no fluid in the shelf's band");
+    // the same shelf along its outline ("fill": "conforming"): on a
+    // lattice face, the wall-following fluid and the packing find the
+    // lattice again, to round-off
+    let mut v = serde_json::to_value(&s).unwrap();
+    v["geometry"]["bodies"][1]["fill"] = json!("conforming");
+    let (mut along, removed_along) = initial_fluid(&scene(v)).unwrap();
+    assert_eq!(removed_along, removed);
+    let mut lattice = pts.clone();
+    for p in [&mut lattice, &mut along] {
+        p.sort_by(|a, b| a[1].total_cmp(&b[1]).then(a[0].total_cmp(&b[0])));
+    }
+    assert_eq!(along.len(), lattice.len());
+    for (a, b) in along.iter().zip(&lattice) {
+        assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9, "{a:?} against {b:?}");
+    }
 }
 
 /// The lid-driven cavity example carries Ghia, Ghia & Shin's table as

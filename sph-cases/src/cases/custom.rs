@@ -21,8 +21,10 @@
 //!   an initial `velocity` and asks for a `hydrostatic` start (the
 //!   default): pressure `rho0 |g| (s - z)` below its top `s` along `-g`,
 //!   density from the equation of state. A lattice point that falls in a
-//!   body's solid, or within `dx/2` of a wall particle, is removed; the
-//!   summary's `fluid_removed_in_bodies` counts them.
+//!   body's solid, nearer than `dx/2` to a conforming body's outline, or
+//!   within `dx/2` of a wall particle, is removed; the summary's
+//!   `fluid_removed_in_bodies` counts them (and `fluid_wall_following`,
+//!   `fluid_packed` the fluid placed along conforming outlines and packed).
 //! - `bodies`: a `tank` (`lo`, `hi`, `open_top`, default true: the fluid
 //!   inside, wall layers outside), a solid `box` (wall layers inside it), a
 //!   solid `polygon` (2D, its vertices), a plane `channel` (2D: `length`,
@@ -30,10 +32,15 @@
 //!   fluid between, endless with `x` periodic) or an open `polyline` (2D: `points`
 //!   and the `solid` side, `"left"` or `"right"` of its direction: a
 //!   sloping floor, a baffle); boxes, polygons and polylines are filled on
-//!   the fluid's lattice to `layers dx` under their surface (fluid beyond
-//!   a polyline's band on its solid side stays: fill solids with a
-//!   polygon; where bodies overlap, the first keeps the shared wall
-//!   particles),
+//!   the fluid's lattice to `layers dx` under their surface (a staircase
+//!   along a slope); with `"fill": "conforming"` a polygon or polyline
+//!   gets layers that follow its outline instead, layer `k` at
+//!   `(k + 1/2) dx` under it at spacing about `dx` along it, and the fluid
+//!   meets it in two layers along its other side, packed into the lattice
+//!   by the pseudo-time shifting of Colagrossi et al. (2012)
+//!   ([`sph_boundary::conforming`]); fluid beyond a polyline's band on its
+//!   solid side stays: fill solids with a polygon; where bodies overlap,
+//!   the first keeps the shared wall particles),
 //!   each with a `motion`: `"fixed"` (the default), `{"velocity": v}`,
 //!   `{"sliding": v}` (in place, the wall moving along itself at `v`: a
 //!   lid), `{"sinusoidal": {"amplitude": A, "frequency": f}}` (Hz) or
@@ -96,7 +103,9 @@ use std::ops::Range;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use sph_boundary::{Body, BodyMotion, BodySet, BodyShape, TankBox, WallGeometry};
+use sph_boundary::conforming::{offset_layers, Near, Outline, CONFORMING_LAYERS, SKIP_SPACING};
+use sph_boundary::contour::Point;
+use sph_boundary::{Body, BodyMotion, BodySet, BodyShape, Fill, TankBox, WallGeometry};
 use sph_core::pair::{ForcePair, PairData, RadialPair};
 use sph_core::viscosity::{PairForm, Viscosity, ViscosityModel, ViscosityVisitor};
 use sph_core::{Domain, EquationOfState, Kernel, Particles, Result, SphError, Vector};
@@ -238,6 +247,10 @@ pub struct BodySpec {
     /// Motion.
     #[serde(default)]
     pub motion: MotionSpec,
+    /// How a polygon or polyline is filled with wall particles:
+    /// `"lattice"` (the default) or `"conforming"` ([`sph_boundary::Fill`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill: Option<String>,
 }
 
 /// A probe: a point, or a free-surface gauge; either may ride on a body.
@@ -531,6 +544,10 @@ struct Plan<const D: usize> {
     /// their region along `-g` (`None`: no hydrostatic start).
     fluid: Vec<(Vector<D>, Vector<D>, Option<f64>)>,
     removed: usize,
+    /// Fluid particles placed along polygon and polyline outlines, and
+    /// those packed ([`pack_along_outlines`]).
+    wall_following: usize,
+    packed: usize,
     /// Per hydrostatic region: its bounds and its top, for the walls'
     /// initial density.
     columns: Vec<(Vector<D>, Vector<D>, f64)>,
@@ -722,11 +739,32 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
             }
             motion = BodyMotion::Keyframes(std::sync::Arc::new(k));
         }
-        bodies.push(Body { name: b.name.clone(), shape, motion });
+        let fill =
+            match b.fill.as_deref() {
+                None | Some("lattice") => Fill::Lattice,
+                Some("conforming") if matches!(shape, BodyShape::Polygon(_) | BodyShape::Polyline { .. }) => {
+                    Fill::Conforming
+                }
+                Some("conforming") => return Err(SphError::invalid(
+                    format!("{f}.fill"),
+                    "\"conforming\"",
+                    "only polygon and polyline bodies follow their outline; other shapes are on the lattice",
+                )),
+                Some(other) => {
+                    return Err(SphError::invalid(
+                        format!("{f}.fill"),
+                        format!("\"{other}\""),
+                        "must be \"lattice\" or \"conforming\"",
+                    ))
+                }
+            };
+        bodies.push(Body { name: b.name.clone(), shape, motion, fill });
     }
     let bodies = BodySet::new(bodies)?;
     let walls = if g.bodies.is_empty() { Vec::new() } else { bodies.wall_layers(dx, layers)? };
     let grid = PointGrid::new(&walls, dx);
+    let (followers, follower_set) = wall_following_fluid(&bodies, &grid, dx, layers)?;
+    let mut follower_taken = vec![false; followers.len()];
     if g.fluid.is_empty() {
         return Err(SphError::invalid("geometry.fluid", "[]", "a scene needs at least one fluid region"));
     }
@@ -768,8 +806,16 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
             if !shape.contains(&x) {
                 continue;
             }
-            if bodies.in_solid(&x, dx, layers) || grid.nearest_within(&x, 0.5 * dx * (1.0 - 1e-9)) {
+            let clear = 0.5 * dx * (1.0 - 1e-9);
+            if bodies.in_solid(&x, dx, layers)
+                || bodies.near_outline(&x, clear)
+                || grid.nearest_within(&x, clear)
+            {
                 removed += 1;
+                continue;
+            }
+            // a follower of an outline takes the place
+            if !followers.is_empty() && follower_set.any_within(Point::new(x[0], x[1])) {
                 continue;
             }
             pts.push(x);
@@ -791,6 +837,12 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
             }
             None => pts.iter().fold(f64::NEG_INFINITY, |m, x| m.max(x.dot(&up))) + 0.5 * dx,
         };
+        for (y, taken) in followers.iter().zip(follower_taken.iter_mut()) {
+            if !*taken && shape.contains(y) {
+                *taken = true;
+                pts.push(*y);
+            }
+        }
         if region.hydrostatic && gravity.norm() > 0.0 {
             let (blo, bhi) = pts.iter().fold((pts[0], pts[0]), |(a, b), x| (a.inf(x), b.sup(x)));
             columns.push((blo, bhi, top));
@@ -798,6 +850,7 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
         let s = (region.hydrostatic && gravity.norm() > 0.0).then_some(top);
         fluid.extend(pts.into_iter().map(|x| (x, vel, s)));
     }
+    let packed = pack_along_outlines(scene, &mut fluid, &bodies, &walls, up, layers)?;
     // the default sound speed: 20 sqrt(|g| H) over the tallest fluid
     // extent along g (the dam break's), or 10 times the fastest start or
     // body speed, whichever is larger
@@ -1048,6 +1101,8 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
         c0,
         fluid,
         removed,
+        wall_following: follower_taken.iter().filter(|t| **t).count(),
+        packed,
         columns,
         probes,
         domain,
@@ -1070,6 +1125,152 @@ pub fn initial_fluid(scene: &Scene) -> Result<(Vec<Vec<f64>>, usize)> {
         3 => go::<3>(scene, &geom),
         d => Err(SphError::invalid("geometry.dimension", d, "must be 2 or 3")),
     }
+}
+
+/// The fluid particles that follow the outlines of polygon and polyline
+/// bodies (2D), as the swallowing bolus follows its wall
+/// ([`sph_boundary::conforming::fill_conforming`]): [`CONFORMING_LAYERS`]
+/// layers on each outline's fluid side at `(k + 1/2) dx`
+/// ([`offset_layers`]), none in a body's solid, nearer than `dx/2` to an
+/// outline, or nearer than [`SKIP_SPACING`]` dx` to a wall particle or to
+/// a follower placed before; and the set of them. A fluid region takes
+/// the followers inside it, and gives up its lattice points nearer than
+/// [`SKIP_SPACING`]` dx` to one, so that the fluid meets a slanted or
+/// curved wall as evenly as it meets a lattice wall.
+fn wall_following_fluid<const D: usize>(
+    bodies: &BodySet<D>,
+    walls: &PointGrid<D>,
+    dx: f64,
+    layers: usize,
+) -> Result<(Vec<Vector<D>>, Near)> {
+    let clear = 0.5 * dx * (1.0 - 1e-9);
+    let offsets: Vec<f64> = (0..CONFORMING_LAYERS).map(|k| (k as f64 + 0.5) * dx).collect();
+    let mut set = Near::new(SKIP_SPACING * dx);
+    let mut out = Vec::new();
+    for outline in fluid_outlines(bodies) {
+        for q in offset_layers(&outline, &offsets, dx, clear)? {
+            let mut x = Vector::<D>::zeros();
+            x[0] = q[0];
+            x[1] = q[1];
+            if bodies.in_solid(&x, dx, layers)
+                || bodies.near_outline(&x, clear)
+                || walls.nearest_within(&x, SKIP_SPACING * dx * (1.0 - 1e-9))
+                || set.any_within(q)
+            {
+                continue;
+            }
+            set.add(q);
+            out.push(x);
+        }
+    }
+    Ok((out, set))
+}
+
+/// The outlines of the conforming polygon and polyline bodies
+/// ([`Body::conforming`]), each with its fluid side.
+fn fluid_outlines<const D: usize>(bodies: &BodySet<D>) -> Vec<Outline<'_>> {
+    bodies
+        .bodies()
+        .iter()
+        .filter(|b| b.conforming())
+        .filter_map(|b| match &b.shape {
+            BodyShape::Polygon(p) => Some(Outline::polygon(p, false)),
+            BodyShape::Polyline { points, solid_left } => Some(Outline::polyline(points, !solid_left)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Pseudo-time packing iterations of the fluid along conforming polygon
+/// and polyline bodies ([`pack_along_outlines`]).
+const PACK_ITERATIONS: usize = 300;
+
+/// Relax the fluid within `(CONFORMING_LAYERS + 4) dx` of a conforming
+/// polygon's or polyline's outline, and at least a kernel support below its region's
+/// top, towards a uniform distribution, with everything else (the other
+/// fluid, the wall particles) held: [`PACK_ITERATIONS`] steps of the
+/// pseudo-time shifting of Colagrossi et al. (2012), Comput. Phys. Commun.
+/// 183:1641, `dr_i = -0.1 dx^2 sum_j V grad_i W_ij` (cut to `0.1 dx`), as
+/// [`crate::cases::packing::relax`] takes it. Where the followers meet the
+/// lattice, or the outline turns, the spacing is uneven by up to a
+/// quarter; under a hydrostatic pressure `p` that unevenness is a spurious
+/// force `2 p / rho sum_j V grad W_ij` that rings through the tank, and
+/// the packing drives that sum towards zero (it does not reach it: the
+/// report gives the still-water force that is left). A particle that the
+/// shifts would take into a body, or nearer than `dx/4` to an outline,
+/// stays where it was placed. Returns the number of particles packed.
+#[allow(clippy::type_complexity)]
+fn pack_along_outlines<const D: usize>(
+    scene: &Scene,
+    fluid: &mut [(Vector<D>, Vector<D>, Option<f64>)],
+    bodies: &BodySet<D>,
+    walls: &[Vector<D>],
+    up: Vector<D>,
+    layers: usize,
+) -> Result<usize> {
+    let outlines = fluid_outlines(bodies);
+    if outlines.is_empty() || D != 2 {
+        return Ok(0);
+    }
+    let dx = scene.numerics.dx;
+    let (kernel, support) = kernel_fn::<D>(scene)?;
+    let band = (CONFORMING_LAYERS as f64 + 4.0) * dx;
+    let planar = |x: &Vector<D>| Point::new(x[0], x[1]);
+    let movable: Vec<usize> = (0..fluid.len())
+        .filter(|&i| {
+            let (x, _, s) = &fluid[i];
+            s.is_some_and(|s| s - x.dot(&up) >= support)
+                && outlines.iter().any(|o| o.distance(planar(x)) < band)
+        })
+        .collect();
+    if movable.is_empty() {
+        return Ok(0);
+    }
+    let mut is_movable = vec![false; fluid.len()];
+    for &i in &movable {
+        is_movable[i] = true;
+    }
+    let fixed: Vec<Vector<D>> = walls
+        .iter()
+        .copied()
+        .chain((0..fluid.len()).filter(|&i| !is_movable[i]).map(|i| fluid[i].0))
+        .collect();
+    let fixed_grid = PointGrid::new(&fixed, support);
+    let volume = dx.powi(D as i32);
+    let (diffusion, cap) = (0.1 * dx * dx, 0.1 * dx);
+    let start: Vec<Vector<D>> = movable.iter().map(|&i| fluid[i].0).collect();
+    let mut pos = start.clone();
+    let mut shift = vec![Vector::<D>::zeros(); pos.len()];
+    let mut near = Vec::new();
+    for _ in 0..PACK_ITERATIONS {
+        let grid = PointGrid::new(&pos, support);
+        for (k, s) in shift.iter_mut().enumerate() {
+            let x = pos[k];
+            let mut g = Vector::<D>::zeros();
+            let mut add = |y: &Vector<D>| {
+                let d = x - y;
+                let r = d.norm();
+                if r > 0.0 && r < support {
+                    g += d * (kernel(r).1 / r * volume);
+                }
+            };
+            fixed_grid.within(&x, support, &mut near);
+            near.iter().for_each(|&j| add(&fixed[j]));
+            grid.within(&x, support, &mut near);
+            near.iter().for_each(|&j| add(&pos[j]));
+            let d = g * -diffusion;
+            let len = d.norm();
+            *s = if len > cap { d * (cap / len) } else { d };
+        }
+        for (x, s) in pos.iter_mut().zip(&shift) {
+            *x += s;
+        }
+    }
+    for ((&i, x), x0) in movable.iter().zip(pos).zip(start) {
+        let ok = !bodies.in_solid(&x, dx, layers) && !bodies.near_outline(&x, 0.25 * dx);
+        fluid[i].0 = if ok { x } else { x0 };
+    }
+    Ok(movable.len())
 }
 
 /// A uniform grid of points for "is any point within `r`" queries.
@@ -1687,6 +1888,8 @@ fn run_d<const D: usize>(
     };
     let (probe_cols, force_cols) = (obs.probe_columns(), obs.force_columns());
     summary.metric("fluid_removed_in_bodies", pl.removed as f64)?;
+    summary.metric("fluid_wall_following", pl.wall_following as f64)?;
+    summary.metric("fluid_packed", pl.packed as f64)?;
     summary.metric("c0", pl.c0)?;
     let result = run_scene::<D>(scene, |k| build(scene, &pl, k), &mut obs, out, opts)?;
     let tables = [

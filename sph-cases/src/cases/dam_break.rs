@@ -287,6 +287,7 @@ fn preset<const D: usize>(scene: &Scene, geom: &DamBreakGeometry) -> Result<(Cus
             name: "tank".into(),
             shape: BodyShapeSpec::Tank { lo: vec![0.0; D], hi: hi.as_slice().to_vec(), open_top: true },
             motion: MotionSpec::Fixed,
+            fill: None,
         }],
     );
     Ok((geometry, c0))

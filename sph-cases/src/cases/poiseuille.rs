@@ -162,6 +162,7 @@ fn preset(scene: &Scene, g: &PoiseuilleGeometry) -> Result<(CustomGeometry, f64)
             name: "walls".into(),
             shape: BodyShapeSpec::Channel { length: lx, width: l },
             motion: MotionSpec::Fixed,
+            fill: None,
         }],
     );
     geometry.domain =

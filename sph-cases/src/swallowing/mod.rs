@@ -34,7 +34,8 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_boundary::contour::{bounding_box, contains, distance, perimeter, resample, signed_area, Point};
+use sph_boundary::conforming::{fill, fill_conforming};
+use sph_boundary::contour::{bounding_box, contains, signed_area, Point};
 use sph_boundary::{ContourMotion, ContourWalls};
 use sph_core::{Boundary, Particles, Result, SphError, Vector, WallPressure};
 
@@ -162,7 +163,7 @@ pub struct SwallowingGeometry {
     #[serde(default = "d_plot_times")]
     pub plot_times: Vec<f64>,
     /// Initial fluid: `conforming` (the default: layers following the wall
-    /// at (k + 1/2) dx, then the lattice inside; see [`fill_conforming`]) or
+    /// at (k + 1/2) dx, then the lattice inside; see [`sph_boundary::conforming::fill_conforming`]) or
     /// `lattice` (a square lattice, no particle closer than dx/2 to the
     /// wall; gaps up to ~2 dx along a slanted wall, which a projection
     /// cannot close: ISPH then stops within 20 ms).
@@ -299,137 +300,6 @@ pub fn motion(scene: &Scene) -> Result<(ContourMotion, PipelineReport)> {
         area_tolerance: g.area_tolerance,
     };
     build_motion(&times, &frames, &names, &p)
-}
-
-/// Fluid lattice at spacing `dx` inside contour `c`, no closer than
-/// `dx/2` to it.
-pub fn fill(c: &[Point], dx: f64) -> Result<Vec<Point>> {
-    let (lo, hi) = bounding_box(c.iter());
-    let ([nx, ny], _) = crate::runner::lattice_counts([hi[0] - lo[0], hi[1] - lo[1]], dx)?;
-    let cand: Vec<Point> = (0..(nx + 1) * (ny + 1))
-        .map(|k| {
-            Point::new(lo[0] + ((k % (nx + 1)) as f64 + 0.5) * dx, lo[1] + ((k / (nx + 1)) as f64 + 0.5) * dx)
-        })
-        .collect();
-    Ok(cand.into_par_iter().filter(|x| contains(c, *x) && distance(c, *x) >= 0.5 * dx).collect())
-}
-
-/// Number of wall-following layers of [`fill_conforming`].
-pub const CONFORMING_LAYERS: usize = 2;
-
-/// Fluid that follows the wall: [`CONFORMING_LAYERS`] layers along the
-/// contour `c`, at distances `1.01 (k + 1/2) dx` inside it,
-/// each resampled at arc-length spacing `dx` from the offset polyline
-/// (points of a fold, nearer the wall than their layer's distance, dropped;
-/// points nearer than `0.75 dx` to one already placed skipped), then the
-/// lattice of [`fill`] inside, kept only at least `(L + 1/4) dx` from the
-/// wall and `0.75 dx` from every layer particle. Nothing is closer than
-/// `dx/2` to the wall; the layers close the lattice's gaps along slanted and
-/// curved walls, which a projection (ISPH) cannot fill later.
-pub fn fill_conforming(c: &[Point], dx: f64) -> Result<Vec<Point>> {
-    let mut ccw = c.to_vec();
-    if signed_area(&ccw) < 0.0 {
-        ccw.reverse();
-    }
-    let c = &ccw[..];
-    let per = perimeter(c);
-    if !(per.is_finite() && per > 0.0 && dx > 0.0) {
-        return Err(SphError::InvalidGeometry("conforming fill: empty contour".into()));
-    }
-    // a fine resampling for the offsets (dx/4 along the wall)
-    let fine = resample(c, ((4.0 * per / dx).ceil() as usize).max(16), 0.0);
-    let n = fine.len();
-    let mut placed: Vec<Point> = Vec::new();
-    let too_close =
-        |placed: &[Point], x: Point, r: f64| placed.iter().any(|q| (q - x).norm_squared() < r * r);
-    for k in 0..CONFORMING_LAYERS {
-        // 1 % further in, so that the vertex offsets of a convex part (a
-        // little nearer the chords than `off`) stay at least dx/2 away
-        let off = 1.01 * (k as f64 + 0.5) * dx;
-        let offset: Vec<Option<Point>> = (0..n)
-            .map(|i| {
-                let t = fine[(i + 1) % n] - fine[(i + n - 1) % n];
-                let len = t.norm();
-                if len == 0.0 {
-                    return None;
-                }
-                // inward normal of a counter-clockwise contour: the left one
-                let x = fine[i] + Point::new(-t[1], t[0]) * (off / len);
-                // a fold (nearer the wall than the layer) or outside: dropped
-                (contains(c, x) && distance(c, x) >= (off - 0.05 * dx).max(0.5 * dx)).then_some(x)
-            })
-            .collect();
-        for run in valid_runs(&offset) {
-            for x in evenly_spaced(&run.points, run.closed, dx) {
-                if !too_close(&placed, x, 0.75 * dx) {
-                    placed.push(x);
-                }
-            }
-        }
-    }
-    let layers = placed.len();
-    let inner = (CONFORMING_LAYERS as f64 + 0.25) * dx;
-    let lattice: Vec<Point> = fill(c, dx)?
-        .into_par_iter()
-        .filter(|x| distance(c, *x) >= inner && !too_close(&placed[..layers], *x, 0.75 * dx))
-        .collect();
-    placed.extend(lattice);
-    Ok(placed)
-}
-
-/// A stretch of consecutive valid offset points (the whole curve if
-/// `closed`).
-struct Run {
-    points: Vec<Point>,
-    closed: bool,
-}
-
-/// The maximal cyclic runs of `Some` points.
-fn valid_runs(p: &[Option<Point>]) -> Vec<Run> {
-    let n = p.len();
-    let Some(gap) = p.iter().position(|x| x.is_none()) else {
-        return vec![Run { points: p.iter().flatten().copied().collect(), closed: true }];
-    };
-    let mut runs = Vec::new();
-    let mut cur = Vec::new();
-    for k in 1..=n {
-        match p[(gap + k) % n] {
-            Some(x) => cur.push(x),
-            None if !cur.is_empty() => runs.push(Run { points: std::mem::take(&mut cur), closed: false }),
-            None => {}
-        }
-    }
-    if !cur.is_empty() {
-        runs.push(Run { points: cur, closed: false });
-    }
-    runs
-}
-
-/// Points at equal arc-length spacing close to `dx` along a polyline (a
-/// closed one divided evenly, so that no gap is left where it closes; an
-/// open one from end to end).
-fn evenly_spaced(p: &[Point], closed: bool, dx: f64) -> Vec<Point> {
-    if p.len() < 2 {
-        return p.to_vec();
-    }
-    let m = if closed { p.len() } else { p.len() - 1 };
-    let seg: Vec<f64> = (0..m).map(|i| (p[(i + 1) % p.len()] - p[i]).norm()).collect();
-    let total: f64 = seg.iter().sum();
-    let count = (total / dx).round().max(1.0) as usize;
-    let step = total / count as f64;
-    let n_out = if closed { count } else { count + 1 };
-    let mut out = Vec::with_capacity(n_out);
-    let (mut i, mut acc) = (0usize, 0.0);
-    for q in 0..n_out {
-        let s = q as f64 * step;
-        while i + 1 < m && acc + seg[i] < s {
-            acc += seg[i];
-            i += 1;
-        }
-        let f = if seg[i] > 0.0 { ((s - acc) / seg[i]).clamp(0.0, 1.0) } else { 0.0 };
-        out.push(p[i] + (p[(i + 1) % p.len()] - p[i]) * f);
-    }
-    out
 }
 
 /// Inside/outside and coverage on a raster of the region inside a contour.
@@ -808,6 +678,7 @@ pub const FRAMES_WRITER: &str = "sph swallowing-frames";
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sph_boundary::contour::{distance, perimeter, resample};
     use sph_core::BoundaryParticles;
     use std::f64::consts::PI;
 
