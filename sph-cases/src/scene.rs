@@ -746,6 +746,9 @@ pub fn parse_json_unique(text: &str) -> serde_json::Result<Value> {
 /// `viscosity`), or a parameter of one of the scene's chosen methods (`nu`
 /// when the viscosity is `laminar`). Setting a method by name
 /// (`viscosity=laminar`) drops the parameters of the one it replaces.
+/// Other lists are entered by an entry's name or index
+/// (`geometry.bodies.wedge.fill`, `geometry.fluid.0.velocity`), and a
+/// field the scene leaves out may be set where `sph schema` documents it.
 pub fn apply_sets(value: &mut Value, sets: &[String]) -> Result<()> {
     for set in sets {
         let (key, raw) =
@@ -908,13 +911,46 @@ fn set_path(scene: &mut Value, key: &str, path: &[String], new: Value) -> Result
         o.insert(rest[0].clone(), new);
         return Ok(());
     }
+    let case = scene.get("case").and_then(Value::as_str).unwrap_or_default().to_string();
+    // the path as the schema documents it (a list's entries as `[]`)
+    let mut doc = String::new();
     let mut node = &mut *scene;
     for (i, part) in path.iter().enumerate() {
+        let last = i + 1 == path.len();
+        if let Value::Array(list) = node {
+            // an entry of a list: by its name (bodies, probes) or its index
+            let k = list
+                .iter()
+                .position(|e| e.get("name").and_then(Value::as_str) == Some(part.as_str()))
+                .or_else(|| part.parse::<usize>().ok().filter(|&k| k < list.len()))
+                .ok_or_else(|| {
+                    SphError::invalid(
+                        "--set",
+                        key,
+                        format!(
+                            "no entry `{part}` in the list: a name of one, or an index below {}",
+                            list.len()
+                        ),
+                    )
+                })?;
+            doc.push_str("[]");
+            if last {
+                list[k] = new;
+                break;
+            }
+            node = &mut list[k];
+            continue;
+        }
+        if !doc.is_empty() {
+            doc.push('.');
+        }
+        doc.push_str(part);
         let obj = node
             .as_object_mut()
             .ok_or_else(|| SphError::invalid("--set", key, format!("`{part}` is not inside an object")))?;
-        if i + 1 == path.len() {
-            if !obj.contains_key(part) {
+        if last {
+            // an optional field that the scene leaves out may be added
+            if !obj.contains_key(part) && crate::schema::lookup(&case, &doc).is_none() {
                 let known: Vec<&String> = obj.keys().collect();
                 return Err(SphError::invalid("--set", key, format!("no such field; known here: {known:?}")));
             }

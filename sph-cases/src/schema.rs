@@ -185,6 +185,12 @@ const CUSTOM: &[FieldDoc] = &[
         "\"lattice\" (default) or \"conforming\" (polygons, polylines)",
         "wall particles on the fluid lattice, or in layers along the outline with the fluid packed along them",
     ),
+    f(
+        "geometry.bodies[].expected_force",
+        "N",
+        "D numbers, not all zero (optional)",
+        "force expected on the body (per m in 2D), checked over the run",
+    ),
     f("geometry.bodies[].motion", "", "\"fixed\" (default) or one below", "prescribed motion"),
     f("geometry.bodies[].motion.velocity", "m/s", "D numbers", "uniform translation"),
     f(

@@ -358,7 +358,9 @@ fn a_resumed_custom_run_writes_the_same_probes_and_profiles() {
 fn a_submerged_triangle_feels_its_buoyancy() {
     let mut v = serde_json::to_value(default_scene("custom").unwrap()).unwrap();
     let g = &mut v["geometry"];
-    g["bodies"][1] = json!({"name": "wedge", "shape": {"polygon": [[0.35, 0.3], [0.65, 0.3], [0.5, 0.55]]}});
+    let buoyancy = 1000.0 * 9.81 * 0.3 * 0.25 / 2.0;
+    g["bodies"][1] = json!({"name": "wedge", "shape": {"polygon": [[0.35, 0.3], [0.65, 0.3], [0.5, 0.55]]},
+                            "expected_force": [0.0, buoyancy]});
     g["bodies"]
         .as_array_mut()
         .unwrap()
@@ -369,10 +371,17 @@ fn a_submerged_triangle_feels_its_buoyancy() {
     run(&s, &out, &RunOptions::quiet()).unwrap();
     let forces = csv(&out.join("forces.csv"));
     let probes = csv(&out.join("probes.csv"));
-    let buoyancy = 1000.0 * 9.81 * 0.3 * 0.25 / 2.0;
     let worst =
         column(&forces, "wedge_fy").iter().fold(0.0f64, |m, f| m.max((f - buoyancy).abs() / buoyancy));
     assert!(worst <= 0.02, "wedge: worst {:.3} % off its buoyancy", 100.0 * worst);
+    // the summary's check of the expected force is the same worst, over
+    // both components
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let (fx, fy) = (column(&forces, "wedge_fx"), column(&forces, "wedge_fy"));
+    let worst_vector = fx.iter().zip(&fy).fold(0.0f64, |m, (x, y)| m.max(x.hypot(y - buoyancy) / buoyancy));
+    let metric = summary["metrics"]["wedge_force_ref_max_rel_error"].as_f64().unwrap();
+    assert!((metric - worst_vector).abs() <= 1e-12 * worst_vector, "{metric} against {worst_vector}");
     for (name, y) in [("mid", 0.5), ("deep", 0.25)] {
         let exact = 1000.0 * 9.81 * (1.0 - y);
         let worst = column(&probes, &format!("{name}_p"))

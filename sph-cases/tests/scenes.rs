@@ -180,6 +180,26 @@ fn set_edits_by_bare_or_dotted_key() {
     assert!(e.contains("expected key=value"), "{e}");
 }
 
+/// A list's entry is reached by its name or index, and an optional field
+/// that the scene leaves out is set where the schema documents it.
+#[test]
+fn set_enters_lists_by_name_or_index() {
+    let mut v = scene_value("custom");
+    let sets = ["geometry.bodies.block.fill=conforming", "geometry.fluid.0.velocity=[0.1, 0]"];
+    apply_sets(&mut v, &sets.map(String::from)).unwrap();
+    assert_eq!(v["geometry"]["bodies"][1]["name"], "block");
+    assert_eq!(v["geometry"]["bodies"][1]["fill"], "conforming");
+    assert_eq!(v["geometry"]["fluid"][0]["velocity"], json!([0.1, 0]));
+    for (set, says) in [
+        ("geometry.bodies.nope.fill=conforming", "no entry `nope`"),
+        ("geometry.bodies.9.fill=conforming", "an index below 2"),
+        ("geometry.bodies.block.fil=conforming", "no such field"),
+    ] {
+        let e = apply_sets(&mut v, &[set.into()]).unwrap_err().to_string();
+        assert!(e.contains(says), "{set}: {e}");
+    }
+}
+
 /// Every leaf of a scene, as a path.
 fn leaves(v: &Value, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
     match v {

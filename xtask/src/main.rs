@@ -231,6 +231,22 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        label: "still water, a triangle held under it (examples/submerged-wedge.json), wall on the lattice: worst |F - rho g A| / (rho g A) over 1 s (issue #18 target: 2 %)",
+        case: "examples/submerged-wedge.json",
+        sets: &["snapshot_every=1"],
+        metrics: &[("wedge_force_ref_max_rel_error", Tol::AtMost(0.02))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "the same triangle with its wall along its edges (geometry.bodies.wedge.fill=conforming, fluid packed along it): worst |F - rho g A| / (rho g A) over 1 s (issue #18 target: 2 %)",
+        case: "examples/submerged-wedge.json",
+        sets: &["snapshot_every=1", "geometry.bodies.wedge.fill=conforming"],
+        metrics: &[("wedge_force_ref_max_rel_error", Tol::AtMost(0.02))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "seed dam break (examples/seed-dam-break.json: fixed layers, no delta-SPH), T = 3",
         case: "examples/seed-dam-break.json",
         sets: &["snapshot_every=1"],

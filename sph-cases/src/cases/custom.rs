@@ -251,6 +251,12 @@ pub struct BodySpec {
     /// `"lattice"` (the default) or `"conforming"` ([`sph_boundary::Fill`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fill: Option<String>,
+    /// The force the fluid should exert on the body (N; per m in 2D), to
+    /// check the run against: the summary gets
+    /// `NAME_force_ref_max_rel_error`, the worst over the run of
+    /// `|F - F_ref| / |F_ref|`, and `NAME_force_ref_max_abs_error`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expected_force: Option<Vec<f64>>,
 }
 
 /// A probe: a point, or a free-surface gauge; either may ride on a body.
@@ -1925,6 +1931,24 @@ fn run_d<const D: usize>(
         }
         fig.write(&out.join(format!("{name}.svg")))?;
         summary.files.extend([format!("{name}.csv"), format!("{name}.svg")]);
+    }
+    for b in &geom.bodies {
+        let Some(v) = &b.expected_force else { continue };
+        let fr = vector::<D>("expected_force", v)?;
+        let cols: Vec<Vec<(f64, f64)>> =
+            AXES[..D].iter().map(|a| result.column(&format!("{}_f{a}", b.name))).collect();
+        // the worst over the rows; a NaN force is the worst of all
+        let worst_abs = (0..cols[0].len()).fold(0.0f64, |m, r| {
+            let e = (Vector::<D>::from_fn(|k, _| cols[k][r].1) - fr).norm();
+            if m.is_nan() || e.is_nan() {
+                f64::NAN
+            } else {
+                m.max(e)
+            }
+        });
+        let worst = worst_abs / fr.norm();
+        summary.metric(&format!("{}_force_ref_max_abs_error", b.name), worst_abs)?;
+        summary.metric(&format!("{}_force_ref_max_rel_error", b.name), worst)?;
     }
     for probe in &obs.probes {
         let Some((col, points, source)) = &probe.reference else { continue };

@@ -288,6 +288,7 @@ fn preset<const D: usize>(scene: &Scene, geom: &DamBreakGeometry) -> Result<(Cus
             shape: BodyShapeSpec::Tank { lo: vec![0.0; D], hi: hi.as_slice().to_vec(), open_top: true },
             motion: MotionSpec::Fixed,
             fill: None,
+            expected_force: None,
         }],
     );
     Ok((geometry, c0))

@@ -153,6 +153,7 @@ fn preset(scene: &Scene, g: &HydrostaticGeometry) -> Result<(CustomGeometry, f64
             shape: BodyShapeSpec::Tank { lo: vec![0.0, 0.0], hi: vec![width, g.tank_height], open_top: true },
             motion: MotionSpec::Fixed,
             fill: None,
+            expected_force: None,
         }],
     );
     Ok((geometry, c0))

@@ -163,6 +163,7 @@ fn preset(scene: &Scene, g: &PoiseuilleGeometry) -> Result<(CustomGeometry, f64)
             shape: BodyShapeSpec::Channel { length: lx, width: l },
             motion: MotionSpec::Fixed,
             fill: None,
+            expected_force: None,
         }],
     );
     geometry.domain =

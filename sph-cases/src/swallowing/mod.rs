@@ -68,8 +68,9 @@ pub enum Keyframes {
 }
 
 /// One keyframe file: a mask PNG or a contour CSV, at a time or a frame
-/// number (time = frame / frame_rate). Relative paths are taken from the
-/// current directory.
+/// number (time = frame / frame_rate). A relative path is taken from the
+/// scene file's folder ([`Scene::resolve`]; from the current directory for
+/// a scene built in code).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct KeyframeFile {
@@ -215,7 +216,7 @@ pub fn default_scene() -> Scene {
 pub type LoadedKeyframes = (Vec<f64>, Vec<Vec<Point>>, Vec<String>, f64);
 
 /// Load the keyframes named by the geometry.
-pub fn load_keyframes(g: &SwallowingGeometry) -> Result<LoadedKeyframes> {
+pub fn load_keyframes(g: &SwallowingGeometry, scene: &Scene) -> Result<LoadedKeyframes> {
     let edge = Edge::by_name(&g.edge)?;
     if !(g.frame_rate.is_finite() && g.frame_rate > 0.0) {
         return Err(SphError::invalid("geometry.frame_rate", g.frame_rate, "must be finite and > 0"));
@@ -257,11 +258,11 @@ pub fn load_keyframes(g: &SwallowingGeometry) -> Result<LoadedKeyframes> {
                 };
                 let (c, name) = match (&k.mask, &k.contour) {
                     (Some(m), None) => {
-                        let img = GreyImage::read_png(Path::new(m))?;
+                        let img = GreyImage::read_png(&scene.resolve(m))?;
                         height.get_or_insert(img.height as f64);
                         (mask_contour(&img, edge, m)?, m.clone())
                     }
-                    (None, Some(c)) => (keyframes::read_contour_csv(Path::new(c))?, c.clone()),
+                    (None, Some(c)) => (keyframes::read_contour_csv(&scene.resolve(c))?, c.clone()),
                     _ => {
                         return Err(SphError::invalid(
                             &field,
@@ -282,7 +283,7 @@ pub fn load_keyframes(g: &SwallowingGeometry) -> Result<LoadedKeyframes> {
 /// The wall motion of a scene (and what the pipeline did).
 pub fn motion(scene: &Scene) -> Result<(ContourMotion, PipelineReport)> {
     let g: SwallowingGeometry = scene.geometry()?;
-    let (times, frames, names, height) = load_keyframes(&g)?;
+    let (times, frames, names, height) = load_keyframes(&g, scene)?;
     let conserve_area = match g.area_correction.as_str() {
         "extend_lower" => true,
         "none" => false,
@@ -625,14 +626,14 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
 }
 
 /// Write the built-in keyframes as contour CSV files (frame 0 traced from
-/// the real mask; the rest marked SYNTHETIC) and a scene naming them, into
-/// `dir`. Returns the files written.
+/// the real mask; the rest marked SYNTHETIC) and a scene naming them by
+/// paths relative to itself, into `dir`. Returns the files written.
 pub fn write_builtin_frames(dir: &Path, overwrite: bool) -> Result<Vec<String>> {
     crate::output::claim_folder(dir, FRAMES_WRITER, "swallowing.json", overwrite)?;
     crate::output::Manifest::new(FRAMES_WRITER, dir, &[], false).write(dir)?;
     let mut scene = default_scene();
     let g: SwallowingGeometry = scene.geometry()?;
-    let (times, frames, names, height) = load_keyframes(&g)?;
+    let (times, frames, names, height) = load_keyframes(&g, &scene)?;
     let mut files = Vec::new();
     let mut list = Vec::new();
     for (f, (c, name)) in frames.iter().zip(&names).enumerate() {
@@ -655,7 +656,8 @@ pub fn write_builtin_frames(dir: &Path, overwrite: bool) -> Result<Vec<String>> 
             time: None,
             frame: Some(f as f64),
             mask: None,
-            contour: Some(dir.join(&file).display().to_string()),
+            // beside the scene file, wherever the folder goes
+            contour: Some(file.clone()),
         });
         files.push(file);
     }
@@ -798,8 +800,10 @@ mod tests {
         assert!(files.contains(&"swallowing.json".to_string()));
         let text = std::fs::read_to_string(dir.join("frame1.csv")).unwrap();
         assert!(text.contains("SYNTHETIC"));
-        let scene: Scene =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("swallowing.json")).unwrap()).unwrap();
+        // the scene names its frames relative to itself: found from any
+        // working directory
+        let scene = Scene::from_file(&dir.join("swallowing.json"), &[]).unwrap();
+        assert!(scene.geometry["keyframes"][1]["contour"] == "frame1.csv", "{}", scene.geometry);
         let (a, _) = motion(&scene).unwrap();
         let (b, _) = motion(&default_scene()).unwrap();
         let d = a.contour(0.2).iter().zip(&b.contour(0.2)).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
