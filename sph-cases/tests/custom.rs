@@ -419,6 +419,53 @@ fn a_submerged_triangle_feels_its_buoyancy() {
     }
 }
 
+/// A conforming body that pierces the free surface: every lattice point
+/// of the fluid's top rows that is missing has its reason in the final
+/// layout (in the body, nearer than dx/2 to its outline, or a fluid
+/// particle within 0.75 dx in its place).
+#[test]
+fn a_conforming_body_through_the_surface_leaves_no_gap() {
+    let quad = [[0.42, 0.2], [0.62, 0.25], [0.58, 0.7], [0.38, 0.65]];
+    let s = with_geometry(json!({
+        "dimension": 2,
+        "fluid": [{"shape": {"box": {"lo": [0.0, 0.0], "hi": [1.0, 0.5]}}}],
+        "bodies": [
+            {"name": "tank", "shape": {"tank": {"lo": [0.0, 0.0], "hi": [1.0, 1.0]}}},
+            {"name": "post", "shape": {"polygon": quad}, "fill": "conforming"}
+        ]
+    }));
+    let dx = s.numerics.dx;
+    let (pts, _) = initial_fluid(&s).unwrap();
+    // the convex quad (counter-clockwise): inside and distance to its edges
+    let edges: Vec<([f64; 2], [f64; 2])> = (0..4).map(|k| (quad[k], quad[(k + 1) % 4])).collect();
+    let cross =
+        |a: [f64; 2], b: [f64; 2], p: [f64; 2]| (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+    let inside = |p: [f64; 2]| edges.iter().all(|&(a, b)| cross(a, b, p) > 0.0);
+    let dist = |p: [f64; 2]| {
+        edges
+            .iter()
+            .map(|&(a, b)| {
+                let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
+                let s = ((ap[0] * ab[0] + ap[1] * ab[1]) / (ab[0] * ab[0] + ab[1] * ab[1])).clamp(0.0, 1.0);
+                (ap[0] - s * ab[0]).hypot(ap[1] - s * ab[1])
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let near = |p: [f64; 2], r: f64| pts.iter().any(|q| (q[0] - p[0]).hypot(q[1] - p[1]) < r);
+    let mut checked = 0;
+    for j in [18, 19] {
+        for i in 0..40 {
+            let p = [(i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx];
+            if near(p, 1e-9) || inside(p) || dist(p) < 0.5 * dx {
+                continue;
+            }
+            checked += 1;
+            assert!(near(p, 0.75 * dx), "lattice point {p:?} is missing with nothing in its place");
+        }
+    }
+    assert!(checked > 0, "some top-row places were given to followers");
+}
+
 /// The lid-driven cavity example carries Ghia, Ghia & Shin's table as
 /// its line probe's reference: the same numbers as the data file.
 #[test]

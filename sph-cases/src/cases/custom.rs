@@ -550,8 +550,8 @@ struct Plan<const D: usize> {
     /// their region along `-g` (`None`: no hydrostatic start).
     fluid: Vec<(Vector<D>, Vector<D>, Option<f64>)>,
     removed: usize,
-    /// Fluid particles placed along polygon and polyline outlines, and
-    /// those packed ([`pack_along_outlines`]).
+    /// Fluid particles placed along conforming outlines, and those packed
+    /// ([`pack_along_outlines`]).
     wall_following: usize,
     packed: usize,
     /// Per hydrostatic region: its bounds and its top, for the walls'
@@ -769,7 +769,14 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
     let bodies = BodySet::new(bodies)?;
     let walls = if g.bodies.is_empty() { Vec::new() } else { bodies.wall_layers(dx, layers)? };
     let grid = PointGrid::new(&walls, dx);
-    let (followers, follower_set) = wall_following_fluid(&bodies, &grid, dx, layers)?;
+    let shapes: Vec<Shape<D>> = g
+        .fluid
+        .iter()
+        .enumerate()
+        .map(|(r, region)| Shape::<D>::from_spec(&format!("geometry.fluid[{r}].shape"), &region.shape))
+        .collect::<Result<_>>()?;
+    let in_fluid = |x: &Vector<D>| shapes.iter().any(|s| s.contains(x));
+    let (followers, follower_set) = wall_following_fluid(&bodies, &grid, dx, layers, &in_fluid)?;
     let mut follower_taken = vec![false; followers.len()];
     if g.fluid.is_empty() {
         return Err(SphError::invalid("geometry.fluid", "[]", "a scene needs at least one fluid region"));
@@ -781,7 +788,7 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
     let mut vmax = 0.0f64;
     for (r, region) in g.fluid.iter().enumerate() {
         let f = format!("geometry.fluid[{r}]");
-        let shape = Shape::<D>::from_spec(&format!("{f}.shape"), &region.shape)?;
+        let shape = &shapes[r];
         let vel = match &region.velocity {
             Some(v) => vector::<D>(&format!("{f}.velocity"), v)?,
             None => Vector::<D>::zeros(),
@@ -1137,9 +1144,10 @@ pub fn initial_fluid(scene: &Scene) -> Result<(Vec<Vec<f64>>, usize)> {
 /// bodies (2D), as the swallowing bolus follows its wall
 /// ([`sph_boundary::conforming::fill_conforming`]): [`CONFORMING_LAYERS`]
 /// layers on each outline's fluid side at `(k + 1/2) dx`
-/// ([`offset_layers`]), none in a body's solid, nearer than `dx/2` to an
-/// outline, or nearer than [`SKIP_SPACING`]` dx` to a wall particle or to
-/// a follower placed before; and the set of them. A fluid region takes
+/// ([`offset_layers`]), each inside a fluid region (`in_fluid`), none in a
+/// body's solid, nearer than `dx/2` to an outline, or nearer than
+/// [`SKIP_SPACING`]` dx` to a wall particle or to a follower placed
+/// before; and the set of them. A fluid region takes
 /// the followers inside it, and gives up its lattice points nearer than
 /// [`SKIP_SPACING`]` dx` to one, so that the fluid meets a slanted or
 /// curved wall as evenly as it meets a lattice wall.
@@ -1148,6 +1156,7 @@ fn wall_following_fluid<const D: usize>(
     walls: &PointGrid<D>,
     dx: f64,
     layers: usize,
+    in_fluid: &dyn Fn(&Vector<D>) -> bool,
 ) -> Result<(Vec<Vector<D>>, Near)> {
     let clear = 0.5 * dx * (1.0 - 1e-9);
     let offsets: Vec<f64> = (0..CONFORMING_LAYERS).map(|k| (k as f64 + 0.5) * dx).collect();
@@ -1158,7 +1167,8 @@ fn wall_following_fluid<const D: usize>(
             let mut x = Vector::<D>::zeros();
             x[0] = q[0];
             x[1] = q[1];
-            if bodies.in_solid(&x, dx, layers)
+            if !in_fluid(&x)
+                || bodies.in_solid(&x, dx, layers)
                 || bodies.near_outline(&x, clear)
                 || walls.nearest_within(&x, SKIP_SPACING * dx * (1.0 - 1e-9))
                 || set.any_within(q)
