@@ -901,10 +901,22 @@ mod tests {
     /// A conforming triangle's wall: every particle of its layers at
     /// `(k + 1/2) dx` inside an edge (or on the lattice where the layers
     /// are cut at the corners), about `dx` apart, and each layer's count
-    /// the length of its offset outline over `dx` within two per edge: the
-    /// layer is cut at each corner, and each cut end may gain or lose a
-    /// particle to the rounding of its run's resampling and to the shared
-    /// corner.
+    /// the length of its offset outline over `dx` within a bound from the
+    /// way a layer is built. The layer is cut at each corner into one run
+    /// per edge, resampled end to end into `round(L_run / dx) + 1` points.
+    /// Per edge, against the inner parallel's edge length over `dx`:
+    /// - the rounding and the run's extra end point: +1/2 to +3/2;
+    /// - each cut lies within the `dx/4` resampling of the inner corner,
+    ///   shortening the run by up to `dx/2` over its two ends: -1/2 to 0;
+    /// - at each corner the second run's end point is skipped as a double:
+    ///   -1 to 0 (one corner per edge);
+    /// - an end point within the `dx/20` fold tolerance is nearer the other
+    ///   edge than its layer's offset and is not counted on the layer:
+    ///   -2 to 0 over its two ends.
+    ///
+    /// So each edge deviates by -3 to +3/2: a loose bound from this
+    /// accounting (a first guess of one per edge failed); the test prints
+    /// the deviations.
     #[test]
     fn a_conforming_polygon_wall_follows_its_edges() {
         let (dx, layers) = (0.02, 3);
@@ -931,7 +943,12 @@ mod tests {
         let r = 2.0 * area / per;
         for (k, &n) in counts.iter().enumerate() {
             let expected = per * (1.0 - (k as f64 + 0.5) * dx / r) / dx;
-            assert!((n as f64 - expected).abs() <= 6.0, "layer {k}: {n} particles, {expected:.1} expected");
+            println!("layer {k}: {n} particles on it, {expected:.2} from its length");
+            let edges = tri.len() as f64;
+            assert!(
+                n as f64 - expected >= -3.0 * edges && n as f64 - expected <= 1.5 * edges,
+                "layer {k}: {n} particles, {expected:.1} expected"
+            );
         }
     }
 }

@@ -142,7 +142,19 @@ pub fn offset_layers(outline: &Outline, offsets: &[f64], dx: f64, min_clearance:
             p.len()
         )));
     }
-    // a fine resampling for the offsets (dx/4 along the outline)
+    // a fine resampling for the offsets (dx/4 along the outline), of at
+    // most as many points as a fill may have
+    let fine_count = 4.0 * per / dx;
+    if fine_count > MAX_FILL_POINTS {
+        return Err(SphError::invalid(
+            "numerics.dx",
+            dx,
+            format!(
+                "a wall outline of length {per} would be resampled at {fine_count:.3e} points (dx/4 apart), \
+                 more than {MAX_FILL_POINTS}"
+            ),
+        ));
+    }
     let fine = if outline.closed {
         resample(p, ((4.0 * per / dx).ceil() as usize).max(16), 0.0)
     } else {
@@ -183,23 +195,44 @@ pub fn offset_layers(outline: &Outline, offsets: &[f64], dx: f64, min_clearance:
     Ok(placed)
 }
 
-/// `n + 1` points spaced uniformly in arc length along an open polyline,
-/// from its first vertex to its last.
-fn resample_open(p: &[Point], n: usize) -> Vec<Point> {
-    let seg: Vec<f64> = p.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
-    let total: f64 = seg.iter().sum();
-    let (mut i, mut acc) = (0usize, 0.0);
-    (0..=n)
-        .map(|q| {
-            let s = total * q as f64 / n as f64;
+/// A polyline (at least two points) measured by arc length; `closed`
+/// adds the segment from its last point back to its first.
+struct ArcLength<'a> {
+    p: &'a [Point],
+    seg: Vec<f64>,
+    total: f64,
+}
+
+impl<'a> ArcLength<'a> {
+    fn new(p: &'a [Point], closed: bool) -> Self {
+        let m = if closed { p.len() } else { p.len() - 1 };
+        let seg: Vec<f64> = (0..m).map(|i| (p[(i + 1) % p.len()] - p[i]).norm()).collect();
+        let total = seg.iter().sum();
+        Self { p, seg, total }
+    }
+
+    /// The points at the arc lengths `s` (ascending) from the first
+    /// point, linear along each segment.
+    fn points(&self, s: impl Iterator<Item = f64>) -> Vec<Point> {
+        let (p, seg) = (self.p, &self.seg);
+        let (mut i, mut acc) = (0usize, 0.0);
+        s.map(|s| {
             while i + 1 < seg.len() && acc + seg[i] < s {
                 acc += seg[i];
                 i += 1;
             }
             let f = if seg[i] > 0.0 { ((s - acc) / seg[i]).clamp(0.0, 1.0) } else { 0.0 };
-            p[i] + (p[i + 1] - p[i]) * f
+            p[i] + (p[(i + 1) % p.len()] - p[i]) * f
         })
         .collect()
+    }
+}
+
+/// `n + 1` points spaced uniformly in arc length along an open polyline,
+/// from its first vertex to its last.
+fn resample_open(p: &[Point], n: usize) -> Vec<Point> {
+    let a = ArcLength::new(p, false);
+    a.points((0..=n).map(|q| a.total * q as f64 / n as f64))
 }
 
 /// A stretch of consecutive kept offset points: the whole curve if
@@ -264,9 +297,8 @@ fn evenly_spaced(run: &Run, dx: f64) -> Vec<Point> {
     if p.len() < 2 {
         return p.to_vec();
     }
-    let m = if run.closed { p.len() } else { p.len() - 1 };
-    let seg: Vec<f64> = (0..m).map(|i| (p[(i + 1) % p.len()] - p[i]).norm()).collect();
-    let total: f64 = seg.iter().sum();
+    let a = ArcLength::new(p, run.closed);
+    let total = a.total;
     let [e0, e1] = run.inset.map(|b| if b { 0.5 } else { 0.0 });
     let (n_out, step) = if run.closed {
         let count = (total / dx).round().max(1.0) as usize;
@@ -278,18 +310,7 @@ fn evenly_spaced(run: &Run, dx: f64) -> Vec<Point> {
         let n_out = (total / dx + 1.0 - e0 - e1).round().max(1.0) as usize;
         (n_out, total / (n_out as f64 - 1.0 + e0 + e1))
     };
-    let mut out = Vec::with_capacity(n_out);
-    let (mut i, mut acc) = (0usize, 0.0);
-    for q in 0..n_out {
-        let s = (e0 + q as f64) * step;
-        while i + 1 < m && acc + seg[i] < s {
-            acc += seg[i];
-            i += 1;
-        }
-        let f = if seg[i] > 0.0 { ((s - acc) / seg[i]).clamp(0.0, 1.0) } else { 0.0 };
-        out.push(p[i] + (p[(i + 1) % p.len()] - p[i]) * f);
-    }
-    out
+    a.points((0..n_out).map(|q| (e0 + q as f64) * step))
 }
 
 /// The largest number of lattice points [`fill`] considers.
@@ -373,6 +394,15 @@ mod tests {
             assert!((x[0] - (i as f64 + 0.5) * dx).abs() < 1e-12, "{x:?}");
             assert!((x[1] + (row as f64 + 0.5) * dx).abs() < 1e-12, "{x:?}");
         }
+    }
+
+    /// An outline too long for its dx is an error naming dx, before any
+    /// allocation.
+    #[test]
+    fn a_huge_outline_is_refused() {
+        let line = [pt(0.0, 0.0), pt(1e7, 0.0)];
+        let e = offset_layers(&Outline::polyline(&line, false), &[0.5], 1.0, 0.0).unwrap_err().to_string();
+        assert!(e.contains("numerics.dx") && e.contains("resampled"), "{e}");
     }
 
     /// Inside a square on lattice faces, the layers are the lattice points

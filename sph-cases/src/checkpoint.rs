@@ -4,8 +4,8 @@
 //! `DIR/checkpoint.bin` holds a magic line, the length of a JSON header,
 //! the header (format and program version, the scene as JSON, counts, the
 //! times as the bits of their `f64`, what the runner and the case's
-//! observer carry) and then the particle state (fluid positions and
-//! velocities, fluid and wall densities) as little-endian `f64`, so that
+//! observer carry, a digest of each file the scene's build read) and
+//! then the particle state (fluid positions and velocities, fluid and wall densities) as little-endian `f64`, so that
 //! every number comes back bit for bit. It is written to a temporary name
 //! and renamed. At a checkpoint the run forgets its neighbour lists and
 //! the integrator's stored evaluation, as a resumed run starts without
@@ -24,7 +24,7 @@ pub const CHECKPOINT: &str = "checkpoint.bin";
 
 const MAGIC: &str = "SPH-CHECKPOINT";
 /// Bumped when the layout changes; a checkpoint of another format is refused.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 /// What the runner carries across a checkpoint besides the particles.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -64,6 +64,46 @@ pub struct Header {
     /// What the pressure model carries between steps
     /// (`EquationOfState::carried`), as bits.
     pub eos: Vec<u64>,
+    /// The files the build read besides the scene (`Setup::inputs`), each
+    /// with the digest of its contents ([`digests`]).
+    pub inputs: Vec<(String, u64)>,
+}
+
+/// Each file's path (as written) and the 64-bit FNV-1a digest of its
+/// bytes (Fowler, Noll & Vo; offset basis 0xcbf29ce484222325, prime
+/// 0x100000001b3): enough to tell that a keyframe file was edited between
+/// a run and its resume, not a cryptographic hash.
+pub fn digests(paths: &[std::path::PathBuf]) -> Result<Vec<(String, u64)>> {
+    paths
+        .iter()
+        .map(|p| {
+            let bytes = std::fs::read(p).map_err(|e| SphError::io(p, e))?;
+            let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+                (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+            });
+            Ok((p.display().to_string(), h))
+        })
+        .collect()
+}
+
+/// Refuse a resume whose input files (`now`, from [`digests`]) are not
+/// those of the checkpoint's run: the first one that differs is named.
+pub fn same_inputs(dir: &Path, header: &Header, now: &[(String, u64)]) -> Result<()> {
+    let path = dir.join(CHECKPOINT);
+    let refuse = |why: String| SphError::invalid("--resume", path.display(), why);
+    if header.inputs.len() != now.len() {
+        return Err(refuse(format!(
+            "was written by a run that read {} input files; this scene reads {}: rerun from the start",
+            header.inputs.len(),
+            now.len()
+        )));
+    }
+    match header.inputs.iter().zip(now).find(|(a, b)| a.1 != b.1) {
+        Some((_, (file, _))) => Err(refuse(format!(
+            "was written when {file} had other contents: restore that file, or rerun from the start"
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// Write `header` and `state` to `dir/checkpoint.bin`.

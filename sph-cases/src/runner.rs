@@ -42,6 +42,10 @@ pub struct Setup<const D: usize> {
     pub config: SphConfig<D>,
     /// Equation of state.
     pub eos: AnyEos,
+    /// The files the build read besides the scene (keyframe CSVs, masks,
+    /// contours): a checkpoint records a digest of each, and a resume
+    /// whose files differ is refused.
+    pub inputs: Vec<std::path::PathBuf>,
 }
 
 /// A case's view of the run: its diagnostics columns and snapshot hooks.
@@ -435,6 +439,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     }
     std::fs::create_dir_all(out).map_err(|e| SphError::io(out, e))?;
     let nw = setup.boundary.n_wall_particles();
+    let inputs = checkpoint::digests(&setup.inputs)?;
     let system = SphSystem::new(kernel, setup.eos, setup.boundary, setup.config, vec![setup.mass; n])?;
     let mut state: SphState<D> = system.initial_state(setup.pos, setup.vel)?;
     state.rho[..n].copy_from_slice(&setup.rho);
@@ -448,6 +453,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     let scene_json = scene.to_json();
     let resumed = if opts.resume {
         let (h, state) = checkpoint::read::<D>(out, &scene_json)?;
+        checkpoint::same_inputs(out, &h, &inputs)?;
         if state.pos.len() != sim.state.pos.len() || state.rho.len() != sim.state.rho.len() {
             return Err(SphError::invalid(
                 "--resume",
@@ -599,6 +605,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
                 files: files.clone(),
                 observer: observer.save(),
                 eos: sim.system.eos.carried().into_iter().map(f64::to_bits).collect(),
+                inputs: inputs.clone(),
             };
             checkpoint::write(out, &header, &sim.state)?;
             // a resumed run starts with neither (see crate::checkpoint)

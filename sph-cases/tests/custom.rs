@@ -567,3 +567,31 @@ fn a_keyframed_body_moves_as_its_keys_say() {
     assert!(e.contains("keyframes.file") && e.contains("span the run"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A checkpoint records the contents of the keyframe files the scene
+/// read: a resume with the same file goes on, and a resume after the file
+/// was edited is refused, naming the file.
+#[test]
+fn a_resume_after_a_keyframe_file_changed_is_refused() {
+    let dir = tmp("keys-resume");
+    std::fs::create_dir_all(&dir).unwrap();
+    let keys = dir.join("push.csv");
+    std::fs::write(&keys, "time,x,y\n0,0,0\n1,0.2,0\n").unwrap();
+    let mut v = serde_json::to_value(default_scene("custom").unwrap()).unwrap();
+    v["numerics"]["t_end"] = json!(0.02);
+    v["numerics"]["output_every"] = json!(0.005);
+    v["numerics"]["snapshot_every"] = json!(0.01);
+    v["output"] = json!({"vtk": false, "csv_snapshots": false});
+    v["geometry"]["probes"] = json!([]);
+    v["geometry"]["bodies"][1]["motion"] = json!({"keyframes": {"file": "push.csv"}});
+    let mut s = scene(v);
+    s.dir = Some(dir.clone());
+    let out = dir.join("run");
+    run(&s, &out, &RunOptions::quiet()).unwrap();
+    let resume = RunOptions { resume: true, ..RunOptions::quiet() };
+    run(&s, &out, &resume).unwrap();
+    std::fs::write(&keys, "time,x,y\n0,0,0\n1,0.3,0\n").unwrap();
+    let e = run(&s, &out, &resume).unwrap_err().to_string();
+    assert!(e.contains("--resume") && e.contains("push.csv") && e.contains("other contents"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -564,6 +564,8 @@ struct Plan<const D: usize> {
     lj_strength: Option<f64>,
     /// The bodies' wall particles at their reference positions.
     walls: Vec<Vector<D>>,
+    /// The keyframe files read ([`Setup::inputs`]).
+    inputs: Vec<std::path::PathBuf>,
 }
 
 /// What a probe measures.
@@ -602,6 +604,7 @@ impl<const D: usize> Probe<D> {
 
 fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
     let dx = scene.numerics.dx;
+    let mut inputs = Vec::new();
     let gravity = match &g.gravity {
         Some(v) => {
             let gv = vector::<D>("geometry.gravity", v)?;
@@ -732,6 +735,7 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
                 None => shape.centre(),
             };
             let k = sph_boundary::motion::Keyframes::from_csv(&text, c, &field)?;
+            inputs.push(path);
             let (t0, t1) = k.span();
             if t0 > 0.0 || t1 < scene.numerics.t_end {
                 return Err(SphError::invalid(
@@ -1121,6 +1125,7 @@ fn plan<const D: usize>(scene: &Scene, g: &CustomGeometry) -> Result<Plan<D>> {
         domain,
         lj_strength: None,
         walls,
+        inputs,
     })
 }
 
@@ -1794,7 +1799,7 @@ fn build<const D: usize>(
         }
         best
     });
-    Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos })
+    Ok(Setup { pos, vel, rho, wall_rho, mass, boundary, config, eos, inputs: pl.inputs.clone() })
 }
 
 /// The set-up of a scene from a custom geometry: the builder behind

@@ -551,7 +551,21 @@ fn build(scene: &Scene, walls: &ContourWalls, k: &dyn KernelInfo<2>) -> Result<S
         boundary: Box::new(walls),
         config,
         eos,
+        inputs: keyframe_files(&g, scene),
     })
+}
+
+/// The mask and contour files a scene's keyframes name, resolved
+/// ([`Scene::resolve`]); none for the built-in frames.
+fn keyframe_files(g: &SwallowingGeometry, scene: &Scene) -> Vec<std::path::PathBuf> {
+    match &g.keyframes {
+        Keyframes::Builtin(_) => Vec::new(),
+        Keyframes::Files(list) => list
+            .iter()
+            .filter_map(|k| k.mask.as_ref().or(k.contour.as_ref()))
+            .map(|f| scene.resolve(f))
+            .collect(),
+    }
 }
 
 /// Run the swallowing case.
@@ -836,5 +850,22 @@ mod tests {
         w.particles(m.span().1, &[], &[], &[], &mut out).unwrap();
         let drift = x.iter().zip(&out.pos).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         assert!(drift < 0.01 * dx, "wall particles drift {drift} m = {} dx", drift / dx);
+    }
+
+    /// The files a checkpoint records are the keyframe files the scene
+    /// names, found beside the scene file.
+    #[test]
+    fn the_inputs_are_the_keyframe_files_beside_the_scene() {
+        let dir = std::env::temp_dir().join(format!("sph-swallow-inputs-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let files = write_builtin_frames(&dir, false).unwrap();
+        let scene = Scene::from_file(&dir.join("swallowing.json"), &[]).unwrap();
+        let g: SwallowingGeometry = scene.geometry().unwrap();
+        let frames: Vec<_> = files.iter().filter(|f| f.ends_with(".csv")).map(|f| dir.join(f)).collect();
+        assert!(!frames.is_empty());
+        assert_eq!(keyframe_files(&g, &scene), frames);
+        let builtin: SwallowingGeometry = default_scene().geometry().unwrap();
+        assert!(keyframe_files(&builtin, &default_scene()).is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
