@@ -125,12 +125,15 @@ fn hydrostatic_pressure_within_five_percent() {
 
 /// The Poiseuille conformance test of the viscosity registry: every
 /// registered model runs the start-up Poiseuille flow (20 particles
-/// across, to t = 0.225 s) against the series solution, with the L2 error
-/// of the profile under 5 % at three times; a model with no kinematic
-/// viscosity has no series to meet and must be refused by the case with
-/// an error naming `methods.viscosity`. Each model keeps the parameters it
-/// shares with the case's default (its `nu`); a required one it does not
-/// share is set to the middle of its range.
+/// across, to t = 0.225 s) against its reference, with the L2 error of the
+/// profile under 5 % at three times: the series solution for a model with
+/// a kinematic viscosity, the 1D solve of the same law for a generalised
+/// Newtonian one (with the parameters below, about the case's water-like
+/// viscosity at its shear rates); any other model has no reference to meet
+/// and must be refused by the case with an error naming
+/// `methods.viscosity`. Each model keeps the parameters it shares with the
+/// case's default (its `nu`); a required one it does not share is set to
+/// the middle of its range.
 #[test]
 fn every_viscosity_model_meets_poiseuille_or_is_refused() {
     use sph_core::registry::{ParamDefault, ParamKind};
@@ -149,6 +152,20 @@ fn every_viscosity_model_meets_poiseuille_or_is_refused() {
                     .insert(p.name.into(), if lo > 0.0 { (lo * hi).sqrt() } else { 0.5 * (lo + hi) }.into());
             }
         }
+        // generalised Newtonian laws at the channel's shear rates (about
+        // 0.1 1/s at the walls), near mu = 1e-3 Pa s
+        let generalised = match spec.name {
+            "power_law" => Some(serde_json::json!({"consistency": 4.47e-4, "index": 0.5, "mu_max": 1e-2})),
+            "carreau_yasuda" => Some(serde_json::json!({"mu_zero": 2e-3, "lambda": 10.0, "index": 0.5})),
+            "herschel_bulkley" => Some(serde_json::json!({
+                "yield_stress": 1e-5, "consistency": 1e-3, "index": 1.0, "regularisation": 1e3, "mu_max": 1e-2
+            })),
+            _ => None,
+        };
+        let has_parameters = generalised.is_some();
+        if let Some(serde_json::Value::Object(g)) = generalised {
+            choice.extend(g);
+        }
         let mut v = base.clone();
         v["methods"]["viscosity"] = serde_json::Value::Object(choice);
         let sets: Vec<String> = ["dx=5e-5", "t_end=0.23", "snapshot_every=1"].map(String::from).to_vec();
@@ -156,7 +173,12 @@ fn every_viscosity_model_meets_poiseuille_or_is_refused() {
         let s = Scene::from_value(v).unwrap();
         let model = Viscosity::from_params(&s.methods.resolve().unwrap().viscosity).unwrap();
         let dir = tempdir(&format!("pois-{}", spec.name));
-        match model.kinematic_viscosity() {
+        assert!(
+            !model.needs_shear_rate() || has_parameters,
+            "{}: a generalised Newtonian model needs its parameters in this test",
+            spec.name
+        );
+        match model.kinematic_viscosity().or(model.needs_shear_rate().then_some(0.0)) {
             Some(_) => {
                 let sum = run_in(&s, &dir);
                 for t in ["0.0225", "0.1125", "0.225"] {

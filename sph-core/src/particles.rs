@@ -37,6 +37,12 @@ pub struct Particles<const D: usize> {
     pub p: Vec<f64>,
     /// Kind of each particle.
     pub kind: Vec<ParticleKind>,
+    /// The dynamic viscosity (Pa s) of each fluid particle (the first
+    /// ones) in the last force evaluation, under a generalised Newtonian
+    /// model ([`crate::viscosity::ViscosityModel::NEEDS_SHEAR_RATE`]);
+    /// empty under any other. Unlike the arrays above it covers the fluid
+    /// only.
+    pub mu: Vec<f64>,
 }
 
 impl<const D: usize> Particles<D> {
@@ -49,6 +55,7 @@ impl<const D: usize> Particles<D> {
             rho: Vec::new(),
             p: Vec::new(),
             kind: Vec::new(),
+            mu: Vec::new(),
         }
     }
 

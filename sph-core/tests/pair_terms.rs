@@ -122,13 +122,25 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
     let (k, h) = (CubicSpline, cfg.h);
     let support = Kernel::<D>::support(&k, h);
     let difference = cfg.pressure_gradient == Some(PressureGradient::CorrectedDifference);
+    // a generalised Newtonian model's viscosity from each particle's
+    // shear rate, sum_j V_j (v_j - v_i) (x) grad W_ij
+    let mu: Vec<f64> = (0..n)
+        .map(|i| {
+            let mut g = SMatrix::<f64, D, D>::zeros();
+            for j in (0..n).filter(|&j| j != i && (pos[i] - pos[j]).norm() < support) {
+                let d = pos[i] - pos[j];
+                g += (vel[j] - vel[i]) * (k.grad_w(&d, d.norm(), h).transpose() * (m / rho[j]));
+            }
+            cfg.viscosity.dynamic_viscosity(sph_core::viscosity::shear_rate(&g))
+        })
+        .collect();
     let record = |i: usize| PairData::<D> {
         x: pos[i],
         v: vel[i],
         m,
         rho: rho[i],
         pq: if difference { p[i] } else { p[i] / (rho[i] * rho[i]) },
-        c: eos.viscosity_speed(rho[i]),
+        c: if cfg.viscosity.needs_shear_rate() { mu[i] } else { eos.viscosity_speed(rho[i]) },
     };
     let zero = || Rates::<D> {
         acc: vec![Vector::<D>::zeros(); n],

@@ -431,6 +431,35 @@ const CHECKS: &[Check] = &[
         quick: false,
         expect: Expect::Finish,
     },
+    // issue #22: a power law against its closed-form steady profile (2 %
+    // at 40 across, the issue's target) at t = 0.6 s, steady by then (the
+    // 1D solve of the law is within 0.3 % of the closed form from 0.5 s),
+    // and the start-up against the 1D solve at the case's profile times
+    // (5 %, as the Newtonian rows)
+    Check {
+        label: "poiseuille power law n = 0.5 (shear-thinning), 40 across, to 0.6 s (issue #22 target)",
+        case: "poiseuille",
+        sets: &[
+            "viscosity={\"name\": \"power_law\", \"consistency\": 4.47e-4, \"index\": 0.5, \"mu_max\": 1e-2}",
+            "t_end=0.6",
+            "snapshot_every=1",
+        ],
+        metrics: &[("l2_rel_error_power_law_steady", Tol::AtMost(0.02)), ("l2_rel_error_max", Tol::AtMost(0.05))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "poiseuille power law n = 1.5 (shear-thickening), 40 across, to 0.6 s (issue #22 target)",
+        case: "poiseuille",
+        sets: &[
+            "viscosity={\"name\": \"power_law\", \"consistency\": 3.16e-3, \"index\": 1.5, \"mu_max\": 3e-3}",
+            "t_end=0.6",
+            "snapshot_every=1",
+        ],
+        metrics: &[("l2_rel_error_power_law_steady", Tol::AtMost(0.02)), ("l2_rel_error_max", Tol::AtMost(0.05))],
+        quick: false,
+        expect: Expect::Finish,
+    },
     Check {
         label: "taylor-green 25^2, to 0.1 s",
         case: "taylor-green",

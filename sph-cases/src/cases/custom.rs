@@ -1668,7 +1668,15 @@ impl<const D: usize> Observer<D> for CustomObserver<D> {
             m: p.mass[i],
             rho: p.rho[i],
             pq: p.p[i] / (p.rho[i] * p.rho[i]),
-            c: self.eos.viscosity_speed(p.rho[i]),
+            // a generalised Newtonian model reads the fluid particle's own
+            // viscosity there (walls: -1, the partner's)
+            c: if !self.viscosity.needs_shear_rate() {
+                self.eos.viscosity_speed(p.rho[i])
+            } else if i < p.mu.len() {
+                p.mu[i]
+            } else {
+                -1.0
+            },
         };
         for (_, range, c0, motion) in &self.bodies {
             let centre = self.centre(c0, motion, t);

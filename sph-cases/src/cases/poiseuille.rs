@@ -9,17 +9,24 @@
 //! L2 relative error of the fluid velocities against it at t = 0.0225,
 //! 0.1125, 0.225 and 1 s (the output time nearest each, with the exact
 //! solution at that time).
+//!
+//! Under a generalised Newtonian viscosity (`power_law`, `carreau_yasuda`,
+//! `herschel_bulkley`) the reference is the same start-up flow of the same
+//! law `mu(gamma_dot)` solved in 1D ([`ChannelFlow`]: 200 finite-volume
+//! cells, explicit), with the same metrics; a power law also gets the
+//! closed-form steady profile ([`power_law_steady`]) at the end of the
+//! run, `l2_rel_error_power_law_steady`.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sph_core::{Particles, Result, SphError, Vector};
+use sph_core::{Particles, Result, SphError, Vector, Viscosity};
 
 use super::custom::{self, BodyShapeSpec, BodySpec, CustomGeometry, DomainSpec, MotionSpec};
 use crate::output::Summary;
 use crate::plot::{Figure, Series};
-use crate::runner::{laminar_nu, run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
+use crate::runner::{run_scene, KernelInfo, Observer, RunOptions, RunOutput, Setup};
 use crate::scene::{MethodChoice, Methods, Numerics, OutputOptions, Scene};
 
 /// Channel geometry.
@@ -89,19 +96,196 @@ pub fn default_scene() -> Scene {
     }
 }
 
+/// Steady plane Poiseuille flow of a power-law fluid `mu = K gamma_dot^(n-1)`
+/// between plates at z = 0 and z = L under a body force F (Bird, Stewart &
+/// Lightfoot 2002, Transport Phenomena, 2nd ed., section 8.3):
+///
+/// ```text
+/// u(z) = n / (n + 1) (rho F / K)^(1/n) [ (L/2)^((n+1)/n) - |z - L/2|^((n+1)/n) ]
+/// ```
+pub fn power_law_steady(z: f64, l: f64, rho: f64, f: f64, k: f64, n: f64) -> f64 {
+    let e = (n + 1.0) / n;
+    let s = f.signum();
+    s * n / (n + 1.0) * (rho * f.abs() / k).powf(1.0 / n) * ((0.5 * l).powf(e) - (z - 0.5 * l).abs().powf(e))
+}
+
+/// The shear rate at which the viscosity law `visc` carries the shear
+/// stress `tau >= 0`: the root of `mu(g) g = tau` (the flow curve rises
+/// with `g` for every registered law), by bisection.
+fn shear_rate_for(visc: &Viscosity, tau: f64) -> f64 {
+    let stress = |g: f64| visc.dynamic_viscosity(g) * g;
+    let mut hi = 1.0;
+    while stress(hi) < tau && hi < 1e300 {
+        hi *= 2.0;
+    }
+    let mut lo = 0.0;
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if stress(mid) < tau {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The start-up channel flow of a generalised Newtonian fluid in 1D:
+/// `rho du/dt = d tau / dz + rho F`, `tau = mu(|du/dz|) du/dz`, no slip at
+/// z = 0 and L, from rest. Finite volumes: `u` at the centres of
+/// `cells` cells ([`ChannelFlow::CELLS`] for the case), the stress at their faces (the walls
+/// half a cell from the outer centres), explicit Euler at
+/// `dt = 0.2 dz^2 rho / max mu` from the current faces. Profiles are
+/// kept at `every` seconds and read linearly between them.
+pub struct ChannelFlow {
+    l: f64,
+    cells: usize,
+    every: f64,
+    profiles: Vec<Vec<f64>>,
+}
+
+impl ChannelFlow {
+    /// Cells across the channel.
+    pub const CELLS: usize = 200;
+
+    /// Solve on `cells` cells to `t_end`, keeping a profile every `every`
+    /// seconds.
+    pub fn solve(
+        visc: &Viscosity,
+        (rho, f, l): (f64, f64, f64),
+        cells: usize,
+        t_end: f64,
+        every: f64,
+    ) -> Result<Self> {
+        let n = cells;
+        let dz = l / n as f64;
+        // the law's largest viscosity, from its step limit at h = 1, bounds
+        // the work before any is done
+        let mu_bound = 0.125 * rho / visc.time_step_limit(1.0, rho);
+        let work = t_end / (0.2 * dz * dz * rho / mu_bound) * n as f64;
+        if work.is_nan() || work > 2e10 {
+            return Err(SphError::invalid(
+                "methods.viscosity",
+                visc.spec().name,
+                format!(
+                    "the 1D reference of this channel would take {work:.1e} cell updates (its largest \
+                     viscosity {mu_bound:e} Pa s over {n} cells to t_end = {t_end} s): lower mu_max"
+                ),
+            ));
+        }
+        let mut u = vec![0.0; n];
+        let mut tau = vec![0.0; n + 1];
+        let mut profiles = vec![u.clone()];
+        let (mut t, mut next) = (0.0, every);
+        while t < t_end - 1e-12 * t_end {
+            let mut mu_max: f64 = 0.0;
+            for (k, s) in tau.iter_mut().enumerate() {
+                // the walls are no-slip half a cell beyond the outer centres
+                let (left, right, width) = match k {
+                    0 => (0.0, u[0], 0.5 * dz),
+                    _ if k == n => (u[n - 1], 0.0, 0.5 * dz),
+                    _ => (u[k - 1], u[k], dz),
+                };
+                let g = (right - left) / width;
+                let mu = visc.dynamic_viscosity(g.abs());
+                mu_max = mu_max.max(mu);
+                *s = mu * g;
+            }
+            let dt = (0.2 * dz * dz * rho / mu_max).min(next - t);
+            for (k, v) in u.iter_mut().enumerate() {
+                *v += dt * ((tau[k + 1] - tau[k]) / (dz * rho) + f);
+            }
+            t += dt;
+            if t >= next - 1e-12 * every {
+                profiles.push(u.clone());
+                next += every;
+            }
+        }
+        Ok(Self { l, cells, every, profiles })
+    }
+
+    /// The velocity at height `z` and time `t` (within the solved span).
+    pub fn velocity(&self, z: f64, t: f64) -> f64 {
+        let n = self.cells;
+        let dz = self.l / n as f64;
+        let at = |p: &[f64]| {
+            // centres at (k + 1/2) dz, zero at the walls
+            let x = z / dz - 0.5;
+            if x <= 0.0 {
+                p[0] * (z / (0.5 * dz)).max(0.0)
+            } else if x >= (n - 1) as f64 {
+                p[n - 1] * ((self.l - z) / (0.5 * dz)).max(0.0)
+            } else {
+                let k = x.floor() as usize;
+                let w = x - k as f64;
+                p[k] * (1.0 - w) + p[k + 1] * w
+            }
+        };
+        let s = (t / self.every).max(0.0);
+        let k = (s.floor() as usize).min(self.profiles.len() - 1);
+        let w = s - k as f64;
+        match self.profiles.get(k + 1) {
+            Some(next) if w > 0.0 => at(&self.profiles[k]) * (1.0 - w) + at(next) * w,
+            _ => at(&self.profiles[k]),
+        }
+    }
+}
+
+/// The centreline speed of the steady flow of a generalised Newtonian law
+/// (for the case's sound speed), from its flow curve: the stress
+/// `rho F (L/2 - z)` sets the shear rate at each height
+/// ([`shear_rate_for`]), integrated from the wall to the centre by the
+/// trapezoidal rule.
+fn steady_max_velocity(visc: &Viscosity, rho: f64, f: f64, l: f64) -> f64 {
+    let n = 2000;
+    let dz = 0.5 * l / n as f64;
+    let g = |k: usize| shear_rate_for(visc, rho * f.abs() * (0.5 * l - k as f64 * dz));
+    (0..n).map(|k| 0.5 * (g(k) + g(k + 1)) * dz).sum()
+}
+
+/// What the case compares against: the series of a Newtonian viscosity,
+/// or the 1D solve of a generalised Newtonian law.
+enum Reference {
+    Series { nu: f64 },
+    Channel(ChannelFlow),
+}
+
+/// The viscosity the case can check: one with a kinematic viscosity, or a
+/// generalised Newtonian law.
+fn viscosity_law(scene: &Scene) -> Result<Result<f64, Viscosity>> {
+    let m = scene.methods.resolve()?;
+    let v = Viscosity::from_params(&m.viscosity)?;
+    match v.kinematic_viscosity() {
+        Some(nu) => Ok(Ok(nu)),
+        None if v.needs_shear_rate() => Ok(Err(v)),
+        None => Err(SphError::invalid(
+            "methods.viscosity",
+            format!("\"{}\"", v.spec().name),
+            "Poiseuille flow needs a physical viscosity: `laminar` or a generalised Newtonian law",
+        )),
+    }
+}
+
 struct PoiseuilleObserver {
     l: f64,
-    nu: f64,
     f: f64,
+    reference: Reference,
     /// (t, profile of (z, u)) at every output
     profiles: Vec<(f64, Vec<(f64, f64)>)>,
 }
 
 impl PoiseuilleObserver {
+    fn exact(&self, z: f64, t: f64) -> f64 {
+        match &self.reference {
+            Reference::Series { nu } => exact_velocity(z, t, self.l, *nu, self.f),
+            Reference::Channel(c) => c.velocity(z, t),
+        }
+    }
+
     fn error(&self, t: f64, prof: &[(f64, f64)]) -> f64 {
         let (mut num, mut den) = (0.0, 0.0);
         for &(z, u) in prof {
-            let e = exact_velocity(z, t, self.l, self.nu, self.f);
+            let e = self.exact(z, t);
             num += (u - e).powi(2);
             den += e * e;
         }
@@ -119,7 +303,7 @@ impl Observer<2> for PoiseuilleObserver {
         let umax = prof.iter().fold(0.0f64, |m, q| m.max(q.1));
         let err = if t > 0.0 { self.error(t, &prof) } else { 0.0 };
         self.profiles.push((t, prof));
-        vec![umax, exact_velocity(0.5 * self.l, t, self.l, self.nu, self.f), err]
+        vec![umax, self.exact(0.5 * self.l, t), err]
     }
     fn save(&self) -> serde_json::Value {
         serde_json::to_value(&self.profiles).unwrap_or_default()
@@ -147,13 +331,14 @@ fn preset(scene: &Scene, g: &PoiseuilleGeometry) -> Result<(CustomGeometry, f64)
     if !g.body_force.is_finite() {
         return Err(SphError::invalid("geometry.body_force", g.body_force, "must be finite"));
     }
-    let nu =
-        laminar_nu(scene, "Poiseuille flow needs a viscosity model with a kinematic viscosity (`laminar`)")?;
     let nx = g.length_in_dx;
     let lx = nx as f64 * dx;
     let ([_, nz], _) = crate::runner::lattice_counts([lx, g.channel_width], dx)?;
     let l = nz as f64 * dx;
-    let umax = g.body_force.abs() * l * l / (8.0 * nu);
+    let umax = match viscosity_law(scene)? {
+        Ok(nu) => g.body_force.abs() * l * l / (8.0 * nu),
+        Err(v) => steady_max_velocity(&v, n.rho0, g.body_force, l),
+    };
     let c0 = n.c0.unwrap_or((10.0 * umax).max(1e-12));
     let mut geometry = CustomGeometry::preset(
         Vector::<2>::new(lx, l),
@@ -218,15 +403,19 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
     let geom: PoiseuilleGeometry = scene.geometry()?;
     let dx = scene.numerics.dx;
     let l = (geom.channel_width / dx).round() * dx;
-    let mut obs = PoiseuilleObserver {
-        l,
-        nu: laminar_nu(
-            scene,
-            "Poiseuille flow needs a viscosity model with a kinematic viscosity (`laminar`)",
-        )?,
-        f: geom.body_force,
-        profiles: Vec::new(),
+    let n = &scene.numerics;
+    let law = viscosity_law(scene)?;
+    let reference = match &law {
+        Ok(nu) => Reference::Series { nu: *nu },
+        Err(v) => Reference::Channel(ChannelFlow::solve(
+            v,
+            (n.rho0, geom.body_force, l),
+            ChannelFlow::CELLS,
+            n.t_end,
+            (0.125 * n.output_every).min(n.t_end),
+        )?),
     };
+    let mut obs = PoiseuilleObserver { l, f: geom.body_force, reference, profiles: Vec::new() };
     let result = run_scene::<2>(scene, |k| build(scene, &geom, k), &mut obs, out, opts)?;
     let mut fig = Figure::new(
         &format!("poiseuille: u(z) at 4 times, {} particles across", (geom.channel_width / dx).round()),
@@ -255,10 +444,26 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions, summary: &mut Summary) 
         let exact: Vec<(f64, f64)> = (0..=50)
             .map(|q| {
                 let z = l * q as f64 / 50.0;
-                (exact_velocity(z, *t, l, obs.nu, obs.f), z / l)
+                (obs.exact(z, *t), z / l)
             })
             .collect();
-        fig = fig.with(Series::line(if k == 0 { "series solution" } else { "" }, exact));
+        let name = match obs.reference {
+            Reference::Series { .. } => "series solution",
+            Reference::Channel(_) => "1D solve of the same law",
+        };
+        fig = fig.with(Series::line(if k == 0 { name } else { "" }, exact));
+    }
+    // a power law against its closed-form steady profile at the end
+    if let (Err(Viscosity::PowerLaw(p)), Some((t, prof))) = (&law, obs.profiles.last()) {
+        let (mut num, mut den) = (0.0, 0.0);
+        for &(z, u) in prof {
+            let e = power_law_steady(z, l, n.rho0, geom.body_force, p.consistency, p.index);
+            num += (u - e).powi(2);
+            den += e * e;
+        }
+        if *t > 0.0 {
+            summary.metric("l2_rel_error_power_law_steady", (num / den).sqrt())?;
+        }
     }
     summary.metric("profiles_compared", compared as f64)?;
     if compared > 0 {
@@ -291,5 +496,61 @@ mod tests {
             }
         }
         assert!(rows.len() >= 20);
+    }
+
+    fn power_law(k: f64, n: f64, mu_max: f64) -> Viscosity {
+        sph_core::viscosity::PowerLaw { consistency: k, index: n, mu_max }.into()
+    }
+
+    /// The 1D reference of a power law of index 1 is the Newtonian
+    /// start-up flow: it meets the series at the case's profile times to
+    /// 0.2 % of the centreline speed (a second-order scheme at 200 cells).
+    #[test]
+    fn the_channel_reference_meets_the_series_for_a_newtonian_law() {
+        let (l, rho, f, nu) = (1e-3, 1000.0, 2e-4, 1e-6);
+        let c = ChannelFlow::solve(&power_law(rho * nu, 1.0, 2.0 * rho * nu), (rho, f, l), 200, 1.0, 0.005)
+            .unwrap();
+        let umax = f * l * l / (8.0 * nu);
+        for t in PROFILE_TIMES {
+            for q in 0..=20 {
+                let z = l * q as f64 / 20.0;
+                let (a, b) = (c.velocity(z, t), exact_velocity(z, t, l, nu, f));
+                assert!((a - b).abs() < 2e-3 * umax, "t {t} z {z}: {a} against {b}");
+            }
+        }
+    }
+
+    /// A law whose largest viscosity would make the 1D reference run for
+    /// hours is refused before it starts, naming the field.
+    #[test]
+    fn a_stiff_law_is_refused_before_its_reference_runs() {
+        let e = ChannelFlow::solve(&power_law(1e-3, 0.5, 1e6), (1000.0, 2e-4, 1e-3), 200, 1.0, 0.01)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains("methods.viscosity") && e.contains("mu_max"), "{e}");
+    }
+
+    /// Run long, the 1D reference of a power law (at 50 cells, to keep the
+    /// test short) settles on the closed-form profile, thinning and
+    /// thickening, to 0.5 % of its centreline speed (the cap mu_max acts
+    /// only where the shear rate is below (K / mu_max)^(1/(1-n)), within
+    /// 2.4 % of the width of the centreline here), and the flow-curve
+    /// centreline speed is the closed form's.
+    #[test]
+    fn the_channel_reference_settles_on_the_power_law_profile() {
+        let (l, rho, f) = (1e-3, 1000.0, 2e-4);
+        for (k, n, mu_max) in [(2.2e-4, 0.5, 1e-2), (3.16e-3, 1.5, 3e-3)] {
+            let v = power_law(k, n, mu_max);
+            let c = ChannelFlow::solve(&v, (rho, f, l), 50, 4.0, 0.5).unwrap();
+            let umax = power_law_steady(0.5 * l, l, rho, f, k, n);
+            for q in 0..=40 {
+                let z = l * q as f64 / 40.0;
+                let (a, b) = (c.velocity(z, 4.0), power_law_steady(z, l, rho, f, k, n));
+                assert!((a - b).abs() < 5e-3 * umax, "n {n} z {z}: {a} against {b}");
+            }
+            let s = steady_max_velocity(&v, rho, f, l);
+            assert!((s - umax).abs() < 5e-3 * umax, "n {n}: flow-curve centre speed {s} against {umax}");
+        }
     }
 }

@@ -63,6 +63,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             (true, true) => P_DIFFERENCE,
         };
         self.gather(Some(p));
+        if self.config.viscosity.needs_shear_rate() {
+            self.generalised_viscosities();
+        }
         let prm = ForceParams {
             gravity: self.config.gravity,
             h: self.config.h,
@@ -70,6 +73,41 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             correction: &self.grad_correction,
         };
         forces_dispatch(p, &self.config.viscosity, &self.nlist, &self.pair_data, &prm, out);
+    }
+
+    /// The dynamic viscosity of each fluid row under a generalised
+    /// Newtonian model, from its shear rate `sqrt(2 D:D)`
+    /// ([`crate::viscosity::shear_rate`]) of the velocity gradient
+    ///
+    /// ```text
+    /// (grad v)_i = sum_j V_j (v_j - v_i) (x) grad_i W_ij,    V_j = m_j / rho_j,
+    /// ```
+    ///
+    /// over fluid and wall neighbours, the walls at the velocities the
+    /// viscous term sees (no slip: `2 v_w - v~`). Written to
+    /// [`crate::Particles::mu`] and to the force loop's records
+    /// ([`PairData::c`]; -1 for walls and mirrors, which take their fluid
+    /// partner's).
+    fn generalised_viscosities(&mut self) {
+        let nf = self.n_fluid();
+        let (nl, domain, visc) = (&self.nlist, &self.config.domain, self.config.viscosity);
+        let data = &self.pair_data;
+        let mu = &mut self.all.mu;
+        mu.resize(nf, 0.0);
+        mu.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(|(i, mu)| {
+            let a = &data[i];
+            let mut g = nalgebra::SMatrix::<f64, D, D>::zeros();
+            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                let b = &data[j as usize];
+                let grad = domain.min_image(a.x - b.x) * fac;
+                g += (b.v - a.v) * (grad.transpose() * (b.m / b.rho));
+            }
+            *mu = visc.dynamic_viscosity(crate::viscosity::shear_rate(&g));
+        });
+        let mu = &self.all.mu;
+        self.pair_data.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, d)| {
+            d.c = if i < nf { mu[i] } else { -1.0 };
+        });
     }
 
     /// The drift rates (continuity with delta-SPH, XSPH, shifting) into

@@ -64,7 +64,7 @@ impl ViscosityModel for LaminarViscosity {
         morris_pair(p.b.m, self.nu, p.a.rho, p.b.rho, &p.r_ij, p.r2, p.h, &p.grad, &v_ij)
     }
 
-    fn time_step_limit(&self, h: f64) -> f64 {
+    fn time_step_limit(&self, h: f64, _rho0: f64) -> f64 {
         0.125 * h * h / self.nu
     }
 

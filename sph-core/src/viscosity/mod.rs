@@ -14,10 +14,12 @@
 //! from [`VISCOSITIES`].
 
 mod artificial;
+mod generalised;
 mod inviscid;
 mod laminar;
 
 pub use artificial::ArtificialViscosity;
+pub use generalised::{shear_rate, CarreauYasuda, HerschelBulkley, PowerLaw};
 pub use inviscid::Inviscid;
 pub use laminar::{morris_pair, LaminarViscosity};
 
@@ -44,6 +46,12 @@ pub trait ViscosityModel: Registered + Copy + Send + Sync + std::fmt::Debug + 's
     /// The loop fills [`crate::pair::PairData::c`] with the EOS's
     /// viscosity speed.
     const NEEDS_SOUND_SPEED: bool = false;
+    /// A generalised Newtonian model: before the force loop the solver
+    /// computes each fluid particle's shear rate from the SPH velocity
+    /// gradient and fills [`crate::pair::PairData::c`] with
+    /// [`ViscosityModel::dynamic_viscosity`] of it (a wall or mirror
+    /// particle: -1, for "take the fluid partner's").
+    const NEEDS_SHEAR_RATE: bool = false;
     /// Wall particles carry the no-slip velocity `2 v_w - v~` of Adami,
     /// Hu & Adams (2012) in this term.
     const NO_SLIP_WALLS: bool = false;
@@ -68,10 +76,16 @@ pub trait ViscosityModel: Registered + Copy + Send + Sync + std::fmt::Debug + 's
         Vector::<D>::zeros()
     }
 
-    /// The largest stable time step the term allows (s), `INFINITY` if
-    /// it sets none.
-    fn time_step_limit(&self, _h: f64) -> f64 {
+    /// The largest stable time step the term allows (s) at smoothing
+    /// length `h` and rest density `rho0`, `INFINITY` if it sets none.
+    fn time_step_limit(&self, _h: f64, _rho0: f64) -> f64 {
         f64::INFINITY
+    }
+
+    /// [`ViscosityModel::NEEDS_SHEAR_RATE`]: the dynamic viscosity (Pa s)
+    /// at a shear rate (1/s).
+    fn dynamic_viscosity(&self, _shear_rate: f64) -> f64 {
+        0.0
     }
 
     /// The physical kinematic viscosity (m^2/s), for a model that has one.
@@ -146,8 +160,18 @@ macro_rules! registry {
             }
 
             /// See [`ViscosityModel::time_step_limit`].
-            pub fn time_step_limit(&self, h: f64) -> f64 {
-                match self { $(Viscosity::$var(v) => v.time_step_limit(h),)* }
+            pub fn time_step_limit(&self, h: f64, rho0: f64) -> f64 {
+                match self { $(Viscosity::$var(v) => v.time_step_limit(h, rho0),)* }
+            }
+
+            /// See [`ViscosityModel::NEEDS_SHEAR_RATE`].
+            pub fn needs_shear_rate(&self) -> bool {
+                match self { $(Viscosity::$var(_) => <$t as ViscosityModel>::NEEDS_SHEAR_RATE,)* }
+            }
+
+            /// See [`ViscosityModel::dynamic_viscosity`].
+            pub fn dynamic_viscosity(&self, shear_rate: f64) -> f64 {
+                match self { $(Viscosity::$var(v) => v.dynamic_viscosity(shear_rate),)* }
             }
 
             /// See [`ViscosityModel::kinematic_viscosity`].
@@ -168,4 +192,11 @@ macro_rules! registry {
     };
 }
 
-registry!(Artificial(ArtificialViscosity), Laminar(LaminarViscosity), None(Inviscid));
+registry!(
+    Artificial(ArtificialViscosity),
+    Laminar(LaminarViscosity),
+    PowerLaw(PowerLaw),
+    CarreauYasuda(CarreauYasuda),
+    HerschelBulkley(HerschelBulkley),
+    None(Inviscid),
+);
