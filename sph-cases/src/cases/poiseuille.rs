@@ -135,7 +135,9 @@ fn shear_rate_for(visc: &Viscosity, tau: f64) -> f64 {
 /// z = 0 and L, from rest. Finite volumes: `u` at the centres of
 /// `cells` cells ([`ChannelFlow::CELLS`] for the case), the stress at their faces (the walls
 /// half a cell from the outer centres), explicit Euler at
-/// `dt = 0.2 dz^2 rho / max mu` from the current faces. Profiles are
+/// `dt = 0.2 dz^2 rho / mu_bound`, `mu_bound` the law's largest viscosity
+/// (from its step limit), stable in every state (a thickening law at
+/// rest has no viscosity to bound a step by). Profiles are
 /// kept at `every` seconds and read linearly between them.
 pub struct ChannelFlow {
     l: f64,
@@ -178,7 +180,6 @@ impl ChannelFlow {
         let mut profiles = vec![u.clone()];
         let (mut t, mut next) = (0.0, every);
         while t < t_end - 1e-12 * t_end {
-            let mut mu_max: f64 = 0.0;
             for (k, s) in tau.iter_mut().enumerate() {
                 // the walls are no-slip half a cell beyond the outer centres
                 let (left, right, width) = match k {
@@ -187,11 +188,9 @@ impl ChannelFlow {
                     _ => (u[k - 1], u[k], dz),
                 };
                 let g = (right - left) / width;
-                let mu = visc.dynamic_viscosity(g.abs());
-                mu_max = mu_max.max(mu);
-                *s = mu * g;
+                *s = visc.dynamic_viscosity(g.abs()) * g;
             }
-            let dt = (0.2 * dz * dz * rho / mu_max).min(next - t);
+            let dt = (0.2 * dz * dz * rho / mu_bound).min(next - t);
             for (k, v) in u.iter_mut().enumerate() {
                 *v += dt * ((tau[k + 1] - tau[k]) / (dz * rho) + f);
             }

@@ -98,12 +98,17 @@ impl ViscosityModel for PowerLaw {
     }
 
     fn dynamic_viscosity(&self, shear_rate: f64) -> f64 {
-        let mu = if shear_rate > 0.0 {
+        // at rest: unbounded for a thinning law, K for n = 1, 0 for a
+        // thickening one
+        let mu = if self.index == 1.0 {
+            self.consistency
+        } else if shear_rate > 0.0 {
             self.consistency * shear_rate.powf(self.index - 1.0)
-        } else {
+        } else if self.index < 1.0 {
             f64::INFINITY
+        } else {
+            0.0
         };
-        let mu = if self.index == 1.0 { self.consistency } else { mu };
         mu.min(self.mu_max)
     }
 
@@ -311,6 +316,9 @@ mod tests {
         assert_eq!(p.dynamic_viscosity(1e-9), 100.0);
         let newtonian = PowerLaw { consistency: 2.0, index: 1.0, mu_max: 100.0 };
         assert_eq!(newtonian.dynamic_viscosity(0.0), 2.0);
+        let thickening = PowerLaw { consistency: 2.0, index: 1.5, mu_max: 100.0 };
+        assert_eq!(thickening.dynamic_viscosity(0.0), 0.0);
+        assert!((thickening.dynamic_viscosity(4.0) - 4.0).abs() < 1e-14);
         let c = CarreauYasuda { mu_zero: 10.0, mu_inf: 0.1, lambda: 1.0, index: 0.5, a: 2.0 };
         assert_eq!(c.dynamic_viscosity(0.0), 10.0);
         // far beyond 1/lambda: mu_inf + (mu_0 - mu_inf) (lambda g)^(n-1)
