@@ -506,6 +506,13 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     }
     let mut columns = vec!["step".to_string(), "time".to_string()];
     columns.extend(observer.columns());
+    // an iterative pressure solve: its mean iterations per solve since the
+    // last row
+    let iterative = sim.system.eos.last_iterations().is_some();
+    if iterative {
+        columns.push(PRESSURE_ITERATIONS.into());
+    }
+    let mut counted = (0u64, 0u64);
     let mut rows = Vec::new();
     let mut files = vec!["diagnostics.csv".to_string()];
     let column_names: Vec<&str> = columns.iter().map(String::as_str).collect();
@@ -581,8 +588,23 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
             }
             removed_written = sim.removed.len();
         }
-        let parts = sim.refresh()?;
-        let values = observer.row(t, parts, n);
+        // the solves of the steps since the last row (the outputs' own
+        // evaluations left out, so that a resumed run counts the same)
+        let iterations = iterative.then(|| {
+            let st = sim.system.stats();
+            let (it, solves) = (st.pressure_iterations - counted.0, st.pressure_solves - counted.1);
+            if solves > 0 {
+                it as f64 / solves as f64
+            } else {
+                0.0
+            }
+        });
+        sim.refresh()?;
+        let st = sim.system.stats();
+        counted = (st.pressure_iterations, st.pressure_solves);
+        let parts = sim.system.particles();
+        let mut values = observer.row(t, parts, n);
+        values.extend(iterations);
         let mut cells = vec![step.to_string(), num(t)];
         cells.extend(values.iter().map(|x| num(*x)));
         diagnostics.row(&cells)?;
@@ -697,6 +719,12 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         mass_out: sim.removed.iter().map(|r| r.mass).sum(),
     })
 }
+
+/// The diagnostics column of an iterative pressure solve
+/// (`EquationOfState::last_iterations`): its mean iterations per solve
+/// over the steps since the row before (the outputs' own evaluations left
+/// out).
+pub const PRESSURE_ITERATIONS: &str = "pressure_iterations";
 
 /// The file listing the particles taken out of a run.
 pub const PARTICLES_OUT: &str = "particles_out.csv";

@@ -114,6 +114,37 @@ pub trait EquationOfState: Send + Sync {
     /// checkpoint. Default: nothing to take.
     fn restore_carried(&mut self, _carried: &[f64]) {}
 
+    /// Fluid particles were taken out of the run: `keep[i]` says whether
+    /// fluid particle `i` stays. Default: [`Self::carried`] compacted as
+    /// one value per row with the fluid rows first (those beyond
+    /// `keep.len()` are kept), when it holds at least one per fluid
+    /// particle. A model that carries another layout overrides this.
+    fn remove_fluid(&mut self, keep: &[bool]) {
+        let mut carried = self.carried();
+        if carried.len() >= keep.len() && !carried.is_empty() {
+            let mut k = keep.iter();
+            carried.retain(|_| *k.next().unwrap_or(&true));
+            self.restore_carried(&carried);
+        }
+    }
+
+    /// The velocity CFL number `C` of a scheme that takes its time step
+    /// from the flow speed alone, `dt <= C h / |v|max`, as IISPH and DFSPH
+    /// do (Ihmsen et al. 2014, sec. 4; Bender & Koschier 2017, sec. 5),
+    /// in place of the acoustic CFL (capped by the viscous and body-force
+    /// limits). Default `None`: the acoustic CFL with [`Self::sound_speed`].
+    fn velocity_cfl(&self) -> Option<f64> {
+        None
+    }
+
+    /// Iterations of the last pressure solve (all its sweeps), for an
+    /// iterative pressure model; `None` for a pointwise EOS or a direct
+    /// solve. The solver counts them per solve (mean and max in the
+    /// summary, the mean between outputs in diagnostics.csv).
+    fn last_iterations(&self) -> Option<usize> {
+        None
+    }
+
     /// Fill `p` for all particles. Default: the pointwise `p(rho)`.
     fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()>
     where

@@ -13,7 +13,8 @@ use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{EquationOfState, ParticleKind, PressureContext, Result, SphError, Vector};
 
 use crate::incompressible::{
-    adami_wall_sums, column, incompressible_eos_methods, predicted_velocity, DensityReference,
+    adami_wall_sums, column, incompressible_eos_methods, measured_after_solve, predicted_velocity,
+    DensityReference,
 };
 use crate::projection::{Projection, ProjectionStats, PROJECTION_PARAMS};
 use crate::{AnyEos, EosContext};
@@ -554,16 +555,7 @@ impl Iisph {
         // a deficit only in the interior under pressure (where the clamp
         // holds p = 0, or the support is cut by the free surface, a deficit
         // is a truncated support, not an error)
-        self.measured.clear();
-        self.measured.extend((0..nf).map(|i| {
-            let r = rho_now[i];
-            if r > rho0 || (pall[i] > 0.0 && interior[i].is_finite()) {
-                r
-            } else {
-                rho0
-            }
-        }));
-        self.measured.resize(rows, rho0);
+        measured_after_solve(&mut self.measured, &rho_now, &pall, &interior, rho0, rows);
         self.stats.solves += 1;
         self.stats.unknowns = nf;
         self.stats.free_surface = pall[..nf].iter().filter(|&&q| q == 0.0).count();
@@ -585,6 +577,10 @@ impl EquationOfState for Iisph {
     }
     fn restore_carried(&mut self, carried: &[f64]) {
         self.last_p = carried.to_vec();
+    }
+
+    fn last_iterations(&self) -> Option<usize> {
+        Some(self.stats.iterations)
     }
 
     incompressible_eos_methods!();

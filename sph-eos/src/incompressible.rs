@@ -1,5 +1,5 @@
-//! What the incompressible schemes ([`crate::Projection`], [`crate::Iisph`])
-//! share: helper functions and one small measurement type, no state of
+//! What the incompressible schemes ([`crate::Projection`], [`crate::Iisph`],
+//! [`crate::Dfsph`]) share: helper functions and one small measurement type, no state of
 //! each other's.
 
 use rayon::prelude::*;
@@ -169,6 +169,34 @@ impl DensityReference {
         }
         (free, measured)
     }
+}
+
+/// The measured density of the implicit schemes ([`crate::Iisph`],
+/// [`crate::Dfsph`]) after a solve, one value per row, which the solver
+/// reports and guards (`EquationOfState::measured_density`): the
+/// summation density `rho_now` (relative to the lattice's interior sum,
+/// [`DensityReference`]) of a fluid particle where it exceeds `rho0`
+/// (compression, anywhere), and a deficit only for interior particles
+/// under pressure; `rho0` elsewhere. Where the clamp holds `p = 0`, or the
+/// free surface cuts the support, a deficit is a truncated support, not
+/// an error. Rows past the fluid (walls) read `rho0`.
+pub(crate) fn measured_after_solve(
+    measured: &mut Vec<f64>,
+    rho_now: &[f64],
+    p: &[f64],
+    interior: &[f64],
+    rho0: f64,
+    rows: usize,
+) {
+    measured.clear();
+    measured.extend(rho_now.iter().enumerate().map(|(i, &r)| {
+        if r > rho0 || (p[i] > 0.0 && interior[i].is_finite()) {
+            r
+        } else {
+            rho0
+        }
+    }));
+    measured.resize(rows, rho0);
 }
 
 /// The [`sph_core::EquationOfState`] methods every incompressible scheme

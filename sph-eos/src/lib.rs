@@ -1,9 +1,10 @@
 //! # sph-eos
 //!
-//! Equations of state: [`Tait`] (WCSPH), [`Desbrun`] (linear) and two
+//! Equations of state: [`Tait`] (WCSPH), [`Desbrun`] (linear) and three
 //! incompressible schemes, [`Iisph`] (implicit incompressible SPH over
-//! faer sparse operators) and [`Projection`] (a pressure projection whose
-//! Poisson equation faer solves), separate types that share helper
+//! faer sparse operators), [`Projection`] (a pressure projection whose
+//! Poisson equation faer solves) and [`Dfsph`] (divergence-free SPH,
+//! matrix-free), separate types that share helper
 //! functions (`incompressible.rs`); each implements
 //! [`sph_core::EquationOfState`], and [`AnyEos`] holds any of them, chosen
 //! at run time.
@@ -24,12 +25,14 @@
 #![warn(missing_docs)]
 
 mod desbrun;
+mod dfsph;
 mod iisph;
 mod incompressible;
 mod projection;
 mod tait;
 
 pub use desbrun::Desbrun;
+pub use dfsph::{Dfsph, DfsphSettings, DfsphStats};
 pub use iisph::{Iisph, Implicit, InitialGuess};
 pub use projection::{PressureSolver, Projection, ProjectionStats, WallPressure};
 pub use tait::Tait;
@@ -112,6 +115,15 @@ macro_rules! registry {
             fn restore_carried(&mut self, carried: &[f64]) {
                 match self { $(AnyEos::$variant(e) => e.restore_carried(carried),)* }
             }
+            fn remove_fluid(&mut self, keep: &[bool]) {
+                match self { $(AnyEos::$variant(e) => e.remove_fluid(keep),)* }
+            }
+            fn velocity_cfl(&self) -> Option<f64> {
+                match self { $(AnyEos::$variant(e) => e.velocity_cfl(),)* }
+            }
+            fn last_iterations(&self) -> Option<usize> {
+                match self { $(AnyEos::$variant(e) => e.last_iterations(),)* }
+            }
             fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
                 match self { $(AnyEos::$variant(e) => e.update_pressure(ctx, p),)* }
             }
@@ -124,6 +136,7 @@ registry! {
     Desbrun(Desbrun) { Desbrun::SPEC => Desbrun::build },
     Iisph(Box<Iisph>) { Iisph::SPEC => Iisph::build },
     Projection(Box<Projection>) { Projection::SPEC => Projection::build },
+    Dfsph(Box<Dfsph>) { Dfsph::SPEC => Dfsph::build },
 }
 
 impl AnyEos {

@@ -655,6 +655,11 @@ impl EquationOfState for Projection {
 
     incompressible_eos_methods!();
 
+    /// The CG iterations of the last solve (`None` under Cholesky).
+    fn last_iterations(&self) -> Option<usize> {
+        matches!(self.solver, PressureSolver::ConjugateGradient { .. }).then_some(self.stats.iterations)
+    }
+
     /// The corrected difference gradient, for which the projection's
     /// Laplacian is the consistent pair.
     fn difference_gradient_by_default(&self) -> bool {

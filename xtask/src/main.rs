@@ -991,6 +991,59 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        label: "dam-break dx=0.03 to t = 0.5 s (wall time), DFSPH",
+        case: "dam-break",
+        sets: &["eos=dfsph", "t_end=0.5", "snapshot_every=1"],
+        metrics: &[
+            ("front_mean_rel_dev", Tol::Report(WHY_COST)),
+            ("max_density_error", Tol::Report(WHY_COST)),
+            ("pressure_iterations_mean", Tol::Report(WHY_COST)),
+        ],
+        quick: true,
+        expect: Expect::Finish,
+    },
+    Check {
+        // issue #19's targets for every incompressible scheme
+        label: "dfsph dam-break dx=0.03 (T = 3)",
+        case: "dam-break",
+        sets: &["eos=dfsph", "snapshot_every=1"],
+        metrics: &[
+            ("max_density_error", Tol::AtMost(0.01)),
+            ("front_mean_rel_dev", Tol::AtMost(0.12)),
+            ("height_mean_rel_dev", Tol::Report(WHY_HEIGHT)),
+            ("max_outside", Tol::AtMost(0.0)),
+            ("pressure_iterations_mean", Tol::Report(WHY_COST)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dfsph: hydrostatic, 10 s",
+        case: "hydrostatic",
+        sets: &["eos=dfsph", "t_end=10", "snapshot_every=5"],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+            ("max_density_error", Tol::Report(WHY_ISPH)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "stability: dfsph dam-break dx=0.03, to 3 s",
+        case: "dam-break",
+        sets: &["eos=dfsph", "t_end=3", "snapshot_every=1"],
+        metrics: &[
+            ("max_density_error", Tol::Report(WHY_STABILITY)),
+            ("front_mean_rel_dev", Tol::Report(WHY_STABILITY)),
+            ("max_outside", Tol::AtMost(0.0)),
+            ("spilled", Tol::Report(WHY_SPILLED)),
+            ("pressure_iterations_mean", Tol::Report(WHY_COST)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "stability: isph taylor-green 25^2 (projection), 1 s",
         case: "taylor-green",
         sets: &[
@@ -1429,6 +1482,7 @@ fn validate(quick: bool, out: &Path, docs: Option<&Path>) -> ExitCode {
                     "fixed_layers",
                     "xsph, no shifting",
                     "iisph",
+                    "dfsph",
                 ]
             },
         ),
@@ -1642,6 +1696,103 @@ fn bench_run(
         ceiling_compute: None,
         ceiling_stream: None,
     })
+}
+
+/// The schemes of the bench's time-to-solution table: label and scene edits.
+const SCHEMES: [(&str, &[&str]); 4] = [
+    ("tait (WCSPH)", &[]),
+    ("iisph", &["eos=iisph"]),
+    ("isph_projection", &["eos=isph_projection"]),
+    ("dfsph", &["eos=dfsph"]),
+];
+
+/// Each scheme on the default dam break at each `dx`, to t = 0.5 s with the
+/// scheme's own time step and the scene's outputs (no VTK), on one thread:
+/// time to solution, steps, mean and max pressure iterations per solve, the
+/// max density error over the run, the front error. Writes `schemes.md` and
+/// `schemes.json` in `out`. A run that stops is a row with its error.
+fn bench_schemes(sizes: &[f64], out: &Path) -> ExitCode {
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: thread pool: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let mut md = String::from(
+        "| scheme | dx | particles | time to solution (s) | steps | mean dt (s) | iterations per solve (mean) | (max) | max density error | front error | stopped |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut rows = Vec::new();
+    for &dx in sizes {
+        for (label, sets) in SCHEMES {
+            let mut v = match default_scene("dam-break") {
+                Ok(s) => serde_json::to_value(s).expect("serialisable"),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let mut all: Vec<String> = vec![
+                format!("dx={dx}"),
+                "t_end=0.5".into(),
+                "snapshot_every=1".into(),
+                "output.vtk=false".into(),
+            ];
+            all.extend(sets.iter().map(|s| s.to_string()));
+            let scene = match apply_sets(&mut v, &all).and_then(|_| Scene::from_value(v)) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {label}: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let dir = out.join(format!("schemes_{}_dx{dx}", label.split(' ').next().unwrap_or(label)));
+            let start = Instant::now();
+            let summary =
+                pool.install(|| run(&scene, &dir, &RunOptions { overwrite: true, ..RunOptions::quiet() }));
+            let secs = start.elapsed().as_secs_f64();
+            let (m, stopped) = match &summary {
+                Ok(s) => (s.metrics.clone(), s.error.clone().unwrap_or_default()),
+                Err(e) => (Default::default(), e.to_string()),
+            };
+            let g = |k: &str| m.get(k).copied().unwrap_or(f64::NAN);
+            let steps = g("steps");
+            eprintln!("{label} dx {dx}: {secs:.2} s, {steps} steps {stopped}");
+            let _ = writeln!(
+                md,
+                "| {label} | {dx} | {} | {secs:.2} | {steps} | {:.3e} | {:.1} | {} | {:.2} % | {:.1} % | {} |",
+                g("particles"),
+                g("t_reached") / steps,
+                g("pressure_iterations_mean"),
+                g("pressure_iterations_max"),
+                100.0 * g("max_density_error"),
+                100.0 * g("front_mean_rel_dev"),
+                stopped
+            );
+            rows.push(serde_json::json!({
+                "scheme": label, "dx": dx, "seconds": secs, "metrics": m, "stopped": stopped,
+            }));
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nOne thread, the default dam break to t = 0.5 s with each scheme's own time step and the scene's outputs \
+         (VTK off): `cargo xtask bench --schemes --dx {}`. Time to solution is the whole run, set-up and outputs \
+         included. Issue #19's target: the best scheme within 0.8 s at dx = 0.03, a max density error of at most \
+         1 %, and every scheme faster than WCSPH.",
+        sizes.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(",")
+    );
+    let json = serde_json::to_string_pretty(&rows).expect("serialisable");
+    for (name, text) in [("schemes.md", md.as_str()), ("schemes.json", json.as_str())] {
+        let path = out.join(name);
+        if let Err(e) = std::fs::create_dir_all(out).and_then(|_| write_atomic(&path, text)) {
+            eprintln!("error: cannot write {}: {e}", path.display());
+            return ExitCode::FAILURE;
+        }
+        eprintln!("wrote {}", path.display());
+    }
+    print!("{md}");
+    ExitCode::SUCCESS
 }
 
 /// WCSPH dam break (the default formulation: Tait, cubic spline, artificial
@@ -1904,7 +2055,11 @@ fn main() -> ExitCode {
             let mut out = PathBuf::from("target/bench");
             let mut sizes: Vec<f64> = vec![0.01, 0.005, 0.0015];
             let mut only: Vec<String> = Vec::new();
-            let mut it = args[1..].iter();
+            let schemes = args[1..].iter().any(|a| a == "--schemes");
+            if schemes {
+                sizes = vec![0.03];
+            }
+            let mut it = args[1..].iter().filter(|a| *a != "--schemes");
             while let Some(a) = it.next() {
                 match (a.as_str(), it.next()) {
                     ("--out", Some(d)) => out = PathBuf::from(d),
@@ -1933,12 +2088,16 @@ fn main() -> ExitCode {
                         }
                     }
                     _ => {
-                        eprintln!("usage: cargo xtask bench [--out DIR] [--dx 0.01,0.005,0.0015] [--eos tait,isph-cg,isph-cholesky,isph-implicit]");
+                        eprintln!("usage: cargo xtask bench [--out DIR] [--dx 0.01,0.005,0.0015] [--eos tait,isph-cg,isph-cholesky,isph-implicit] | bench --schemes [--out DIR] [--dx 0.03,0.01]");
                         return ExitCode::from(2);
                     }
                 }
             }
-            bench(&sizes, &only, &out)
+            if schemes {
+                bench_schemes(&sizes, &out)
+            } else {
+                bench(&sizes, &only, &out)
+            }
         }
         _ => {
             eprintln!("usage: cargo xtask validate [--quick] [--out DIR] [--docs DIR] | docs [--out DIR] | bench [--out DIR] [--dx LIST]");

@@ -44,6 +44,7 @@ pub const FORMULATIONS: &[Formulation] = &[
         sets: &["methods.regularisation.delta_plus_shifting=null", "methods.regularisation.xsph.epsilon=0.5"],
     },
     Formulation { name: "iisph", sets: &["eos=iisph"] },
+    Formulation { name: "dfsph", sets: &["eos=dfsph"] },
     Formulation { name: "isph_projection", sets: &["eos=isph_projection"] },
 ];
 

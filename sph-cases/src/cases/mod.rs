@@ -166,6 +166,11 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Summary> {
             let mean = r.stats.viscous_iterations as f64 / r.stats.viscous_solves as f64;
             summary.metric("viscous_iterations_mean", mean)?;
         }
+        if r.stats.pressure_solves > 0 {
+            let mean = r.stats.pressure_iterations as f64 / r.stats.pressure_solves as f64;
+            summary.metric("pressure_iterations_mean", mean)?;
+            summary.metric("pressure_iterations_max", r.stats.pressure_iterations_max as f64)?;
+        }
         summary.metric("verlet_candidate_pairs", r.stats.candidate_pairs as f64)?;
         if r.step_time_median_s.is_finite() {
             summary.metric("time_step_median_s", r.step_time_median_s)?;

@@ -73,6 +73,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             step: self.step,
         };
         self.eos.update_pressure(&ctx, &mut self.all.p)?;
+        if let Some(it) = self.eos.last_iterations() {
+            self.stats.pressure_solves += 1;
+            self.stats.pressure_iterations += it as u64;
+            self.stats.pressure_iterations_max = self.stats.pressure_iterations_max.max(it as u64);
+        }
         if !projection && matches!(self.boundary.wall_pressure(), WallPressure::Extrapolated(_)) {
             self.extrapolate_wall_pressures(t);
         }

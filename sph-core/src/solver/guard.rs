@@ -180,11 +180,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         retain(&mut s.pos, &keep);
         retain(&mut s.vel, &keep);
         retain(&mut s.rho, &keep);
-        let mut carried = self.eos.carried();
-        if carried.len() >= nf && !carried.is_empty() {
-            retain(&mut carried, &keep);
-            self.eos.restore_carried(&carried);
-        }
+        self.eos.remove_fluid(&keep);
         self.verlet.forget();
         masses
     }

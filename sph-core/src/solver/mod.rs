@@ -77,6 +77,13 @@ pub struct EvalStats {
     pub viscous_iterations: u64,
     /// Implicit viscous solves.
     pub viscous_solves: u64,
+    /// Pressure solves of an iterative pressure model
+    /// ([`EquationOfState::last_iterations`]).
+    pub pressure_solves: u64,
+    /// Their iterations, in all.
+    pub pressure_iterations: u64,
+    /// The most iterations of any one of them.
+    pub pressure_iterations_max: u64,
 }
 
 /// An SPH particle system: kernel + EOS + boundary + the terms of

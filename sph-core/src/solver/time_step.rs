@@ -13,6 +13,16 @@ pub struct TimeStepLimits {
     pub viscous: f64,
     /// Body force (Monaghan 1992): `0.25 sqrt(h / |g|)`.
     pub body_force: f64,
+    /// Velocity CFL of a scheme that has one
+    /// ([`EquationOfState::velocity_cfl`]): `C h / |v|max`; the acoustic
+    /// CFL is then `INFINITY`.
+    pub velocity: f64,
+    /// Artificial viscosity as a diffusion, `nu = alpha c h / 8`
+    /// (Monaghan 2005, Rep. Prog. Phys. 68:1703, sec. 4.4; `c` the EOS's
+    /// viscosity speed), with the viscous limit: `h / (alpha c)`. It binds
+    /// only where the acoustic CFL does not (a velocity CFL) or
+    /// `alpha > 4`.
+    pub artificial: f64,
 }
 
 impl TimeStepLimits {
@@ -24,6 +34,12 @@ impl TimeStepLimits {
         }
         if self.body_force < best.0 {
             best = (self.body_force, "body-force (0.25 sqrt(h / |g|))");
+        }
+        if self.velocity < best.0 {
+            best = (self.velocity, "velocity CFL (C h / |v|)");
+        }
+        if self.artificial < best.0 {
+            best = (self.artificial, "artificial viscosity (h / (alpha c))");
         }
         best
     }
@@ -37,7 +53,15 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let c_max =
             s.rho.iter().fold(self.eos.sound_speed(rho0), |c, &r| c.max(self.eos.sound_speed(r.max(rho0))));
         let v_max = s.vel.iter().fold(0.0f64, |m, v| m.max(v.norm())).max(self.boundary.max_wall_speed(t));
-        let acoustic = if c_max + v_max > 0.0 { 0.25 * h / (c_max + v_max) } else { f64::INFINITY };
+        let (acoustic, velocity) = match self.eos.velocity_cfl() {
+            Some(c) if v_max > 0.0 => (f64::INFINITY, c * h / v_max),
+            Some(_) => (f64::INFINITY, f64::INFINITY),
+            None if c_max + v_max > 0.0 => (0.25 * h / (c_max + v_max), f64::INFINITY),
+            None => (f64::INFINITY, f64::INFINITY),
+        };
+        let alpha = self.config.viscosity.artificial_alpha();
+        let artificial =
+            if alpha > 0.0 { h / (alpha * self.eos.viscosity_speed(rho0)) } else { f64::INFINITY };
         let viscous = if self.config.viscous_solve.is_implicit() {
             f64::INFINITY
         } else {
@@ -45,6 +69,6 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         };
         let g = self.config.gravity.norm();
         let body_force = if g > 0.0 { 0.25 * (h / g).sqrt() } else { f64::INFINITY };
-        TimeStepLimits { acoustic, viscous, body_force }
+        TimeStepLimits { acoustic, viscous, body_force, velocity, artificial }
     }
 }

@@ -56,6 +56,10 @@ impl ViscosityModel for ArtificialViscosity {
         Ok(Self { alpha: p.number("alpha"), beta: p.number("beta") })
     }
 
+    fn artificial_alpha(&self) -> f64 {
+        self.alpha
+    }
+
     fn check(&self) -> Result<()> {
         require_non_negative("alpha", self.alpha)?;
         require_non_negative("beta", self.beta).map(|_| ())

@@ -149,4 +149,8 @@ impl ViscosityModel for LaminarArtificialViscosity {
     fn time_step_limit(&self, h: f64, _rho0: f64) -> f64 {
         0.125 * h * h / self.nu
     }
+
+    fn artificial_alpha(&self) -> f64 {
+        self.artificial.alpha
+    }
 }

@@ -161,6 +161,12 @@ pub trait ViscosityModel: Registered + Copy + Send + Sync + std::fmt::Debug + 's
     fn kinematic_viscosity(&self) -> Option<f64> {
         None
     }
+
+    /// The linear coefficient `alpha` of a Monaghan artificial viscosity
+    /// in the model (0 if none), for its time-step limit.
+    fn artificial_alpha(&self) -> f64 {
+        0.0
+    }
 }
 
 /// Code generic over the model, run by [`Viscosity::visit`] with the
@@ -246,6 +252,11 @@ macro_rules! registry {
             /// See [`ViscosityModel::kinematic_viscosity`].
             pub fn kinematic_viscosity(&self) -> Option<f64> {
                 match self { $(Viscosity::$var(v) => v.kinematic_viscosity(),)* }
+            }
+
+            /// See [`ViscosityModel::artificial_alpha`].
+            pub fn artificial_alpha(&self) -> f64 {
+                match self { $(Viscosity::$var(v) => v.artificial_alpha(),)* }
             }
 
             /// See [`ViscosityModel::NEEDS_SOUND_SPEED`].

@@ -1,0 +1,695 @@
+//! Divergence-free SPH (DFSPH), Bender & Koschier (2015), Proc. ACM
+//! SIGGRAPH/Eurographics SCA, 147, and (2017), IEEE TVCG 23(3):1193: a
+//! divergence-free solve and a constant-density solve, each a Jacobi
+//! iteration with the per-particle factor of their eq. (9), here over the
+//! neighbour list itself (no matrix is formed, nothing is allocated once
+//! the buffers have their size), the first warm-started from its pressure
+//! of the last step; walls take the fluid pressure extrapolated to them,
+//! Adami, Hu & Adams (2012) eq. (27), inside every iteration, as in
+//! [`crate::Iisph`].
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
+use sph_core::{EquationOfState, ParticleKind, PressureContext, Result, SphError, Vector};
+
+use crate::incompressible::{
+    adami_wall_sums, column, incompressible_eos_methods, measured_after_solve, predicted_velocity,
+    DensityReference,
+};
+use crate::projection::{Projection, ProjectionStats, PROJECTION_PARAMS};
+use crate::{AnyEos, EosContext};
+
+/// Settings of [`Dfsph`], each a scene parameter of the same name.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DfsphSettings {
+    /// Mean relative density error over the fluid at which the
+    /// constant-density solve may stop (`mean_tolerance`).
+    pub mean_tolerance: f64,
+    /// Largest relative density error of any fluid particle at which the
+    /// constant-density solve may stop; both must hold (`max_tolerance`).
+    pub max_tolerance: f64,
+    /// Mean relative density change over one step from the velocity
+    /// divergence at which the divergence-free solve stops
+    /// (`divergence_tolerance`; Bender & Koschier's `eta_v`, times `dt`).
+    pub divergence_tolerance: f64,
+    /// Iteration limit of each solve (`max_iterations`). Each ends there
+    /// with its last iterate, as in Bender & Koschier (the divergence-free
+    /// solve hands its remainder on to the constant-density one; those of
+    /// the latter are counted in [`DfsphStats::limited`], and the density
+    /// guard judges the state).
+    pub max_iterations: usize,
+    /// Relaxation weight of the Jacobi updates (`omega`, in (0, 1]).
+    pub omega: f64,
+    /// Velocity CFL number `C` of the time step `C h / |v|max` (`cfl`).
+    pub cfl: f64,
+}
+
+impl DfsphSettings {
+    /// Mean density error 0.05 % and divergence 0.1 % per step (Bender &
+    /// Koschier use 0.01-0.1 %; on the default dam break 0.01 % takes 4x
+    /// the iterations for a max density error of 1.46 % instead of 1.63 %:
+    /// what is left is the linearised prediction's, not the solve's), max
+    /// 1 %, at most 100 iterations per solve (theirs), `omega = 0.5` (the
+    /// diagonal leaves out the neighbours' walls, and `omega = 0.7`
+    /// already diverges on the default dam break), CFL 0.4.
+    pub const DEFAULT: DfsphSettings = DfsphSettings {
+        mean_tolerance: 5e-4,
+        max_tolerance: 1e-2,
+        divergence_tolerance: 1e-3,
+        max_iterations: 100,
+        omega: 0.5,
+        cfl: 0.4,
+    };
+}
+
+/// Divergence-free SPH, Bender & Koschier (2015, 2017), with the pressure
+/// `p` of the symmetric force the solver applies,
+/// `a_i(p) = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij`, in place
+/// of their stiffness `kappa`. With `D_i(p)` the density change of fluid
+/// particle `i` over the step from the velocity `u* + dt a(p)`,
+///
+/// ```text
+/// D_i(p) = dt sum_j m_j (u*_i - u*_j) . grad W_ij
+///        + dt^2 sum_j m_j (a_i(p) - a_j(p)) . grad W_ij      (a_j = 0 off the fluid)
+/// ```
+///
+/// two solves run one after the other:
+///
+/// 1. **divergence-free**: `p^v >= 0` with `D_i(p^v) <= 0`, equal where
+///    `p^v_i > 0` (the velocity may not compress, it may expand), from
+///    the last step's `p^v`; it stops once the mean of the compression
+///    left is below `divergence_tolerance` (relative to `rho0`), or at the
+///    iteration limit;
+/// 2. **constant-density**: `p = p^v + p^rho >= 0` with
+///    `rho_i + D_i(p) = rho0` in the interior, and no compression beyond
+///    `min(rho_i, rho0)` where the free surface cuts the support, as in
+///    [`crate::Iisph`], from `p^v`; it stops
+///    on the mean and max density errors (`mean_tolerance`,
+///    `max_tolerance`), or when it stalls (the mean error fell by less
+///    than 1 % over 50 iterations), or at the iteration limit (counted in
+///    [`DfsphStats::limited`]; no error, the density guard judges the
+///    state).
+///
+/// The solver applies `p` once. Each iteration is a relaxed Jacobi update
+/// (weight `omega`) `p_i <- max(0, p_i + omega (target_i - rho_i - D_i(p))
+/// / A_ii)`, with the diagonal
+///
+/// ```text
+/// A_ii = -dt^2 [ |sum_j m_j grad W_ij|^2 / rho_i^2
+///              + (m_i / rho_i^2) sum_{j fluid} m_j |grad W_ij|^2
+///              + (sum_w m_w e_wi grad W_iw / rho_w^2) . sum_j m_j grad W_ij ],
+/// ```
+///
+/// the inverse of Bender & Koschier's factor `alpha_i` (2017, eq. 9) in
+/// pressure units plus the walls' share `e_wi` of `p_i` in their
+/// extrapolated pressure. `rho_i` is the summation density relative to
+/// the lattice's interior sum, as in IISPH.
+///
+/// **Where it differs from the paper.** Bender & Koschier run the
+/// divergence-free solve at the end of a step, on the velocity at the new
+/// positions, and the constant-density solve on the predicted velocity
+/// after the non-pressure forces. Here both run where the solver asks for
+/// the pressure, on the predicted velocity `u* = v + dt a*`: the
+/// divergence solve acts on `u*`, not on `v`. The two sources differ by
+/// `dt^2 sum_j m_j (a*_i - a*_j) . grad W_ij`, which vanishes for a uniform
+/// body force (gravity). The sum of the two pressures then makes the same
+/// density target as IISPH; what the split buys is the warm start of
+/// the first part (a still column's hydrostatic `p^v` is taken over
+/// whole, so that `p^rho` only corrects the drift). Unlike the paper,
+/// `p^rho` is not warm-started: a solve that stops on its tolerance keeps
+/// most of its start, so a carried `p^rho` integrates the drift from step
+/// to step, and in the still tank it swung between +9.9 and -8.7 kPa within
+/// 20 steps (pressure L2 error 240 %; from `p^v` alone, 1.5 %). Nor is
+/// `p^v` smoothed before it is carried: a Shepard filter, one-sided at
+/// the walls and the surface, biases a hydrostatic field there by about
+/// `rho g dx / 2` every step (16 % L2 error in the still tank).
+///
+/// A cold start (the first solve, or the first after an enclosed step or
+/// a change in the number of fluid particles) takes `p^v` from the
+/// projection (its field `projection`): the smooth global part that
+/// Jacobi builds only over many iterations.
+///
+/// An enclosed fluid (a free-surface threshold of 0, periodic along every
+/// axis, or no free-surface particle) is solved by the projection, its
+/// field `projection`, as in IISPH. The measured density is that of
+/// [`crate::incompressible`] (`measured_after_solve`), the same for every
+/// incompressible scheme. The time step is the velocity CFL
+/// `cfl h / |v|max` ([`EquationOfState::velocity_cfl`]).
+#[derive(Debug, Clone)]
+pub struct Dfsph {
+    rho0: f64,
+    v_ref: f64,
+    /// The settings.
+    pub settings: DfsphSettings,
+    /// The projection that solves enclosed fluids; its free-surface
+    /// threshold is also this scheme's.
+    pub projection: Projection,
+    stats: DfsphStats,
+    /// Last step's `p^v` (fluid particles).
+    last_v: Vec<f64>,
+    measured: Vec<f64>,
+    reference: DensityReference,
+    work: Work,
+}
+
+/// Counters of the DFSPH solves so far.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DfsphStats {
+    /// Those of the constant-density solves (an enclosed step's projection
+    /// counts as one).
+    pub density: ProjectionStats,
+    /// Iterations of the last divergence-free solve.
+    pub divergence_iterations: usize,
+    /// Its mean relative compression left.
+    pub divergence_residual: f64,
+    /// Constant-density solves that reached the iteration limit short of
+    /// the tolerances (neither converged nor stalled).
+    pub limited: u64,
+}
+
+/// Per-step buffers, kept between steps.
+#[derive(Debug, Clone, Default)]
+struct Work {
+    /// Summation density of each fluid particle relative to the lattice's.
+    rho_now: Vec<f64>,
+    /// Density change over the step from `u*`.
+    d_star: Vec<f64>,
+    /// Diagonal `A_ii`.
+    diag: Vec<f64>,
+    /// Target density of the constant-density solve.
+    target: Vec<f64>,
+    /// `1 / sum_f W_wf` of each wall row (0: dry or not a wall) and the
+    /// gravity part of its extrapolated pressure.
+    wall_inv_sw: Vec<f64>,
+    wall_g: Vec<f64>,
+    /// Pairs of fluid row `i`: `off[i]..off[i + 1]` (the neighbour list's
+    /// order).
+    off: Vec<usize>,
+    /// `m_j grad W_ij` of each pair, `D` per pair.
+    mg: Vec<f64>,
+    /// The pressure column of each pair ([`column`]; `rows` for none).
+    col: Vec<u32>,
+    /// Pressures of the rows (fluid, then walls).
+    p: Vec<f64>,
+    /// `p / rho^2` of the rows, and 0 after them (the column of none).
+    q: Vec<f64>,
+    /// Pressure accelerations of the fluid, `D` per particle.
+    acc: Vec<f64>,
+    /// Density change from `acc`, per fluid particle.
+    drho: Vec<f64>,
+    /// Error and next iterate, per fluid particle.
+    err: Vec<f64>,
+    next: Vec<f64>,
+    /// The constant-density solve's iterate.
+    pt: Vec<f64>,
+}
+
+impl Registered for Dfsph {
+    const SPEC: MethodSpec = MethodSpec {
+        name: "dfsph",
+        description: "divergence-free SPH, Bender & Koschier (2015, 2017): a divergence-free and a constant-density Jacobi solve, matrix-free, velocity CFL",
+        params: &[
+            ParamSpec::number(
+                "mean_tolerance",
+                "1",
+                "mean relative density error at which the constant-density solve stops",
+                5e-4,
+                1e-7,
+                0.1,
+            ),
+            ParamSpec::number(
+                "max_tolerance",
+                "1",
+                "largest relative density error at which the constant-density solve stops",
+                1e-2,
+                1e-7,
+                0.5,
+            ),
+            ParamSpec::number(
+                "divergence_tolerance",
+                "1",
+                "mean relative density change per step from the divergence at which the divergence solve stops",
+                1e-3,
+                1e-7,
+                0.1,
+            ),
+            ParamSpec::integer("max_iterations", "1", "iteration limit of each solve", 100, 1, 100_000),
+            ParamSpec::number("omega", "1", "Jacobi relaxation weight", 0.5, 0.05, 1.0),
+            ParamSpec::number("cfl", "1", "velocity CFL number C of dt = C h / |v|max", 0.4, 0.01, 1.0),
+            PROJECTION_PARAMS[0],
+            PROJECTION_PARAMS[1],
+            PROJECTION_PARAMS[2],
+            PROJECTION_PARAMS[3],
+        ],
+    };
+}
+
+impl Dfsph {
+    /// The scheme for rest density `rho0` and reference speed `v_ref`, with
+    /// [`DfsphSettings::DEFAULT`] and the projection's defaults.
+    pub fn new(rho0: f64, v_ref: f64) -> Result<Self> {
+        Ok(Self {
+            rho0,
+            v_ref,
+            settings: DfsphSettings::DEFAULT,
+            projection: Projection::new(rho0, v_ref)?,
+            stats: DfsphStats::default(),
+            last_v: Vec::new(),
+            measured: Vec::new(),
+            reference: DensityReference::default(),
+            work: Work::default(),
+        })
+    }
+
+    /// The same scheme with other settings, each checked against its
+    /// parameter's range.
+    pub fn with_settings(mut self, s: DfsphSettings) -> Result<Self> {
+        let check = |name: &str, x: f64, lo: f64, hi: f64| {
+            if x.is_finite() && x >= lo && x <= hi {
+                Ok(())
+            } else {
+                Err(SphError::invalid(format!("dfsph {name}"), x, format!("must lie in [{lo}, {hi}]")))
+            }
+        };
+        check("mean_tolerance", s.mean_tolerance, 1e-7, 0.1)?;
+        check("max_tolerance", s.max_tolerance, 1e-7, 0.5)?;
+        check("divergence_tolerance", s.divergence_tolerance, 1e-7, 0.1)?;
+        check("omega", s.omega, 0.05, 1.0)?;
+        check("cfl", s.cfl, 0.01, 1.0)?;
+        if s.max_iterations == 0 {
+            return Err(SphError::invalid("dfsph max_iterations", 0, "must be > 0"));
+        }
+        self.settings = s;
+        Ok(self)
+    }
+
+    /// The same scheme over another projection (for enclosed fluids; its
+    /// free-surface threshold is this scheme's).
+    pub fn with_projection(mut self, projection: Projection) -> Self {
+        self.projection = projection;
+        self
+    }
+
+    /// Registry constructor of [`Dfsph::SPEC`] (the reference speed is
+    /// `c0 / 10`, the case's flow-speed scale).
+    pub(crate) fn build(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
+        let settings = DfsphSettings {
+            mean_tolerance: p.number("mean_tolerance"),
+            max_tolerance: p.number("max_tolerance"),
+            divergence_tolerance: p.number("divergence_tolerance"),
+            max_iterations: p.number("max_iterations") as usize,
+            omega: p.number("omega"),
+            cfl: p.number("cfl"),
+        };
+        let projection = Projection::from_params(p, ctx)?;
+        let d = Self::new(ctx.rho0, ctx.c0 / 10.0)?.with_settings(settings)?.with_projection(projection);
+        Ok(AnyEos::Dfsph(Box::new(d)))
+    }
+
+    /// Counters of the solves so far.
+    pub fn stats(&self) -> DfsphStats {
+        self.stats
+    }
+}
+
+/// One Jacobi solve's outcome.
+struct Outcome {
+    iterations: usize,
+    mean: f64,
+    max: f64,
+    stalled: bool,
+}
+
+/// Iterations between the stall checks.
+const STALL_WINDOW: usize = 50;
+/// Least relative drop of the mean error over [`STALL_WINDOW`] iterations.
+const STALL_GAIN: f64 = 0.01;
+
+/// The rows' pressures from the fluid's `pf`: walls by eq. (27) with the
+/// clamp `p_w >= 0` (dry walls and other rows 0).
+fn wall_pressures<const D: usize>(ctx: &PressureContext<'_, D>, w: &mut Work, pf: &[f64]) {
+    let nl = ctx.geom.neighbours;
+    let nf = pf.len();
+    let (inv_sw, wg) = (&w.wall_inv_sw, &w.wall_g);
+    w.p[..nf].copy_from_slice(pf);
+    w.p[nf..].par_iter_mut().enumerate().with_min_len(256).for_each(|(k, out)| {
+        let inv = inv_sw[k];
+        *out = if inv > 0.0 {
+            let (idx, wv, _) = nl.row(nf + k);
+            let mut s = 0.0;
+            for (&j, &wj) in idx.iter().zip(wv) {
+                let j = j as usize;
+                if j < nf {
+                    s += wj * pf[j];
+                }
+            }
+            (s * inv + wg[k]).max(0.0)
+        } else {
+            0.0
+        };
+    });
+}
+
+/// `acc` = the pressure accelerations of the fluid from the rows'
+/// pressures `p`, `a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij`,
+/// then `drho_i = sum_j m_j (a_i - a_j) . grad W_ij` (`a_j = 0` off the
+/// fluid), over the step's pair buffers.
+fn density_response<const D: usize>(ctx: &PressureContext<'_, D>, w: &mut Work) {
+    let nl = ctx.geom.neighbours;
+    let nf = w.drho.len();
+    let rho = ctx.rho;
+    w.q.iter_mut().zip(&w.p).enumerate().for_each(|(i, (q, &p))| *q = p / (rho[i] * rho[i]));
+    let (off, mg, col, q) = (&w.off, &w.mg, &w.col, &w.q);
+    w.acc.par_chunks_mut(D).enumerate().with_min_len(256).for_each(|(i, a)| {
+        let qi = q[i];
+        let mut s = [0.0; D];
+        for k in off[i]..off[i + 1] {
+            let f = qi + q[col[k] as usize];
+            for c in 0..D {
+                s[c] -= mg[k * D + c] * f;
+            }
+        }
+        a.copy_from_slice(&s);
+    });
+    let acc = &w.acc;
+    w.drho.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, out)| {
+        let idx = nl.neighbours(i);
+        let ai = &acc[i * D..i * D + D];
+        let mut s = 0.0;
+        for (k, &j) in (off[i]..off[i + 1]).zip(idx) {
+            let j = j as usize;
+            for c in 0..D {
+                let aj = if j < nf { acc[j * D + c] } else { 0.0 };
+                s += mg[k * D + c] * (ai[c] - aj);
+            }
+        }
+        *out = s;
+    });
+}
+
+/// Raw pointers to the pair buffers, written at disjoint ranges (one
+/// fluid row's pairs) by the rows' parallel tasks.
+struct PairOut(*mut f64, *mut u32);
+// SAFETY: each task writes only its own row's range `off[i]..off[i + 1]`,
+// and the ranges of different rows do not overlap.
+unsafe impl Sync for PairOut {}
+unsafe impl Send for PairOut {}
+
+impl Dfsph {
+    /// One relaxed Jacobi solve for `pf`: `target_i - base_i - scale drho_i`
+    /// driven to 0 where `pf_i > 0` and to at most 0 where `pf_i = 0`.
+    #[allow(clippy::too_many_arguments)]
+    fn jacobi<const D: usize>(
+        &mut self,
+        ctx: &PressureContext<'_, D>,
+        pf: &mut Vec<f64>,
+        base: impl Fn(usize) -> f64 + Sync,
+        target: impl Fn(usize) -> f64 + Sync,
+        scale: f64,
+        (mean_tol, max_tol): (f64, f64),
+    ) -> Outcome {
+        let nf = pf.len();
+        let DfsphSettings { omega, max_iterations, .. } = self.settings;
+        let rho0 = self.rho0;
+        let w = &mut self.work;
+        let mut it = 0;
+        let mut checkpoint = f64::INFINITY;
+        let (mut mean, mut max);
+        let mut stalled = false;
+        loop {
+            wall_pressures(ctx, w, pf);
+            density_response(ctx, w);
+            let (diag, drho) = (&w.diag, &w.drho);
+            let pcur: &[f64] = pf;
+            w.err.par_iter_mut().zip(w.next.par_iter_mut()).enumerate().with_min_len(512).for_each(
+                |(i, (e, nx))| {
+                    let pred = base(i) + scale * drho[i];
+                    let t = target(i);
+                    let rel = (pred - t) / rho0;
+                    *e = if pcur[i] > 0.0 { rel.abs() } else { rel.max(0.0) };
+                    *nx = if diag[i] < 0.0 { (pcur[i] + omega * (t - pred) / diag[i]).max(0.0) } else { 0.0 };
+                },
+            );
+            // sequential sums: the same for any thread count
+            mean = if nf > 0 { w.err.iter().sum::<f64>() / nf as f64 } else { 0.0 };
+            max = w.err.iter().copied().fold(0.0, f64::max);
+            if !mean.is_finite() || (it >= 1 && mean <= mean_tol && max <= max_tol) || it >= max_iterations {
+                break;
+            }
+            if it % STALL_WINDOW == 0 {
+                if mean > (1.0 - STALL_GAIN) * checkpoint {
+                    stalled = true;
+                    break;
+                }
+                checkpoint = mean;
+            }
+            std::mem::swap(pf, &mut w.next);
+            it += 1;
+        }
+        Outcome { iterations: it, mean, max, stalled }
+    }
+
+    /// One DFSPH pressure computation (see [`Dfsph`]).
+    fn solve<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+        let start = Instant::now();
+        let u = predicted_velocity(ctx)?;
+        if ctx.difference_gradient {
+            return Err(SphError::invalid(
+                "pressure_gradient",
+                "difference",
+                "DFSPH solves for the symmetric pressure force: use the symmetric gradient",
+            ));
+        }
+        let threshold = self.projection.surface_threshold;
+        let (free, interior) = self.reference.measure(ctx, threshold, self.rho0);
+        let nl = ctx.geom.neighbours;
+        let rows = nl.rows();
+        let nf = ctx.n_fluid.min(rows);
+        let enclosed = threshold == 0.0
+            || ctx.geom.domain.periodic.iter().all(|&p| p)
+            || !free[..nf.min(free.len())].contains(&true);
+        if enclosed {
+            self.projection.project_measured(ctx, p, free, interior)?;
+            let s = self.projection.stats();
+            let d = &mut self.stats.density;
+            *d = ProjectionStats {
+                solves: d.solves + 1,
+                seconds: d.seconds + start.elapsed().as_secs_f64(),
+                stalled: d.stalled,
+                ..s
+            };
+            self.stats.divergence_iterations = 0;
+            self.measured.clear();
+            self.measured.extend_from_slice(self.projection.measured());
+            self.last_v.clear();
+            return Ok(());
+        }
+        let nw = rows - nf;
+        let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
+        let (dt, rho0) = (ctx.dt, self.rho0);
+        let kappa = rho0 / self.reference.mean;
+        let w0 = ctx.self_kernel;
+        let w = &mut self.work;
+        for v in
+            [&mut w.rho_now, &mut w.d_star, &mut w.diag, &mut w.target, &mut w.drho, &mut w.err, &mut w.next]
+        {
+            v.resize(nf, 0.0);
+        }
+        w.p.resize(rows, 0.0);
+        w.q.resize(rows + 1, 0.0);
+        w.off.clear();
+        w.off.push(0);
+        let mut n_pairs = 0;
+        for i in 0..nf {
+            n_pairs += nl.neighbours(i).len();
+            w.off.push(n_pairs);
+        }
+        w.mg.resize(D * n_pairs, 0.0);
+        w.col.resize(n_pairs, 0);
+        w.acc.resize(D * nf, 0.0);
+        w.wall_inv_sw.resize(nw, 0.0);
+        w.wall_g.resize(nw, 0.0);
+        // 1. walls: the weights and gravity part of eq. (27)
+        w.wall_inv_sw.par_iter_mut().zip(w.wall_g.par_iter_mut()).enumerate().with_min_len(256).for_each(
+            |(k, (inv, g))| {
+                let i = nf + k;
+                (*inv, *g) = (0.0, 0.0);
+                if ctx.kind[i] == ParticleKind::Wall {
+                    let (sw, gsum) = adami_wall_sums(ctx, i, |_, _| {});
+                    if sw > 0.0 {
+                        (*inv, *g) = (1.0 / sw, gsum / sw);
+                    }
+                }
+            },
+        );
+        // 2. fluid: summation density, density change from u*, diagonal
+        let inv_sw = &w.wall_inv_sw;
+        let scale = kappa * dt * dt;
+        let off = &w.off;
+        let out = PairOut(w.mg.as_mut_ptr(), w.col.as_mut_ptr());
+        let out = &out;
+        (&mut w.rho_now[..], &mut w.d_star[..], &mut w.diag[..])
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, (r, d, a))| {
+                let (idx, wv, fac) = nl.row(i);
+                let mut s = mass[i] * w0;
+                let mut div = 0.0;
+                let (mut g, mut g_own) = (Vector::<D>::zeros(), Vector::<D>::zeros());
+                let mut sq = 0.0;
+                let inv_i = 1.0 / (rho[i] * rho[i]);
+                for (k, ((&j, &wj), &f)) in (off[i]..off[i + 1]).zip(idx.iter().zip(wv).zip(fac)) {
+                    let j = j as usize;
+                    let grad = domain.min_image(pos[i] - pos[j]) * f;
+                    s += mass[j] * wj;
+                    div += mass[j] * (u[i] - u[j]).dot(&grad);
+                    let mg = grad * mass[j];
+                    let c = column(ctx, j).map_or(rows as u32, |c| c as u32);
+                    // SAFETY: `k` lies in row i's range, which only this
+                    // task writes (see `PairOut`), and inside the buffers
+                    // (sized to `off[nf]` pairs above)
+                    unsafe {
+                        for d in 0..D {
+                            *out.0.add(k * D + d) = mg[d];
+                        }
+                        *out.1.add(k) = c;
+                    }
+                    g += mg;
+                    // d a_i / d p_i: its own term, its mirrors, and its
+                    // share of the walls' extrapolated pressure
+                    g_own += mg * inv_i;
+                    let inv_j = 1.0 / (rho[j] * rho[j]);
+                    if j < nf {
+                        sq += mass[j] * grad.norm_squared();
+                    } else if j < rows {
+                        g_own += mg * (inv_j * wj * inv_sw[j - nf]);
+                    } else if column(ctx, j) == Some(i) {
+                        g_own += mg * inv_j;
+                    }
+                }
+                *r = kappa * s;
+                *d = kappa * dt * div;
+                *a = -scale * (g_own.dot(&g) + mass[i] * inv_i * sq);
+            });
+        // target: rho0 in the interior; where the free surface cuts the
+        // support only a density above rho0 is undone
+        w.target.iter_mut().zip(&w.rho_now).enumerate().for_each(|(i, (t, &r))| {
+            *t = if interior[i].is_finite() { rho0 } else { r.min(rho0) };
+        });
+        // 3. divergence-free solve from the last p^v
+        let mut pv = std::mem::take(&mut self.last_v);
+        if pv.len() != nf {
+            // a cold start (the first solve, or after an enclosed step):
+            // the projection's pressure, the smooth global part (a still
+            // column's hydrostatic field) that Jacobi builds only over
+            // many iterations
+            let mut pl = std::mem::take(&mut self.work.p);
+            pl.resize(p.len().max(rows), 0.0);
+            self.projection.project_measured(ctx, &mut pl, free, interior.clone())?;
+            pv.clear();
+            pv.extend(pl[..nf].iter().map(|&q| q.max(0.0)));
+            pl.resize(rows, 0.0);
+            self.work.p = pl;
+        }
+        let d_star = std::mem::take(&mut self.work.d_star);
+        let div = self.jacobi(
+            ctx,
+            &mut pv,
+            |i| d_star[i],
+            |_| 0.0,
+            scale,
+            (self.settings.divergence_tolerance, f64::INFINITY),
+        );
+        if !div.mean.is_finite() {
+            self.work.d_star = d_star;
+            return Err(SphError::SolverFailed {
+                step: ctx.step,
+                reason: format!("DFSPH divergence-free iteration diverged at iteration {}", div.iterations),
+                residual: div.mean,
+            });
+        }
+        // 4. constant-density solve from p^v
+        let mut pt = std::mem::take(&mut self.work.pt);
+        pt.clear();
+        pt.extend_from_slice(&pv);
+        let rho_now = std::mem::take(&mut self.work.rho_now);
+        let target = std::mem::take(&mut self.work.target);
+        let (mean_tol, max_tol) = (self.settings.mean_tolerance, self.settings.max_tolerance);
+        let dens =
+            self.jacobi(ctx, &mut pt, |i| rho_now[i] + d_star[i], |i| target[i], scale, (mean_tol, max_tol));
+        self.work.d_star = d_star;
+        if !dens.mean.is_finite() {
+            self.work.rho_now = rho_now;
+            self.work.target = target;
+            return Err(SphError::SolverFailed {
+                step: ctx.step,
+                reason: format!("DFSPH constant-density iteration diverged at iteration {}", dens.iterations),
+                residual: dens.mean,
+            });
+        }
+        // the limit reached short of the tolerances: the pressure of the
+        // last iterate, counted (as Bender & Koschier, no error: the
+        // density guard judges the state)
+        let limited = !dens.stalled && (dens.mean > mean_tol || dens.max > max_tol);
+        // the rows' pressures of the final iterate (walls extrapolated)
+        wall_pressures(ctx, &mut self.work, &pt);
+        p[..rows].copy_from_slice(&self.work.p);
+        measured_after_solve(&mut self.measured, &rho_now, &self.work.p, &interior, rho0, rows);
+        self.work.rho_now = rho_now;
+        self.work.target = target;
+        // the warm start: p^v
+        self.work.pt = pt;
+        self.last_v = pv;
+        let d = &mut self.stats.density;
+        d.solves += 1;
+        d.unknowns = nf;
+        d.free_surface = self.work.p[..nf].iter().filter(|&&q| q == 0.0).count();
+        d.residual = dens.mean;
+        d.iterations = dens.iterations;
+        d.stalled += u64::from(dens.stalled);
+        self.stats.limited += u64::from(limited);
+        d.seconds += start.elapsed().as_secs_f64();
+        self.stats.divergence_iterations = div.iterations;
+        self.stats.divergence_residual = div.mean;
+        self.work.rho_now.resize(nf, 0.0);
+        Ok(())
+    }
+}
+
+impl EquationOfState for Dfsph {
+    fn name(&self) -> &'static str {
+        Self::SPEC.name
+    }
+
+    /// The last step's `p^v`, one per fluid particle.
+    fn carried(&self) -> Vec<f64> {
+        self.last_v.clone()
+    }
+
+    fn restore_carried(&mut self, carried: &[f64]) {
+        self.last_v = carried.to_vec();
+    }
+
+    fn velocity_cfl(&self) -> Option<f64> {
+        Some(self.settings.cfl)
+    }
+
+    /// Both solves' iterations of the last step.
+    fn last_iterations(&self) -> Option<usize> {
+        Some(self.stats.density.iterations + self.stats.divergence_iterations)
+    }
+
+    incompressible_eos_methods!();
+
+    /// The symmetric gradient: the scheme solves for that very force.
+    fn difference_gradient_by_default(&self) -> bool {
+        false
+    }
+
+    fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
+        self.solve(ctx, p)
+    }
+}
