@@ -496,10 +496,10 @@ fn a_run_needing_more_than_max_steps_is_refused() {
     assert_eq!(Scene::from_value(v).unwrap().numerics.max_steps, sph_cases::scene::DEFAULT_MAX_STEPS);
 }
 
-/// The ISPH scheme and its initial guess named in the scene reach the
-/// model: `iisph` is the implicit scheme from the projection's pressure,
-/// `initial_guess = last` starts from half the last one, `isph_projection`
-/// is the projection.
+/// The ISPH scheme, its initial guess and its tolerances named in the
+/// scene reach the model: `iisph` is the implicit scheme from the
+/// projection's pressure, `initial_guess = last` starts from half the last
+/// one, `isph_projection` is the projection, `dfsph` DFSPH.
 #[test]
 fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
     use sph_eos::{AnyEos, Implicit, InitialGuess};
@@ -518,7 +518,37 @@ fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
         settings(built(&["eos=iisph", "initial_guess=last"])),
         Implicit { initial_guess: InitialGuess::HalfLast, ..Implicit::DEFAULT }
     );
+    assert_eq!(
+        settings(built(&[
+            "eos=iisph",
+            "mean_tolerance=1e-4",
+            "max_tolerance=2e-3",
+            "max_iterations=50",
+            "omega=0.3"
+        ])),
+        Implicit {
+            mean_tolerance: 1e-4,
+            max_tolerance: 2e-3,
+            max_iterations: 50,
+            omega: 0.3,
+            ..Implicit::DEFAULT
+        }
+    );
     assert!(matches!(built(&["eos=isph_projection"]), AnyEos::Projection(_)));
+    let dfsph = |e: AnyEos| match e {
+        AnyEos::Dfsph(e) => e.settings,
+        other => panic!("expected DFSPH, got {other:?}"),
+    };
+    assert_eq!(dfsph(built(&["eos=dfsph"])), sph_eos::DfsphSettings::DEFAULT);
+    assert_eq!(
+        dfsph(built(&["eos=dfsph", "mean_tolerance=1e-4", "divergence_tolerance=2e-4", "cfl=0.3"])),
+        sph_eos::DfsphSettings {
+            mean_tolerance: 1e-4,
+            divergence_tolerance: 2e-4,
+            cfl: 0.3,
+            ..sph_eos::DfsphSettings::DEFAULT
+        }
+    );
 }
 
 /// The committed method reference is the registries' own: regenerate it

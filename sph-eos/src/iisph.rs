@@ -142,6 +142,31 @@ impl Registered for Iisph {
                 "projection",
                 &["projection", "last"],
             ),
+            ParamSpec::number(
+                "mean_tolerance",
+                "1",
+                "mean relative density error at which the iteration may stop",
+                1e-3,
+                1e-7,
+                0.1,
+            ),
+            ParamSpec::number(
+                "max_tolerance",
+                "1",
+                "largest relative density error at which the iteration may stop (both must hold)",
+                3e-3,
+                1e-7,
+                0.5,
+            ),
+            ParamSpec::integer(
+                "max_iterations",
+                "1",
+                "iteration limit (then an error naming the errors reached)",
+                1000,
+                1,
+                100_000,
+            ),
+            ParamSpec::number("omega", "1", "Jacobi relaxation weight", 0.5, 0.05, 1.0),
             PROJECTION_PARAMS[0],
             PROJECTION_PARAMS[1],
             PROJECTION_PARAMS[2],
@@ -193,7 +218,13 @@ impl Iisph {
     /// Registry constructor of [`Iisph::SPEC`] (the reference speed is
     /// `c0 / 10`, the case's flow-speed scale).
     pub(crate) fn build(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
-        let mut settings = Implicit::DEFAULT;
+        let mut settings = Implicit {
+            mean_tolerance: p.number("mean_tolerance"),
+            max_tolerance: p.number("max_tolerance"),
+            max_iterations: p.number("max_iterations") as usize,
+            omega: p.number("omega"),
+            ..Implicit::DEFAULT
+        };
         if p.name("initial_guess") == "last" {
             settings.initial_guess = InitialGuess::HalfLast;
         }

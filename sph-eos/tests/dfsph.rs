@@ -6,8 +6,8 @@
 mod common;
 
 use sph_core::{
-    CellList, DensityMode, Domain, DynamicalSystem, EquationOfState, Kernel, NeighbourList, NoBoundary,
-    OdeState, PressureGradient, SphConfig, SphSystem, Vector,
+    DensityMode, Domain, DynamicalSystem, EquationOfState, NoBoundary, OdeState, PressureGradient, SphConfig,
+    SphSystem, Vector,
 };
 use sph_eos::{AnyEos, Dfsph, DfsphSettings};
 use sph_kernels::CubicSpline;
@@ -15,33 +15,13 @@ use sph_kernels::CubicSpline;
 const N: usize = 24;
 const RHO0: f64 = 1000.0;
 
-/// Summation densities `sum_j m W_ij` (self included).
-fn densities(pos: &[Vector<2>], m: f64, h: f64, domain: &Domain<2>) -> Vec<f64> {
-    let k = CubicSpline;
-    let cells = CellList::build(pos, Kernel::<2>::support(&k, h), domain).unwrap();
-    let mut nl = NeighbourList::new();
-    nl.build_with_kernel(pos, pos.len(), &k, h, domain, &cells, usize::MAX);
-    (0..pos.len())
-        .map(|i| m * Kernel::<2>::w(&k, 0.0, h) + nl.kernel_values(i).iter().map(|w| m * w).sum::<f64>())
-        .collect()
-}
-
-struct Setup {
-    pos: Vec<Vector<2>>,
-    vel: Vec<Vector<2>>,
-    m: f64,
-    h: f64,
-}
+use common::{converging_patch, max_compression, Patch as Setup};
 
 /// A jittered square patch of fluid in open space (free surface all
-/// round) with the velocity field `u = 0.2 (sin 2 pi x, sin 2 pi y)`,
-/// converging at the centre by about 1 % per step of 4 ms.
+/// round) with a velocity field converging at the centre by about 1 % per
+/// step of 4 ms.
 fn setup(jitter: f64) -> Setup {
-    let dx = 1.0 / N as f64;
-    let pos = common::jittered_lattice(N, dx, jitter, 2024);
-    let tau = 2.0 * std::f64::consts::PI;
-    let vel = pos.iter().map(|x| 0.2 * Vector::<2>::new((tau * x[0]).sin(), (tau * x[1]).sin())).collect();
-    Setup { pos, vel, m: RHO0 * dx * dx, h: 1.3 * dx }
+    converging_patch(N, RHO0, jitter, Domain::open())
 }
 
 fn dfsph(settings: DfsphSettings) -> AnyEos {
@@ -57,24 +37,6 @@ fn system(
     cfg.density = DensityMode::Continuity;
     cfg.pressure_gradient = gradient;
     SphSystem::new(CubicSpline, dfsph(settings), NoBoundary, cfg, vec![s.m; s.pos.len()]).unwrap()
-}
-
-/// Largest relative compression after one step of `dt` with velocities
-/// `vel`, against the mean density of the patch's interior before it.
-fn max_compression(s: &Setup, vel: &[Vector<2>], dt: f64) -> f64 {
-    let domain = Domain::open();
-    let before = densities(&s.pos, s.m, s.h, &domain);
-    let inner: Vec<f64> = s
-        .pos
-        .iter()
-        .zip(&before)
-        .filter(|(x, _)| x.iter().all(|c| (0.25..0.75).contains(c)))
-        .map(|(_, d)| *d)
-        .collect();
-    let mean = inner.iter().sum::<f64>() / inner.len() as f64;
-    let moved: Vec<Vector<2>> = s.pos.iter().zip(vel).map(|(x, v)| x + v * dt).collect();
-    let after = densities(&moved, s.m, s.h, &domain);
-    after.iter().map(|a| a / mean - 1.0).fold(0.0, f64::max)
 }
 
 /// The compression of one step of 4 ms before and after the solve, the

@@ -5,8 +5,8 @@
 mod common;
 
 use sph_core::{
-    CellList, DensityMode, Domain, DynamicalSystem, Kernel, NeighbourList, NoBoundary, OdeState,
-    PressureGradient, SphConfig, SphError, SphSystem, Vector,
+    DensityMode, Domain, DynamicalSystem, NoBoundary, OdeState, PressureGradient, SphConfig, SphError,
+    SphSystem, Vector,
 };
 use sph_eos::{AnyEos, Iisph, Implicit, InitialGuess, Projection};
 use sph_kernels::CubicSpline;
@@ -14,39 +14,17 @@ use sph_kernels::CubicSpline;
 const N: usize = 24;
 const RHO0: f64 = 1000.0;
 
-/// Summation densities `sum_j m W_ij` (self included).
-fn densities(pos: &[Vector<2>], m: f64, h: f64, domain: &Domain<2>) -> Vec<f64> {
-    let k = CubicSpline;
-    let cells = CellList::build(pos, Kernel::<2>::support(&k, h), domain).unwrap();
-    let mut nl = NeighbourList::new();
-    nl.build_with_kernel(pos, pos.len(), &k, h, domain, &cells, usize::MAX);
-    (0..pos.len())
-        .map(|i| m * Kernel::<2>::w(&k, 0.0, h) + nl.kernel_values(i).iter().map(|w| m * w).sum::<f64>())
-        .collect()
-}
-
-struct Setup {
-    pos: Vec<Vector<2>>,
-    vel: Vec<Vector<2>>,
-    m: f64,
-    h: f64,
-    domain: Domain<2>,
-}
+use common::{converging_patch, max_compression, Patch as Setup};
 
 /// A jittered square patch of fluid in open space (free surface all round:
 /// a fully periodic box would be enclosed, which the scheme hands to the
-/// projection) with the velocity field `u = 0.2 (sin 2 pi x, sin 2 pi y)`,
-/// converging at the centre.
+/// projection) with a velocity field converging at the centre.
 fn setup(jitter: f64) -> Setup {
     setup_in(jitter, Domain::open())
 }
 
 fn setup_in(jitter: f64, domain: Domain<2>) -> Setup {
-    let dx = 1.0 / N as f64;
-    let pos = common::jittered_lattice(N, dx, jitter, 2024);
-    let tau = 2.0 * std::f64::consts::PI;
-    let vel = pos.iter().map(|x| 0.2 * Vector::<2>::new((tau * x[0]).sin(), (tau * x[1]).sin())).collect();
-    Setup { pos, vel, m: RHO0 * dx * dx, h: 1.3 * dx, domain }
+    converging_patch(N, RHO0, jitter, domain)
 }
 
 fn iisph(settings: Implicit) -> AnyEos {
@@ -71,25 +49,6 @@ fn system_with(
     cfg.density = DensityMode::Continuity;
     cfg.pressure_gradient = gradient;
     SphSystem::new(CubicSpline, isph, NoBoundary, cfg, vec![s.m; s.pos.len()]).unwrap()
-}
-
-/// Largest relative compression after one step of `dt` from `pos` with
-/// velocities `vel`, against the mean density of the patch's interior at
-/// `pos` (what the scheme calls `rho0`: the jittered lattice starts with
-/// particles above it).
-fn max_compression(s: &Setup, vel: &[Vector<2>], dt: f64) -> f64 {
-    let before = densities(&s.pos, s.m, s.h, &s.domain);
-    let inner: Vec<f64> = s
-        .pos
-        .iter()
-        .zip(&before)
-        .filter(|(x, _)| x.iter().all(|c| (0.25..0.75).contains(c)))
-        .map(|(_, d)| *d)
-        .collect();
-    let mean = inner.iter().sum::<f64>() / inner.len() as f64;
-    let moved: Vec<Vector<2>> = s.pos.iter().zip(vel).map(|(x, v)| x + v * dt).collect();
-    let after = densities(&moved, s.m, s.h, &s.domain);
-    after.iter().map(|a| a / mean - 1.0).fold(0.0, f64::max)
 }
 
 fn one_solve(jitter: f64, initial_guess: InitialGuess, max_tolerance: f64) -> (f64, f64, f64) {
