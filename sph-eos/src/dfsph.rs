@@ -53,14 +53,16 @@ impl DfsphSettings {
     /// what is left is the linearised prediction's, not the solve's), max
     /// 1 %, at most 100 iterations per solve (theirs), `omega = 0.5` (the
     /// diagonal leaves out the neighbours' walls, and `omega = 0.7`
-    /// already diverges on the default dam break), CFL 0.4.
+    /// already diverges on the default dam break), CFL 0.3 (Bender &
+    /// Koschier's 0.4 particle diameters at `h = 1.3 dx`; 0.4 h let a
+    /// spray particle of the default dam break blow up at t = 2.8 s).
     pub const DEFAULT: DfsphSettings = DfsphSettings {
         mean_tolerance: 5e-4,
         max_tolerance: 1e-2,
         divergence_tolerance: 1e-3,
         max_iterations: 100,
         omega: 0.5,
-        cfl: 0.4,
+        cfl: 0.3,
     };
 }
 
@@ -237,7 +239,7 @@ impl Registered for Dfsph {
             ),
             ParamSpec::integer("max_iterations", "1", "iteration limit of each solve", 100, 1, 100_000),
             ParamSpec::number("omega", "1", "Jacobi relaxation weight", 0.5, 0.05, 1.0),
-            ParamSpec::number("cfl", "1", "velocity CFL number C of dt = C h / |v|max", 0.4, 0.01, 1.0),
+            ParamSpec::number("cfl", "1", "velocity CFL number C of dt = C h / |v|max", 0.3, 0.01, 1.0),
             PROJECTION_PARAMS[0],
             PROJECTION_PARAMS[1],
             PROJECTION_PARAMS[2],
