@@ -501,6 +501,8 @@ impl Dfsph {
         }
         w.p.resize(rows, 0.0);
         w.q.resize(rows + 1, 0.0);
+        // the column of "no pressure" (left from a longer step otherwise)
+        w.q[rows] = 0.0;
         w.off.clear();
         w.off.push(0);
         let mut n_pairs = 0;
