@@ -77,3 +77,26 @@ fn a_case_without_a_time_loop_refuses_to_resume() {
         .to_string();
     assert!(e.contains("--resume") && e.contains("no time loop"), "{e}");
 }
+
+/// An output evaluates nothing that the next step reads: under the
+/// iterative schemes, whose last pressure is the next step's warm start,
+/// the final state is the same bytes with outputs every step or four
+/// times as rarely (the same snapshots, so the same checkpoints).
+#[test]
+fn outputs_do_not_change_the_trajectory() {
+    for eos in ["eos=dfsph", "eos={\"name\": \"iisph\", \"initial_guess\": \"last\"}"] {
+        let mut finals = Vec::new();
+        for (k, every) in [0.0025, 0.01].into_iter().enumerate() {
+            let mut s = scene("dam-break", &[eos, "t_end=0.06", "output.vtk=true"]);
+            s.numerics.output_every = every;
+            s.numerics.snapshot_every = 0.03;
+            let dir = tempdir(&format!("out{k}"));
+            run(&s, &dir, &RunOptions::quiet()).unwrap_or_else(|e| panic!("{eos}: {e}"));
+            let pvd = String::from_utf8(bytes(&dir, "snapshot.pvd")).unwrap();
+            let last = pvd.rsplit("file=\"").next().unwrap().split('"').next().unwrap().to_string();
+            finals.push(bytes(&dir, &last));
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        assert!(finals[0] == finals[1], "{eos}: the final snapshot depends on the output interval");
+    }
+}

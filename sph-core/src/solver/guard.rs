@@ -181,7 +181,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         retain(&mut s.vel, &keep);
         retain(&mut s.rho, &keep);
         self.eos.remove_fluid(&keep);
-        self.verlet.forget();
+        self.forget_neighbours();
         masses
     }
 }

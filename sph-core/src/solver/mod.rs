@@ -118,6 +118,10 @@ pub struct SphSystem<const D: usize, K, E, B> {
     scratch: SphState<D>,
     implicit: implicit_viscosity::ImplicitBuffers<D>,
     step: u64,
+    /// Time (bits) of the last full evaluation, while `all` still holds
+    /// its positions (see [`SphSystem::refresh`]); `None` after anything
+    /// that changes the particle set or the lists.
+    evaluated_at: Option<u64>,
     stats: EvalStats,
 }
 
@@ -153,6 +157,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             scratch: SphState::default(),
             implicit: Default::default(),
             step: 0,
+            evaluated_at: None,
             stats: EvalStats::default(),
         })
     }
@@ -199,6 +204,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// lists, and so bit for bit alike.
     pub fn forget_neighbours(&mut self) {
         self.verlet.forget();
+        self.evaluated_at = None;
     }
 
     /// Zero the counters and phase timings (e.g. after the set-up

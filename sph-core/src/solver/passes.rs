@@ -130,7 +130,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     pub(super) fn drift_pass(&mut self, r: &mut SphState<D>) {
         self.gather(None);
         let nf = self.n_fluid();
-        let continuity = self.config.density == DensityMode::Continuity;
+        // an incompressible model keeps every density at rho0: no
+        // continuity rate (nor its diffusion) to compute
+        let continuity = self.config.density == DensityMode::Continuity && !self.eos.incompressible();
         if continuity && self.config.density_diffusion.needs_density_gradient() {
             self.renormalised_density_gradient();
         }
@@ -216,6 +218,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         drift: bool,
     ) -> Result<()> {
         let t0 = Instant::now();
+        self.evaluated_at = None;
         self.assemble(t, s)?;
         let t1 = Instant::now();
         self.densities_and_pressures(t, s, dt)?;
@@ -247,12 +250,34 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.stats.t_density_pressure += (t2 - t1).as_secs_f64();
         self.stats.t_forces += (t3 - t2).as_secs_f64();
         self.stats.evaluations += 1;
+        self.evaluated_at = Some(t.to_bits());
         Ok(())
     }
 
     /// Evaluate the system at `(t, s)` without stepping, so that
     /// [`SphSystem::particles`] holds densities and pressures of `s`.
+    ///
+    /// Under an incompressible model, where the last evaluation was at
+    /// time `t` and at the positions of `s` (the last one of a leapfrog
+    /// step), nothing is solved again: the measured densities are those of
+    /// these positions, and the pressures are the ones that evaluation
+    /// solved for and applied (from its velocities, the step's half-step
+    /// ones); only the velocities (fluid, mirrors, and the generalised
+    /// viscosities that follow from them) are brought to `s`. So an output
+    /// costs no pressure solve, and it does not touch what the model
+    /// carries into the next step (a warm start): the trajectory is the
+    /// same for any output interval.
     pub fn refresh(&mut self, t: f64, dt: f64, s: &SphState<D>) -> Result<()> {
+        let nf = self.n_fluid();
+        let same_state = self.eos.incompressible()
+            && self.evaluated_at == Some(t.to_bits())
+            && s.pos.len() == nf
+            && s.vel.len() == nf
+            && self.all.pos.len() >= nf
+            && self.all.pos[..nf] == s.pos[..];
+        if same_state {
+            return self.refresh_velocities(t, s);
+        }
         let mut r = std::mem::take(&mut self.scratch);
         if r.vel.len() != s.vel.len() || r.rho.len() != s.rho.len() {
             r = s.zeros_like();
@@ -260,6 +285,35 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let out = self.rate(t, dt, s, &mut r);
         self.scratch = r;
         out
+    }
+}
+
+impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
+    /// The velocities of `s` (and of the boundary particles that follow
+    /// the fluid's) into `all`, at the positions of the last evaluation;
+    /// with them the generalised viscosities where the viscosity needs
+    /// the shear rate.
+    fn refresh_velocities(&mut self, t: f64, s: &SphState<D>) -> Result<()> {
+        let nf = self.n_fluid();
+        par::copy(&mut self.all.vel[..nf], &s.vel);
+        self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
+        if nf + self.bparts.len() != self.all.len() {
+            return Err(SphError::InvalidGeometry(format!(
+                "boundary `{}` changed its particle count at one time ({} then {})",
+                self.boundary.name(),
+                self.all.len() - nf,
+                self.bparts.len()
+            )));
+        }
+        par::copy(&mut self.all.vel[nf..], &self.bparts.vel);
+        if self.config.viscosity.needs_shear_rate() {
+            if let Some(slip) = self.wall_viscous_slip() {
+                self.extrapolate_wall_velocities(slip);
+            }
+            self.gather(Some(P_NONE));
+            self.generalised_viscosities();
+        }
+        Ok(())
     }
 }
 
