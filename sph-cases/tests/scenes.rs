@@ -498,8 +498,9 @@ fn a_run_needing_more_than_max_steps_is_refused() {
 
 /// The ISPH scheme, its initial guess and its tolerances named in the
 /// scene reach the model: `iisph` is the implicit scheme from the
-/// projection's pressure, `initial_guess = last` starts from half the last
-/// one, `isph_projection` is the projection, `dfsph` DFSPH.
+/// projection's pressure, `initial_guess = last` starts from the last
+/// one and `half_last` from half of it, `isph_projection` is the
+/// projection, `dfsph` DFSPH.
 #[test]
 fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
     use sph_eos::{AnyEos, Implicit, InitialGuess};
@@ -516,6 +517,10 @@ fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
     assert_eq!(settings(built(&["eos=iisph"])), Implicit::DEFAULT);
     assert_eq!(
         settings(built(&["eos=iisph", "initial_guess=last"])),
+        Implicit { initial_guess: InitialGuess::Last, ..Implicit::DEFAULT }
+    );
+    assert_eq!(
+        settings(built(&["eos=iisph", "initial_guess=half_last"])),
         Implicit { initial_guess: InitialGuess::HalfLast, ..Implicit::DEFAULT }
     );
     assert_eq!(
@@ -524,13 +529,15 @@ fn the_isph_scheme_named_in_the_scene_is_the_one_built() {
             "mean_tolerance=1e-4",
             "max_tolerance=2e-3",
             "max_iterations=50",
-            "omega=0.3"
+            "omega=0.3",
+            "cfl=0.25"
         ])),
         Implicit {
             mean_tolerance: 1e-4,
             max_tolerance: 2e-3,
             max_iterations: 50,
             omega: 0.3,
+            cfl: 0.25,
             ..Implicit::DEFAULT
         }
     );

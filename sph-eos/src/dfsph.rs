@@ -10,14 +10,13 @@
 
 use std::time::Instant;
 
-use rayon::prelude::*;
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
-use sph_core::{EquationOfState, ParticleKind, PressureContext, Result, SphError, Vector};
+use sph_core::{EquationOfState, PressureContext, Result, SphError};
 
 use crate::incompressible::{
-    adami_wall_sums, column, incompressible_eos_methods, measured_after_solve, predicted_velocity,
-    DensityReference,
+    incompressible_eos_methods, measured_after_solve, predicted_velocity, DensityReference,
 };
+use crate::matrix_free::{DensityOperator, Solve, Stop};
 use crate::projection::{Projection, ProjectionStats, PROJECTION_PARAMS};
 use crate::{AnyEos, EosContext};
 
@@ -153,7 +152,9 @@ pub struct Dfsph {
     last_v: Vec<f64>,
     measured: Vec<f64>,
     reference: DensityReference,
-    work: Work,
+    op: DensityOperator,
+    /// The constant-density solve's iterate.
+    pt: Vec<f64>,
 }
 
 /// Counters of the DFSPH solves so far.
@@ -169,43 +170,6 @@ pub struct DfsphStats {
     /// Constant-density solves that reached the iteration limit short of
     /// the tolerances (neither converged nor stalled).
     pub limited: u64,
-}
-
-/// Per-step buffers, kept between steps.
-#[derive(Debug, Clone, Default)]
-struct Work {
-    /// Summation density of each fluid particle relative to the lattice's.
-    rho_now: Vec<f64>,
-    /// Density change over the step from `u*`.
-    d_star: Vec<f64>,
-    /// Diagonal `A_ii`.
-    diag: Vec<f64>,
-    /// Target density of the constant-density solve.
-    target: Vec<f64>,
-    /// `1 / sum_f W_wf` of each wall row (0: dry or not a wall) and the
-    /// gravity part of its extrapolated pressure.
-    wall_inv_sw: Vec<f64>,
-    wall_g: Vec<f64>,
-    /// Pairs of fluid row `i`: `off[i]..off[i + 1]` (the neighbour list's
-    /// order).
-    off: Vec<usize>,
-    /// `m_j grad W_ij` of each pair, `D` per pair.
-    mg: Vec<f64>,
-    /// The pressure column of each pair ([`column`]; `rows` for none).
-    col: Vec<u32>,
-    /// Pressures of the rows (fluid, then walls).
-    p: Vec<f64>,
-    /// `p / rho^2` of the rows, and 0 after them (the column of none).
-    q: Vec<f64>,
-    /// Pressure accelerations of the fluid, `D` per particle.
-    acc: Vec<f64>,
-    /// Density change from `acc`, per fluid particle.
-    drho: Vec<f64>,
-    /// Error and next iterate, per fluid particle.
-    err: Vec<f64>,
-    next: Vec<f64>,
-    /// The constant-density solve's iterate.
-    pt: Vec<f64>,
 }
 
 impl Registered for Dfsph {
@@ -261,7 +225,8 @@ impl Dfsph {
             last_v: Vec::new(),
             measured: Vec::new(),
             reference: DensityReference::default(),
-            work: Work::default(),
+            op: DensityOperator::default(),
+            pt: Vec::new(),
         })
     }
 
@@ -316,143 +281,7 @@ impl Dfsph {
     }
 }
 
-/// One Jacobi solve's outcome.
-struct Outcome {
-    iterations: usize,
-    mean: f64,
-    max: f64,
-    stalled: bool,
-}
-
-/// Iterations between the stall checks.
-const STALL_WINDOW: usize = 50;
-/// Least relative drop of the mean error over [`STALL_WINDOW`] iterations.
-const STALL_GAIN: f64 = 0.01;
-
-/// The rows' pressures from the fluid's `pf`: walls by eq. (27) with the
-/// clamp `p_w >= 0` (dry walls and other rows 0).
-fn wall_pressures<const D: usize>(ctx: &PressureContext<'_, D>, w: &mut Work, pf: &[f64]) {
-    let nl = ctx.geom.neighbours;
-    let nf = pf.len();
-    let (inv_sw, wg) = (&w.wall_inv_sw, &w.wall_g);
-    w.p[..nf].copy_from_slice(pf);
-    w.p[nf..].par_iter_mut().enumerate().with_min_len(256).for_each(|(k, out)| {
-        let inv = inv_sw[k];
-        *out = if inv > 0.0 {
-            let (idx, wv, _) = nl.row(nf + k);
-            let mut s = 0.0;
-            for (&j, &wj) in idx.iter().zip(wv) {
-                let j = j as usize;
-                if j < nf {
-                    s += wj * pf[j];
-                }
-            }
-            (s * inv + wg[k]).max(0.0)
-        } else {
-            0.0
-        };
-    });
-}
-
-/// `acc` = the pressure accelerations of the fluid from the rows'
-/// pressures `p`, `a_i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij`,
-/// then `drho_i = sum_j m_j (a_i - a_j) . grad W_ij` (`a_j = 0` off the
-/// fluid), over the step's pair buffers.
-fn density_response<const D: usize>(ctx: &PressureContext<'_, D>, w: &mut Work) {
-    let nl = ctx.geom.neighbours;
-    let nf = w.drho.len();
-    let rho = ctx.rho;
-    w.q.iter_mut().zip(&w.p).enumerate().for_each(|(i, (q, &p))| *q = p / (rho[i] * rho[i]));
-    let (off, mg, col, q) = (&w.off, &w.mg, &w.col, &w.q);
-    w.acc.par_chunks_mut(D).enumerate().with_min_len(256).for_each(|(i, a)| {
-        let qi = q[i];
-        let mut s = [0.0; D];
-        for k in off[i]..off[i + 1] {
-            let f = qi + q[col[k] as usize];
-            for c in 0..D {
-                s[c] -= mg[k * D + c] * f;
-            }
-        }
-        a.copy_from_slice(&s);
-    });
-    let acc = &w.acc;
-    w.drho.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, out)| {
-        let idx = nl.neighbours(i);
-        let ai = &acc[i * D..i * D + D];
-        let mut s = 0.0;
-        for (k, &j) in (off[i]..off[i + 1]).zip(idx) {
-            let j = j as usize;
-            for c in 0..D {
-                let aj = if j < nf { acc[j * D + c] } else { 0.0 };
-                s += mg[k * D + c] * (ai[c] - aj);
-            }
-        }
-        *out = s;
-    });
-}
-
-/// Raw pointers to the pair buffers, written at disjoint ranges (one
-/// fluid row's pairs) by the rows' parallel tasks.
-struct PairOut(*mut f64, *mut u32);
-// SAFETY: each task writes only its own row's range `off[i]..off[i + 1]`,
-// and the ranges of different rows do not overlap.
-unsafe impl Sync for PairOut {}
-unsafe impl Send for PairOut {}
-
 impl Dfsph {
-    /// One relaxed Jacobi solve for `pf`: `target_i - base_i - scale drho_i`
-    /// driven to 0 where `pf_i > 0` and to at most 0 where `pf_i = 0`.
-    #[allow(clippy::too_many_arguments)]
-    fn jacobi<const D: usize>(
-        &mut self,
-        ctx: &PressureContext<'_, D>,
-        pf: &mut Vec<f64>,
-        base: impl Fn(usize) -> f64 + Sync,
-        target: impl Fn(usize) -> f64 + Sync,
-        scale: f64,
-        (mean_tol, max_tol): (f64, f64),
-    ) -> Outcome {
-        let nf = pf.len();
-        let DfsphSettings { omega, max_iterations, .. } = self.settings;
-        let rho0 = self.rho0;
-        let w = &mut self.work;
-        let mut it = 0;
-        let mut checkpoint = f64::INFINITY;
-        let (mut mean, mut max);
-        let mut stalled = false;
-        loop {
-            wall_pressures(ctx, w, pf);
-            density_response(ctx, w);
-            let (diag, drho) = (&w.diag, &w.drho);
-            let pcur: &[f64] = pf;
-            w.err.par_iter_mut().zip(w.next.par_iter_mut()).enumerate().with_min_len(512).for_each(
-                |(i, (e, nx))| {
-                    let pred = base(i) + scale * drho[i];
-                    let t = target(i);
-                    let rel = (pred - t) / rho0;
-                    *e = if pcur[i] > 0.0 { rel.abs() } else { rel.max(0.0) };
-                    *nx = if diag[i] < 0.0 { (pcur[i] + omega * (t - pred) / diag[i]).max(0.0) } else { 0.0 };
-                },
-            );
-            // sequential sums: the same for any thread count
-            mean = if nf > 0 { w.err.iter().sum::<f64>() / nf as f64 } else { 0.0 };
-            max = w.err.iter().copied().fold(0.0, f64::max);
-            if !mean.is_finite() || (it >= 1 && mean <= mean_tol && max <= max_tol) || it >= max_iterations {
-                break;
-            }
-            if it % STALL_WINDOW == 0 {
-                if mean > (1.0 - STALL_GAIN) * checkpoint {
-                    stalled = true;
-                    break;
-                }
-                checkpoint = mean;
-            }
-            std::mem::swap(pf, &mut w.next);
-            it += 1;
-        }
-        Outcome { iterations: it, mean, max, stalled }
-    }
-
     /// One DFSPH pressure computation (see [`Dfsph`]).
     fn solve<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
         let start = Instant::now();
@@ -488,146 +317,44 @@ impl Dfsph {
             self.last_v.clear();
             return Ok(());
         }
-        let nw = rows - nf;
-        let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
-        let (dt, rho0) = (ctx.dt, self.rho0);
+        let rho0 = self.rho0;
         let kappa = rho0 / self.reference.mean;
-        let w0 = ctx.self_kernel;
-        let w = &mut self.work;
-        for v in
-            [&mut w.rho_now, &mut w.d_star, &mut w.diag, &mut w.target, &mut w.drho, &mut w.err, &mut w.next]
-        {
-            v.resize(nf, 0.0);
-        }
-        w.p.resize(rows, 0.0);
-        w.q.resize(rows + 1, 0.0);
-        // the column of "no pressure" (left from a longer step otherwise)
-        w.q[rows] = 0.0;
-        w.off.clear();
-        w.off.push(0);
-        let mut n_pairs = 0;
-        for i in 0..nf {
-            n_pairs += nl.neighbours(i).len();
-            w.off.push(n_pairs);
-        }
-        w.mg.resize(D * n_pairs, 0.0);
-        w.col.resize(n_pairs, 0);
-        w.acc.resize(D * nf, 0.0);
-        w.wall_inv_sw.resize(nw, 0.0);
-        w.wall_g.resize(nw, 0.0);
-        // 1. walls: the weights and gravity part of eq. (27)
-        w.wall_inv_sw.par_iter_mut().zip(w.wall_g.par_iter_mut()).enumerate().with_min_len(256).for_each(
-            |(k, (inv, g))| {
-                let i = nf + k;
-                (*inv, *g) = (0.0, 0.0);
-                if ctx.kind[i] == ParticleKind::Wall {
-                    let (sw, gsum) = adami_wall_sums(ctx, i, |_, _| {});
-                    if sw > 0.0 {
-                        (*inv, *g) = (1.0 / sw, gsum / sw);
-                    }
-                }
-            },
-        );
-        // 2. fluid: summation density, density change from u*, diagonal
-        let inv_sw = &w.wall_inv_sw;
-        let scale = kappa * dt * dt;
-        let off = &w.off;
-        let out = PairOut(w.mg.as_mut_ptr(), w.col.as_mut_ptr());
-        let out = &out;
-        (&mut w.rho_now[..], &mut w.d_star[..], &mut w.diag[..])
-            .into_par_iter()
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(i, (r, d, a))| {
-                let (idx, wv, fac) = nl.row(i);
-                let mut s = mass[i] * w0;
-                let mut div = 0.0;
-                let (mut g, mut g_own) = (Vector::<D>::zeros(), Vector::<D>::zeros());
-                let mut sq = 0.0;
-                let inv_i = 1.0 / (rho[i] * rho[i]);
-                for (k, ((&j, &wj), &f)) in (off[i]..off[i + 1]).zip(idx.iter().zip(wv).zip(fac)) {
-                    let j = j as usize;
-                    let grad = domain.min_image(pos[i] - pos[j]) * f;
-                    s += mass[j] * wj;
-                    div += mass[j] * (u[i] - u[j]).dot(&grad);
-                    let mg = grad * mass[j];
-                    let c = column(ctx, j).map_or(rows as u32, |c| c as u32);
-                    // SAFETY: `k` lies in row i's range, which only this
-                    // task writes (see `PairOut`), and inside the buffers
-                    // (sized to `off[nf]` pairs above)
-                    unsafe {
-                        for d in 0..D {
-                            *out.0.add(k * D + d) = mg[d];
-                        }
-                        *out.1.add(k) = c;
-                    }
-                    g += mg;
-                    // d a_i / d p_i: its own term, its mirrors, and its
-                    // share of the walls' extrapolated pressure
-                    g_own += mg * inv_i;
-                    let inv_j = 1.0 / (rho[j] * rho[j]);
-                    if j < nf {
-                        sq += mass[j] * grad.norm_squared();
-                    } else if j < rows {
-                        g_own += mg * (inv_j * wj * inv_sw[j - nf]);
-                    } else if column(ctx, j) == Some(i) {
-                        g_own += mg * inv_j;
-                    }
-                }
-                *r = kappa * s;
-                *d = kappa * dt * div;
-                *a = -scale * (g_own.dot(&g) + mass[i] * inv_i * sq);
-            });
-        // target: rho0 in the interior; where the free surface cuts the
-        // support only a density above rho0 is undone
-        w.target.iter_mut().zip(&w.rho_now).enumerate().for_each(|(i, (t, &r))| {
-            *t = if interior[i].is_finite() { rho0 } else { r.min(rho0) };
-        });
-        // 3. divergence-free solve from the last p^v
+        self.op.setup(ctx, u, kappa, &interior, rho0);
+        // divergence-free solve from the last p^v
         let mut pv = std::mem::take(&mut self.last_v);
         if pv.len() != nf {
             // a cold start (the first solve, or after an enclosed step):
             // the projection's pressure, the smooth global part (a still
             // column's hydrostatic field) that Jacobi builds only over
             // many iterations
-            let mut pl = std::mem::take(&mut self.work.p);
-            pl.resize(p.len().max(rows), 0.0);
+            let mut pl = vec![0.0; p.len().max(rows)];
             self.projection.project_measured(ctx, &mut pl, free, interior.clone())?;
             pv.clear();
             pv.extend(pl[..nf].iter().map(|&q| q.max(0.0)));
-            pl.resize(rows, 0.0);
-            self.work.p = pl;
         }
-        let d_star = std::mem::take(&mut self.work.d_star);
-        let div = self.jacobi(
+        let DfsphSettings { omega, max_iterations, .. } = self.settings;
+        let stop =
+            |mean_tolerance, max_tolerance| Stop { omega, max_iterations, mean_tolerance, max_tolerance };
+        let div = self.op.jacobi(
             ctx,
             &mut pv,
-            |i| d_star[i],
-            |_| 0.0,
-            scale,
-            (self.settings.divergence_tolerance, f64::INFINITY),
+            Solve::Divergence,
+            stop(self.settings.divergence_tolerance, f64::INFINITY),
         );
         if !div.mean.is_finite() {
-            self.work.d_star = d_star;
             return Err(SphError::SolverFailed {
                 step: ctx.step,
                 reason: format!("DFSPH divergence-free iteration diverged at iteration {}", div.iterations),
                 residual: div.mean,
             });
         }
-        // 4. constant-density solve from p^v
-        let mut pt = std::mem::take(&mut self.work.pt);
+        // constant-density solve from p^v
+        let mut pt = std::mem::take(&mut self.pt);
         pt.clear();
         pt.extend_from_slice(&pv);
-        let rho_now = std::mem::take(&mut self.work.rho_now);
-        let target = std::mem::take(&mut self.work.target);
         let (mean_tol, max_tol) = (self.settings.mean_tolerance, self.settings.max_tolerance);
-        let dens =
-            self.jacobi(ctx, &mut pt, |i| rho_now[i] + d_star[i], |i| target[i], scale, (mean_tol, max_tol));
-        self.work.d_star = d_star;
+        let dens = self.op.jacobi(ctx, &mut pt, Solve::Density, stop(mean_tol, max_tol));
         if !dens.mean.is_finite() {
-            self.work.rho_now = rho_now;
-            self.work.target = target;
             return Err(SphError::SolverFailed {
                 step: ctx.step,
                 reason: format!("DFSPH constant-density iteration diverged at iteration {}", dens.iterations),
@@ -639,18 +366,14 @@ impl Dfsph {
         // density guard judges the state)
         let limited = !dens.stalled && (dens.mean > mean_tol || dens.max > max_tol);
         // the rows' pressures of the final iterate (walls extrapolated)
-        wall_pressures(ctx, &mut self.work, &pt);
-        p[..rows].copy_from_slice(&self.work.p);
-        measured_after_solve(&mut self.measured, &rho_now, &self.work.p, &interior, rho0, rows);
-        self.work.rho_now = rho_now;
-        self.work.target = target;
-        // the warm start: p^v
-        self.work.pt = pt;
-        self.last_v = pv;
+        self.op.wall_pressures(ctx, &pt);
+        let pall = self.op.pressures();
+        p[..rows].copy_from_slice(pall);
+        measured_after_solve(&mut self.measured, &self.op.rho_now, pall, &interior, rho0, rows);
         let d = &mut self.stats.density;
         d.solves += 1;
         d.unknowns = nf;
-        d.free_surface = self.work.p[..nf].iter().filter(|&&q| q == 0.0).count();
+        d.free_surface = pall[..nf].iter().filter(|&&q| q == 0.0).count();
         d.residual = dens.mean;
         d.iterations = dens.iterations;
         d.stalled += u64::from(dens.stalled);
@@ -658,7 +381,9 @@ impl Dfsph {
         d.seconds += start.elapsed().as_secs_f64();
         self.stats.divergence_iterations = div.iterations;
         self.stats.divergence_residual = div.mean;
-        self.work.rho_now.resize(nf, 0.0);
+        // the warm start: p^v
+        self.pt = pt;
+        self.last_v = pv;
         Ok(())
     }
 }

@@ -218,8 +218,8 @@ macro_rules! incompressible_eos_methods {
         }
 
         /// The reference speed `v_ref` (the largest expected flow speed):
-        /// the solver's acoustic CFL becomes the velocity CFL
-        /// `dt <= 0.25 h / (v_ref + |v|max)`.
+        /// without a velocity CFL number (`velocity_cfl`) the solver's
+        /// acoustic CFL becomes `dt <= 0.25 h / (v_ref + |v|max)`.
         fn sound_speed(&self, _rho: f64) -> f64 {
             self.v_ref
         }

@@ -1,11 +1,11 @@
 //! # sph-eos
 //!
 //! Equations of state: [`Tait`] (WCSPH), [`Desbrun`] (linear) and three
-//! incompressible schemes, [`Iisph`] (implicit incompressible SPH over
-//! faer sparse operators), [`Projection`] (a pressure projection whose
-//! Poisson equation faer solves) and [`Dfsph`] (divergence-free SPH,
-//! matrix-free), separate types that share helper
-//! functions (`incompressible.rs`); each implements
+//! incompressible schemes, [`Iisph`] (implicit incompressible SPH),
+//! [`Projection`] (a pressure projection whose Poisson equation faer
+//! solves) and [`Dfsph`] (divergence-free SPH), separate types that share
+//! helper functions (`incompressible.rs`) and, for the two iterative ones,
+//! a matrix-free density operator (`matrix_free.rs`); each implements
 //! [`sph_core::EquationOfState`], and [`AnyEos`] holds any of them, chosen
 //! at run time.
 //!
@@ -28,6 +28,7 @@ mod desbrun;
 mod dfsph;
 mod iisph;
 mod incompressible;
+mod matrix_free;
 mod projection;
 mod tait;
 

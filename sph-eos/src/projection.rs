@@ -157,6 +157,12 @@ pub struct Projection {
     pub solver: PressureSolver,
     /// Wall pressure treatment.
     pub walls: WallPressure,
+    /// Velocity CFL number `C` of the time step `C h / |v|max` when it is
+    /// the scheme itself (`isph_projection`'s `cfl`); 0, the default: the
+    /// reference-speed rule `0.25 h / (v_ref + |v|max)` (at 0.3 the
+    /// swallowing case's moving walls compress the bolus past the
+    /// density guard).
+    pub cfl: f64,
     stats: ProjectionStats,
     last_p: Vec<f64>,
     unknown_of: Vec<usize>,
@@ -197,7 +203,20 @@ impl Registered for Projection {
         name: "isph_projection",
         description:
             "ISPH pressure projection, Cummins & Rudman (1999) / Shao & Lo (2003): SPH Laplacian solved with faer",
-        params: &PROJECTION_PARAMS,
+        params: &[
+            PROJECTION_PARAMS[0],
+            PROJECTION_PARAMS[1],
+            PROJECTION_PARAMS[2],
+            PROJECTION_PARAMS[3],
+            ParamSpec::number(
+                "cfl",
+                "1",
+                "velocity CFL number C of dt = C h / |v|max (0: 0.25 h / (v_ref + |v|max))",
+                0.0,
+                0.0,
+                1.0,
+            ),
+        ],
     };
 }
 
@@ -215,6 +234,7 @@ impl Projection {
             surface_threshold: 0.75,
             solver: PressureSolver::Cholesky,
             walls: WallPressure::Unknowns,
+            cfl: 0.0,
             stats: ProjectionStats::default(),
             last_p: Vec::new(),
             unknown_of: Vec::new(),
@@ -246,7 +266,9 @@ impl Projection {
     /// Registry constructor (the reference speed is `c0 / 10`, the case's
     /// flow-speed scale).
     pub(crate) fn build(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
-        Ok(AnyEos::Projection(Box::new(Self::from_params(p, ctx)?)))
+        let mut proj = Self::from_params(p, ctx)?;
+        proj.cfl = p.number("cfl");
+        Ok(AnyEos::Projection(Box::new(proj)))
     }
 
     /// The same projection with another linear solver.
@@ -654,6 +676,10 @@ impl EquationOfState for Projection {
     }
 
     incompressible_eos_methods!();
+
+    fn velocity_cfl(&self) -> Option<f64> {
+        (self.cfl > 0.0).then_some(self.cfl)
+    }
 
     /// The CG iterations of the last solve (`None` under Cholesky).
     fn last_iterations(&self) -> Option<usize> {

@@ -5,8 +5,8 @@
 mod common;
 
 use sph_core::{
-    DensityMode, Domain, DynamicalSystem, NoBoundary, OdeState, PressureGradient, SphConfig, SphError,
-    SphSystem, Vector,
+    DensityMode, Domain, DynamicalSystem, EquationOfState, NoBoundary, OdeState, PressureGradient, SphConfig,
+    SphError, SphSystem, Vector,
 };
 use sph_eos::{AnyEos, Iisph, Implicit, InitialGuess, Projection};
 use sph_kernels::CubicSpline;
@@ -75,7 +75,7 @@ fn one_solve(jitter: f64, initial_guess: InitialGuess, max_tolerance: f64) -> (f
 #[test]
 fn one_implicit_solve_removes_the_compression_of_a_converging_flow() {
     for jitter in [0.0, 0.1] {
-        for guess in [InitialGuess::Projection, InitialGuess::HalfLast] {
+        for guess in [InitialGuess::Projection, InitialGuess::HalfLast, InitialGuess::Last] {
             for tol in [Implicit::DEFAULT.max_tolerance, 1e-4] {
                 let (before, after, pmin) = one_solve(jitter, guess, tol);
                 println!(
@@ -186,4 +186,26 @@ fn the_implicit_solve_is_the_same_for_any_thread_count() {
     assert!(p1.iter().any(|&p| p > 0.0));
     assert_eq!(p1, p3);
     assert_eq!(a1, a3);
+}
+
+/// `cfl > 0` makes the step the velocity CFL `cfl h / |v|max`; the
+/// default 0 keeps the reference-speed rule `0.25 h / (v_ref + |v|max)`.
+#[test]
+fn the_time_step_follows_the_cfl_setting() {
+    let s = setup(0.0);
+    let vmax = s.vel.iter().fold(0.0f64, |m, v| m.max(v.norm()));
+    let sys = system(&s, Implicit { cfl: 0.3, ..Implicit::DEFAULT }, None);
+    let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
+    let limits = sys.time_step_limits(0.0, &state);
+    assert_eq!(limits.acoustic, f64::INFINITY);
+    assert!((limits.velocity / (0.3 * s.h / vmax) - 1.0).abs() < 1e-12, "{limits:?}");
+    let sys = system(&s, Implicit::DEFAULT, None);
+    let limits = sys.time_step_limits(0.0, &state);
+    assert_eq!(limits.velocity, f64::INFINITY);
+    let v_ref = sys.eos.sound_speed(1000.0);
+    assert!((limits.acoustic / (0.25 * s.h / (v_ref + vmax)) - 1.0).abs() < 1e-12, "{limits:?}");
+    assert!(Iisph::new(1000.0, 1.0)
+        .unwrap()
+        .with_settings(Implicit { cfl: 1.5, ..Implicit::DEFAULT })
+        .is_err());
 }

@@ -1078,7 +1078,7 @@ const CHECKS: &[Check] = &[
     Check {
         label: "stability: isph dam-break dx=0.03, to 3 s, half-last start, alpha = 0.1",
         case: "dam-break",
-        sets: &["eos=iisph", "initial_guess=last", "viscosity.alpha=0.1", "t_end=3", "snapshot_every=1"],
+        sets: &["eos=iisph", "initial_guess=half_last", "viscosity.alpha=0.1", "t_end=3", "snapshot_every=1"],
         metrics: &[
             ("max_density_error", Tol::Report(WHY_STABILITY)),
             ("front_mean_rel_dev", Tol::Report(WHY_STABILITY)),
@@ -1814,7 +1814,7 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
         ("isph-cg", &["eos=isph_projection", "solver=cg"], c0 / 10.0),
         ("isph-cholesky", &["eos=isph_projection", "solver=cholesky"], c0 / 10.0),
         // the implicit scheme's own cost (no projection start)
-        ("isph-implicit", &["eos=iisph", "initial_guess=last"], c0 / 10.0),
+        ("isph-implicit", &["eos=iisph", "initial_guess=half_last"], c0 / 10.0),
     ];
     for &dx in sizes {
         for &(eos, extra, speed) in &variants {

@@ -1,0 +1,382 @@
+//! The density response of the symmetric pressure force over the
+//! neighbour list, without forming a matrix: what [`crate::Iisph`] and
+//! [`crate::Dfsph`] iterate on. Its buffers are kept between steps, so a
+//! solve allocates nothing once they have their size.
+//!
+//! With `u*` the predicted velocity and
+//! `a_i(p) = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij` the pressure
+//! acceleration (`a_j = 0` off the fluid), the density of fluid particle
+//! `i` after the step is predicted as (Ihmsen et al. 2014, eq. 4)
+//!
+//! ```text
+//! rho_i + D_i(p),   D_i(p) = dt sum_j m_j (u*_i - u*_j) . grad W_ij
+//!                          + dt^2 sum_j m_j (a_i(p) - a_j(p)) . grad W_ij.
+//! ```
+//!
+//! Wall rows take the fluid pressure extrapolated to them (Adami, Hu &
+//! Adams 2012, eq. 27, clamped at 0) inside every evaluation of `a`, and
+//! mirror ghosts their source's. A relaxed Jacobi update with weight
+//! `omega`, `p_i <- max(0, p_i + omega (target_i - base_i - D^p_i(p)) /
+//! A_ii)`, drives the prediction to its target where `p_i > 0` and below
+//! it where `p_i = 0` (the clamp is the free-surface condition), with the
+//! diagonal
+//!
+//! ```text
+//! A_ii = -dt^2 [ |sum_j m_j grad W_ij|^2 / rho_i^2
+//!              + (m_i / rho_i^2) sum_{j fluid} m_j |grad W_ij|^2
+//!              + (sum_w m_w e_wi grad W_iw / rho_w^2) . sum_j m_j grad W_ij ],
+//! ```
+//!
+//! Bender & Koschier's (2017, eq. 9) factor `1 / alpha_i` in pressure units,
+//! plus the own walls' share `e_wi` of `p_i` in their extrapolated
+//! pressure (the neighbours' walls are left out).
+
+use rayon::prelude::*;
+use sph_core::{ParticleKind, PressureContext, Vector};
+
+use crate::incompressible::{adami_wall_sums, column};
+
+/// What a Jacobi solve drives to its target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Solve {
+    /// The density change from the velocity, `D_i(p) <= 0` (equal where
+    /// `p_i > 0`): DFSPH's divergence-free solve.
+    Divergence,
+    /// The density itself, `rho_i + D_i(p) = target_i`: IISPH's equation
+    /// and DFSPH's constant-density solve.
+    Density,
+}
+
+/// One Jacobi solve's outcome.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Outcome {
+    /// Iterations (updates of the iterate).
+    pub(crate) iterations: usize,
+    /// Mean and max relative error of the last iterate (compression, or
+    /// any deviation where `p > 0`).
+    pub(crate) mean: f64,
+    pub(crate) max: f64,
+    /// It stopped because the mean error fell by less than
+    /// [`STALL_GAIN`] over [`STALL_WINDOW`] iterations (the part of the
+    /// error no pressure gradient reaches: the lattice's checkerboard).
+    pub(crate) stalled: bool,
+}
+
+/// Iterations between the stall checks.
+pub(crate) const STALL_WINDOW: usize = 50;
+/// Least relative drop of the mean error over [`STALL_WINDOW`] iterations.
+pub(crate) const STALL_GAIN: f64 = 0.01;
+
+/// When a Jacobi solve stops (besides a stall).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Stop {
+    /// Relaxation weight.
+    pub(crate) omega: f64,
+    /// Iteration limit.
+    pub(crate) max_iterations: usize,
+    /// Mean and max error at which it may stop (after one update at least).
+    pub(crate) mean_tolerance: f64,
+    pub(crate) max_tolerance: f64,
+}
+
+/// The operator of one step and its buffers.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct DensityOperator {
+    /// `rho0` and `kappa dt^2` (the scale of `D^p`, with `kappa` the
+    /// summation densities' reference factor).
+    rho0: f64,
+    scale: f64,
+    /// Summation density of each fluid particle (times `kappa`).
+    pub(crate) rho_now: Vec<f64>,
+    /// Density change over the step from `u*`.
+    pub(crate) d_star: Vec<f64>,
+    /// Diagonal `A_ii`.
+    diag: Vec<f64>,
+    /// Target density: `rho0` in the interior, `min(rho_i, rho0)` where the
+    /// free surface cuts the support.
+    target: Vec<f64>,
+    /// `1 / sum_f W_wf` of each wall row (0: dry or not a wall) and the
+    /// gravity part of its extrapolated pressure.
+    wall_inv_sw: Vec<f64>,
+    wall_g: Vec<f64>,
+    /// Pairs of fluid row `i`: `off[i]..off[i + 1]` (the neighbour list's
+    /// order).
+    off: Vec<usize>,
+    /// `m_j grad W_ij` of each pair, `D` per pair.
+    mg: Vec<f64>,
+    /// The pressure column of each pair ([`column`]; `rows` for none).
+    col: Vec<u32>,
+    /// Pressures of the rows (fluid, then walls).
+    p: Vec<f64>,
+    /// `p / rho^2` of the rows, and 0 after them (the column of none).
+    q: Vec<f64>,
+    /// Pressure accelerations of the fluid, `D` per particle.
+    acc: Vec<f64>,
+    /// Density change from `acc`, per fluid particle.
+    drho: Vec<f64>,
+    /// Error and next iterate, per fluid particle.
+    err: Vec<f64>,
+    next: Vec<f64>,
+}
+
+/// Raw pointers to the pair buffers, written at disjoint ranges (one
+/// fluid row's pairs) by the rows' parallel tasks.
+struct PairOut(*mut f64, *mut u32);
+// SAFETY: each task writes only its own row's range `off[i]..off[i + 1]`,
+// and the ranges of different rows do not overlap.
+unsafe impl Sync for PairOut {}
+unsafe impl Send for PairOut {}
+
+impl DensityOperator {
+    /// Build the step's operator from the neighbour list of `ctx` and the
+    /// predicted velocity `u`: wall weights, the pairs' `m_j grad W_ij`
+    /// and pressure columns, summation densities (times `kappa`), `D(0)`,
+    /// the diagonal and the targets (`interior[i]` finite for an interior
+    /// particle).
+    pub(crate) fn setup<const D: usize>(
+        &mut self,
+        ctx: &PressureContext<'_, D>,
+        u: &[Vector<D>],
+        kappa: f64,
+        interior: &[f64],
+        rho0: f64,
+    ) {
+        let nl = ctx.geom.neighbours;
+        let rows = nl.rows();
+        let nf = ctx.n_fluid.min(rows);
+        let nw = rows - nf;
+        let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
+        let dt = ctx.dt;
+        let w0 = ctx.self_kernel;
+        self.rho0 = rho0;
+        self.scale = kappa * dt * dt;
+        for v in [
+            &mut self.rho_now,
+            &mut self.d_star,
+            &mut self.diag,
+            &mut self.target,
+            &mut self.drho,
+            &mut self.err,
+            &mut self.next,
+        ] {
+            v.resize(nf, 0.0);
+        }
+        self.p.resize(rows, 0.0);
+        self.q.resize(rows + 1, 0.0);
+        // the column of "no pressure" (left from a longer step otherwise)
+        self.q[rows] = 0.0;
+        self.off.clear();
+        self.off.push(0);
+        let mut n_pairs = 0;
+        for i in 0..nf {
+            n_pairs += nl.neighbours(i).len();
+            self.off.push(n_pairs);
+        }
+        self.mg.resize(D * n_pairs, 0.0);
+        self.col.resize(n_pairs, 0);
+        self.acc.resize(D * nf, 0.0);
+        self.wall_inv_sw.resize(nw, 0.0);
+        self.wall_g.resize(nw, 0.0);
+        // 1. walls: the weights and gravity part of eq. (27)
+        self.wall_inv_sw
+            .par_iter_mut()
+            .zip(self.wall_g.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(k, (inv, g))| {
+                let i = nf + k;
+                (*inv, *g) = (0.0, 0.0);
+                if ctx.kind[i] == ParticleKind::Wall {
+                    let (sw, gsum) = adami_wall_sums(ctx, i, |_, _| {});
+                    if sw > 0.0 {
+                        (*inv, *g) = (1.0 / sw, gsum / sw);
+                    }
+                }
+            });
+        // 2. fluid: summation density, density change from u*, diagonal
+        let inv_sw = &self.wall_inv_sw;
+        let scale = self.scale;
+        let off = &self.off;
+        let out = PairOut(self.mg.as_mut_ptr(), self.col.as_mut_ptr());
+        let out = &out;
+        (&mut self.rho_now[..], &mut self.d_star[..], &mut self.diag[..])
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, (r, d, a))| {
+                let (idx, wv, fac) = nl.row(i);
+                let mut s = mass[i] * w0;
+                let mut div = 0.0;
+                let (mut g, mut g_own) = (Vector::<D>::zeros(), Vector::<D>::zeros());
+                let mut sq = 0.0;
+                let inv_i = 1.0 / (rho[i] * rho[i]);
+                for (k, ((&j, &wj), &f)) in (off[i]..off[i + 1]).zip(idx.iter().zip(wv).zip(fac)) {
+                    let j = j as usize;
+                    let grad = domain.min_image(pos[i] - pos[j]) * f;
+                    s += mass[j] * wj;
+                    div += mass[j] * (u[i] - u[j]).dot(&grad);
+                    let mg = grad * mass[j];
+                    let c = column(ctx, j).map_or(rows as u32, |c| c as u32);
+                    // SAFETY: `k` lies in row i's range, which only this
+                    // task writes (see `PairOut`), and inside the buffers
+                    // (sized to `off[nf]` pairs above)
+                    unsafe {
+                        for d in 0..D {
+                            *out.0.add(k * D + d) = mg[d];
+                        }
+                        *out.1.add(k) = c;
+                    }
+                    g += mg;
+                    // d a_i / d p_i: its own term, its mirrors, and its
+                    // share of the walls' extrapolated pressure
+                    g_own += mg * inv_i;
+                    let inv_j = 1.0 / (rho[j] * rho[j]);
+                    if j < nf {
+                        sq += mass[j] * grad.norm_squared();
+                    } else if j < rows {
+                        g_own += mg * (inv_j * wj * inv_sw[j - nf]);
+                    } else if column(ctx, j) == Some(i) {
+                        g_own += mg * inv_j;
+                    }
+                }
+                *r = kappa * s;
+                *d = kappa * dt * div;
+                *a = -scale * (g_own.dot(&g) + mass[i] * inv_i * sq);
+            });
+        // target: rho0 in the interior; where the free surface cuts the
+        // support only a density above rho0 is undone
+        self.target.iter_mut().zip(&self.rho_now).enumerate().for_each(|(i, (t, &r))| {
+            *t = if interior[i].is_finite() { rho0 } else { r.min(rho0) };
+        });
+    }
+
+    /// The rows' pressures from the fluid's `pf` into [`Self::pressures`]:
+    /// walls by eq. (27) with the clamp `p_w >= 0` (dry walls and other
+    /// rows 0).
+    pub(crate) fn wall_pressures<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, pf: &[f64]) {
+        let nl = ctx.geom.neighbours;
+        let nf = pf.len();
+        let (inv_sw, wg) = (&self.wall_inv_sw, &self.wall_g);
+        self.p[..nf].copy_from_slice(pf);
+        self.p[nf..].par_iter_mut().enumerate().with_min_len(256).for_each(|(k, out)| {
+            let inv = inv_sw[k];
+            *out = if inv > 0.0 {
+                let (idx, wv, _) = nl.row(nf + k);
+                let mut s = 0.0;
+                for (&j, &wj) in idx.iter().zip(wv) {
+                    let j = j as usize;
+                    if j < nf {
+                        s += wj * pf[j];
+                    }
+                }
+                (s * inv + wg[k]).max(0.0)
+            } else {
+                0.0
+            };
+        });
+    }
+
+    /// The rows' pressures of the last [`Self::wall_pressures`].
+    pub(crate) fn pressures(&self) -> &[f64] {
+        &self.p
+    }
+
+    /// `acc` = the pressure accelerations of the fluid from the rows'
+    /// pressures `p`, then `drho_i = sum_j m_j (a_i - a_j) . grad W_ij`
+    /// (`a_j = 0` off the fluid), over the step's pair buffers.
+    fn density_response<const D: usize>(&mut self, ctx: &PressureContext<'_, D>) {
+        let nl = ctx.geom.neighbours;
+        let nf = self.drho.len();
+        let rho = ctx.rho;
+        self.q.iter_mut().zip(&self.p).enumerate().for_each(|(i, (q, &p))| *q = p / (rho[i] * rho[i]));
+        let (off, mg, col, q) = (&self.off, &self.mg, &self.col, &self.q);
+        self.acc.par_chunks_mut(D).enumerate().with_min_len(256).for_each(|(i, a)| {
+            let qi = q[i];
+            let mut s = [0.0; D];
+            for k in off[i]..off[i + 1] {
+                let f = qi + q[col[k] as usize];
+                for c in 0..D {
+                    s[c] -= mg[k * D + c] * f;
+                }
+            }
+            a.copy_from_slice(&s);
+        });
+        let acc = &self.acc;
+        self.drho.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, out)| {
+            let idx = nl.neighbours(i);
+            let ai = &acc[i * D..i * D + D];
+            let mut s = 0.0;
+            for (k, &j) in (off[i]..off[i + 1]).zip(idx) {
+                let j = j as usize;
+                for c in 0..D {
+                    let aj = if j < nf { acc[j * D + c] } else { 0.0 };
+                    s += mg[k * D + c] * (ai[c] - aj);
+                }
+            }
+            *out = s;
+        });
+    }
+
+    /// One relaxed Jacobi solve of `what` for the fluid pressures `pf`
+    /// (the initial iterate on entry, the last on return; the rows'
+    /// pressures of the last iterate are not computed: call
+    /// [`Self::wall_pressures`]). It stops after at least one update once
+    /// both errors are within `stop`'s tolerances, on a stall, at the
+    /// iteration limit, or on a non-finite error.
+    pub(crate) fn jacobi<const D: usize>(
+        &mut self,
+        ctx: &PressureContext<'_, D>,
+        pf: &mut Vec<f64>,
+        what: Solve,
+        stop: Stop,
+    ) -> Outcome {
+        let nf = pf.len();
+        let rho0 = self.rho0;
+        let mut it = 0;
+        let mut checkpoint = f64::INFINITY;
+        let (mut mean, mut max);
+        let mut stalled = false;
+        loop {
+            self.wall_pressures(ctx, pf);
+            self.density_response(ctx);
+            let (diag, drho, scale) = (&self.diag, &self.drho, self.scale);
+            let (rho_now, d_star, target) = (&self.rho_now, &self.d_star, &self.target);
+            let pcur: &[f64] = pf;
+            self.err.par_iter_mut().zip(self.next.par_iter_mut()).enumerate().with_min_len(512).for_each(
+                |(i, (e, nx))| {
+                    let (base, t) = match what {
+                        Solve::Divergence => (d_star[i], 0.0),
+                        Solve::Density => (rho_now[i] + d_star[i], target[i]),
+                    };
+                    let pred = base + scale * drho[i];
+                    let rel = (pred - t) / rho0;
+                    *e = if pcur[i] > 0.0 { rel.abs() } else { rel.max(0.0) };
+                    *nx = if diag[i] < 0.0 {
+                        (pcur[i] + stop.omega * (t - pred) / diag[i]).max(0.0)
+                    } else {
+                        0.0
+                    };
+                },
+            );
+            // sequential sums: the same for any thread count
+            mean = if nf > 0 { self.err.iter().sum::<f64>() / nf as f64 } else { 0.0 };
+            max = self.err.iter().copied().fold(0.0, f64::max);
+            if !mean.is_finite()
+                || (it >= 1 && mean <= stop.mean_tolerance && max <= stop.max_tolerance)
+                || it >= stop.max_iterations
+            {
+                break;
+            }
+            if it % STALL_WINDOW == 0 {
+                if mean > (1.0 - STALL_GAIN) * checkpoint {
+                    stalled = true;
+                    break;
+                }
+                checkpoint = mean;
+            }
+            std::mem::swap(pf, &mut self.next);
+            it += 1;
+        }
+        Outcome { iterations: it, mean, max, stalled }
+    }
+}
