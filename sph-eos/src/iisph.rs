@@ -14,7 +14,7 @@ use crate::incompressible::{
     incompressible_eos_methods, measured_after_solve, predicted_velocity, DensityReference,
 };
 use crate::matrix_free::{DensityOperator, Solve, Stop};
-use crate::projection::{Projection, ProjectionStats, PROJECTION_PARAMS};
+use crate::projection::{Projection, ProjectionStats, CFL_PARAM, PROJECTION_PARAMS};
 use crate::{AnyEos, EosContext};
 
 /// Settings of the implicit scheme.
@@ -185,14 +185,7 @@ impl Registered for Iisph {
                 100_000,
             ),
             ParamSpec::number("omega", "1", "Jacobi relaxation weight", 0.5, 0.05, 1.0),
-            ParamSpec::number(
-                "cfl",
-                "1",
-                "velocity CFL number C of dt = C h / |v|max (0: 0.25 h / (v_ref + |v|max))",
-                0.0,
-                0.0,
-                1.0,
-            ),
+            CFL_PARAM,
             PROJECTION_PARAMS[0],
             PROJECTION_PARAMS[1],
             PROJECTION_PARAMS[2],

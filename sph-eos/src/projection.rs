@@ -198,25 +198,23 @@ pub(crate) const PROJECTION_PARAMS: [ParamSpec; 4] = [
     ParamSpec::number("density_relaxation", "1", "density-invariant weight gamma", 0.05, 0.0, 10.0),
 ];
 
+/// The velocity CFL number of `iisph` and `isph_projection` (0: the
+/// reference-speed step).
+pub(crate) const CFL_PARAM: ParamSpec = ParamSpec::number(
+    "cfl",
+    "1",
+    "velocity CFL number C of dt = C h / |v|max (0: 0.25 h / (v_ref + |v|max))",
+    0.0,
+    0.0,
+    1.0,
+);
+
 impl Registered for Projection {
     const SPEC: MethodSpec = MethodSpec {
         name: "isph_projection",
         description:
             "ISPH pressure projection, Cummins & Rudman (1999) / Shao & Lo (2003): SPH Laplacian solved with faer",
-        params: &[
-            PROJECTION_PARAMS[0],
-            PROJECTION_PARAMS[1],
-            PROJECTION_PARAMS[2],
-            PROJECTION_PARAMS[3],
-            ParamSpec::number(
-                "cfl",
-                "1",
-                "velocity CFL number C of dt = C h / |v|max (0: 0.25 h / (v_ref + |v|max))",
-                0.0,
-                0.0,
-                1.0,
-            ),
-        ],
+        params: &[PROJECTION_PARAMS[0], PROJECTION_PARAMS[1], PROJECTION_PARAMS[2], PROJECTION_PARAMS[3], CFL_PARAM],
     };
 }
 

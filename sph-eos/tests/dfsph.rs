@@ -173,3 +173,29 @@ fn the_dfsph_solve_is_the_same_for_any_thread_count() {
     assert_eq!(p1, p3);
     assert_eq!(a1, a3);
 }
+
+/// A fully periodic box is enclosed: DFSPH hands it to the projection,
+/// whose pressures it returns unchanged, and carries no warm start out of
+/// it (the next free-surface step starts cold).
+#[test]
+fn an_enclosed_fluid_is_solved_by_the_projection() {
+    let domain = Domain::periodic(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), [true, true]).unwrap();
+    let s = converging_patch(N, RHO0, 0.1, domain);
+    let solve = |eos: AnyEos| {
+        let mut cfg = SphConfig::new(s.h);
+        cfg.domain = domain;
+        cfg.density = DensityMode::Continuity;
+        cfg.pressure_gradient = Some(PressureGradient::Symmetric);
+        let mut sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![s.m; s.pos.len()]).unwrap();
+        let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
+        let mut r = state.zeros_like();
+        sys.rate(0.0, 4e-3, &state, &mut r).unwrap();
+        (sys.particles().p.clone(), sys.eos.carried())
+    };
+    let (p, carried) = solve(dfsph(DfsphSettings::DEFAULT));
+    let (projection, _) = solve(AnyEos::Projection(Box::new(sph_eos::Projection::new(RHO0, 1.0).unwrap())));
+    let scale = projection.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    assert!(scale > 1.0, "the field should need a pressure: {scale}");
+    assert_eq!(p, projection);
+    assert!(carried.is_empty(), "{} warm-start values carried out of an enclosed step", carried.len());
+}

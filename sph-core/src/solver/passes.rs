@@ -294,18 +294,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// with them the generalised viscosities where the viscosity needs
     /// the shear rate.
     fn refresh_velocities(&mut self, t: f64, s: &SphState<D>) -> Result<()> {
-        let nf = self.n_fluid();
-        par::copy(&mut self.all.vel[..nf], &s.vel);
-        self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
-        if nf + self.bparts.len() != self.all.len() {
-            return Err(SphError::InvalidGeometry(format!(
-                "boundary `{}` changed its particle count at one time ({} then {})",
-                self.boundary.name(),
-                self.all.len() - nf,
-                self.bparts.len()
-            )));
-        }
-        par::copy(&mut self.all.vel[nf..], &self.bparts.vel);
+        self.take_velocities(t, s)?;
         if self.config.viscosity.needs_shear_rate() {
             if let Some(slip) = self.wall_viscous_slip() {
                 self.extrapolate_wall_velocities(slip);
@@ -313,6 +302,26 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             self.gather(Some(P_NONE));
             self.generalised_viscosities();
         }
+        Ok(())
+    }
+
+    /// The fluid velocities of `s` into `all`, and the boundary particles'
+    /// at time `t` (mirrors of the new fluid velocities; the positions stay
+    /// those of the neighbour lists). An error if the boundary's particle
+    /// count changed since the last evaluation.
+    fn take_velocities(&mut self, t: f64, s: &SphState<D>) -> Result<()> {
+        let nf = self.n_fluid();
+        par::copy(&mut self.all.vel[..nf], &s.vel);
+        self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
+        if nf + self.bparts.len() != self.all.len() {
+            return Err(SphError::InvalidGeometry(format!(
+                "boundary `{}` changed its particle count within a step ({} then {})",
+                self.boundary.name(),
+                self.all.len() - nf,
+                self.bparts.len()
+            )));
+        }
+        par::copy(&mut self.all.vel[nf..], &self.bparts.vel);
         Ok(())
     }
 }
@@ -340,22 +349,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
             return Ok(());
         }
         // Positions are those of the last evaluation: reuse its neighbours,
-        // with the new (half-step) fluid velocities and the densities of the
-        // state.
-        par::copy(&mut self.all.vel[..nf], &s.vel);
-        // Boundary velocities follow: mirrors of the new fluid velocities,
-        // walls at the half-step time (their positions stay those of the
-        // neighbour lists).
-        self.boundary.particles(t, &s.pos, &s.vel, &self.fluid_mass, &mut self.bparts)?;
-        if nf + self.bparts.len() != self.all.len() {
-            return Err(SphError::InvalidGeometry(format!(
-                "boundary `{}` changed its particle count within a step ({} then {})",
-                self.boundary.name(),
-                self.all.len() - nf,
-                self.bparts.len()
-            )));
-        }
-        par::copy(&mut self.all.vel[nf..], &self.bparts.vel);
+        // with the new (half-step) fluid velocities, the boundary's at the
+        // half-step time and the densities of the state.
+        self.take_velocities(t, s)?;
         if self.config.density == DensityMode::Continuity {
             // walls with the generalized condition keep the density of
             // their extrapolated pressure
