@@ -69,13 +69,13 @@ pub enum InitialGuess {
     /// operator. Costs a direct solve per step. The default.
     Projection,
     /// Half the last step's pressure (Ihmsen et al. 2014, sec. 3.2): no
-    /// direct solve, so cheaper per step, but a column at rest builds its
-    /// pressure only over many steps.
+    /// direct solve, so cheaper per step, but a still column's pressure is
+    /// unstable from it (see [`Implicit::DEFAULT`]).
     HalfLast,
-    /// The last step's pressure: no direct solve, and a column at rest
-    /// keeps its hydrostatic pressure from step to step. The projection's
-    /// for the first solve and after an enclosed step or a change in the
-    /// particle count.
+    /// The last step's pressure: no direct solve, but as with
+    /// [`InitialGuess::HalfLast`] a still column's pressure is unstable
+    /// from it (see [`Implicit::DEFAULT`]). The projection's for the first
+    /// solve and after an enclosed step or a change in the particle count.
     Last,
 }
 
@@ -254,9 +254,16 @@ impl Iisph {
             ..Implicit::DEFAULT
         };
         settings.initial_guess = match p.name("initial_guess") {
+            "projection" => InitialGuess::Projection,
             "last" => InitialGuess::Last,
             "half_last" => InitialGuess::HalfLast,
-            _ => InitialGuess::Projection,
+            other => {
+                return Err(SphError::invalid(
+                    "methods.eos.initial_guess",
+                    format!("{other:?}"),
+                    "is none of projection, last, half_last",
+                ))
+            }
         };
         let projection = Projection::from_params(p, ctx)?;
         let iisph = Self::new(ctx.rho0, ctx.c0 / 10.0)?.with_settings(settings)?.with_projection(projection);
