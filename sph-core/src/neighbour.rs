@@ -208,13 +208,30 @@ impl<const D: usize> CellList<D> {
     /// search radius, in a fixed order.
     #[inline]
     pub fn for_each_candidate(&self, x: &Vector<D>, mut f: impl FnMut(usize)) {
+        self.for_each_candidate_run(x, true, |js| js.iter().for_each(|&j| f(j as usize)));
+    }
+
+    /// The candidates of [`CellList::for_each_candidate`], in the same
+    /// order, as runs of consecutive entries of the cell order: the cells
+    /// along axis 0 are adjacent in it (axis 0 varies fastest in the
+    /// linear cell index), so each of the `3^(D-1)` rows of the stencil is
+    /// one run unless it wraps around a periodic axis 0. With `merge`
+    /// false each cell is a run of its own: its particles in increasing
+    /// index order (the counting sort is stable).
+    #[inline]
+    pub fn for_each_candidate_run(&self, x: &Vector<D>, merge: bool, mut f: impl FnMut(&[u32])) {
         let g = &self.grid;
         let c = g.cell_coords(x);
-        let n_offsets = 3usize.pow(D as u32);
-        'offsets: for o in 0..n_offsets {
+        let n_rows = 3usize.pow(D as u32 - 1);
+        let dim0 = g.dims[0] as isize;
+        let (lo0, hi0) = (c[0] as isize - 1, c[0] as isize + 1);
+        // a periodic axis 0 of at least 3 cells wraps at most one cell
+        let wraps = g.periodic[0] && (lo0 < 0 || hi0 >= dim0);
+        let (lo0, hi0) = (lo0.max(0) as usize, hi0.min(dim0 - 1) as usize);
+        'rows: for o in 0..n_rows {
             let mut rem = o;
-            let mut nc = [0usize; D];
-            for k in 0..D {
+            let mut nc = c;
+            for k in 1..D {
                 let off = (rem % 3) as isize - 1;
                 rem /= 3;
                 let v = c[k] as isize + off;
@@ -222,14 +239,27 @@ impl<const D: usize> CellList<D> {
                 nc[k] = if g.periodic[k] {
                     v.rem_euclid(dim) as usize
                 } else if v < 0 || v >= dim {
-                    continue 'offsets;
+                    continue 'rows;
                 } else {
                     v as usize
                 };
             }
-            let cell = g.linear(&nc);
-            for &j in &self.sorted[self.cell_start[cell]..self.cell_start[cell + 1]] {
-                f(j as usize);
+            if wraps || !merge {
+                for off in -1..=1isize {
+                    let v = c[0] as isize + off;
+                    if !g.periodic[0] && (v < 0 || v >= dim0) {
+                        continue;
+                    }
+                    nc[0] = v.rem_euclid(dim0) as usize;
+                    let cell = g.linear(&nc);
+                    f(&self.sorted[self.cell_start[cell]..self.cell_start[cell + 1]]);
+                }
+            } else {
+                nc[0] = lo0;
+                let first = g.linear(&nc);
+                nc[0] = hi0;
+                let last = g.linear(&nc);
+                f(&self.sorted[self.cell_start[first]..self.cell_start[last + 1]]);
             }
         }
     }
@@ -320,6 +350,59 @@ fn search_row<const D: usize>(
     });
 }
 
+/// Append to `out` every particle `j != i` of the cells around particle
+/// `i` within `sqrt(r2max)` (only `j < split` for rows `i >= split`), in
+/// the order of [`search_row`]: each run of candidates is written whole
+/// and compacted without branches (about a third of the candidates fall
+/// outside, which a branch would mispredict).
+#[inline(always)]
+fn search_row_into<const D: usize>(
+    pos: &[Vector<D>],
+    i: usize,
+    split: usize,
+    r2max: f64,
+    domain: &Domain<D>,
+    cells: &CellList<D>,
+    out: &mut Vec<u32>,
+) {
+    let xi = pos[i];
+    let max_j = if i >= split { split } else { usize::MAX };
+    // a row that keeps only j < split (a wall row) takes the prefix of
+    // each cell below split: a cell lists its particles in index order
+    let prefix = max_j < pos.len();
+    let periodic = domain.any_periodic();
+    cells.for_each_candidate_run(&xi, !prefix, |js| {
+        let js = if prefix { &js[..js.partition_point(|&j| (j as usize) < max_j)] } else { js };
+        if periodic {
+            compact_run(js, i, r2max, out, |j| domain.min_image(xi - pos[j]));
+        } else {
+            compact_run(js, i, r2max, out, |j| xi - pos[j]);
+        }
+    });
+}
+
+/// Append the `j != i` of `js` with `|d(j)|^2 < r2max` to `out`, in order.
+#[inline(always)]
+fn compact_run<const D: usize>(
+    js: &[u32],
+    i: usize,
+    r2max: f64,
+    out: &mut Vec<u32>,
+    d: impl Fn(usize) -> Vector<D>,
+) {
+    let start = out.len();
+    out.resize(start + js.len(), 0);
+    let dst = &mut out[start..];
+    let mut n = 0;
+    for (k, &j) in js.iter().enumerate() {
+        let keep = (j as usize != i) & (d(j as usize).norm_squared() < r2max);
+        // n <= k < dst.len()
+        dst[n.min(k)] = j;
+        n += usize::from(keep);
+    }
+    out.truncate(start + n);
+}
+
 /// Loop-invariant values of the filter.
 struct FilterConsts {
     r2max: f64,
@@ -359,11 +442,11 @@ fn filter_block<const D: usize, K: Kernel<D>>(
                 d = domain.min_image(d);
             }
             let r2 = d.norm_squared();
-            if r2 < fc.r2max {
-                blk.idx[n] = j;
-                blk.fac[n] = r2;
-                n += 1;
-            }
+            // written always, kept if inside (no branch to mispredict); n
+            // stays below the candidate count, the buffers' length
+            blk.idx[n] = j;
+            blk.fac[n] = r2;
+            n += usize::from(r2 < fc.r2max);
         }
         blk.start[l + 1] = n as u32;
     }
@@ -458,7 +541,7 @@ impl NeighbourList {
             blk.start.clear();
             blk.start.push(0);
             for i in b * BLOCK..((b + 1) * BLOCK).min(rows) {
-                search_row(pos, i, split, r2max, domain, cells, |j, _| blk.cand.push(j));
+                search_row_into(pos, i, split, r2max, domain, cells, &mut blk.cand);
                 blk.cand_start.push(blk.cand.len() as u32);
                 blk.start.push(0);
             }

@@ -100,14 +100,22 @@ fn neighbour_order_is_independent_of_thread_count() {
 /// Verlet lists: candidates within `kappa h + skin`, filtered at positions
 /// moved by up to half the skin, give exactly the brute-force neighbours
 /// within `kappa h` at the moved positions, with the kernel values of the
-/// direct build.
-fn check_verlet<const D: usize>(pos: &[Vector<D>], moves: &[f64], h: f64, skin: f64, domain: &Domain<D>) {
+/// direct build. Rows from `split` on keep only their neighbours below it
+/// (wall rows, which take the prefix of each cell).
+fn check_verlet<const D: usize>(
+    pos: &[Vector<D>],
+    moves: &[f64],
+    h: f64,
+    skin: f64,
+    domain: &Domain<D>,
+    split: usize,
+) {
     use sph_core::Kernel;
     let k = sph_kernels_free::Cubic;
     let radius = Kernel::<D>::support(&k, h);
     let cells = CellList::build(pos, radius + skin, domain).expect("valid input");
     let mut nl = NeighbourList::new();
-    nl.build_candidates(pos, pos.len(), radius + skin, domain, &cells, usize::MAX);
+    nl.build_candidates(pos, pos.len(), radius + skin, domain, &cells, split);
     // move every particle by less than skin / 2 in a pseudo-random direction
     let moved: Vec<Vector<D>> = pos
         .iter()
@@ -122,14 +130,17 @@ fn check_verlet<const D: usize>(pos: &[Vector<D>], moves: &[f64], h: f64, skin: 
     nl.filter_with_kernel(&moved, &k, h, domain).expect("candidates exist");
     let direct_cells = CellList::build(&moved, radius, domain).expect("valid input");
     let mut direct = NeighbourList::new();
-    direct.build_with_kernel(&moved, moved.len(), &k, h, domain, &direct_cells, usize::MAX);
+    direct.build_with_kernel(&moved, moved.len(), &k, h, domain, &direct_cells, split);
     assert_eq!(nl.n_pairs(), direct.n_pairs());
     for i in 0..moved.len() {
         let (idx, w, fac) = nl.row(i);
         let mut got: Vec<(u32, f64, f64)> =
             idx.iter().zip(w).zip(fac).map(|((&j, &w), &f)| (j, w, f)).collect();
         got.sort_by_key(|x| x.0);
-        let want = brute_force_neighbours(&moved, i, radius, domain);
+        let mut want = brute_force_neighbours(&moved, i, radius, domain);
+        if i >= split {
+            want.retain(|&j| j < split);
+        }
         assert_eq!(got.iter().map(|x| x.0 as usize).collect::<Vec<_>>(), want, "particle {i}");
         let (didx, dw, dfac) = direct.row(i);
         for &(j, w, f) in &got {
@@ -171,17 +182,29 @@ mod sph_kernels_free {
     }
 }
 
+/// A split row from a fraction of the particle count; none (`usize::MAX`)
+/// from 1 up.
+fn split_of(frac: f64, n: usize) -> usize {
+    if frac >= 1.0 {
+        usize::MAX
+    } else {
+        (frac * n as f64) as usize
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
     #[test]
-    fn verlet_open_2d(coords in prop::collection::vec(-1.0f64..1.0, 2..800), moves in prop::collection::vec(0.0f64..1.0, 7..50), h in 0.02f64..0.15, skin in 0.0f64..0.1) {
-        check_verlet::<2>(&cloud::<2>(&coords, 1.0), &moves, h, skin, &Domain::open());
+    fn verlet_open_2d(coords in prop::collection::vec(-1.0f64..1.0, 2..800), moves in prop::collection::vec(0.0f64..1.0, 7..50), h in 0.02f64..0.15, skin in 0.0f64..0.1, split in 0.0f64..1.5) {
+        let pos = cloud::<2>(&coords, 1.0);
+        check_verlet::<2>(&pos, &moves, h, skin, &Domain::open(), split_of(split, pos.len()));
     }
 
     #[test]
-    fn verlet_periodic_3d(coords in prop::collection::vec(0.0f64..1.0, 3..900), moves in prop::collection::vec(0.0f64..1.0, 7..50), h in 0.03f64..0.1, skin in 0.0f64..0.1) {
-        check_verlet::<3>(&cloud::<3>(&coords, 1.0), &moves, h, skin, &periodic_box(1.0, [true, false, true]));
+    fn verlet_periodic_3d(coords in prop::collection::vec(0.0f64..1.0, 3..900), moves in prop::collection::vec(0.0f64..1.0, 7..50), h in 0.03f64..0.1, skin in 0.0f64..0.1, split in 0.0f64..1.5) {
+        let pos = cloud::<3>(&coords, 1.0);
+        check_verlet::<3>(&pos, &moves, h, skin, &periodic_box(1.0, [true, false, true]), split_of(split, pos.len()));
     }
 }
 

@@ -106,11 +106,15 @@ pub(crate) struct DensityOperator {
     mg: Vec<f64>,
     /// The pressure column of each pair ([`column`]; `rows` for none).
     col: Vec<u32>,
+    /// The fluid neighbour of each pair (`nf`, a zero acceleration, for
+    /// any other).
+    fcol: Vec<u32>,
     /// Pressures of the rows (fluid, then walls).
     p: Vec<f64>,
     /// `p / rho^2` of the rows, and 0 after them (the column of none).
     q: Vec<f64>,
-    /// Pressure accelerations of the fluid, `D` per particle.
+    /// Pressure accelerations of the fluid, `D` per particle, and `D`
+    /// zeros after them (the acceleration of [`Self::fcol`]'s none).
     acc: Vec<f64>,
     /// Density change from `acc`, per fluid particle.
     drho: Vec<f64>,
@@ -121,7 +125,7 @@ pub(crate) struct DensityOperator {
 
 /// Raw pointers to the pair buffers, written at disjoint ranges (one
 /// fluid row's pairs) by the rows' parallel tasks.
-struct PairOut(*mut f64, *mut u32);
+struct PairOut(*mut f64, *mut u32, *mut u32);
 // SAFETY: each task writes only its own row's range `off[i]..off[i + 1]`,
 // and the ranges of different rows do not overlap.
 unsafe impl Sync for PairOut {}
@@ -174,7 +178,9 @@ impl DensityOperator {
         }
         self.mg.resize(D * n_pairs, 0.0);
         self.col.resize(n_pairs, 0);
-        self.acc.resize(D * nf, 0.0);
+        self.fcol.resize(n_pairs, 0);
+        self.acc.resize(D * (nf + 1), 0.0);
+        self.acc[D * nf..].fill(0.0);
         self.wall_inv_sw.resize(nw, 0.0);
         self.wall_g.resize(nw, 0.0);
         // 1. walls: the weights and gravity part of eq. (27)
@@ -197,7 +203,7 @@ impl DensityOperator {
         let inv_sw = &self.wall_inv_sw;
         let scale = self.scale;
         let off = &self.off;
-        let out = PairOut(self.mg.as_mut_ptr(), self.col.as_mut_ptr());
+        let out = PairOut(self.mg.as_mut_ptr(), self.col.as_mut_ptr(), self.fcol.as_mut_ptr());
         let out = &out;
         (&mut self.rho_now[..], &mut self.d_star[..], &mut self.diag[..])
             .into_par_iter()
@@ -225,6 +231,7 @@ impl DensityOperator {
                             *out.0.add(k * D + d) = mg[d];
                         }
                         *out.1.add(k) = c;
+                        *out.2.add(k) = j.min(nf) as u32;
                     }
                     g += mg;
                     // d a_i / d p_i: its own term, its mirrors, and its
@@ -285,32 +292,33 @@ impl DensityOperator {
     /// pressures `p`, then `drho_i = sum_j m_j (a_i - a_j) . grad W_ij`
     /// (`a_j = 0` off the fluid), over the step's pair buffers.
     fn density_response<const D: usize>(&mut self, ctx: &PressureContext<'_, D>) {
-        let nl = ctx.geom.neighbours;
         let nf = self.drho.len();
         let rho = ctx.rho;
         self.q.iter_mut().zip(&self.p).enumerate().for_each(|(i, (q, &p))| *q = p / (rho[i] * rho[i]));
-        let (off, mg, col, q) = (&self.off, &self.mg, &self.col, &self.q);
-        self.acc.par_chunks_mut(D).enumerate().with_min_len(256).for_each(|(i, a)| {
+        let (off, mg, col, fcol, q) = (&self.off, &self.mg, &self.col, &self.fcol, &self.q);
+        // the rows' pair ranges as slices (no bounds checks in the loops)
+        let pairs = |i: usize| (&mg[off[i] * D..off[i + 1] * D], off[i]..off[i + 1]);
+        self.acc[..D * nf].par_chunks_mut(D).enumerate().with_min_len(256).for_each(|(i, a)| {
             let qi = q[i];
+            let (mg, r) = pairs(i);
             let mut s = [0.0; D];
-            for k in off[i]..off[i + 1] {
-                let f = qi + q[col[k] as usize];
+            for (g, &c) in mg.chunks_exact(D).zip(&col[r]) {
+                let f = qi + q[c as usize];
                 for c in 0..D {
-                    s[c] -= mg[k * D + c] * f;
+                    s[c] -= g[c] * f;
                 }
             }
             a.copy_from_slice(&s);
         });
         let acc = &self.acc;
         self.drho.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, out)| {
-            let idx = nl.neighbours(i);
             let ai = &acc[i * D..i * D + D];
+            let (mg, r) = pairs(i);
             let mut s = 0.0;
-            for (k, &j) in (off[i]..off[i + 1]).zip(idx) {
-                let j = j as usize;
+            for (g, &j) in mg.chunks_exact(D).zip(&fcol[r]) {
+                let aj = &acc[j as usize * D..j as usize * D + D];
                 for c in 0..D {
-                    let aj = if j < nf { acc[j * D + c] } else { 0.0 };
-                    s += mg[k * D + c] * (ai[c] - aj);
+                    s += g[c] * (ai[c] - aj[c]);
                 }
             }
             *out = s;

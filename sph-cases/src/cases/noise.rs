@@ -1,7 +1,7 @@
 //! A measure of particle-to-particle pressure noise: how far each fluid
 //! particle's pressure sits from its neighbours' smoothed one.
 
-use sph_core::{CellList, Domain, Kernel, NeighbourList, Particles};
+use sph_core::{CellList, Domain, Kernel, Particles};
 use sph_kernels::WendlandC2;
 
 /// The pressure noise of the fluid (the first `n_fluid` particles of `p`),
@@ -29,19 +29,22 @@ pub fn pressure_noise<const D: usize>(p: &Particles<D>, n_fluid: usize, h: f64, 
     let Ok(cells) = CellList::build(pos, radius, &domain) else {
         return f64::NAN;
     };
-    let mut nl = NeighbourList::new();
-    nl.build(pos, n_fluid, radius, &domain, &cells);
+    let r2max = radius * radius;
     let w0 = Kernel::<D>::w(&k, 0.0, h);
     let mut sum2 = 0.0;
     for i in 0..n_fluid {
         let vi = p.mass[i] / p.rho[i];
         let (mut num, mut den) = (p.p[i] * w0 * vi, w0 * vi);
-        for &j in nl.neighbours(i) {
-            let j = j as usize;
-            let w = Kernel::<D>::w(&k, (pos[i] - pos[j]).norm(), h) * p.mass[j] / p.rho[j];
-            num += p.p[j] * w;
-            den += w;
-        }
+        // the cells around i directly (no neighbour list is kept: each pair
+        // is used once), in the cell list's order
+        cells.for_each_candidate(&pos[i], |j| {
+            let r2 = (pos[i] - pos[j]).norm_squared();
+            if j != i && r2 < r2max {
+                let w = Kernel::<D>::w(&k, r2.sqrt(), h) * p.mass[j] / p.rho[j];
+                num += p.p[j] * w;
+                den += w;
+            }
+        });
         let d = p.p[i] - num / den;
         sum2 += d * d;
     }
