@@ -91,11 +91,13 @@ pub(crate) struct DensityReference {
     /// The mean of the first solve's references (for particles that become
     /// interior later), NaN before it.
     pub(crate) mean: f64,
+    /// `m_j / rho_j` of every particle of the step (scratch).
+    volume: Vec<f64>,
 }
 
 impl Default for DensityReference {
     fn default() -> Self {
-        Self { reference: Vec::new(), mean: f64::NAN }
+        Self { reference: Vec::new(), mean: f64::NAN, volume: Vec::new() }
     }
 }
 
@@ -117,6 +119,9 @@ impl DensityReference {
         let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
         // 1. free surface (fluid rows only), by the divergence of position
         let threshold = surface_threshold * D as f64;
+        self.volume.clear();
+        self.volume.extend(mass.iter().zip(rho).map(|(&m, &r)| m / r));
+        let volume = &self.volume;
         let free: Vec<bool> = (0..rows)
             .into_par_iter()
             .map(|i| {
@@ -127,7 +132,7 @@ impl DensityReference {
                 for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
                     let j = j as usize;
                     let d = domain.min_image(pos[i] - pos[j]);
-                    div_r -= mass[j] / rho[j] * d.norm_squared() * fac;
+                    div_r -= volume[j] * d.norm_squared() * fac;
                 }
                 div_r < threshold
             })

@@ -118,6 +118,8 @@ pub(crate) struct DensityOperator {
     acc: Vec<f64>,
     /// Density change from `acc`, per fluid particle.
     drho: Vec<f64>,
+    /// `1 / rho_j^2` of every particle of the step (rows and ghosts).
+    inv_rho2: Vec<f64>,
     /// Error and next iterate, per fluid particle.
     err: Vec<f64>,
     next: Vec<f64>,
@@ -200,6 +202,9 @@ impl DensityOperator {
                 }
             });
         // 2. fluid: summation density, density change from u*, diagonal
+        self.inv_rho2.clear();
+        self.inv_rho2.extend(rho.iter().map(|&r| 1.0 / (r * r)));
+        let inv_rho2 = &self.inv_rho2;
         let inv_sw = &self.wall_inv_sw;
         let scale = self.scale;
         let off = &self.off;
@@ -215,7 +220,7 @@ impl DensityOperator {
                 let mut div = 0.0;
                 let (mut g, mut g_own) = (Vector::<D>::zeros(), Vector::<D>::zeros());
                 let mut sq = 0.0;
-                let inv_i = 1.0 / (rho[i] * rho[i]);
+                let inv_i = inv_rho2[i];
                 for (k, ((&j, &wj), &f)) in (off[i]..off[i + 1]).zip(idx.iter().zip(wv).zip(fac)) {
                     let j = j as usize;
                     let grad = domain.min_image(pos[i] - pos[j]) * f;
@@ -237,7 +242,7 @@ impl DensityOperator {
                     // d a_i / d p_i: its own term, its mirrors, and its
                     // share of the walls' extrapolated pressure
                     g_own += mg * inv_i;
-                    let inv_j = 1.0 / (rho[j] * rho[j]);
+                    let inv_j = inv_rho2[j];
                     if j < nf {
                         sq += mass[j] * grad.norm_squared();
                     } else if j < rows {
