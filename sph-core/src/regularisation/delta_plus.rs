@@ -184,7 +184,7 @@ impl RegularisationTerm for DeltaPlusShifting {
         // (x_j - x_i) (x) grad W_ij = -r_ij r_ij^T fac
         acc.0 -= p.r_ij * p.r_ij.transpose() * (p.fac * v_j);
         acc.1 += grad * v_j;
-        acc.2 += grad * (v_j * (1.0 + self.r * (p.w / p.w_dx).powi(self.n)));
+        acc.2 += grad * (v_j * (1.0 + self.r * int_pow(p.w / p.w_dx, self.n)));
         if p.b_is_wall {
             acc.3 += grad * v_j;
         }
@@ -234,10 +234,41 @@ impl RegularisationTerm for DeltaPlusShifting {
     }
 }
 
+/// `x^n` for `n >= 0` by repeated squaring, inline: the same operations,
+/// and so the same bits, as `f64::powi` with an exponent known only at run
+/// time, which calls the compiler runtime's `__powidf2` once per pair.
+#[inline(always)]
+fn int_pow(mut x: f64, n: i32) -> f64 {
+    let mut n = n.unsigned_abs();
+    let mut r = 1.0;
+    loop {
+        if n & 1 != 0 {
+            r *= x;
+        }
+        n >>= 1;
+        if n == 0 {
+            break;
+        }
+        x *= x;
+    }
+    r
+}
+
 #[cfg(test)]
 mod tests {
     use super::min_eigenvalue;
     use nalgebra::{Matrix2, Matrix3};
+
+    /// The inline power gives `powi`'s bits for every allowed exponent.
+    #[test]
+    fn int_pow_is_powi() {
+        for n in 1..=16 {
+            for k in 0..200 {
+                let x = 1e-3 + 0.0137 * k as f64;
+                assert_eq!(super::int_pow(x, n).to_bits(), x.powi(n).to_bits(), "{x}^{n}");
+            }
+        }
+    }
 
     /// The closed forms against nalgebra's symmetric eigensolver on
     /// symmetric matrices of both signs, a repeated eigenvalue and a
