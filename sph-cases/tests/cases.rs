@@ -123,6 +123,22 @@ fn hydrostatic_pressure_within_five_percent() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// DFSPH holds the still tank with the quintic spline, whose wider
+/// support makes the default Jacobi weight 0.5 diverge (the run stopped
+/// at step 15 on a speed of 98 m/s before the weight was halved on a
+/// growing error): it runs 1 s within issue #19's still-tank speed target,
+/// 0.5 % of sqrt(gH), at every output time.
+#[test]
+fn dfsph_holds_a_still_tank_with_the_quintic_spline() {
+    let dir = tempdir("hydro-dfsph-quintic");
+    let s = scene("hydrostatic", &["eos=dfsph", "kernel=quintic_spline", "t_end=1", "snapshot_every=1"]);
+    let sum = run_in(&s, &dir);
+    assert!(sum.error.is_none(), "stopped: {:?}", sum.error);
+    let v = metric(&sum, "max_speed_over_run_over_sqrt_gH");
+    assert!(v <= 0.005, "max speed / sqrt(gH) = {v}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The Poiseuille conformance test of the viscosity registry: every
 /// registered model runs the start-up Poiseuille flow (20 particles
 /// across, to t = 0.225 s) against its reference, with the L2 error of the

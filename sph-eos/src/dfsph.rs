@@ -39,7 +39,10 @@ pub struct DfsphSettings {
     /// the latter are counted in [`DfsphStats::limited`], and the density
     /// guard judges the state).
     pub max_iterations: usize,
-    /// Relaxation weight of the Jacobi updates (`omega`, in (0, 1]).
+    /// Relaxation weight of the Jacobi updates at the start of the run
+    /// (`omega`, in [0.05, 1]). Halved whenever a solve's mean error rises
+    /// on two iterations running (see [`crate::Dfsph`]); the halved weight
+    /// is kept for the rest of the run.
     pub omega: f64,
     /// Velocity CFL number `C` of the time step `C h / |v|max` (`cfl`).
     pub cfl: f64,
@@ -51,8 +54,10 @@ impl DfsphSettings {
     /// the iterations for a max density error of 1.46 % instead of 1.63 %:
     /// what is left is the linearised prediction's, not the solve's), max
     /// 1 %, at most 100 iterations per solve (theirs), `omega = 0.5` (the
-    /// diagonal leaves out the neighbours' walls, and `omega = 0.7`
-    /// already diverges on the default dam break), CFL 0.3 (Bender &
+    /// diagonal leaves out the neighbours' walls; `omega = 0.7` diverged
+    /// on the default dam break before the weight was halved on a rising
+    /// error, and now finishes it at 11.8 iterations per step against 8.6),
+    /// CFL 0.3 (Bender &
     /// Koschier's 0.4 particle diameters at `h = 1.3 dx`; 0.4 h let a
     /// spray particle of the default dam break blow up at t = 2.8 s).
     pub const DEFAULT: DfsphSettings = DfsphSettings {
@@ -95,7 +100,11 @@ impl DfsphSettings {
 ///
 /// The solver applies `p` once. Each iteration is a relaxed Jacobi update
 /// (weight `omega`) `p_i <- max(0, p_i + omega (target_i - rho_i - D_i(p))
-/// / A_ii)`, with the diagonal
+/// / A_ii)`; whenever a solve's mean error rises on two iterations
+/// running, `omega` is halved (down to 0.05) for the rest of the run, since
+/// the divergence-free solve's one update per step would carry a
+/// diverging weight on from step to step in the warm-started `p^v` (the
+/// quintic spline's still tank did so at `omega = 0.5`). The diagonal is
 ///
 /// ```text
 /// A_ii = -dt^2 [ |sum_j m_j grad W_ij|^2 / rho_i^2
@@ -155,6 +164,9 @@ pub struct Dfsph {
     op: DensityOperator,
     /// The constant-density solve's iterate.
     pt: Vec<f64>,
+    /// The relaxation weight in use: `settings.omega`, or less once an
+    /// error grew.
+    omega: f64,
 }
 
 /// Counters of the DFSPH solves so far.
@@ -202,7 +214,14 @@ impl Registered for Dfsph {
                 0.1,
             ),
             ParamSpec::integer("max_iterations", "1", "iteration limit of each solve", 100, 1, 100_000),
-            ParamSpec::number("omega", "1", "Jacobi relaxation weight", 0.5, 0.05, 1.0),
+            ParamSpec::number(
+                "omega",
+                "1",
+                "Jacobi relaxation weight at the start of the run (halved, for the rest of it, whenever an error keeps rising)",
+                0.5,
+                0.05,
+                1.0,
+            ),
             ParamSpec::number("cfl", "1", "velocity CFL number C of dt = C h / |v|max", 0.3, 0.01, 1.0),
             PROJECTION_PARAMS[0],
             PROJECTION_PARAMS[1],
@@ -227,6 +246,7 @@ impl Dfsph {
             reference: DensityReference::default(),
             op: DensityOperator::default(),
             pt: Vec::new(),
+            omega: DfsphSettings::DEFAULT.omega,
         })
     }
 
@@ -249,6 +269,7 @@ impl Dfsph {
             return Err(SphError::invalid("dfsph max_iterations", 0, "must be > 0"));
         }
         self.settings = s;
+        self.omega = s.omega;
         Ok(self)
     }
 
@@ -332,14 +353,18 @@ impl Dfsph {
             pv.clear();
             pv.extend(pl[..nf].iter().map(|&q| q.max(0.0)));
         }
-        let DfsphSettings { omega, max_iterations, .. } = self.settings;
-        let stop =
-            |mean_tolerance, max_tolerance| Stop { omega, max_iterations, mean_tolerance, max_tolerance };
+        let max_iterations = self.settings.max_iterations;
+        let stop = |omega, mean_tolerance, max_tolerance| Stop {
+            omega,
+            max_iterations,
+            mean_tolerance,
+            max_tolerance,
+        };
         let div = self.op.jacobi(
             ctx,
             &mut pv,
             Solve::Divergence,
-            stop(self.settings.divergence_tolerance, f64::INFINITY),
+            stop(self.omega, self.settings.divergence_tolerance, f64::INFINITY),
         );
         if !div.mean.is_finite() {
             return Err(SphError::SolverFailed {
@@ -353,7 +378,11 @@ impl Dfsph {
         pt.clear();
         pt.extend_from_slice(&pv);
         let (mean_tol, max_tol) = (self.settings.mean_tolerance, self.settings.max_tolerance);
-        let dens = self.op.jacobi(ctx, &mut pt, Solve::Density, stop(mean_tol, max_tol));
+        let dens = self.op.jacobi(ctx, &mut pt, Solve::Density, stop(div.omega, mean_tol, max_tol));
+        // a weight halved in either solve stays halved (the divergence
+        // solve's one update per step would otherwise carry the growth on
+        // from step to step in p^v)
+        self.omega = dens.omega;
         if !dens.mean.is_finite() {
             return Err(SphError::SolverFailed {
                 step: ctx.step,
@@ -393,13 +422,19 @@ impl EquationOfState for Dfsph {
         Self::SPEC.name
     }
 
-    /// The last step's `p^v`, one per fluid particle.
+    /// The last step's `p^v`, one per fluid particle, then the
+    /// relaxation weight in use.
     fn carried(&self) -> Vec<f64> {
-        self.last_v.clone()
+        let mut c = self.last_v.clone();
+        c.push(self.omega);
+        c
     }
 
     fn restore_carried(&mut self, carried: &[f64]) {
-        self.last_v = carried.to_vec();
+        if let Some((&omega, last_v)) = carried.split_last() {
+            self.omega = omega;
+            self.last_v = last_v.to_vec();
+        }
     }
 
     fn velocity_cfl(&self) -> Option<f64> {

@@ -20,7 +20,9 @@ use crate::{AnyEos, EosContext};
 /// Settings of the implicit scheme.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Implicit {
-    /// Relaxation weight of the Jacobi update (0.5 in the paper).
+    /// Relaxation weight of the Jacobi update at the start of each solve
+    /// (0.5 in the paper), halved within the solve whenever the mean
+    /// error rises on two iterations running.
     pub omega: f64,
     /// Mean relative density error (over the fluid) at which the
     /// iteration may stop.
@@ -102,8 +104,9 @@ pub enum InitialGuess {
 /// sums reach `rho0`, and the pressure alternates row by row.) The operator is applied over the
 /// neighbour list without forming a matrix (`matrix_free.rs`, shared with
 /// [`crate::Dfsph`]; its buffers are kept between steps) and the
-/// equation is solved by relaxed Jacobi (eq. 13, weight `omega`, the
-/// diagonal of [`crate::Dfsph`]) with
+/// equation is solved by relaxed Jacobi (eq. 13, weight `omega`, halved
+/// within a solve whenever its mean error keeps rising, the diagonal of
+/// [`crate::Dfsph`]) with
 /// `p >= 0` enforced at every iteration: that clamp is the free-surface
 /// condition (`p = 0` wherever the fluid would have to pull; the
 /// divergence of position only chooses the target density, below) and
@@ -184,7 +187,14 @@ impl Registered for Iisph {
                 1,
                 100_000,
             ),
-            ParamSpec::number("omega", "1", "Jacobi relaxation weight", 0.5, 0.05, 1.0),
+            ParamSpec::number(
+                "omega",
+                "1",
+                "Jacobi relaxation weight at the start of each solve (halved whenever the error keeps rising)",
+                0.5,
+                0.05,
+                1.0,
+            ),
             CFL_PARAM,
             PROJECTION_PARAMS[0],
             PROJECTION_PARAMS[1],

@@ -29,7 +29,10 @@
 //!
 //! Bender & Koschier's (2017, eq. 9) factor `1 / alpha_i` in pressure units,
 //! plus the own walls' share `e_wi` of `p_i` in their extrapolated
-//! pressure (the neighbours' walls are left out).
+//! pressure (the neighbours' walls are left out). Since that diagonal is
+//! not the operator's, a weight that converges with one kernel can diverge
+//! with a wider one (more neighbours, more walls): the weight is halved
+//! whenever the mean error rises on two iterations running.
 
 use rayon::prelude::*;
 use sph_core::{ParticleKind, PressureContext, Vector};
@@ -60,7 +63,14 @@ pub(crate) struct Outcome {
     /// [`STALL_GAIN`] over [`STALL_WINDOW`] iterations (the part of the
     /// error no pressure gradient reaches: the lattice's checkerboard).
     pub(crate) stalled: bool,
+    /// The relaxation weight it ended with (below [`Stop::omega`] if the
+    /// error kept rising).
+    pub(crate) omega: f64,
 }
+
+/// The least relaxation weight the halving reaches (the parameters'
+/// lower bound).
+pub(crate) const MIN_OMEGA: f64 = 0.05;
 
 /// Iterations between the stall checks.
 pub(crate) const STALL_WINDOW: usize = 50;
@@ -70,7 +80,8 @@ pub(crate) const STALL_GAIN: f64 = 0.01;
 /// When a Jacobi solve stops (besides a stall).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Stop {
-    /// Relaxation weight.
+    /// Relaxation weight at the start; halved (down to [`MIN_OMEGA`])
+    /// whenever the mean error rose on two iterations running.
     pub(crate) omega: f64,
     /// Iteration limit.
     pub(crate) max_iterations: usize,
@@ -347,6 +358,9 @@ impl DensityOperator {
         let rho0 = self.rho0;
         let mut it = 0;
         let mut checkpoint = f64::INFINITY;
+        let mut prev_mean = f64::INFINITY;
+        let mut omega = stop.omega;
+        let mut rises = 0;
         let (mut mean, mut max);
         let mut stalled = false;
         loop {
@@ -364,11 +378,7 @@ impl DensityOperator {
                     let pred = base + scale * drho[i];
                     let rel = (pred - t) / rho0;
                     *e = if pcur[i] > 0.0 { rel.abs() } else { rel.max(0.0) };
-                    *nx = if diag[i] < 0.0 {
-                        (pcur[i] + stop.omega * (t - pred) / diag[i]).max(0.0)
-                    } else {
-                        0.0
-                    };
+                    *nx = if diag[i] < 0.0 { (pcur[i] + omega * (t - pred) / diag[i]).max(0.0) } else { 0.0 };
                 },
             );
             // sequential sums: the same for any thread count
@@ -387,9 +397,20 @@ impl DensityOperator {
                 }
                 checkpoint = mean;
             }
+            // an error that grows on two iterations running: the weight is
+            // beyond the operator's convergence limit `2 / lambda_max(A_ii^-1
+            // A)` (the diagonal leaves out the neighbours' walls, and a wide
+            // kernel couples more neighbours): halve it. (A single rise is
+            // the clamp letting go of particles, as at an impact.)
+            rises = if it >= 1 && mean > prev_mean { rises + 1 } else { 0 };
+            if rises >= 2 && omega > MIN_OMEGA {
+                omega = (0.5 * omega).max(MIN_OMEGA);
+                rises = 0;
+            }
+            prev_mean = mean;
             std::mem::swap(pf, &mut self.next);
             it += 1;
         }
-        Outcome { iterations: it, mean, max, stalled }
+        Outcome { iterations: it, mean, max, stalled, omega }
     }
 }

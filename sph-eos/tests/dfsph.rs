@@ -112,8 +112,8 @@ fn bad_dfsph_settings_are_refused_by_name() {
 }
 
 /// The warm start: the divergence-free pressure of the last step, one
-/// per fluid particle; restored as given; a removal keeps the rows that
-/// stay, in order.
+/// per fluid particle and the relaxation weight; restored as given; a
+/// removal keeps the rows that stay, in order, and the weight.
 #[test]
 fn the_warm_start_is_carried_restored_and_compacted() {
     let s = setup(0.1);
@@ -123,14 +123,17 @@ fn the_warm_start_is_carried_restored_and_compacted() {
     sys.rate(0.0, 4e-3, &state, &mut r).unwrap();
     let nf = s.pos.len();
     let carried = sys.eos.carried();
-    assert_eq!(carried.len(), nf);
-    assert!(carried.iter().any(|&p| p > 0.0), "no divergence pressure carried");
+    // p^v per fluid particle, then the relaxation weight in use
+    assert_eq!(carried.len(), nf + 1);
+    assert_eq!(carried[nf], DfsphSettings::DEFAULT.omega);
+    assert!(carried[..nf].iter().any(|&p| p > 0.0), "no divergence pressure carried");
     let mut eos = sys.eos.clone();
     let mut keep = vec![true; nf];
     keep[3] = false;
     keep[nf - 1] = false;
     eos.remove_fluid(&keep);
-    let expect: Vec<f64> = carried.iter().zip(&keep).filter(|(_, &k)| k).map(|(&p, _)| p).collect();
+    let mut expect: Vec<f64> = carried.iter().zip(&keep).filter(|(_, &k)| k).map(|(&p, _)| p).collect();
+    expect.push(carried[nf]);
     assert_eq!(eos.carried(), expect);
     let mut fresh = dfsph(DfsphSettings::DEFAULT);
     fresh.restore_carried(&carried);
@@ -197,5 +200,6 @@ fn an_enclosed_fluid_is_solved_by_the_projection() {
     let scale = projection.iter().fold(0.0f64, |m, p| m.max(p.abs()));
     assert!(scale > 1.0, "the field should need a pressure: {scale}");
     assert_eq!(p, projection);
-    assert!(carried.is_empty(), "{} warm-start values carried out of an enclosed step", carried.len());
+    // the relaxation weight only
+    assert_eq!(carried, [DfsphSettings::DEFAULT.omega], "warm-start values carried out of an enclosed step");
 }
