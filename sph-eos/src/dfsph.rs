@@ -164,8 +164,8 @@ pub struct Dfsph {
     op: DensityOperator,
     /// The constant-density solve's iterate.
     pt: Vec<f64>,
-    /// The relaxation weight in use: `settings.omega`, or less once an
-    /// error grew.
+    /// The relaxation weight in use: `settings.omega`, or less once a
+    /// solve's error kept rising (`matrix_free::Outcome::omega`).
     omega: f64,
 }
 
