@@ -139,6 +139,24 @@ fn dfsph_holds_a_still_tank_with_the_quintic_spline() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// DFSPH keeps the default dam break (delta-plus shifting on) to T = 3
+/// within issue #19's max density error of 1 % at every output time: its
+/// constant-density solve sees the density change of the shift that the
+/// drift applies after it (with the shift left out of the solve, the max
+/// was 1.32 %).
+#[test]
+fn dfsph_keeps_the_shifted_dam_break_within_one_percent_density() {
+    let dir = tempdir("dam-dfsph");
+    let s = scene("dam-break", &["eos=dfsph", "snapshot_every=1", "output.vtk=false"]);
+    let sum = run_in(&s, &dir);
+    assert!(sum.error.is_none(), "stopped: {:?}", sum.error);
+    let rho = metric(&sum, "max_density_error");
+    assert!(rho <= 0.01, "max |rho/rho0 - 1| = {rho}");
+    let dev = metric(&sum, "front_mean_rel_dev");
+    assert!(dev <= 0.12, "front deviation {dev}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The Poiseuille conformance test of the viscosity registry: every
 /// registered model runs the start-up Poiseuille flow (20 particles
 /// across, to t = 0.225 s) against its reference, with the L2 error of the

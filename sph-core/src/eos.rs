@@ -34,6 +34,12 @@ pub struct PressureContext<'a, const D: usize> {
     /// (all particles; boundary particles carry their own velocity). `None`
     /// unless `incompressible()`.
     pub predicted_velocity: Option<&'a [Vector<D>]>,
+    /// The drift correction `du` of the fluid rows (XSPH, shifting) that
+    /// the step's drift adds to the velocity, `dx/dt = v + du`: a model
+    /// that predicts the density at the step's new positions adds its
+    /// density change, `dt sum_j m_j (du_i - du_j) . grad W_ij` (`du = 0`
+    /// off the fluid). Empty where the drift adds none.
+    pub shift: &'a [Vector<D>],
     /// The kernel's self-contribution `W(0, h)` (for summation densities).
     pub self_kernel: f64,
     /// Body force per unit mass (gravity), for wall-pressure extrapolation.

@@ -89,7 +89,11 @@ impl DfsphSettings {
 ///    left is below `divergence_tolerance` (relative to `rho0`), or at the
 ///    iteration limit;
 /// 2. **constant-density**: `p = p^v + p^rho >= 0` with
-///    `rho_i + D_i(p) = rho0` in the interior, and no compression beyond
+///    `rho_i + D_i(p) + S_i = rho0` in the interior, where
+///    `S_i = dt sum_j m_j (du_i - du_j) . grad W_ij` is the density change
+///    from the drift's shift `du` (XSPH, shifting;
+///    [`PressureContext::shift`], zero without one, `du_j = 0` off the
+///    fluid), so that the positions the step reaches hold `rho0`; and no compression beyond
 ///    `min(rho_i, rho0)` where the free surface cuts the support, as in
 ///    [`crate::Iisph`], from `p^v`; it stops
 ///    on the mean and max density errors (`mean_tolerance`,
@@ -323,7 +327,7 @@ impl Dfsph {
             || ctx.geom.domain.periodic.iter().all(|&p| p)
             || !free[..nf.min(free.len())].contains(&true);
         if enclosed {
-            self.projection.project_measured(ctx, p, free, interior)?;
+            self.projection.project_measured(ctx, p, free, interior, ctx.shift)?;
             let s = self.projection.stats();
             let d = &mut self.stats.density;
             *d = ProjectionStats {
@@ -349,7 +353,7 @@ impl Dfsph {
             // column's hydrostatic field) that Jacobi builds only over
             // many iterations
             let mut pl = vec![0.0; p.len().max(rows)];
-            self.projection.project_measured(ctx, &mut pl, free, interior.clone())?;
+            self.projection.project_measured(ctx, &mut pl, free, interior.clone(), &[])?;
             pv.clear();
             pv.extend(pl[..nf].iter().map(|&q| q.max(0.0)));
         }

@@ -90,11 +90,14 @@ pub enum InitialGuess {
 /// ```text
 /// rho0 = rho_i + dt sum_j m_j (u*_i - u*_j) . grad W_ij
 ///              + dt^2 sum_j m_j (a_i(p) - a_j(p)) . grad W_ij
+///              + dt sum_j m_j (du_i - du_j) . grad W_ij
 /// ```
 ///
 /// with `rho_i = rho0 S_i / S_ref` the summation density (fluid, walls and
-/// mirrors; `S_ref` the mean interior kernel sum of the first solve) and
-/// `a_j = 0` for walls and mirrors. The target is `rho0` for interior
+/// mirrors; `S_ref` the mean interior kernel sum of the first solve),
+/// `a_j = 0` for walls and mirrors, and `du` the drift's shift (XSPH,
+/// shifting; [`sph_core::PressureContext::shift`], zero without one and
+/// off the fluid). The target is `rho0` for interior
 /// particles (no free-surface particle, by the divergence of position,
 /// in the support); where the support is cut by the free surface the
 /// summation density is no measure of compression, and the target is
@@ -315,7 +318,7 @@ impl Iisph {
             // sum; wall motion changes the volume), and without the clamp's
             // p = 0 points the Jacobi iteration has no anchor and is
             // unstable
-            self.projection.project_measured(ctx, p, free, interior)?;
+            self.projection.project_measured(ctx, p, free, interior, ctx.shift)?;
             let s = self.projection.stats();
             self.stats = ProjectionStats {
                 solves: self.stats.solves + 1,
@@ -348,7 +351,7 @@ impl Iisph {
             InitialGuess::HalfLast => pf.resize(nf, 0.0),
             _ => {
                 let mut pl = vec![0.0; p.len().max(rows)];
-                self.projection.project_measured(ctx, &mut pl, free, interior.clone())?;
+                self.projection.project_measured(ctx, &mut pl, free, interior.clone(), ctx.shift)?;
                 pf.extend(pl[..nf].iter().map(|&q| q.max(0.0)));
             }
         }

@@ -101,6 +101,11 @@ pub(crate) struct DensityOperator {
     pub(crate) rho_now: Vec<f64>,
     /// Density change over the step from `u*`.
     pub(crate) d_star: Vec<f64>,
+    /// Density change over the step from the drift's shift `du`
+    /// ([`PressureContext::shift`]; zero without one): the constant-density
+    /// solve makes the positions the step reaches hold `rho0`, the
+    /// divergence solve sees the velocity alone.
+    d_shift: Vec<f64>,
     /// Diagonal `A_ii`.
     diag: Vec<f64>,
     /// Target density: `rho0` in the interior, `min(rho_i, rho0)` where the
@@ -170,6 +175,7 @@ impl DensityOperator {
         for v in [
             &mut self.rho_now,
             &mut self.d_star,
+            &mut self.d_shift,
             &mut self.diag,
             &mut self.target,
             &mut self.drho,
@@ -221,14 +227,16 @@ impl DensityOperator {
         let off = &self.off;
         let out = PairOut(self.mg.as_mut_ptr(), self.col.as_mut_ptr(), self.fcol.as_mut_ptr());
         let out = &out;
-        (&mut self.rho_now[..], &mut self.d_star[..], &mut self.diag[..])
+        let shift = ctx.shift;
+        let with_shift = shift.len() >= nf && nf > 0;
+        (&mut self.rho_now[..], &mut self.d_star[..], &mut self.d_shift[..], &mut self.diag[..])
             .into_par_iter()
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, (r, d, a))| {
+            .for_each(|(i, (r, d, ds, a))| {
                 let (idx, wv, fac) = nl.row(i);
                 let mut s = mass[i] * w0;
-                let mut div = 0.0;
+                let (mut div, mut div_shift) = (0.0, 0.0);
                 let (mut g, mut g_own) = (Vector::<D>::zeros(), Vector::<D>::zeros());
                 let mut sq = 0.0;
                 let inv_i = inv_rho2[i];
@@ -237,6 +245,10 @@ impl DensityOperator {
                     let grad = domain.min_image(pos[i] - pos[j]) * f;
                     s += mass[j] * wj;
                     div += mass[j] * (u[i] - u[j]).dot(&grad);
+                    if with_shift {
+                        let du_j = if j < nf { shift[j] } else { Vector::<D>::zeros() };
+                        div_shift += mass[j] * (shift[i] - du_j).dot(&grad);
+                    }
                     let mg = grad * mass[j];
                     let c = column(ctx, j).map_or(rows as u32, |c| c as u32);
                     // SAFETY: `k` lies in row i's range, which only this
@@ -264,6 +276,7 @@ impl DensityOperator {
                 }
                 *r = kappa * s;
                 *d = kappa * dt * div;
+                *ds = kappa * dt * div_shift;
                 *a = -scale * (g_own.dot(&g) + mass[i] * inv_i * sq);
             });
         // target: rho0 in the interior; where the free surface cuts the
@@ -368,12 +381,13 @@ impl DensityOperator {
             self.density_response(ctx);
             let (diag, drho, scale) = (&self.diag, &self.drho, self.scale);
             let (rho_now, d_star, target) = (&self.rho_now, &self.d_star, &self.target);
+            let d_shift = &self.d_shift;
             let pcur: &[f64] = pf;
             self.err.par_iter_mut().zip(self.next.par_iter_mut()).enumerate().with_min_len(512).for_each(
                 |(i, (e, nx))| {
                     let (base, t) = match what {
                         Solve::Divergence => (d_star[i], 0.0),
-                        Solve::Density => (rho_now[i] + d_star[i], target[i]),
+                        Solve::Density => (rho_now[i] + d_star[i] + d_shift[i], target[i]),
                     };
                     let pred = base + scale * drho[i];
                     let rel = (pred - t) / rho0;

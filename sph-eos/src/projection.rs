@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{
     require_non_negative, require_positive, EquationOfState, ParticleKind, PressureContext, Result, SphError,
+    Vector,
 };
 
 use crate::incompressible::{
@@ -110,7 +111,10 @@ pub struct ProjectionStats {
 /// ```
 ///
 /// (`m_ij` the pair-mean mass, so the matrix is symmetric) and the
-/// divergence `div(u*)_i = -(1/rho_i) sum_j m_j (u*_i - u*_j) . grad W_ij`.
+/// divergence `div(u*)_i = -(1/rho_i) sum_j m_j (u*_i - u*_j) . grad W_ij`,
+/// where `u*` includes the drift's shift `du` of the fluid (XSPH,
+/// shifting; [`PressureContext::shift`]), so that the velocity that moves
+/// the particles is the one made divergence-free.
 /// The fluid is incompressible: the solver keeps every density at `rho0`
 /// (none is integrated), and `rho*_i = rho0 S_i / S_i^0` measures the
 /// compression of *interior* particles (no free-surface particle in their
@@ -316,13 +320,16 @@ impl Projection {
 
     /// The projection, given this step's free-surface flags and measured
     /// densities (`DensityReference::measure`; the implicit scheme has
-    /// them already).
+    /// them already), of the predicted velocity plus `shift`, the drift's
+    /// correction of the fluid rows (see [`PressureContext::shift`];
+    /// empty for the velocity alone).
     pub(crate) fn project_measured<const D: usize>(
         &mut self,
         ctx: &PressureContext<'_, D>,
         p: &mut [f64],
         free: Vec<bool>,
         measured: Vec<f64>,
+        shift: &[Vector<D>],
     ) -> Result<()> {
         let start = Instant::now();
         let u = predicted_velocity(ctx)?;
@@ -397,14 +404,16 @@ impl Projection {
                     });
                     return (sw, b, off);
                 }
+                let du = |k: usize| if k < nf && k < shift.len() { shift[k] } else { Vector::<D>::zeros() };
+                let du_i = du(i);
                 for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
                     let j = j as usize;
                     let d = domain.min_image(pos[i] - pos[j]);
                     let r2 = d.norm_squared();
                     if extrapolated && j >= nf {
-                        div += mass[j] * (u[i] - ctx.gravity * dt - u[j]).dot(&d) * fac;
+                        div += mass[j] * (u[i] + du_i - ctx.gravity * dt - u[j]).dot(&d) * fac;
                     } else {
-                        div += mass[j] * (u[i] - u[j]).dot(&d) * fac;
+                        div += mass[j] * (u[i] + du_i - u[j] - du(j)).dot(&d) * fac;
                     }
                     let Some(col) = column(ctx, j) else { continue };
                     if col == i {
@@ -692,6 +701,6 @@ impl EquationOfState for Projection {
 
     fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
         let (free, measured) = self.reference.measure(ctx, self.surface_threshold, self.rho0);
-        self.project_measured(ctx, p, free, measured)
+        self.project_measured(ctx, p, free, measured, ctx.shift)
     }
 }

@@ -57,7 +57,9 @@ pub const DELTA_PLUS_NEAR_SURFACE: f64 = 0.75;
 /// The shift is capped at `cap Ma c0`, a safeguard of this code (0.5 by
 /// default, half the flow's top speed). It changes positions only, never
 /// velocities; the continuity equation is not corrected for it (the 2017
-/// model neglects those terms).
+/// model neglects those terms). Under an incompressible scheme the
+/// pressure solve sees the shift instead, so that the positions it
+/// reaches keep their density (`SphSystem::shift_in_prediction`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeltaPlusShifting {
     /// The Mach number `Ma = U_max / c0` (0.1 where `c0 = 10 U_max`).

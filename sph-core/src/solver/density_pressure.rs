@@ -51,6 +51,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         }
         if self.eos.incompressible() {
             self.predict_velocity(s, dt)?;
+            if self.shift_in_prediction() {
+                self.predict_shift();
+            }
         }
         let geom = PairGeometry {
             pos: &self.all.pos,
@@ -66,6 +69,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             n_fluid: nf,
             source: &self.source,
             predicted_velocity: if self.eos.incompressible() { Some(&self.predicted) } else { None },
+            shift: if self.shift_valid { &self.shift } else { &[] },
             self_kernel: self.kernel.w(0.0, self.config.h),
             gravity: self.config.gravity,
             difference_gradient: self.difference_gradient(),
@@ -259,6 +263,50 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         }
         self.scratch = r;
         Ok(())
+    }
+
+    /// Whether the pressure solve of an incompressible model sees the
+    /// regularisation's drift correction ([`PressureContext::shift`]):
+    /// under an incompressible model with XSPH, shifting or delta-plus
+    /// shifting on, and without the transport-velocity formulation (whose
+    /// `dv~` needs the step's pressure field).
+    ///
+    /// A shift `du_i` moves particles by `dt du_i` on top of the velocity
+    /// the solve made divergence-free, and so compresses or dilates the
+    /// fluid by `dt sum_j m_j (du_i - du_j) . grad W_ij` unless the solve
+    /// sees it (applied after the solve, delta-plus shifting was the
+    /// larger part of DFSPH's density error on the default dam break). So
+    /// the density the solve
+    /// makes `rho0` is that of the positions the step reaches, with the
+    /// drift velocity `u* + dt a(p) + du`, and the drift applies the same
+    /// `du`, computed once at the solve's positions
+    /// ([`SphSystem::predict_shift`]). The divergence-free part of DFSPH
+    /// sees the velocity alone. XSPH is evaluated at `u*`, not at the
+    /// half-step velocity of the drift. A choice of this code: Sun et al.
+    /// (2017) neglect the shift in the continuity equation of their weakly
+    /// compressible model.
+    pub(super) fn shift_in_prediction(&self) -> bool {
+        let reg = &self.config.regularisation;
+        self.eos.incompressible() && reg.is_active() && reg.transport_velocity.is_none()
+    }
+
+    /// The drift correction `du = dx/dt - u*` of the fluid at the
+    /// predicted velocity `u*`, into [`SphSystem::shift`] (valid until
+    /// the positions change).
+    fn predict_shift(&mut self) {
+        let t0 = std::time::Instant::now();
+        let nf = self.n_fluid();
+        let mut r = std::mem::take(&mut self.scratch);
+        std::mem::swap(&mut self.all.vel, &mut self.predicted);
+        self.drift_pass(&mut r);
+        std::mem::swap(&mut self.all.vel, &mut self.predicted);
+        self.shift.resize(nf, Vector::<D>::zeros());
+        self.shift.par_iter_mut().zip(&self.predicted[..nf]).zip(&r.pos[..nf]).for_each(|((du, u), dx)| {
+            *du = dx - u;
+        });
+        self.scratch = r;
+        self.shift_valid = true;
+        self.stats.t_drift += t0.elapsed().as_secs_f64();
     }
 }
 

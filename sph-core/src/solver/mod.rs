@@ -115,6 +115,12 @@ pub struct SphSystem<const D: usize, K, E, B> {
     predicted: Vec<Vector<D>>,
     /// Transport-velocity corrections `dv~` of the fluid (last evaluation).
     transport: Vec<Vector<D>>,
+    /// Under an incompressible model, the regularisation's drift
+    /// correction of the fluid at the last evaluation's positions, which
+    /// its pressure solve took into the predicted velocity (see
+    /// [`SphSystem::shift_in_prediction`]); valid while `shift_valid`.
+    shift: Vec<Vector<D>>,
+    shift_valid: bool,
     scratch: SphState<D>,
     implicit: implicit_viscosity::ImplicitBuffers<D>,
     step: u64,
@@ -154,6 +160,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             density_gradient: Vec::new(),
             predicted: Vec::new(),
             transport: Vec::new(),
+            shift: Vec::new(),
+            shift_valid: false,
             scratch: SphState::default(),
             implicit: Default::default(),
             step: 0,
@@ -205,6 +213,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     pub fn forget_neighbours(&mut self) {
         self.verlet.forget();
         self.evaluated_at = None;
+        self.shift_valid = false;
     }
 
     /// Zero the counters and phase timings (e.g. after the set-up

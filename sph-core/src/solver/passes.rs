@@ -219,8 +219,10 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     ) -> Result<()> {
         let t0 = Instant::now();
         self.evaluated_at = None;
+        self.shift_valid = false;
         self.assemble(t, s)?;
         let t1 = Instant::now();
+        let drift_before = self.stats.t_drift;
         self.densities_and_pressures(t, s, dt)?;
         let tvf = self.config.regularisation.transport_velocity;
         if let Some(tv) = tvf {
@@ -232,7 +234,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             self.extra_stress(&mut r.vel);
         }
         if drift {
-            self.drift_pass(r);
+            if self.shift_valid {
+                self.shifted_drift(s, r);
+            } else {
+                self.drift_pass(r);
+            }
         }
         self.boundary.add_accelerations(t, &s.pos, &mut r.vel)?;
         if self.eos.incompressible() {
@@ -247,11 +253,20 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         }
         let t3 = Instant::now();
         self.stats.t_neighbours += (t1 - t0).as_secs_f64();
-        self.stats.t_density_pressure += (t2 - t1).as_secs_f64();
+        // the shift that entered the prediction counts as drift
+        self.stats.t_density_pressure += (t2 - t1).as_secs_f64() - (self.stats.t_drift - drift_before);
         self.stats.t_forces += (t3 - t2).as_secs_f64();
         self.stats.evaluations += 1;
         self.evaluated_at = Some(t.to_bits());
         Ok(())
+    }
+
+    /// The drift rates under an incompressible model whose pressure solve
+    /// predicted the shift ([`SphSystem::shift_in_prediction`]):
+    /// `dx/dt = v + du` with the stored `du`, no density rate.
+    fn shifted_drift(&self, s: &SphState<D>, r: &mut SphState<D>) {
+        r.pos.par_iter_mut().zip(&s.vel).zip(&self.shift).for_each(|((dx, v), du)| *dx = v + du);
+        r.rho.iter_mut().for_each(|d| *d = 0.0);
     }
 
     /// Evaluate the system at `(t, s)` without stepping, so that
@@ -346,6 +361,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
         {
             r.pos.par_iter_mut().zip(s.vel.par_iter()).for_each(|(dx, v)| *dx = *v);
             r.rho.iter_mut().for_each(|d| *d = 0.0);
+            return Ok(());
+        }
+        if self.shift_valid && self.all.pos.len() >= nf && self.all.pos[..nf] == s.pos[..] {
+            // the shift the last pressure solve predicted, at these positions
+            self.shifted_drift(s, r);
             return Ok(());
         }
         // Positions are those of the last evaluation: reuse its neighbours,
