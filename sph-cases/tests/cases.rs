@@ -494,6 +494,31 @@ fn swallowing_coarse_under_isph_keeps_the_fluid_inside_and_filled() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The swallowing case under the default ISPH scheme (iisph) and its
+/// default parameters, coarse and over the first 0.1 s, within issue
+/// #19's targets: no particle outside, max |rho/rho0 - 1| at most 5 %,
+/// void fraction at most 0.1 %. The bolus fills the space its walls
+/// enclose, so it has no free surface at the start: the scheme iterates
+/// from the projection's pressure lifted to zero, against each
+/// particle's own kernel sum at rest (before, it applied the projection's
+/// pressure through the symmetric force, and the run stopped at step 2).
+#[test]
+fn swallowing_coarse_under_iisph_meets_the_incompressible_targets() {
+    let s = scene(
+        "swallowing",
+        &["dx=0.0016", "t_end=0.1", "output_every=0.005", "snapshot_every=1", "eos=iisph"],
+    );
+    let dir = tempdir("swallowing-iisph");
+    let sum = run_in(&s, &dir);
+    assert!(sum.error.is_none(), "stopped: {:?}", sum.error);
+    assert_swallowing_holds(&sum);
+    let rho = metric(&sum, "max_density_error");
+    assert!(rho <= 0.05, "max |rho/rho0 - 1| = {rho}");
+    let void = metric(&sum, "max_void_fraction");
+    assert!(void <= 0.001, "void fraction {void}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn swallowing_coarse_keeps_the_fluid_inside_moving_walls_with_the_area_conserved() {
     // 4 px (1.6 mm) spacing, the first 0.1 s of the built-in keyframes

@@ -14,7 +14,8 @@ use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{EquationOfState, PressureContext, Result, SphError};
 
 use crate::incompressible::{
-    incompressible_eos_methods, measured_after_solve, predicted_velocity, DensityReference,
+    enclosure, incompressible_eos_methods, lifted_start, measured_after_solve, predicted_velocity,
+    DensityReference,
 };
 use crate::matrix_free::{DensityOperator, Solve, Stop};
 use crate::projection::{Projection, ProjectionStats, PROJECTION_PARAMS};
@@ -119,7 +120,7 @@ impl DfsphSettings {
 /// the inverse of Bender & Koschier's factor `alpha_i` (2017, eq. 9) in
 /// pressure units plus the walls' share `e_wi` of `p_i` in their
 /// extrapolated pressure. `rho_i` is the summation density relative to
-/// the lattice's interior sum, as in IISPH.
+/// the particle's own kernel sum at rest, as in IISPH.
 ///
 /// **Where it differs from the paper.** Bender & Koschier run the
 /// divergence-free solve at the end of a step, on the velocity at the new
@@ -323,9 +324,7 @@ impl Dfsph {
         let nl = ctx.geom.neighbours;
         let rows = nl.rows();
         let nf = ctx.n_fluid.min(rows);
-        let enclosed = threshold == 0.0
-            || ctx.geom.domain.periodic.iter().all(|&p| p)
-            || !free[..nf.min(free.len())].contains(&true);
+        let (enclosed, walled) = enclosure(ctx, threshold, &free);
         if enclosed {
             self.projection.project_measured(ctx, p, free, interior, ctx.shift)?;
             let s = self.projection.stats();
@@ -343,7 +342,7 @@ impl Dfsph {
             return Ok(());
         }
         let rho0 = self.rho0;
-        let kappa = rho0 / self.reference.mean;
+        let kappa = self.reference.kappa(rho0);
         self.op.setup(ctx, u, kappa, &interior, rho0);
         // divergence-free solve from the last p^v
         let mut pv = std::mem::take(&mut self.last_v);
@@ -354,8 +353,7 @@ impl Dfsph {
             // many iterations
             let mut pl = vec![0.0; p.len().max(rows)];
             self.projection.project_measured(ctx, &mut pl, free, interior.clone(), &[])?;
-            pv.clear();
-            pv.extend(pl[..nf].iter().map(|&q| q.max(0.0)));
+            lifted_start(&pl[..nf], walled, &mut pv);
         }
         let max_iterations = self.settings.max_iterations;
         let stop = |omega, mean_tolerance, max_tolerance| Stop {

@@ -11,7 +11,8 @@ use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{EquationOfState, PressureContext, Result, SphError};
 
 use crate::incompressible::{
-    incompressible_eos_methods, measured_after_solve, predicted_velocity, DensityReference,
+    enclosure, incompressible_eos_methods, lifted_start, measured_after_solve, predicted_velocity,
+    DensityReference,
 };
 use crate::matrix_free::{DensityOperator, Solve, Stop};
 use crate::projection::{Projection, ProjectionStats, CFL_PARAM, PROJECTION_PARAMS};
@@ -93,8 +94,10 @@ pub enum InitialGuess {
 ///              + dt sum_j m_j (du_i - du_j) . grad W_ij
 /// ```
 ///
-/// with `rho_i = rho0 S_i / S_ref` the summation density (fluid, walls and
-/// mirrors; `S_ref` the mean interior kernel sum of the first solve),
+/// with `rho_i = rho0 S_i / S_i^0` the summation density (fluid, walls and
+/// mirrors; `S_i^0` the particle's own kernel sum in the first solve that
+/// saw it interior, or the mean of the first solve's before that,
+/// `DensityReference::kappa`),
 /// `a_j = 0` for walls and mirrors, and `du` the drift's shift (XSPH,
 /// shifting; [`sph_core::PressureContext::shift`], zero without one and
 /// off the fluid). The target is `rho0` for interior
@@ -304,20 +307,16 @@ impl Iisph {
                 "the implicit ISPH scheme solves for the symmetric pressure force: use the symmetric gradient",
             ));
         }
-        // free surface by div r (the first call also sets the lattice's
-        // interior kernel sum): an enclosed fluid is declared (threshold 0),
-        // periodic along every axis, or has no free-surface particle
+        // free surface by div r (the first call also sets the references
+        // of the kernel sums)
         let threshold = self.projection.surface_threshold;
         let (free, interior) = self.reference.measure(ctx, threshold, self.rho0);
-        let enclosed = threshold == 0.0
-            || ctx.geom.domain.periodic.iter().all(|&p| p)
-            || !free[..ctx.n_fluid.min(free.len())].contains(&true);
+        let (enclosed, walled) = enclosure(ctx, threshold, &free);
         if enclosed {
-            // no free surface: the projection alone. In a closed volume the
-            // density target cannot be met (disorder raises the mean kernel
-            // sum; wall motion changes the volume), and without the clamp's
-            // p = 0 points the Jacobi iteration has no anchor and is
-            // unstable
+            // declared enclosed or periodic: the projection alone. There
+            // the density target cannot be met (disorder raises the mean
+            // kernel sum), and without the clamp's p = 0 points the Jacobi
+            // iteration has no anchor and is unstable
             self.projection.project_measured(ctx, p, free, interior, ctx.shift)?;
             let s = self.projection.stats();
             self.stats = ProjectionStats {
@@ -335,8 +334,8 @@ impl Iisph {
         let rows = ctx.geom.neighbours.rows();
         let nf = ctx.n_fluid.min(rows);
         let rho0 = self.rho0;
-        // sums of m W are densities relative to the lattice's interior sum
-        let kappa = rho0 / self.reference.mean;
+        // sums of m W are densities relative to each particle's own at rest
+        let kappa = self.reference.kappa(rho0);
         self.op.setup(ctx, u, kappa, &interior, rho0);
         // the initial iterate: the last step's pressure (or half of it,
         // Ihmsen et al. 2014, sec. 3.2), or the projection's (its smooth,
@@ -352,7 +351,7 @@ impl Iisph {
             _ => {
                 let mut pl = vec![0.0; p.len().max(rows)];
                 self.projection.project_measured(ctx, &mut pl, free, interior.clone(), ctx.shift)?;
-                pf.extend(pl[..nf].iter().map(|&q| q.max(0.0)));
+                lifted_start(&pl[..nf], walled, &mut pf);
             }
         }
         let stop = Stop { omega, max_iterations, mean_tolerance, max_tolerance };

@@ -93,11 +93,13 @@ pub(crate) struct DensityReference {
     pub(crate) mean: f64,
     /// `m_j / rho_j` of every particle of the step (scratch).
     volume: Vec<f64>,
+    /// `rho0 / S_i^0` of each fluid particle (see [`Self::kappa`]).
+    kappa: Vec<f64>,
 }
 
 impl Default for DensityReference {
     fn default() -> Self {
-        Self { reference: Vec::new(), mean: f64::NAN, volume: Vec::new() }
+        Self { reference: Vec::new(), mean: f64::NAN, volume: Vec::new(), kappa: Vec::new() }
     }
 }
 
@@ -174,13 +176,60 @@ impl DensityReference {
         }
         (free, measured)
     }
+
+    /// The factor `kappa_i = rho0 / S_i^0` that makes each fluid
+    /// particle's kernel sum `S_i` its density: its own reference where it
+    /// has one, the first solve's mean before that (after
+    /// [`Self::measure`]). A particle that starts beside a wall whose
+    /// particles do not continue the lattice (a conforming fill) has a
+    /// kernel sum of its own at rest, which the mean would read as
+    /// compression.
+    pub(crate) fn kappa(&mut self, rho0: f64) -> &[f64] {
+        let mean = self.mean;
+        self.kappa.clear();
+        self.kappa.extend(self.reference.iter().map(|&r| rho0 / if r.is_finite() { r } else { mean }));
+        &self.kappa
+    }
+}
+
+/// How the implicit schemes ([`crate::Iisph`], [`crate::Dfsph`]) treat
+/// a fluid without free surface, `(enclosed, walled)`:
+/// - `enclosed`: declared so (`surface_threshold = 0`) or periodic along
+///   every axis: the projection alone gives the pressure (without the
+///   clamp's `p = 0` points the Jacobi iteration has no anchor there);
+/// - `walled`: no free-surface particle, yet walls bound the fluid
+///   somewhere (a bolus that fills the space its walls enclose): the
+///   Jacobi iteration runs from the projection's pressure lifted to a
+///   minimum of zero ([`lifted_start`]), which anchors the smooth part
+///   that Jacobi cannot build. The projection alone would apply its
+///   pressure, whose Laplacian is not the symmetric force's, through the
+///   symmetric force: the swallowing bolus, walled in at its start, then
+///   blew up within five steps.
+pub(crate) fn enclosure<const D: usize>(
+    ctx: &PressureContext<'_, D>,
+    threshold: f64,
+    free: &[bool],
+) -> (bool, bool) {
+    let enclosed = threshold == 0.0 || ctx.geom.domain.periodic.iter().all(|&p| p);
+    let no_free = !free[..ctx.n_fluid.min(free.len())].contains(&true);
+    (enclosed, !enclosed && no_free)
+}
+
+/// The fluid's first iterate from the projection's pressure `pl`: clamped
+/// at zero, or where the fluid is `walled` ([`enclosure`]; no free
+/// surface, so the projection's pressure level is its own choice) lifted
+/// by its minimum first, so that its gradient is kept whole.
+pub(crate) fn lifted_start(pl: &[f64], walled: bool, out: &mut Vec<f64>) {
+    let lift = if walled { pl.iter().copied().fold(0.0, f64::min) } else { 0.0 };
+    out.clear();
+    out.extend(pl.iter().map(|&q| (q - lift).max(0.0)));
 }
 
 /// The measured density of the implicit schemes ([`crate::Iisph`],
 /// [`crate::Dfsph`]) after a solve, one value per row, which the solver
 /// reports and guards (`EquationOfState::measured_density`): the
-/// summation density `rho_now` (relative to the lattice's interior sum,
-/// [`DensityReference`]) of a fluid particle where it exceeds `rho0`
+/// summation density `rho_now` (relative to the particle's own kernel sum
+/// at rest, [`DensityReference::kappa`]) of a fluid particle where it exceeds `rho0`
 /// (compression, anywhere), and a deficit only for interior particles
 /// under pressure; `rho0` elsewhere. Where the clamp holds `p = 0`, or the
 /// free surface cuts the support, a deficit is a truncated support, not

@@ -93,11 +93,12 @@ pub(crate) struct Stop {
 /// The operator of one step and its buffers.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct DensityOperator {
-    /// `rho0` and `kappa dt^2` (the scale of `D^p`, with `kappa` the
-    /// summation densities' reference factor).
+    /// `rho0`.
     rho0: f64,
-    scale: f64,
-    /// Summation density of each fluid particle (times `kappa`).
+    /// `kappa_i dt^2` of each fluid particle (the scale of its `D^p`, with
+    /// `kappa_i` the reference factor of its summation density).
+    scale: Vec<f64>,
+    /// Summation density of each fluid particle (times its `kappa_i`).
     pub(crate) rho_now: Vec<f64>,
     /// Density change over the step from `u*`.
     pub(crate) d_star: Vec<f64>,
@@ -152,14 +153,15 @@ unsafe impl Send for PairOut {}
 impl DensityOperator {
     /// Build the step's operator from the neighbour list of `ctx` and the
     /// predicted velocity `u`: wall weights, the pairs' `m_j grad W_ij`
-    /// and pressure columns, summation densities (times `kappa`), `D(0)`,
-    /// the diagonal and the targets (`interior[i]` finite for an interior
-    /// particle).
+    /// and pressure columns, summation densities (times each fluid
+    /// particle's reference factor `kappa[i]`, [`DensityReference::kappa`]),
+    /// `D(0)`, the diagonal and the targets (`interior[i]` finite for an
+    /// interior particle).
     pub(crate) fn setup<const D: usize>(
         &mut self,
         ctx: &PressureContext<'_, D>,
         u: &[Vector<D>],
-        kappa: f64,
+        kappa: &[f64],
         interior: &[f64],
         rho0: f64,
     ) {
@@ -171,7 +173,6 @@ impl DensityOperator {
         let dt = ctx.dt;
         let w0 = ctx.self_kernel;
         self.rho0 = rho0;
-        self.scale = kappa * dt * dt;
         for v in [
             &mut self.rho_now,
             &mut self.d_star,
@@ -181,6 +182,7 @@ impl DensityOperator {
             &mut self.drho,
             &mut self.err,
             &mut self.next,
+            &mut self.scale,
         ] {
             v.resize(nf, 0.0);
         }
@@ -223,17 +225,25 @@ impl DensityOperator {
         self.inv_rho2.extend(rho.iter().map(|&r| 1.0 / (r * r)));
         let inv_rho2 = &self.inv_rho2;
         let inv_sw = &self.wall_inv_sw;
-        let scale = self.scale;
         let off = &self.off;
         let out = PairOut(self.mg.as_mut_ptr(), self.col.as_mut_ptr(), self.fcol.as_mut_ptr());
         let out = &out;
         let shift = ctx.shift;
         let with_shift = shift.len() >= nf && nf > 0;
-        (&mut self.rho_now[..], &mut self.d_star[..], &mut self.d_shift[..], &mut self.diag[..])
+        (
+            &mut self.rho_now[..],
+            &mut self.d_star[..],
+            &mut self.d_shift[..],
+            &mut self.diag[..],
+            &mut self.scale[..],
+        )
             .into_par_iter()
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, (r, d, ds, a))| {
+            .for_each(|(i, (r, d, ds, a, sc))| {
+                let kappa = kappa[i];
+                let scale = kappa * dt * dt;
+                *sc = scale;
                 let (idx, wv, fac) = nl.row(i);
                 let mut s = mass[i] * w0;
                 let (mut div, mut div_shift) = (0.0, 0.0);
@@ -379,7 +389,7 @@ impl DensityOperator {
         loop {
             self.wall_pressures(ctx, pf);
             self.density_response(ctx);
-            let (diag, drho, scale) = (&self.diag, &self.drho, self.scale);
+            let (diag, drho, scale) = (&self.diag, &self.drho, &self.scale);
             let (rho_now, d_star, target) = (&self.rho_now, &self.d_star, &self.target);
             let d_shift = &self.d_shift;
             let pcur: &[f64] = pf;
@@ -389,7 +399,7 @@ impl DensityOperator {
                         Solve::Divergence => (d_star[i], 0.0),
                         Solve::Density => (rho_now[i] + d_star[i] + d_shift[i], target[i]),
                     };
-                    let pred = base + scale * drho[i];
+                    let pred = base + scale[i] * drho[i];
                     let rel = (pred - t) / rho0;
                     *e = if pcur[i] > 0.0 { rel.abs() } else { rel.max(0.0) };
                     *nx = if diag[i] < 0.0 { (pcur[i] + omega * (t - pred) / diag[i]).max(0.0) } else { 0.0 };

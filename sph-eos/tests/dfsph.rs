@@ -15,7 +15,7 @@ use sph_kernels::CubicSpline;
 const N: usize = 24;
 const RHO0: f64 = 1000.0;
 
-use common::{converging_patch, max_compression, Patch as Setup};
+use common::{converging_patch, max_compression, max_own_compression, Patch as Setup};
 
 /// A jittered square patch of fluid in open space (free surface all
 /// round) with a velocity field converging at the centre by about 1 % per
@@ -57,14 +57,16 @@ fn one_solve(jitter: f64, tol: f64) -> (f64, f64, f64, usize) {
     let pmin = sys.particles().p.iter().copied().fold(f64::INFINITY, f64::min);
     let iterations = sys.eos.last_iterations().unwrap();
     let corrected: Vec<Vector<2>> = s.vel.iter().zip(&r.vel).map(|(v, a)| v + a * dt).collect();
-    (max_compression(&s, &s.vel, dt), max_compression(&s, &corrected, dt), pmin, iterations)
+    let measure = if jitter == 0.0 { max_compression } else { max_own_compression };
+    (measure(&s, &s.vel, dt), measure(&s, &corrected, dt), pmin, iterations)
 }
 
 /// On a regular lattice, after the solves the step compresses no particle
 /// by more than the tolerance asked for (1 % and 0.05 %, with a 20 %
 /// margin for the linearised density prediction); on a jittered one
-/// (0.1 dx), which starts up to 4.5 % above rho0, it is within the
-/// tolerance or at least ten times below the start. No pressure is
+/// (0.1 dx), each inner particle against its own density at the start
+/// (the scheme's reference: the jittered start is at rest), it is within
+/// the tolerance or at least ten times below the start. No pressure is
 /// negative.
 #[test]
 fn one_step_removes_the_compression_of_a_converging_flow() {
@@ -73,9 +75,8 @@ fn one_step_removes_the_compression_of_a_converging_flow() {
             let (before, after, pmin, it) = one_solve(jitter, tol);
             println!("jitter {jitter}, tolerance {tol:e}: {before:.3e} -> {after:.3e}, min p {pmin}, {it} iterations");
             assert!(before > 3.0 * 1e-3, "the field compresses too little: {before}");
-            // the jittered lattice: within the tolerance asked for, and at
-            // least tenfold (one linearised step corrects its start above
-            // rho0 only to 0.25-0.4 %, as under IISPH)
+            // the jittered lattice: within the tolerance asked for, or at
+            // least tenfold where the linearised step falls short
             let bound = if jitter == 0.0 { 1.2 * tol } else { (1.2 * tol).max(before / 10.0) };
             assert!(after <= bound, "jitter {jitter} tolerance {tol}: {before:.3e} -> {after:.3e}");
             assert!(pmin >= 0.0, "negative pressure {pmin}");

@@ -14,7 +14,7 @@ use sph_kernels::CubicSpline;
 const N: usize = 24;
 const RHO0: f64 = 1000.0;
 
-use common::{converging_patch, max_compression, Patch as Setup};
+use common::{converging_patch, max_compression, max_own_compression, Patch as Setup};
 
 /// A jittered square patch of fluid in open space (free surface all round:
 /// a fully periodic box would be enclosed, which the scheme hands to the
@@ -62,14 +62,17 @@ fn one_solve(jitter: f64, initial_guess: InitialGuess, max_tolerance: f64) -> (f
     sys.rate(0.0, dt, &state, &mut r).unwrap();
     let pmin = sys.particles().p.iter().copied().fold(f64::INFINITY, f64::min);
     let corrected: Vec<Vector<2>> = s.vel.iter().zip(&r.vel).map(|(v, a)| v + a * dt).collect();
-    (max_compression(&s, &s.vel, dt), max_compression(&s, &corrected, dt), pmin)
+    let measure = if jitter == 0.0 { max_compression } else { max_own_compression };
+    (measure(&s, &s.vel, dt), measure(&s, &corrected, dt), pmin)
 }
 
 /// The field compresses particles near the centre by ~1 % per step;
 /// on a regular lattice, after the solve the step compresses none of them
 /// by more than the tolerance asked for (the default 0.3 %, and 0.01 %; a
 /// 20 % margin for the linearised density prediction); on a jittered one
-/// (0.1 dx) the compression drops at least tenfold; from either initial
+/// (0.1 dx), each inner particle against its own density at the start
+/// (the scheme's reference: the jittered start is at rest), within the
+/// tolerance or at least tenfold below the start; from every initial
 /// guess. No pressure is negative (the clamp
 /// is the scheme's free surface and lets nothing pull).
 #[test]
@@ -85,10 +88,11 @@ fn one_implicit_solve_removes_the_compression_of_a_converging_flow() {
                     before > 3.0 * Implicit::DEFAULT.max_tolerance,
                     "the field compresses too little: {before}"
                 );
-                // the regular lattice: within the tolerance; the jittered one
-                // starts up to 4.5 % above rho0, which one linearised step
-                // corrects only to 0.25-0.4 %: at least tenfold
-                let bound = if jitter == 0.0 { 1.2 * tol } else { before / 10.0 };
+                // within the tolerance; on the jittered lattice (each
+                // particle against its own density at the start, the
+                // scheme's reference) at least tenfold where the
+                // linearised step falls short of a tight tolerance
+                let bound = if jitter == 0.0 { 1.2 * tol } else { (1.2 * tol).max(before / 10.0) };
                 assert!(
                     after <= bound,
                     "jitter {jitter} {guess:?} tolerance {tol}: {before:.3e} -> {after:.3e}"

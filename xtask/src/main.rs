@@ -372,6 +372,24 @@ const CHECKS: &[Check] = &[
         quick: true,
         expect: Expect::Finish,
     },
+    Check {
+        // issue #19's swallowing targets: the default ISPH scheme at the
+        // case's default parameters
+        label: "swallowing iisph, default parameters (issue #19 targets)",
+        case: "swallowing",
+        sets: &["eos=iisph", "snapshot_every=0.1"],
+        metrics: &[
+            ("max_outside_count", Tol::AtMost(0.0)),
+            ("max_density_error", Tol::AtMost(0.05)),
+            ("max_void_fraction", Tol::AtMost(0.001)),
+            ("max_area_error", Tol::AtMost(0.01)),
+            ("max_speed", Tol::Report(WHY_SWALLOWING)),
+            ("wall_pressure_peak", Tol::Report(WHY_SWALLOWING)),
+            ("pressure_iterations_mean", Tol::Report(WHY_COST)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
     // issue #22: the bolus comparison (bolus::BOLUSES), under the ISPH
     // row's scheme
     Check {

@@ -58,6 +58,24 @@ pub fn max_compression(s: &Patch, vel: &[Vector<2>], dt: f64) -> f64 {
     after.iter().map(|a| a / mean - 1.0).fold(0.0, f64::max)
 }
 
+/// Largest relative compression after one step of `dt` from the patch's
+/// positions with velocities `vel` of the particles of its inner half
+/// (`[0.25, 0.75)^2`, whose support the free surface does not cut),
+/// each against its own density before the step: what the implicit
+/// schemes call `rho0` for a particle, which takes its own kernel sum at
+/// rest as its reference (a jittered lattice is at rest as it starts).
+pub fn max_own_compression(s: &Patch, vel: &[Vector<2>], dt: f64) -> f64 {
+    let before = densities(&s.pos, s.m, s.h, &s.domain);
+    let moved: Vec<Vector<2>> = s.pos.iter().zip(vel).map(|(x, v)| x + v * dt).collect();
+    let after = densities(&moved, s.m, s.h, &s.domain);
+    s.pos
+        .iter()
+        .zip(before.iter().zip(&after))
+        .filter(|(x, _)| x.iter().all(|c| (0.25..0.75).contains(c)))
+        .map(|(_, (b, a))| a / b - 1.0)
+        .fold(0.0, f64::max)
+}
+
 /// An `n x n` lattice of spacing `dx` in `[0, n dx]^2`, each coordinate
 /// moved by up to `jitter dx / 2` from a fixed-seed LCG (row by row, x then
 /// y), so that a test draws the same particles on every run.
