@@ -276,10 +276,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// fluid by `dt sum_j m_j (du_i - du_j) . grad W_ij` unless the solve
     /// sees it (applied after the solve, delta-plus shifting was the
     /// larger part of DFSPH's density error on the default dam break). So
-    /// the density the solve
-    /// makes `rho0` is that of the positions the step reaches, with the
-    /// drift velocity `u* + dt a(p) + du`, and the drift applies the same
-    /// `du`, computed once at the solve's positions
+    /// the density the solve makes `rho0` is that of the positions the
+    /// step reaches, with the drift velocity `u* + dt a(p) + du`, and the
+    /// drift applies the same `du`, computed once at the solve's positions
     /// ([`SphSystem::predict_shift`]). The divergence-free part of DFSPH
     /// sees the velocity alone. XSPH is evaluated at `u*`, not at the
     /// half-step velocity of the drift. A choice of this code: Sun et al.

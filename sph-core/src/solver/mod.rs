@@ -117,8 +117,9 @@ pub struct SphSystem<const D: usize, K, E, B> {
     transport: Vec<Vector<D>>,
     /// Under an incompressible model, the regularisation's drift
     /// correction of the fluid at the last evaluation's positions, which
-    /// its pressure solve took into the predicted velocity (see
-    /// [`SphSystem::shift_in_prediction`]); valid while `shift_valid`.
+    /// its pressure solve saw as [`crate::PressureContext::shift`] and the
+    /// drift applies (see [`SphSystem::shift_in_prediction`]); valid
+    /// while `shift_valid`.
     shift: Vec<Vector<D>>,
     shift_valid: bool,
     scratch: SphState<D>,
