@@ -235,20 +235,20 @@ where
     /// One step of `dt`. On a bad state the state is rolled back to the
     /// last good one and the error returned.
     pub fn advance(&mut self) -> Result<()> {
-        self.advance_at_most(f64::INFINITY)
+        self.advance_toward(f64::INFINITY)
     }
 
-    /// One step of `min(dt, max_dt)`: [`Simulation::run_until`] clips the
-    /// last step so that the run ends at `t_end`. `dt` itself is left as
-    /// the stability-limited step.
-    fn advance_at_most(&mut self, max_dt: f64) -> Result<()> {
+    /// One step of the stability-limited `dt`, or shorter where `remaining`
+    /// seconds are left to the end of the run (see [`step_toward`]). `dt`
+    /// itself is left as the stability-limited step.
+    fn advance_toward(&mut self, remaining: f64) -> Result<()> {
         if self.adaptive {
             let (max, _) = self.system.time_step_limits(self.time, &self.state).min();
             if max.is_finite() && max > 0.0 {
                 self.dt = max;
             }
         }
-        let dt = self.dt.min(max_dt);
+        let dt = step_toward(self.dt, remaining);
         self.last_good.assign(&self.state);
         self.system.step = self.step + 1;
         let t = self.time;
@@ -279,7 +279,7 @@ where
 
     /// Advance to `t_end`, calling `output` at the start, every
     /// `output_every` seconds of simulated time, and at the end. The last
-    /// step is shortened to end at `t_end`. If a step fails, `output` gets
+    /// steps share the time left to `t_end` evenly ([`step_toward`]). If a step fails, `output` gets
     /// the last good state (`OutputReason::LastGood`) and the step's error
     /// is returned.
     pub fn run_until(
@@ -313,10 +313,7 @@ where
         // weak limit) must not make it swallow the whole run
         let eps = 1e-9 * self.dt.min(t_end).min(output_every);
         while self.time < t_end - eps {
-            // a last step within round-off of dt is taken whole
-            let remaining = t_end - self.time;
-            let max_dt = if remaining < self.dt - eps { remaining } else { f64::INFINITY };
-            if let Err(e) = self.advance_at_most(max_dt) {
+            if let Err(e) = self.advance_toward(t_end - self.time) {
                 output(self, OutputReason::LastGood)?;
                 return Err(e);
             }
@@ -337,5 +334,71 @@ where
     pub fn refresh(&mut self) -> Result<&Particles<D>> {
         self.system.refresh(self.time, self.dt, &self.state)?;
         Ok(self.system.particles())
+    }
+}
+
+/// How many of the last steps share the time left to the end of a run.
+const SHARED_LAST_STEPS: f64 = 4.0;
+
+/// The step to take at stability limit `dt` with `remaining` seconds left to
+/// the end of the run (`INFINITY`: no end in sight). Within
+/// [`SHARED_LAST_STEPS`] steps of the end, the `n = ceil(remaining / dt)`
+/// steps left each take `remaining / n`, so the run lands on its end with
+/// every step at least 3/4 of the limit (a constant limit; within round-off
+/// of it, the limit itself). A sliver of a last step would be harmless
+/// under a weakly compressible EOS, but an incompressible scheme's pressure
+/// is a function of the step (its density-invariant source goes as
+/// `1 / dt^2`), so a sliver would spoil the final state's pressure.
+fn step_toward(dt: f64, remaining: f64) -> f64 {
+    let n = (remaining / dt - 1e-9).ceil().max(1.0);
+    if n > SHARED_LAST_STEPS {
+        return dt;
+    }
+    let even = remaining / n;
+    if even >= dt * (1.0 - 1e-9) {
+        dt
+    } else {
+        even
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::step_toward;
+
+    /// Takes steps from `t` to `t_end` at a constant limit `dt`.
+    fn steps(dt: f64, t_end: f64) -> Vec<f64> {
+        let (mut t, mut out) = (0.0, Vec::new());
+        while t < t_end - 1e-9 * dt {
+            let s = step_toward(dt, t_end - t);
+            out.push(s);
+            t += s;
+        }
+        out
+    }
+
+    #[test]
+    fn the_last_steps_share_the_time_left_without_a_sliver() {
+        for (dt, t_end) in [(1.0, 10.01), (1.0, 10.5), (1.0, 10.99), (0.3, 1.0), (1e-3, 0.6773), (1.0, 0.2)] {
+            let s = steps(dt, t_end);
+            let total: f64 = s.iter().sum();
+            assert!((total - t_end).abs() <= 1e-9 * t_end, "{dt} to {t_end}: ends at {total}");
+            assert_eq!(s.len() as f64, (t_end / dt).ceil(), "{dt} to {t_end}: {} steps", s.len());
+            assert!(s.iter().all(|&x| x <= dt), "{dt} to {t_end}: a step over the limit");
+            let shortest = s.iter().cloned().fold(f64::INFINITY, f64::min);
+            if t_end > 4.0 * dt {
+                assert!(shortest >= 0.75 * dt, "{dt} to {t_end}: step {shortest}");
+            }
+        }
+    }
+
+    #[test]
+    fn whole_steps_stay_whole() {
+        // t_end a multiple of dt (up to round-off): every step is dt itself
+        for (dt, n) in [(0.1, 10), (5e-4, 4000), (1.0 / 3.0, 7)] {
+            let s = steps(dt, dt * n as f64);
+            assert_eq!(s.len(), n);
+            assert!(s.iter().all(|&x| x == dt), "{dt} x {n}");
+        }
     }
 }
