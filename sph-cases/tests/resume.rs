@@ -33,6 +33,8 @@ fn every_scheme_resumes_to_the_same_bytes() {
     let cases: &[(&str, &[&str])] = &[
         ("dam-break", &["eos={\"name\": \"iisph\", \"initial_guess\": \"last\"}", "t_end=0.1"]),
         ("dam-break", &["eos=dfsph", "t_end=0.1"]),
+        ("dam-break", &["eos=iisph", "t_end=0.1"]),
+        ("dam-break", &["eos=isph_projection", "t_end=0.1"]),
         ("dam-break", &["integrator=rk4", "boundary=ghost_no_slip", "t_end=0.06"]),
         ("hydrostatic", &["boundary=lennard_jones", "dx=0.05", "t_end=0.2"]),
         ("poiseuille", &["t_end=0.05"]),

@@ -29,6 +29,7 @@ mod dfsph;
 mod iisph;
 mod incompressible;
 mod matrix_free;
+mod ordering;
 mod projection;
 mod tait;
 

@@ -4,9 +4,12 @@
 
 use std::time::Instant;
 
+use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::solvers::Solve;
-use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, Side};
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymmetricOrdering};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, Mat, Side};
 use rayon::prelude::*;
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{
@@ -28,8 +31,13 @@ type Row = (f64, f64, Vec<(usize, f64)>);
 pub enum PressureSolver {
     /// Sparse direct factorisation with faer: Cholesky (the matrix is
     /// symmetric positive definite with wall unknowns), or LU with
-    /// [`WallPressure::Extrapolated`] (unsymmetric rows); symbolic analysis
-    /// redone each step, since the neighbour pattern changes. The default.
+    /// [`WallPressure::Extrapolated`] (unsymmetric rows). The symbolic
+    /// analysis is redone each step, since the neighbour pattern changes;
+    /// the Cholesky factor takes its fill-reducing order from the
+    /// positions by nested dissection (see `ordering.rs`), which costs less
+    /// than faer's minimum-degree analysis and gives larger dense blocks
+    /// (periodic domains, whose wrap-around couplings cross every cut, keep
+    /// the minimum-degree order). The default.
     Cholesky,
     /// Jacobi-preconditioned conjugate gradients over the same matrix (a
     /// faer sparse matrix), started from the last step's pressure.
@@ -170,10 +178,17 @@ pub struct Projection {
     stats: ProjectionStats,
     last_p: Vec<f64>,
     unknown_of: Vec<usize>,
-    triplets: Vec<Triplet<usize, usize, f64>>,
+    equations: Equations,
     rhs: Vec<f64>,
     measured: Vec<f64>,
     reference: DensityReference,
+    /// Elimination order of the unknowns (see [`crate::ordering`]): the
+    /// forward permutation, its inverse, and scratch.
+    forward: Vec<usize>,
+    inverse: Vec<usize>,
+    points: Vec<[f64; 3]>,
+    /// Values of the Cholesky factor (reused).
+    factor: Vec<f64>,
 }
 
 /// The projection's parameters (also those of the implicit scheme's
@@ -240,10 +255,14 @@ impl Projection {
             stats: ProjectionStats::default(),
             last_p: Vec::new(),
             unknown_of: Vec::new(),
-            triplets: Vec::new(),
+            equations: Equations::default(),
             rhs: Vec::new(),
             measured: Vec::new(),
             reference: DensityReference::default(),
+            forward: Vec::new(),
+            inverse: Vec::new(),
+            points: Vec::new(),
+            factor: Vec::new(),
         })
     }
 
@@ -480,9 +499,9 @@ impl Projection {
             n_unknowns -= 1;
         }
         let unknown_of = &self.unknown_of;
-        self.triplets.clear();
+        self.equations.clear();
         self.rhs.clear();
-        for (k, (diag, b, off)) in per_row.iter().enumerate() {
+        for (k, (diag, b, off)) in per_row.iter_mut().enumerate() {
             if !(diag.is_finite() && b.is_finite()) {
                 return Err(SphError::SolverFailed {
                     step: ctx.step,
@@ -492,22 +511,21 @@ impl Projection {
             }
             // an unknown without neighbours: p = 0
             let diag = if *diag > 0.0 { *diag } else { 1.0 };
-            self.triplets.push(Triplet::new(k, k, diag));
-            for &(c, v) in off {
-                self.triplets.push(Triplet::new(k, c, v));
-            }
+            off.push((k, diag));
+            self.equations.push_row(off);
             self.rhs.push(*b);
         }
         // 3. solve
         let x = if n_unknowns == 0 {
             Vec::new()
         } else {
-            let a = SparseColMat::<usize, f64>::try_new_from_triplets(n_unknowns, n_unknowns, &self.triplets)
-                .map_err(|e| SphError::SolverFailed {
-                    step: ctx.step,
-                    reason: format!("matrix: {e:?}"),
-                    residual: f64::NAN,
-                })?;
+            // the rows as faer's columns: the matrix itself where it is
+            // symmetric (wall unknowns), its transpose with extrapolated walls
+            let eq = &self.equations;
+            let a = SparseColMatRef::<usize, f64>::new(
+                SymbolicSparseColMatRef::new_checked(n_unknowns, n_unknowns, &eq.ptr, None, &eq.col),
+                &eq.val,
+            );
             match self.solver {
                 PressureSolver::Cholesky if extrapolated => {
                     let lu = a.sp_lu().map_err(|e| SphError::SolverFailed {
@@ -516,18 +534,58 @@ impl Projection {
                         residual: f64::NAN,
                     })?;
                     let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| self.rhs[i]);
-                    lu.solve_in_place(b.as_mut());
+                    // `a` is the transpose of the unsymmetric system
+                    lu.solve_transpose_in_place(b.as_mut());
                     self.stats.iterations = 0;
                     (0..n_unknowns).map(|i| b[(i, 0)]).collect()
                 }
                 PressureSolver::Cholesky => {
-                    let llt = a.sp_cholesky(Side::Lower).map_err(|e| SphError::SolverFailed {
+                    let failed = |e: String| SphError::SolverFailed {
                         step: ctx.step,
-                        reason: format!("Cholesky factorisation failed: {e:?} (singular pressure system)"),
+                        reason: format!("Cholesky factorisation failed: {e} (singular pressure system)"),
                         residual: f64::NAN,
-                    })?;
+                    };
+                    let ordering = if domain.any_periodic() {
+                        SymmetricOrdering::Amd
+                    } else {
+                        order_unknowns(
+                            pos,
+                            unknown_of,
+                            &self.equations,
+                            &mut self.points,
+                            &mut self.forward,
+                            &mut self.inverse,
+                        );
+                        SymmetricOrdering::Custom(PermRef::<usize>::new_checked(
+                            &self.forward,
+                            &self.inverse,
+                            n_unknowns,
+                        ))
+                    };
+                    let symbolic =
+                        factorize_symbolic_cholesky(a.symbolic(), Side::Lower, ordering, Default::default())
+                            .map_err(|e| failed(format!("{e:?}")))?;
+                    let par = faer::get_global_parallelism();
+                    self.factor.clear();
+                    self.factor.resize(symbolic.len_val(), 0.0);
+                    let mut stack = MemBuffer::new(
+                        symbolic
+                            .factorize_numeric_llt_scratch::<f64>(par, Default::default())
+                            .or(symbolic.solve_in_place_scratch::<f64>(1, par)),
+                    );
+                    let llt = symbolic
+                        .factorize_numeric_llt(
+                            &mut self.factor,
+                            a.as_ref(),
+                            Side::Lower,
+                            Default::default(),
+                            par,
+                            MemStack::new(&mut stack),
+                            Default::default(),
+                        )
+                        .map_err(|e| failed(format!("{e:?}")))?;
                     let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| self.rhs[i]);
-                    llt.solve_in_place(b.as_mut());
+                    llt.solve_in_place_with_conj(Conj::No, b.as_mut(), par, MemStack::new(&mut stack));
                     self.stats.iterations = 0;
                     (0..n_unknowns).map(|i| b[(i, 0)]).collect()
                 }
@@ -540,7 +598,7 @@ impl Projection {
                             }
                         }
                     }
-                    let (x, it, res) = jacobi_cg(&a, &self.rhs, x0, tolerance, max_iterations);
+                    let (x, it, res) = jacobi_cg(a, &self.rhs, x0, tolerance, max_iterations);
                     self.stats.iterations = it;
                     if res.is_nan() || res > tolerance {
                         return Err(SphError::SolverFailed {
@@ -553,7 +611,7 @@ impl Projection {
                 }
             }
         };
-        let residual = relative_residual(&self.triplets, &self.rhs, &x);
+        let residual = self.equations.relative_residual(&self.rhs, &x);
         if !residual.is_finite() || residual > 1e-4 {
             return Err(SphError::SolverFailed {
                 step: ctx.step,
@@ -586,6 +644,40 @@ impl Projection {
     }
 }
 
+/// The nested-dissection elimination order of the unknowns
+/// ([`crate::ordering`]) into `forward` (position to unknown) and `inverse`,
+/// with the longest coupling of the assembled `equations` as the
+/// separator width. `unknown_of` maps rows to unknowns (`usize::MAX`: none).
+fn order_unknowns<const D: usize>(
+    pos: &[Vector<D>],
+    unknown_of: &[usize],
+    equations: &Equations,
+    points: &mut Vec<[f64; 3]>,
+    forward: &mut Vec<usize>,
+    inverse: &mut Vec<usize>,
+) {
+    points.clear();
+    for (i, &k) in unknown_of.iter().enumerate() {
+        if k != usize::MAX {
+            let mut x = [0.0; 3];
+            x[..D].copy_from_slice(pos[i].as_slice());
+            points.push(x);
+        }
+    }
+    let mut width2 = 0.0f64;
+    for k in 0..equations.ptr.len() - 1 {
+        for &c in &equations.col[equations.ptr[k]..equations.ptr[k + 1]] {
+            width2 = width2.max((0..3).map(|a| (points[k][a] - points[c][a]).powi(2)).sum::<f64>());
+        }
+    }
+    crate::ordering::nested_dissection(points, width2.sqrt(), forward);
+    inverse.clear();
+    inverse.resize(forward.len(), 0);
+    for (q, &k) in forward.iter().enumerate() {
+        inverse[k] = q;
+    }
+}
+
 /// CG needs the symmetric system of wall unknowns; extrapolated wall rows
 /// are unsymmetric.
 fn check_solver_walls(solver: PressureSolver, walls: WallPressure) -> Result<()> {
@@ -599,18 +691,59 @@ fn check_solver_walls(solver: PressureSolver, walls: WallPressure) -> Result<()>
     Ok(())
 }
 
-/// `||A x - b|| / ||b||` over triplets.
-fn relative_residual(triplets: &[Triplet<usize, usize, f64>], b: &[f64], x: &[f64]) -> f64 {
-    let mut r: Vec<f64> = b.iter().map(|v| -v).collect();
-    for t in triplets {
-        r[t.row] += t.val * x[t.col];
+/// The assembled pressure equations, row by row (compressed sparse rows:
+/// the entries of row `k` are `ptr[k]..ptr[k + 1]`, their columns sorted and
+/// each once), built in place each step without a sort of the whole matrix.
+#[derive(Debug, Clone)]
+struct Equations {
+    ptr: Vec<usize>,
+    col: Vec<usize>,
+    val: Vec<f64>,
+}
+
+impl Default for Equations {
+    fn default() -> Self {
+        Self { ptr: vec![0], col: Vec::new(), val: Vec::new() }
     }
-    let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let nr = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if nb > 0.0 {
-        nr / nb
-    } else {
-        nr
+}
+
+impl Equations {
+    fn clear(&mut self) {
+        self.ptr.truncate(1);
+        self.col.clear();
+        self.val.clear();
+    }
+
+    /// Appends a row of entries (column, value), sorting them and summing
+    /// those of one column (a mirror ghost and its source).
+    fn push_row(&mut self, entries: &mut [(usize, f64)]) {
+        entries.sort_unstable_by_key(|e| e.0);
+        let start = self.col.len();
+        for &(c, v) in entries.iter() {
+            if self.col.len() > start && self.col.last() == Some(&c) {
+                *self.val.last_mut().unwrap() += v;
+            } else {
+                self.col.push(c);
+                self.val.push(v);
+            }
+        }
+        self.ptr.push(self.col.len());
+    }
+
+    /// `||A x - b|| / ||b||`.
+    fn relative_residual(&self, b: &[f64], x: &[f64]) -> f64 {
+        let mut nr = 0.0;
+        for (k, bk) in b.iter().enumerate() {
+            let range = self.ptr[k]..self.ptr[k + 1];
+            let ax: f64 = self.col[range.clone()].iter().zip(&self.val[range]).map(|(&c, v)| v * x[c]).sum();
+            nr += (ax - bk) * (ax - bk);
+        }
+        let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if nb > 0.0 {
+            nr.sqrt() / nb
+        } else {
+            nr.sqrt()
+        }
     }
 }
 
@@ -618,7 +751,7 @@ fn relative_residual(triplets: &[Triplet<usize, usize, f64>], b: &[f64], x: &[f6
 /// `a`, its columns read as rows, parallel mat-vec. Returns the solution,
 /// the iterations and the relative residual.
 fn jacobi_cg(
-    a: &SparseColMat<usize, f64>,
+    a: SparseColMatRef<'_, usize, f64>,
     b: &[f64],
     mut x: Vec<f64>,
     tol: f64,
