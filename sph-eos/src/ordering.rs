@@ -13,9 +13,10 @@
 const LEAF: usize = 16;
 
 /// The nested-dissection order of `points` (in up to three dimensions;
-/// indices into it, written to `order`): every pair of points closer than `width` must be coupled
-/// through the order's separators for the fill bound to hold, but any
-/// width gives a valid elimination order.
+/// indices into it, written to `order`), with slabs `width` wide as the
+/// separators. They separate only if `width` is at least the longest
+/// coupling of the matrix; any width still gives a valid elimination
+/// order, a narrower one just a larger fill.
 pub(crate) fn nested_dissection(points: &[[f64; 3]], width: f64, order: &mut Vec<usize>) {
     order.clear();
     let mut ids: Vec<usize> = (0..points.len()).collect();

@@ -279,9 +279,9 @@ where
 
     /// Advance to `t_end`, calling `output` at the start, every
     /// `output_every` seconds of simulated time, and at the end. The last
-    /// steps share the time left to `t_end` evenly ([`step_toward`]). If a step fails, `output` gets
-    /// the last good state (`OutputReason::LastGood`) and the step's error
-    /// is returned.
+    /// (up to four) steps share the time left to `t_end` evenly, so that
+    /// none is a sliver. If a step fails, `output` gets the last good state
+    /// (`OutputReason::LastGood`) and the step's error is returned.
     pub fn run_until(
         &mut self,
         t_end: f64,
