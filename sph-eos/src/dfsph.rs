@@ -397,7 +397,6 @@ impl Dfsph {
         // density guard judges the state)
         let limited = !dens.stalled && (dens.mean > mean_tol || dens.max > max_tol);
         // the rows' pressures of the final iterate (walls extrapolated)
-        self.op.wall_pressures(ctx, &pt);
         let pall = self.op.pressures();
         p[..rows].copy_from_slice(pall);
         measured_after_solve(&mut self.measured, &self.op.rho_now, pall, &interior, rho0, rows);

@@ -375,7 +375,6 @@ impl Iisph {
             });
         }
         // the rows' pressures of the final iterate (walls extrapolated)
-        self.op.wall_pressures(ctx, &pf);
         let pall = self.op.pressures();
         p[..rows].copy_from_slice(pall);
         self.last_p.clear();

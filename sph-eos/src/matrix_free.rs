@@ -140,6 +140,12 @@ pub(crate) struct DensityOperator {
     /// Error and next iterate, per fluid particle.
     err: Vec<f64>,
     next: Vec<f64>,
+    /// The iterate that `p`, `q`, `acc` and `drho` are the response of
+    /// (the one the last [`Self::jacobi`] returned; empty after
+    /// [`Self::setup`]): a solve that starts from it skips its first
+    /// application of the operator, as DFSPH's constant-density solve
+    /// does from the divergence-free solve's result.
+    evaluated: Vec<f64>,
 }
 
 /// Raw pointers to the pair buffers, written at disjoint ranges (one
@@ -173,6 +179,7 @@ impl DensityOperator {
         let dt = ctx.dt;
         let w0 = ctx.self_kernel;
         self.rho0 = rho0;
+        self.evaluated.clear();
         for v in [
             &mut self.rho_now,
             &mut self.d_star,
@@ -299,7 +306,7 @@ impl DensityOperator {
     /// The rows' pressures from the fluid's `pf` into [`Self::pressures`]:
     /// walls by eq. (27) with the clamp `p_w >= 0` (dry walls and other
     /// rows 0).
-    pub(crate) fn wall_pressures<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, pf: &[f64]) {
+    fn wall_pressures<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, pf: &[f64]) {
         let nl = ctx.geom.neighbours;
         let nf = pf.len();
         let (inv_sw, wg) = (&self.wall_inv_sw, &self.wall_g);
@@ -322,7 +329,7 @@ impl DensityOperator {
         });
     }
 
-    /// The rows' pressures of the last [`Self::wall_pressures`].
+    /// The rows' pressures of the iterate the last [`Self::jacobi`] returned.
     pub(crate) fn pressures(&self) -> &[f64] {
         &self.p
     }
@@ -365,9 +372,9 @@ impl DensityOperator {
     }
 
     /// One relaxed Jacobi solve of `what` for the fluid pressures `pf`
-    /// (the initial iterate on entry, the last on return; the rows'
-    /// pressures of the last iterate are not computed: call
-    /// [`Self::wall_pressures`]). It stops after at least one update once
+    /// (the initial iterate on entry, the last on return, whose rows'
+    /// pressures, walls extrapolated, are then [`Self::pressures`]). It
+    /// stops after at least one update once
     /// both errors are within `stop`'s tolerances, on a stall, at the
     /// iteration limit, or on a non-finite error.
     pub(crate) fn jacobi<const D: usize>(
@@ -386,9 +393,16 @@ impl DensityOperator {
         let mut rises = 0;
         let (mut mean, mut max);
         let mut stalled = false;
+        // the response of `pf` may be at hand from the last solve (the
+        // same bits: the same values the two calls would compute)
+        let mut current = self.evaluated.len() == nf
+            && self.evaluated.iter().zip(pf.iter()).all(|(a, b)| a.to_bits() == b.to_bits());
         loop {
-            self.wall_pressures(ctx, pf);
-            self.density_response(ctx);
+            if !current {
+                self.wall_pressures(ctx, pf);
+                self.density_response(ctx);
+            }
+            current = false;
             let (diag, drho, scale) = (&self.diag, &self.drho, &self.scale);
             let (rho_now, d_star, target) = (&self.rho_now, &self.d_star, &self.target);
             let d_shift = &self.d_shift;
@@ -435,6 +449,8 @@ impl DensityOperator {
             std::mem::swap(pf, &mut self.next);
             it += 1;
         }
+        self.evaluated.clear();
+        self.evaluated.extend_from_slice(pf);
         Outcome { iterations: it, mean, max, stalled, omega }
     }
 }
