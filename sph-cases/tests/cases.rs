@@ -157,6 +157,38 @@ fn dfsph_keeps_the_shifted_dam_break_within_one_percent_density() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// DFSPH started from the still tank's hydrostatic pressure
+/// (`cold_start = initial`) holds issue #19's still-tank bounds from the
+/// first output on: a pressure L2 error of at most 1 % and a speed of at
+/// most 0.5 % of sqrt(g H), over 1 s, with the quintic spline at h = dx,
+/// whose lattice sums are within 0.1 % of the continuum's (the cubic
+/// spline's at h = 1.3 dx are 1 % off, and the discrete balance with them
+/// sits 1.03 % below rho g (H - y)). From the projection's cold start the
+/// first output reads 1.9 %.
+#[test]
+fn dfsph_from_the_hydrostatic_start_holds_the_still_tank() {
+    let dir = tempdir("still-dfsph");
+    let s = scene(
+        "hydrostatic",
+        &[
+            "eos=dfsph",
+            "eos.cold_start=initial",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=1",
+            "snapshot_every=1",
+            "output.vtk=false",
+        ],
+    );
+    let sum = run_in(&s, &dir);
+    assert!(sum.error.is_none(), "stopped: {:?}", sum.error);
+    let l2 = metric(&sum, "max_pressure_l2_rel_error");
+    assert!(l2 <= 0.01, "pressure L2 error {l2} at worst");
+    let v = metric(&sum, "max_speed_over_run_over_sqrt_gH");
+    assert!(v <= 0.005, "max speed {v} sqrt(g H)");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The Poiseuille conformance test of the viscosity registry: every
 /// registered model runs the start-up Poiseuille flow (20 particles
 /// across, to t = 0.225 s) against its reference, with the L2 error of the

@@ -120,6 +120,15 @@ pub trait EquationOfState: Send + Sync {
     /// checkpoint. Default: nothing to take.
     fn restore_carried(&mut self, _carried: &[f64]) {}
 
+    /// The pressure of the initial state, one value per fluid particle,
+    /// where the scene starts every fluid particle from one (a hydrostatic
+    /// start: `rho0 g` times the depth below its region's top): a model
+    /// that carries its pressure from step to step may take it as the last
+    /// pressure of its first solve. Called once, before the first step; a
+    /// resumed run then restores [`Self::carried`] over it. Default:
+    /// ignored.
+    fn start_pressure(&mut self, _p: &[f64]) {}
+
     /// Fluid particles were taken out of the run: `keep[i]` says whether
     /// fluid particle `i` stays. Default: [`Self::carried`] compacted as
     /// one value per row with the fluid rows first (those beyond

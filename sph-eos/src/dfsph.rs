@@ -47,6 +47,29 @@ pub struct DfsphSettings {
     pub omega: f64,
     /// Velocity CFL number `C` of the time step `C h / |v|max` (`cfl`).
     pub cfl: f64,
+    /// Where the first solve's `p^v` comes from (`cold_start`).
+    pub cold_start: ColdStart,
+}
+
+/// The first `p^v` of [`Dfsph`] (its parameter `cold_start`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColdStart {
+    /// The projection's pressure (the scheme's field `projection`, solved
+    /// directly), lifted to a minimum of 0 in a walled-in fluid: the smooth
+    /// global part that Jacobi builds only over many iterations. The
+    /// default; also the start after an enclosed step or a change in the
+    /// number of fluid particles, whatever this says.
+    Projection,
+    /// The scene's initial pressure, where it starts every fluid particle
+    /// from one (a hydrostatic start, [`EquationOfState::start_pressure`];
+    /// otherwise the projection's). On a lattice the projection's
+    /// Laplacian is not the divergence of the symmetric force, so a still
+    /// column's projected pressure is off by a few per cent, and the warm
+    /// start carries that on: in the still tank with the quintic spline at
+    /// h = dx, 1.9 % at the first output, against 0.2 % over 10 s from
+    /// this start. A column that is not in balance at the start, as the
+    /// dam break's, is better started from the projection.
+    Initial,
 }
 
 impl DfsphSettings {
@@ -68,6 +91,7 @@ impl DfsphSettings {
         max_iterations: 100,
         omega: 0.5,
         cfl: 0.3,
+        cold_start: ColdStart::Projection,
     };
 }
 
@@ -144,7 +168,8 @@ impl DfsphSettings {
 /// A cold start (the first solve, or the first after an enclosed step or
 /// a change in the number of fluid particles) takes `p^v` from the
 /// projection (its field `projection`): the smooth global part that
-/// Jacobi builds only over many iterations.
+/// Jacobi builds only over many iterations; the first solve may instead
+/// take the scene's initial pressure ([`ColdStart`]).
 ///
 /// An enclosed fluid (a free-surface threshold of 0, periodic along every
 /// axis, or no free-surface particle) is solved by the projection, its
@@ -228,6 +253,12 @@ impl Registered for Dfsph {
                 1.0,
             ),
             ParamSpec::number("cfl", "1", "velocity CFL number C of dt = C h / |v|max", 0.3, 0.01, 1.0),
+            ParamSpec::choice(
+                "cold_start",
+                "first p^v: the projection's pressure, or the scene's initial (hydrostatic) pressure where every fluid particle has one",
+                "projection",
+                &["projection", "initial"],
+            ),
             PROJECTION_PARAMS[0],
             PROJECTION_PARAMS[1],
             PROJECTION_PARAMS[2],
@@ -295,6 +326,17 @@ impl Dfsph {
             max_iterations: p.number("max_iterations") as usize,
             omega: p.number("omega"),
             cfl: p.number("cfl"),
+            cold_start: match p.name("cold_start") {
+                "initial" => ColdStart::Initial,
+                "projection" => ColdStart::Projection,
+                other => {
+                    return Err(SphError::invalid(
+                        "eos.cold_start",
+                        other,
+                        "not a DFSPH cold start (projection, initial)",
+                    ))
+                }
+            },
         };
         let projection = Projection::from_params(p, ctx)?;
         let d = Self::new(ctx.rho0, ctx.c0 / 10.0)?.with_settings(settings)?.with_projection(projection);
@@ -435,6 +477,15 @@ impl EquationOfState for Dfsph {
         if let Some((&omega, last_v)) = carried.split_last() {
             self.omega = omega;
             self.last_v = last_v.to_vec();
+        }
+    }
+
+    /// With [`ColdStart::Initial`], the first solve's `p^v` (clamped at
+    /// 0) in place of the projection's; otherwise ignored.
+    fn start_pressure(&mut self, p: &[f64]) {
+        if self.settings.cold_start == ColdStart::Initial {
+            self.last_v.clear();
+            self.last_v.extend(p.iter().map(|&q| q.max(0.0)));
         }
     }
 

@@ -34,7 +34,7 @@ mod projection;
 mod tait;
 
 pub use desbrun::Desbrun;
-pub use dfsph::{Dfsph, DfsphSettings, DfsphStats};
+pub use dfsph::{ColdStart, Dfsph, DfsphSettings, DfsphStats};
 pub use iisph::{Iisph, Implicit, InitialGuess};
 pub use projection::{PressureSolver, Projection, ProjectionStats, WallPressure};
 pub use tait::Tait;
@@ -116,6 +116,9 @@ macro_rules! registry {
             }
             fn restore_carried(&mut self, carried: &[f64]) {
                 match self { $(AnyEos::$variant(e) => e.restore_carried(carried),)* }
+            }
+            fn start_pressure(&mut self, p: &[f64]) {
+                match self { $(AnyEos::$variant(e) => e.start_pressure(p),)* }
             }
             fn remove_fluid(&mut self, keep: &[bool]) {
                 match self { $(AnyEos::$variant(e) => e.remove_fluid(keep),)* }

@@ -1048,6 +1048,30 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        // the cubic spline's lattice sums at h = 1.3 dx are 1 % off (the
+        // discrete balance of the row above sits 1.03 % below rho g (H -
+        // y)); the quintic's at h = dx within 0.1 %. The projection's cold
+        // start is off by 1.9 % at the first output, which the warm start
+        // carries on: this row starts from the scene's hydrostatic pressure
+        label: "dfsph: hydrostatic, 10 s, quintic spline h = dx, hydrostatic start (issue #19 target)",
+        case: "hydrostatic",
+        sets: &[
+            "eos=dfsph",
+            "eos.cold_start=initial",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=10",
+            "snapshot_every=5",
+        ],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+            ("max_density_error", Tol::Report(WHY_ISPH)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "stability: dfsph dam-break dx=0.03, to 3 s",
         case: "dam-break",
         sets: &["eos=dfsph", "t_end=3", "snapshot_every=1"],

@@ -1733,7 +1733,7 @@ fn build<const D: usize>(
     k: &dyn crate::runner::KernelInfo<D>,
 ) -> Result<Setup<D>> {
     let n = &scene.numerics;
-    let eos = make_eos(scene, pl.c0)?;
+    let mut eos = make_eos(scene, pl.c0)?;
     let g = pl.gravity.norm();
     let up = if g > 0.0 { -pl.gravity / g } else { Vector::<D>::zeros() };
     let hydro = |x: &Vector<D>, top: f64| {
@@ -1747,6 +1747,16 @@ fn build<const D: usize>(
     let pos: Vec<Vector<D>> = pl.fluid.iter().map(|f| f.0).collect();
     let vel: Vec<Vector<D>> = pl.fluid.iter().map(|f| f.1).collect();
     let rho: Vec<f64> = pl.fluid.iter().map(|(x, _, s)| s.map_or(n.rho0, |s| hydro(x, s))).collect();
+    // an incompressible scheme that carries its pressure starts from the
+    // hydrostatic one where every fluid particle has it
+    if eos.incompressible() && !pl.fluid.is_empty() && pl.fluid.iter().all(|f| f.2.is_some()) {
+        let p: Vec<f64> = pl
+            .fluid
+            .iter()
+            .map(|(x, _, s)| s.map_or(0.0, |top| n.rho0 * g * (top - x.dot(&up)).max(0.0)))
+            .collect();
+        eos.start_pressure(&p);
+    }
     let mass = k.mass();
     let boundary: Box<dyn sph_core::Boundary<D>> = if pl.bodies.bodies().is_empty() {
         Box::new(sph_core::NoBoundary)
