@@ -65,10 +65,11 @@ pub enum ColdStart {
     /// otherwise the projection's). On a lattice the projection's
     /// Laplacian is not the divergence of the symmetric force, so a still
     /// column's projected pressure is off by a few per cent, and the warm
-    /// start carries that on: in the still tank with the quintic spline at
-    /// h = dx, 1.9 % at the first output, against 0.2 % over 10 s from
-    /// this start. A column that is not in balance at the start, as the
-    /// dam break's, is better started from the projection.
+    /// start carries that on (the validate row "dfsph: hydrostatic, 10 s,
+    /// quintic spline h = dx, hydrostatic start" runs this start). A column
+    /// that is not in balance at the start, as the dam break's, is better
+    /// started from the projection: from its hydrostatic pressure the
+    /// solves take more iterations over the whole run.
     Initial,
 }
 

@@ -1747,8 +1747,9 @@ fn build<const D: usize>(
     let pos: Vec<Vector<D>> = pl.fluid.iter().map(|f| f.0).collect();
     let vel: Vec<Vector<D>> = pl.fluid.iter().map(|f| f.1).collect();
     let rho: Vec<f64> = pl.fluid.iter().map(|(x, _, s)| s.map_or(n.rho0, |s| hydro(x, s))).collect();
-    // an incompressible scheme that carries its pressure starts from the
-    // hydrostatic one where every fluid particle has it
+    // the hydrostatic pressure, where every fluid particle has one, offered
+    // to an incompressible scheme as its first warm start (DFSPH takes it
+    // with cold_start = initial)
     if eos.incompressible() && !pl.fluid.is_empty() && pl.fluid.iter().all(|f| f.2.is_some()) {
         let p: Vec<f64> = pl
             .fluid
