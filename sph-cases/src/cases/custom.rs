@@ -1736,8 +1736,10 @@ fn build<const D: usize>(
     let mut eos = make_eos(scene, pl.c0)?;
     let g = pl.gravity.norm();
     let up = if g > 0.0 { -pl.gravity / g } else { Vector::<D>::zeros() };
+    // the hydrostatic pressure below a region's top, and its density
+    let p_hydro = |x: &Vector<D>, top: f64| n.rho0 * g * (top - x.dot(&up)).max(0.0);
     let hydro = |x: &Vector<D>, top: f64| {
-        let rho = eos.density_from_pressure(n.rho0 * g * (top - x.dot(&up)).max(0.0) + eos.pressure(n.rho0));
+        let rho = eos.density_from_pressure(p_hydro(x, top) + eos.pressure(n.rho0));
         if rho.is_finite() && rho > 0.0 {
             rho
         } else {
@@ -1754,7 +1756,7 @@ fn build<const D: usize>(
         let p: Vec<f64> = pl
             .fluid
             .iter()
-            .map(|(x, _, s)| s.map_or(0.0, |top| n.rho0 * g * (top - x.dot(&up)).max(0.0)))
+            .map(|(x, _, s)| s.map_or(0.0, |top| p_hydro(x, top)))
             .collect();
         eos.start_pressure(&p);
     }
