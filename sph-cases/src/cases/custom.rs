@@ -1753,11 +1753,7 @@ fn build<const D: usize>(
     // to an incompressible scheme as its first warm start (DFSPH takes it
     // with cold_start = initial)
     if eos.incompressible() && !pl.fluid.is_empty() && pl.fluid.iter().all(|f| f.2.is_some()) {
-        let p: Vec<f64> = pl
-            .fluid
-            .iter()
-            .map(|(x, _, s)| s.map_or(0.0, |top| p_hydro(x, top)))
-            .collect();
+        let p: Vec<f64> = pl.fluid.iter().map(|(x, _, s)| s.map_or(0.0, |top| p_hydro(x, top))).collect();
         eos.start_pressure(&p);
     }
     let mass = k.mass();
