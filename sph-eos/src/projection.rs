@@ -821,6 +821,20 @@ impl EquationOfState for Projection {
         (self.cfl > 0.0).then_some(self.cfl)
     }
 
+    /// Under `solver = cg` the last solve's pressure, CG's start in the
+    /// next step (so that a resumed run iterates from the same start);
+    /// nothing under Cholesky, which needs none.
+    fn carried(&self) -> Vec<f64> {
+        match self.solver {
+            PressureSolver::ConjugateGradient { .. } => self.last_p.clone(),
+            PressureSolver::Cholesky => Vec::new(),
+        }
+    }
+
+    fn restore_carried(&mut self, carried: &[f64]) {
+        self.last_p = carried.to_vec();
+    }
+
     /// The CG iterations of the last solve (`None` under Cholesky).
     fn last_iterations(&self) -> Option<usize> {
         matches!(self.solver, PressureSolver::ConjugateGradient { .. }).then_some(self.stats.iterations)
