@@ -9,15 +9,19 @@
 //! positions and velocities, fluid and wall densities) as little-endian
 //! `f64`, so that
 //! every number comes back bit for bit. It is written to a temporary name
-//! and renamed. At a checkpoint the run forgets its neighbour lists and
-//! the integrator's stored evaluation, as a resumed run starts without
-//! them: from there both compute the same numbers in the same order.
+//! and renamed. After the state come what the run carries into its next
+//! step ([`sph_core::Continuation`]): the integrator's stored rate, if any
+//! (its positions, velocities and densities), and the positions every
+//! particle had at the last neighbour search, from which a resumed run
+//! builds the same neighbour lists, and the drift's stored shift. So writing a checkpoint changes
+//! nothing in the run, and a resumed run computes the same numbers in the
+//! same order as the run left alone.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use sph_core::{Result, SphError, SphState, Vector};
+use sph_core::{Continuation, Result, SphError, SphState, Vector};
 
 use crate::output::write_atomic;
 
@@ -26,7 +30,7 @@ pub const CHECKPOINT: &str = "checkpoint.bin";
 
 const MAGIC: &str = "SPH-CHECKPOINT";
 /// Bumped when the layout changes; a checkpoint of another format is refused.
-pub const FORMAT: u32 = 4;
+pub const FORMAT: u32 = 5;
 
 /// What the runner carries across a checkpoint besides the particles.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,6 +75,30 @@ pub struct Header {
     pub inputs: Vec<(String, u64)>,
     /// The particles taken out of the run so far ([`removed_record`]).
     pub removed: Vec<RemovedRecord>,
+    /// The time of the integrator's stored rate, as bits (`None`: it
+    /// stores none); the rate follows the state in the file.
+    pub rate_time_bits: Option<u64>,
+    /// The densities of the stored rate (fluid, then walls).
+    pub rate_rho: usize,
+    /// Particles (fluid, walls, ghosts) of the neighbour lists' reference,
+    /// whose positions come last in the file (0: no valid list).
+    pub neighbour_rows: usize,
+    /// The boundary's sources at that search.
+    pub neighbour_source: Vec<u32>,
+    /// Fluid particles of the drift's stored shift, whose vectors follow
+    /// the neighbour positions (0: none).
+    pub shift_rows: usize,
+}
+
+impl Header {
+    /// The header's record of `c`, the continuation written with it.
+    pub fn set_continuation<const D: usize>(&mut self, c: &Continuation<D>) {
+        self.rate_time_bits = c.rate.as_ref().map(|(t, _)| t.to_bits());
+        self.rate_rho = c.rate.as_ref().map_or(0, |(_, r)| r.rho.len());
+        self.neighbour_rows = c.neighbour_pos.len();
+        self.neighbour_source.clone_from(&c.neighbour_source);
+        self.shift_rows = c.shift.len();
+    }
 }
 
 /// A particle taken out of the run ([`sph_core::Removed`]), its numbers
@@ -151,27 +179,55 @@ pub fn same_inputs(dir: &Path, header: &Header, now: &[(String, u64)]) -> Result
     }
 }
 
-/// Write `header` and `state` to `dir/checkpoint.bin`.
-pub fn write<const D: usize>(dir: &Path, header: &Header, state: &SphState<D>) -> Result<()> {
+/// Write `header`, `state` and the continuation `c` to
+/// `dir/checkpoint.bin` (the header's record of `c` is set here).
+pub fn write<const D: usize>(
+    dir: &Path,
+    header: &Header,
+    state: &SphState<D>,
+    c: &Continuation<D>,
+) -> Result<()> {
     let path = dir.join(CHECKPOINT);
-    let json = serde_json::to_string(header).map_err(|e| SphError::io(&path, e))?;
+    let mut header = header.clone();
+    header.set_continuation(c);
+    let json = serde_json::to_string(&header).map_err(|e| SphError::io(&path, e))?;
     let mut bytes = format!("{MAGIC}\n{}\n{json}", json.len()).into_bytes();
-    bytes.reserve(8 * (2 * D * state.pos.len() + state.rho.len()));
-    for v in state.pos.iter().chain(&state.vel) {
+    bytes.reserve(
+        8 * (4 * D * state.pos.len() + 2 * state.rho.len() + D * (c.neighbour_pos.len() + c.shift.len())),
+    );
+    let mut put = |s: &SphState<D>| {
+        for v in s.pos.iter().chain(&s.vel) {
+            for k in 0..D {
+                bytes.extend_from_slice(&v[k].to_le_bytes());
+            }
+        }
+        for r in &s.rho {
+            bytes.extend_from_slice(&r.to_le_bytes());
+        }
+    };
+    put(state);
+    if let Some((_, rate)) = &c.rate {
+        if rate.pos.len() != state.pos.len() || rate.vel.len() != state.vel.len() {
+            return Err(SphError::invalid(
+                "checkpoint",
+                path.display(),
+                "the integrator's stored rate has another particle count than the state",
+            ));
+        }
+        put(rate);
+    }
+    for v in c.neighbour_pos.iter().chain(&c.shift) {
         for k in 0..D {
             bytes.extend_from_slice(&v[k].to_le_bytes());
         }
-    }
-    for r in &state.rho {
-        bytes.extend_from_slice(&r.to_le_bytes());
     }
     write_atomic(&path, &bytes)
 }
 
 /// Read `dir/checkpoint.bin` for a run of `scene_json` in `D` dimensions:
-/// its header and state. A missing file, another scene, version, format
-/// or dimension is an error saying which.
-pub fn read<const D: usize>(dir: &Path, scene_json: &str) -> Result<(Header, SphState<D>)> {
+/// its header, state and continuation. A missing file, another scene,
+/// version, format or dimension is an error saying which.
+pub fn read<const D: usize>(dir: &Path, scene_json: &str) -> Result<(Header, SphState<D>, Continuation<D>)> {
     let path = dir.join(CHECKPOINT);
     let refuse = |why: String| SphError::invalid("--resume", path.display(), why);
     let bytes = match std::fs::read(&path) {
@@ -214,17 +270,30 @@ pub fn read<const D: usize>(dir: &Path, scene_json: &str) -> Result<(Header, Sph
     }
     let data = &rest[len..];
     let (n, m) = (header.n_fluid, header.n_rho);
-    if data.len() != 8 * (2 * D * n + m) {
+    let rate_words = if header.rate_time_bits.is_some() { 2 * D * n + header.rate_rho } else { 0 };
+    if data.len() != 8 * (2 * D * n + m + rate_words + D * (header.neighbour_rows + header.shift_rows)) {
         return Err(bad());
     }
     let mut words = data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")));
-    let mut vectors = |count: usize| -> Vec<Vector<D>> {
-        (0..count).map(|_| Vector::<D>::from_fn(|_, _| words.next().expect("length checked"))).collect()
-    };
-    let pos = vectors(n);
-    let vel = vectors(n);
-    let rho = words.collect();
-    Ok((header, SphState { pos, vel, rho }))
+    let st = take_state(&mut words, n, m);
+    let rate = header.rate_time_bits.map(|t| (f64::from_bits(t), take_state(&mut words, n, header.rate_rho)));
+    let neighbour_pos = take_vectors(&mut words, header.neighbour_rows);
+    let shift = take_vectors(&mut words, header.shift_rows);
+    let c = Continuation { rate, neighbour_pos, neighbour_source: header.neighbour_source.clone(), shift };
+    Ok((header, st, c))
+}
+
+/// The next `count` vectors of `words` (the length was checked).
+fn take_vectors<const D: usize>(words: &mut impl Iterator<Item = f64>, count: usize) -> Vec<Vector<D>> {
+    (0..count).map(|_| Vector::<D>::from_fn(|_, _| words.next().expect("length checked"))).collect()
+}
+
+/// The next state of `words`: `n` positions and velocities, `m` densities.
+fn take_state<const D: usize>(words: &mut impl Iterator<Item = f64>, n: usize, m: usize) -> SphState<D> {
+    let pos = take_vectors(words, n);
+    let vel = take_vectors(words, n);
+    let rho = words.by_ref().take(m).collect();
+    SphState { pos, vel, rho }
 }
 
 /// Where two scenes' JSON first differ, for the message: the line of the

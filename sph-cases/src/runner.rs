@@ -22,7 +22,6 @@ use crate::checkpoint;
 use crate::output::{num, Csv, CsvLog, Manifest, Summary};
 use crate::scene::Scene;
 use crate::vtk::VtkSeries;
-use sph_core::integrate::Integrator as _;
 
 /// Everything a case hands to the runner.
 pub struct Setup<const D: usize> {
@@ -463,7 +462,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     }
     let scene_json = scene.to_json();
     let resumed = if opts.resume {
-        let (h, state) = checkpoint::read::<D>(out, &scene_json)?;
+        let (h, state, continuation) = checkpoint::read::<D>(out, &scene_json)?;
         checkpoint::same_inputs(out, &h, &inputs)?;
         sim.restore_removed(checkpoint::removed_from(&h)?)?;
         if state.pos.len() != sim.state.pos.len() || state.rho.len() != sim.state.rho.len() {
@@ -477,11 +476,8 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
         sim.time = f64::from_bits(h.time_bits);
         sim.step = h.step;
         sim.dt = f64::from_bits(h.dt_bits);
-        // as the run that wrote the checkpoint did after writing it
-        sim.integrator.reset();
-        sim.system.forget_neighbours();
+        sim.resume_with(continuation, &h.eos.iter().map(|&b| f64::from_bits(b)).collect::<Vec<_>>())?;
         observer.restore(&h.observer)?;
-        sim.system.eos.restore_carried(&h.eos.iter().map(|&b| f64::from_bits(b)).collect::<Vec<_>>());
         Some(h)
     } else {
         None
@@ -657,11 +653,13 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
                 eos: sim.system.eos.carried().into_iter().map(f64::to_bits).collect(),
                 inputs: inputs.clone(),
                 removed: checkpoint::removed_record(&sim.removed),
+                rate_time_bits: None,
+                rate_rho: 0,
+                neighbour_rows: 0,
+                neighbour_source: Vec::new(),
+                shift_rows: 0,
             };
-            checkpoint::write(out, &header, &sim.state)?;
-            // a resumed run starts with neither (see crate::checkpoint)
-            sim.integrator.reset();
-            sim.system.forget_neighbours();
+            checkpoint::write(out, &header, &sim.state, &sim.continuation())?;
         }
         if snap || checkpoint {
             running_summary(scene, out, &files, step, t, start.elapsed().as_secs_f64())?;

@@ -103,3 +103,37 @@ fn outputs_do_not_change_the_trajectory() {
         assert!(finals[0] == finals[1], "{eos}: the final snapshot depends on the output interval");
     }
 }
+
+/// A checkpoint changes nothing in the run that writes it: it saves what
+/// the next step reads (the integrator's stored rate, the neighbour lists'
+/// reference, the drift's shift) instead of making the run forget it. So
+/// the final state is the same bytes with a checkpoint at every fifth of
+/// the run or none before the end (the snapshot interval sets them).
+#[test]
+fn checkpoints_do_not_change_the_trajectory() {
+    let cases: &[(&str, &[&str])] = &[
+        ("dam-break", &["t_end=0.06"]),
+        ("dam-break", &["eos=dfsph", "t_end=0.1"]),
+        ("dam-break", &["eos={\"name\": \"iisph\", \"initial_guess\": \"last\"}", "t_end=0.1"]),
+        ("hydrostatic", &["boundary=ghost_no_slip", "dx=0.05", "t_end=0.2"]),
+    ];
+    for (case, sets) in cases {
+        let mut sets = sets.to_vec();
+        sets.push("output.vtk=true");
+        let mut finals = Vec::new();
+        for (k, parts) in [5.0, 1.0].into_iter().enumerate() {
+            let mut s = scene(case, &sets);
+            s.numerics.snapshot_every = s.numerics.t_end / parts;
+            let dir = tempdir(&format!("ck{k}"));
+            run(&s, &dir, &RunOptions::quiet()).unwrap_or_else(|e| panic!("{case} {sets:?}: {e}"));
+            let pvd = String::from_utf8(bytes(&dir, "snapshot.pvd")).unwrap();
+            let last = pvd.rsplit("file=\"").next().unwrap().split('"').next().unwrap().to_string();
+            let csv = String::from_utf8(bytes(&dir, "diagnostics.csv")).unwrap();
+            let last_row = csv.lines().last().unwrap().to_string();
+            finals.push((bytes(&dir, &last), last_row));
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        assert!(finals[0].1 == finals[1].1, "{case} {sets:?}: the last row depends on the checkpoints");
+        assert!(finals[0].0 == finals[1].0, "{case} {sets:?}: the final snapshot depends on the checkpoints");
+    }
+}

@@ -79,4 +79,16 @@ pub trait Integrator<S: OdeState>: Send {
 
     /// Forget cached rates (call after changing the state from outside).
     fn reset(&mut self) {}
+
+    /// The rate kept for the next step and the time it was evaluated at
+    /// (a leapfrog's second kick, the next step's first), if any. A
+    /// checkpoint saves it, so that a resumed run takes the step that the
+    /// run left alone takes, without evaluating anew. Default: none.
+    fn stored_rate(&self) -> Option<(f64, &S)> {
+        None
+    }
+
+    /// Take back a rate that [`Self::stored_rate`] gave (a resumed run).
+    /// Default: nothing is stored.
+    fn restore_rate(&mut self, _t: f64, _rate: &S) {}
 }

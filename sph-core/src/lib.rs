@@ -87,8 +87,8 @@ pub use particles::{ParticleKind, Particles};
 pub use registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 pub use regularisation::{Regularisation, SHIFTING_SURFACE_ZONE};
 pub use solver::{
-    DensityMode, OutOfBounds, OutputReason, PressureGradient, Removed, Simulation, SphConfig, SphState,
-    SphSystem, TimeStepLimits, DEFAULT_NEIGHBOUR_SKIN,
+    Continuation, DensityMode, OutOfBounds, OutputReason, PressureGradient, Removed, Simulation, SphConfig,
+    SphState, SphSystem, TimeStepLimits, DEFAULT_NEIGHBOUR_SKIN,
 };
 pub use viscosity::Viscosity;
 

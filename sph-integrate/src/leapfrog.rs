@@ -80,6 +80,15 @@ impl<S: OdeState> Integrator<S> for Leapfrog<S> {
     fn reset(&mut self) {
         self.acc_time = None;
     }
+
+    fn stored_rate(&self) -> Option<(f64, &S)> {
+        Some((self.acc_time?, self.acc.as_ref()?))
+    }
+
+    fn restore_rate(&mut self, t: f64, rate: &S) {
+        self.acc = Some(rate.clone());
+        self.acc_time = Some(t);
+    }
 }
 
 impl<S> Default for Leapfrog<S> {

@@ -113,6 +113,14 @@ macro_rules! registry {
             fn reset(&mut self) {
                 match self { $(AnyIntegrator::$t(i) => Integrator::<S>::reset(i),)* }
             }
+
+            fn stored_rate(&self) -> Option<(f64, &S)> {
+                match self { $(AnyIntegrator::$t(i) => i.stored_rate(),)* }
+            }
+
+            fn restore_rate(&mut self, t: f64, rate: &S) {
+                match self { $(AnyIntegrator::$t(i) => i.restore_rate(t, rate),)* }
+            }
         }
     };
 }

@@ -35,7 +35,7 @@ mod state;
 mod time_step;
 
 pub use config::{DensityMode, OutOfBounds, PressureGradient, SphConfig, DEFAULT_NEIGHBOUR_SKIN};
-pub use simulation::{OutputReason, Removed, Simulation};
+pub use simulation::{Continuation, OutputReason, Removed, Simulation};
 pub use state::SphState;
 pub use time_step::TimeStepLimits;
 
@@ -208,9 +208,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     }
 
     /// Forget the neighbour lists, so that the next evaluation searches
-    /// afresh. A checkpoint does this, so that a run resumed from it (which
-    /// starts with no lists) and the run that wrote it go on with the same
-    /// lists, and so bit for bit alike.
+    /// afresh (after particles are taken out; a checkpoint keeps them, see
+    /// [`crate::Continuation`]).
     pub fn forget_neighbours(&mut self) {
         self.verlet.forget();
         self.evaluated_at = None;

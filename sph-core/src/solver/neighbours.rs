@@ -58,6 +58,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 b.len()
             )));
         }
+        let (radius, skin, split) = self.search_settings();
         // fluid then boundary particles (large arrays in parallel chunks,
         // see `par`)
         let all = &mut self.all;
@@ -85,23 +86,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         par::fill(&mut all.p, 0.0);
         par::assign(&mut self.source, &b.source);
         let h = self.config.h;
-        let radius = self.kernel.support(h);
         let domain = &self.config.domain;
-        // Wall rows need their wall neighbours only for a summation density
-        // or walls whose own re-spacing enters their continuity density.
-        let split =
-            if self.config.density == DensityMode::Continuity && !self.boundary.wall_pairs_in_continuity() {
-                nf
-            } else {
-                usize::MAX
-            };
-        let mut skin = self.config.neighbour_skin * radius;
-        for k in 0..D {
-            if domain.periodic[k] {
-                // three cells of the skinned radius along the axis
-                skin = skin.min(domain.length(k) / 3.0 - radius).max(0.0);
-            }
-        }
         if skin == 0.0 {
             self.cells.rebuild(&all.pos, radius, domain)?;
             self.stats.t_cell_list += t0.elapsed().as_secs_f64();
@@ -137,6 +122,91 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             self.nlist.filter_with_kernel(&all.pos, &self.kernel, h, domain)?;
         }
         self.stats.pairs = self.nlist.n_pairs();
+        Ok(())
+    }
+
+    /// The kernel's support radius, the Verlet skin (0: no Verlet lists)
+    /// and the split of the rows (see `NeighbourList::build_candidates`).
+    fn search_settings(&self) -> (f64, f64, usize) {
+        let nf = self.n_fluid();
+        let radius = self.kernel.support(self.config.h);
+        let domain = &self.config.domain;
+        // Wall rows need their wall neighbours only for a summation density
+        // or walls whose own re-spacing enters their continuity density.
+        let split =
+            if self.config.density == DensityMode::Continuity && !self.boundary.wall_pairs_in_continuity() {
+                nf
+            } else {
+                usize::MAX
+            };
+        let mut skin = self.config.neighbour_skin * radius;
+        for k in 0..D {
+            if domain.periodic[k] {
+                // three cells of the skinned radius along the axis
+                skin = skin.min(domain.length(k) / 3.0 - radius).max(0.0);
+            }
+        }
+        (radius, skin, split)
+    }
+
+    /// What the Verlet candidate lists were built from: the position of
+    /// every particle (fluid, walls, ghosts) at that search and the
+    /// boundary's sources then; both empty where no list is valid. A
+    /// checkpoint saves them ([`crate::Continuation`]).
+    pub fn neighbour_reference(&self) -> (&[Vector<D>], &[u32]) {
+        (&self.verlet.pos, &self.verlet.source)
+    }
+
+    /// The drift's shift that the last pressure solve predicted
+    /// ([`SphSystem::shift_in_prediction`]), which the next drift applies
+    /// at the same positions; empty where none is valid. It was computed
+    /// from the velocities of that evaluation (a leapfrog's half-step
+    /// ones), which a checkpoint does not hold, so it saves the shift.
+    pub fn drift_shift(&self) -> &[Vector<D>] {
+        if self.shift_valid {
+            &self.shift
+        } else {
+            &[]
+        }
+    }
+
+    /// Take back a shift that [`Self::drift_shift`] gave (empty: none).
+    pub fn restore_drift_shift(&mut self, shift: Vec<Vector<D>>) {
+        self.shift_valid = !shift.is_empty();
+        self.shift = shift;
+    }
+
+    /// Build the candidate lists again from a reference that
+    /// [`Self::neighbour_reference`] gave, as the run that saved it had
+    /// them: the same search over the same positions, so the same lists
+    /// in the same order. An empty reference forgets the lists; one of
+    /// another particle count than the boundary gives now is an error.
+    pub fn restore_neighbour_reference(&mut self, pos: Vec<Vector<D>>, source: Vec<u32>) -> Result<()> {
+        let (radius, skin, split) = self.search_settings();
+        if pos.is_empty() || skin == 0.0 {
+            self.forget_neighbours();
+            return Ok(());
+        }
+        let nw = self.boundary.n_wall_particles();
+        let rows = self.n_fluid() + nw;
+        if pos.len() != self.n_fluid() + source.len() || source.len() < nw {
+            return Err(SphError::InvalidGeometry(format!(
+                "the neighbour reference holds {} positions and {} boundary sources, which do not fit {rows} fluid and wall particles",
+                pos.len(),
+                source.len()
+            )));
+        }
+        let domain = &self.config.domain;
+        self.cells.rebuild(&pos, radius + skin, domain)?;
+        self.nlist.build_candidates(&pos, rows, radius + skin, domain, &self.cells, split);
+        self.stats.candidate_pairs = self.nlist.n_candidates();
+        let v = &mut self.verlet;
+        v.pos = pos;
+        v.source = source;
+        v.rows = rows;
+        v.split = split;
+        self.evaluated_at = None;
+        self.shift_valid = false;
         Ok(())
     }
 }

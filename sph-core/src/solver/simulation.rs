@@ -3,7 +3,7 @@
 //! good state when a step goes bad.
 
 use super::{SphState, SphSystem};
-use crate::integrate::{Integrator, OdeState};
+use crate::integrate::{DynamicalSystem, Integrator, OdeState};
 use crate::{require_positive, Boundary, EquationOfState, Kernel, Particles, Result, SphError, Vector};
 
 /// Why the output callback of [`Simulation::run_until`] is called.
@@ -38,6 +38,28 @@ pub struct Removed<const D: usize> {
     pub vel: Vector<D>,
     /// Its mass.
     pub mass: f64,
+}
+
+/// What a run carries from one step into the next besides its state, the
+/// pressure model's carried values and the particles taken out: the
+/// integrator's stored rate (with the time it was evaluated at) and what
+/// the neighbour lists were built from. A checkpoint saves it
+/// ([`Simulation::continuation`]) and a resumed run takes it back
+/// ([`Simulation::resume_with`]), so that a checkpoint changes nothing in
+/// the run that writes it, and the output interval (which sets the
+/// checkpoints) does not change the trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Continuation<const D: usize> {
+    /// The integrator's stored rate and its time ([`Integrator::stored_rate`]).
+    pub rate: Option<(f64, SphState<D>)>,
+    /// Every particle's position at the last neighbour search (empty: no
+    /// list is valid) ([`SphSystem::neighbour_reference`]).
+    pub neighbour_pos: Vec<Vector<D>>,
+    /// The boundary's sources at that search.
+    pub neighbour_source: Vec<u32>,
+    /// The drift's shift the last pressure solve predicted (empty: none)
+    /// ([`SphSystem::drift_shift`]).
+    pub shift: Vec<Vector<D>>,
 }
 
 /// A system, its integrator and its state, advanced with a fixed time step.
@@ -327,6 +349,44 @@ where
             }
         }
         output(self, OutputReason::Final)
+    }
+
+    /// What this run carries into its next step (see [`Continuation`]).
+    pub fn continuation(&self) -> Continuation<D> {
+        let (pos, source) = self.system.neighbour_reference();
+        Continuation {
+            rate: self.integrator.stored_rate().map(|(t, r)| (t, r.clone())),
+            neighbour_pos: pos.to_vec(),
+            neighbour_source: source.to_vec(),
+            shift: self.system.drift_shift().to_vec(),
+        }
+    }
+
+    /// Go on from a checkpoint: `state`, `time`, `step` and `dt` already
+    /// set to the checkpoint's, `continuation` and the pressure model's
+    /// `carried` values as the run that wrote it had them. The neighbour
+    /// lists are built again from their reference; the evaluation that
+    /// ended the last step, and the output's refresh after it, are done
+    /// again at the same state, for the lists and the particle arrays
+    /// that the next step reads before it evaluates; then the pressure
+    /// model takes back its carried values (which that evaluation's solve
+    /// changed), the system the drift's shift (which that evaluation
+    /// computed from the state's velocities, not the half-step ones of the
+    /// run's) and the integrator its stored rate. So the next step starts
+    /// from what the run left alone had.
+    pub fn resume_with(&mut self, continuation: Continuation<D>, carried: &[f64]) -> Result<()> {
+        let Continuation { rate, neighbour_pos, neighbour_source, shift } = continuation;
+        self.system.restore_neighbour_reference(neighbour_pos, neighbour_source)?;
+        let mut r = self.state.zeros_like();
+        self.system.kick_rate(self.time, self.dt, &self.state, &mut r)?;
+        self.system.refresh(self.time, self.dt, &self.state)?;
+        self.system.eos.restore_carried(carried);
+        self.system.restore_drift_shift(shift);
+        match rate {
+            Some((t, rate)) => self.integrator.restore_rate(t, &rate),
+            None => self.integrator.reset(),
+        }
+        Ok(())
     }
 
     /// Refresh densities and pressures of all particles for the current
