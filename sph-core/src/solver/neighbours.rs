@@ -157,8 +157,9 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         (&self.verlet.pos, &self.verlet.source)
     }
 
-    /// The drift's shift that the last pressure solve predicted
-    /// ([`SphSystem::shift_in_prediction`]), which the next drift applies
+    /// The drift's shift that the last pressure solve predicted (under an
+    /// incompressible scheme with a drift regularisation other than the
+    /// transport velocity), which the next drift applies
     /// at the same positions; empty where none is valid. It was computed
     /// from the velocities of that evaluation (a leapfrog's half-step
     /// ones), which a checkpoint does not hold, so it saves the shift.
