@@ -13,9 +13,9 @@
 //! step ([`sph_core::Continuation`]): the integrator's stored rate, if any
 //! (its positions, velocities and densities), and the positions every
 //! particle had at the last neighbour search, from which a resumed run
-//! builds the same neighbour lists, and the drift's stored shift. So writing a checkpoint changes
-//! nothing in the run, and a resumed run computes the same numbers in the
-//! same order as the run left alone.
+//! builds the same neighbour lists, and the drift's stored shift. So
+//! writing a checkpoint changes nothing in the run, and a resumed run
+//! computes the same numbers in the same order as the run left alone.
 
 use std::path::Path;
 

@@ -42,8 +42,9 @@ pub struct Removed<const D: usize> {
 
 /// What a run carries from one step into the next besides its state, the
 /// pressure model's carried values and the particles taken out: the
-/// integrator's stored rate (with the time it was evaluated at) and what
-/// the neighbour lists were built from. A checkpoint saves it
+/// integrator's stored rate (with the time it was evaluated at), what
+/// the neighbour lists were built from, and the drift's shift that the
+/// last incompressible solve predicted. A checkpoint saves it
 /// ([`Simulation::continuation`]) and a resumed run takes it back
 /// ([`Simulation::resume_with`]), so that a checkpoint changes nothing in
 /// the run that writes it, and the output interval (which sets the
