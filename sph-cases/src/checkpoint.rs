@@ -30,7 +30,7 @@ pub const CHECKPOINT: &str = "checkpoint.bin";
 
 const MAGIC: &str = "SPH-CHECKPOINT";
 /// Bumped when the layout changes; a checkpoint of another format is refused.
-pub const FORMAT: u32 = 5;
+pub const FORMAT: u32 = 6;
 
 /// What the runner carries across a checkpoint besides the particles.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

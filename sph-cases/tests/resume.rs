@@ -36,6 +36,7 @@ fn every_scheme_resumes_to_the_same_bytes() {
         ("dam-break", &["eos=iisph", "t_end=0.1"]),
         ("dam-break", &["eos=isph_projection", "t_end=0.1"]),
         ("dam-break", &["eos={\"name\": \"isph_projection\", \"solver\": \"cg\"}", "t_end=0.05"]),
+        ("dam-break", &["eos={\"name\": \"iisph\", \"solver\": \"cg\"}", "t_end=0.05"]),
         ("dam-break", &["integrator=rk4", "boundary=ghost_no_slip", "t_end=0.06"]),
         ("hydrostatic", &["boundary=lennard_jones", "dx=0.05", "t_end=0.2"]),
         ("poiseuille", &["t_end=0.05"]),

@@ -15,10 +15,10 @@ use sph_core::{EquationOfState, PressureContext, Result, SphError};
 
 use crate::incompressible::{
     enclosure, incompressible_eos_methods, lifted_start, measured_after_solve, predicted_velocity,
-    DensityReference,
+    retain_fluid_rows, DensityReference,
 };
 use crate::matrix_free::{DensityOperator, Solve, Stop};
-use crate::projection::{Projection, ProjectionStats, PROJECTION_PARAMS};
+use crate::projection::{split_carried, Projection, ProjectionStats, PROJECTION_PARAMS};
 use crate::{AnyEos, EosContext};
 
 /// Settings of [`Dfsph`], each a scene parameter of the same name.
@@ -466,19 +466,30 @@ impl EquationOfState for Dfsph {
         Self::SPEC.name
     }
 
-    /// The last step's `p^v`, one per fluid particle, then the
-    /// relaxation weight in use.
+    /// The last step's `p^v`, one per fluid particle, and the relaxation
+    /// weight in use; then what its projection carries (CG's start, under
+    /// `solver = cg`).
     fn carried(&self) -> Vec<f64> {
-        let mut c = self.last_v.clone();
-        c.push(self.omega);
-        c
+        let mut own = self.last_v.clone();
+        own.push(self.omega);
+        self.projection.carry_with(&own)
     }
 
     fn restore_carried(&mut self, carried: &[f64]) {
-        if let Some((&omega, last_v)) = carried.split_last() {
-            self.omega = omega;
-            self.last_v = last_v.to_vec();
+        if let Some((own, projection)) = split_carried(carried) {
+            if let Some((&omega, last_v)) = own.split_last() {
+                self.omega = omega;
+                self.last_v = last_v.to_vec();
+            }
+            self.projection.restore_carried(projection);
         }
+    }
+
+    /// `p^v`'s and the projection's rows of the particles taken out are
+    /// dropped.
+    fn remove_fluid(&mut self, keep: &[bool]) {
+        retain_fluid_rows(&mut self.last_v, keep);
+        self.projection.remove_fluid(keep);
     }
 
     /// With [`ColdStart::Initial`], the first solve's `p^v` (clamped at

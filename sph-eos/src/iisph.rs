@@ -12,10 +12,10 @@ use sph_core::{EquationOfState, PressureContext, Result, SphError};
 
 use crate::incompressible::{
     enclosure, incompressible_eos_methods, lifted_start, measured_after_solve, predicted_velocity,
-    DensityReference,
+    retain_fluid_rows, DensityReference,
 };
 use crate::matrix_free::{DensityOperator, Solve, Stop};
-use crate::projection::{Projection, ProjectionStats, CFL_PARAM, PROJECTION_PARAMS};
+use crate::projection::{split_carried, Projection, ProjectionStats, CFL_PARAM, PROJECTION_PARAMS};
 use crate::{AnyEos, EosContext};
 
 /// Settings of the implicit scheme.
@@ -396,12 +396,23 @@ impl EquationOfState for Iisph {
     fn name(&self) -> &'static str {
         Self::SPEC.name
     }
-    /// The last solve's pressure (the warm start of `initial_guess = last`).
+    /// The last solve's pressure (the warm start of `initial_guess = last`),
+    /// then what its projection carries (CG's start, under `solver = cg`).
     fn carried(&self) -> Vec<f64> {
-        self.last_p.clone()
+        self.projection.carry_with(&self.last_p)
     }
+
     fn restore_carried(&mut self, carried: &[f64]) {
-        self.last_p = carried.to_vec();
+        let (own, projection) = split_carried(carried).unwrap_or_default();
+        self.last_p = own.to_vec();
+        self.projection.restore_carried(projection);
+    }
+
+    /// The last pressure's and the projection's rows of the particles
+    /// taken out are dropped.
+    fn remove_fluid(&mut self, keep: &[bool]) {
+        retain_fluid_rows(&mut self.last_p, keep);
+        self.projection.remove_fluid(keep);
     }
 
     fn velocity_cfl(&self) -> Option<f64> {

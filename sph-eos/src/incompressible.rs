@@ -225,6 +225,17 @@ pub(crate) fn lifted_start(pl: &[f64], walled: bool, out: &mut Vec<f64>) {
     out.extend(pl.iter().map(|&q| (q - lift).max(0.0)));
 }
 
+/// Drops the values of the fluid particles taken out of the run
+/// (`keep[i]` false) from a vector with one value per row, the fluid rows
+/// first; rows past `keep.len()` stay. A vector shorter than the fluid
+/// (none yet) is left alone.
+pub(crate) fn retain_fluid_rows(values: &mut Vec<f64>, keep: &[bool]) {
+    if values.len() >= keep.len() {
+        let mut k = keep.iter();
+        values.retain(|_| *k.next().unwrap_or(&true));
+    }
+}
+
 /// The measured density of the implicit schemes ([`crate::Iisph`],
 /// [`crate::Dfsph`]) after a solve, one value per row, which the solver
 /// reports and guards (`EquationOfState::measured_density`): the

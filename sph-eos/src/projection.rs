@@ -326,6 +326,17 @@ impl Projection {
         self.stats
     }
 
+    /// What a scheme that owns this projection carries across a
+    /// checkpoint: the scheme's own values, then what the projection
+    /// carries ([`EquationOfState::carried`]: CG's start), then the count
+    /// of the scheme's own values. [`split_carried`] takes it apart.
+    pub(crate) fn carry_with(&self, own: &[f64]) -> Vec<f64> {
+        let mut c = own.to_vec();
+        c.extend(self.carried());
+        c.push(own.len() as f64);
+        c
+    }
+
     /// The pressure of the last solve (rows of its neighbour list).
     pub(crate) fn last_pressure(&self) -> &[f64] {
         &self.last_p
@@ -808,6 +819,15 @@ fn jacobi_cg(
     }
     let res = r.iter().map(|v| v * v).sum::<f64>().sqrt() / nb;
     (x, max_it, res)
+}
+
+/// The scheme's own values and its projection's, from what
+/// [`Projection::carry_with`] gave; `None` for anything else (an empty
+/// vector, a count that does not fit).
+pub(crate) fn split_carried(carried: &[f64]) -> Option<(&[f64], &[f64])> {
+    let (&count, rest) = carried.split_last()?;
+    let own = count as usize;
+    (count >= 0.0 && count.fract() == 0.0 && own <= rest.len()).then(|| rest.split_at(own))
 }
 
 impl EquationOfState for Projection {

@@ -113,8 +113,10 @@ fn bad_dfsph_settings_are_refused_by_name() {
 }
 
 /// The warm start: the divergence-free pressure of the last step, one
-/// per fluid particle and the relaxation weight; restored as given; a
-/// removal keeps the rows that stay, in order, and the weight.
+/// per fluid particle and the relaxation weight, then the projection's
+/// part (nothing under Cholesky) and the count of the scheme's own values;
+/// restored as given; a removal keeps the rows that stay, in order, and
+/// the weight.
 #[test]
 fn the_warm_start_is_carried_restored_and_compacted() {
     let s = setup(0.1);
@@ -124,9 +126,10 @@ fn the_warm_start_is_carried_restored_and_compacted() {
     sys.rate(0.0, 4e-3, &state, &mut r).unwrap();
     let nf = s.pos.len();
     let carried = sys.eos.carried();
-    // p^v per fluid particle, then the relaxation weight in use
-    assert_eq!(carried.len(), nf + 1);
+    // p^v per fluid particle, the relaxation weight in use, the count of both
+    assert_eq!(carried.len(), nf + 2);
     assert_eq!(carried[nf], DfsphSettings::DEFAULT.omega);
+    assert_eq!(carried[nf + 1], (nf + 1) as f64);
     assert!(carried[..nf].iter().any(|&p| p > 0.0), "no divergence pressure carried");
     let mut eos = sys.eos.clone();
     let mut keep = vec![true; nf];
@@ -134,7 +137,7 @@ fn the_warm_start_is_carried_restored_and_compacted() {
     keep[nf - 1] = false;
     eos.remove_fluid(&keep);
     let mut expect: Vec<f64> = carried.iter().zip(&keep).filter(|(_, &k)| k).map(|(&p, _)| p).collect();
-    expect.push(carried[nf]);
+    expect.extend([carried[nf], nf as f64 - 1.0]);
     assert_eq!(eos.carried(), expect);
     let mut fresh = dfsph(DfsphSettings::DEFAULT);
     fresh.restore_carried(&carried);
@@ -201,6 +204,11 @@ fn an_enclosed_fluid_is_solved_by_the_projection() {
     let scale = projection.iter().fold(0.0f64, |m, p| m.max(p.abs()));
     assert!(scale > 1.0, "the field should need a pressure: {scale}");
     assert_eq!(p, projection);
-    // the relaxation weight only
-    assert_eq!(carried, [DfsphSettings::DEFAULT.omega], "warm-start values carried out of an enclosed step");
+    // the relaxation weight only, and its count (the projection carries
+    // nothing under Cholesky)
+    assert_eq!(
+        carried,
+        [DfsphSettings::DEFAULT.omega, 1.0],
+        "warm-start values carried out of an enclosed step"
+    );
 }

@@ -8,7 +8,7 @@ use sph_core::{
     DensityMode, Domain, DynamicalSystem, EquationOfState, NoBoundary, OdeState, PressureGradient, SphConfig,
     SphError, SphSystem, Vector,
 };
-use sph_eos::{AnyEos, Iisph, Implicit, InitialGuess, Projection};
+use sph_eos::{AnyEos, Iisph, Implicit, InitialGuess, PressureSolver, Projection};
 use sph_kernels::CubicSpline;
 
 const N: usize = 24;
@@ -212,4 +212,42 @@ fn the_time_step_follows_the_cfl_setting() {
         .unwrap()
         .with_settings(Implicit { cfl: 1.5, ..Implicit::DEFAULT })
         .is_err());
+}
+
+/// What IISPH carries under `solver = cg`: its last pressure, one per row,
+/// then its projection's (CG's start, also one per row), then the count of
+/// its own; restored as given; a removal drops the fluid rows taken out
+/// from both parts, in order.
+#[test]
+fn the_last_pressure_and_cg_start_are_carried_restored_and_compacted() {
+    let s = setup(0.1);
+    let cg = PressureSolver::ConjugateGradient { tolerance: 1e-8, max_iterations: 500 };
+    let projection = Projection::new(RHO0, 1.0).unwrap().with_solver(cg).unwrap();
+    let eos = Iisph::new(RHO0, 1.0).unwrap().with_projection(projection);
+    let mut sys = system_with(&s, AnyEos::Iisph(Box::new(eos)), None);
+    let state = sys.initial_state(s.pos.clone(), s.vel.clone()).unwrap();
+    let mut r = state.zeros_like();
+    sys.rate(0.0, 4e-3, &state, &mut r).unwrap();
+    let nf = s.pos.len();
+    let carried = sys.eos.carried();
+    // no walls: one row per fluid particle in each part
+    assert_eq!(carried.len(), 2 * nf + 1);
+    assert_eq!(carried[2 * nf], nf as f64);
+    assert!(carried[..nf].iter().any(|&p| p > 0.0), "no last pressure carried");
+    assert!(carried[nf..2 * nf].iter().any(|&p| p != 0.0), "no CG start carried");
+    let mut eos = sys.eos.clone();
+    let mut keep = vec![true; nf];
+    keep[3] = false;
+    keep[nf - 1] = false;
+    eos.remove_fluid(&keep);
+    let part = |v: &[f64]| v.iter().zip(&keep).filter(|(_, &k)| k).map(|(&p, _)| p).collect::<Vec<f64>>();
+    let mut expect = part(&carried[..nf]);
+    expect.extend(part(&carried[nf..2 * nf]));
+    expect.push((nf - 2) as f64);
+    assert_eq!(eos.carried(), expect);
+    let mut fresh = sys.eos.clone();
+    fresh.restore_carried(&[]);
+    assert_ne!(fresh.carried(), carried);
+    fresh.restore_carried(&carried);
+    assert_eq!(fresh.carried(), carried);
 }
