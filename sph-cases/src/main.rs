@@ -136,7 +136,11 @@ fn main() -> ExitCode {
             let stop = StopSignal::install()?;
             signal.get_or_insert(stop.clone());
             let outcome = rayon::scope(|_| {
-                run(&scene, &out, &RunOptions { quiet, stop: Some(stop), overwrite, resume })
+                run(
+                    &scene,
+                    &out,
+                    &RunOptions { quiet, stop: Some(stop), overwrite, resume, after_step: None },
+                )
             });
             if let Ok(s) = &outcome {
                 println!("{}: {:.2} s", s.case, s.wall_time_s);

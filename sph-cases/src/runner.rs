@@ -87,12 +87,27 @@ pub struct RunOptions {
     pub overwrite: bool,
     /// Go on from the output folder's checkpoint (`--resume`).
     pub resume: bool,
+    /// Called after every step of the time loop, before the output of that
+    /// time (if any): between two calls with no output between them, only
+    /// the step itself ran. For tools that look at a step alone (the test
+    /// that a step allocates nothing).
+    pub after_step: Option<StepHook>,
 }
 
 impl RunOptions {
     /// No progress bar, no stop signal: for runs inside tests and tools.
     pub fn quiet() -> Self {
-        Self { quiet: true, stop: None, overwrite: false, resume: false }
+        Self { quiet: true, stop: None, overwrite: false, resume: false, after_step: None }
+    }
+}
+
+/// A function [`RunOptions::after_step`] calls after every step.
+#[derive(Clone)]
+pub struct StepHook(pub Arc<dyn Fn() + Send + Sync>);
+
+impl std::fmt::Debug for StepHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("StepHook")
     }
 }
 
@@ -555,6 +570,9 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
     // (seconds, steps) of the stretches between outputs
     let mut stepping = (0.0f64, 0u64);
     let stop = || {
+        if let Some(hook) = &opts.after_step {
+            (hook.0)();
+        }
         let sig = opts.stop.as_ref()?.requested()?;
         Some(format!("stopped by {}", StopSignal::signal_name(sig)))
     };

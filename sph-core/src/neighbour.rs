@@ -167,7 +167,7 @@ impl<const D: usize> CellList<D> {
                 ))
             })?;
         }
-        self.cell_of.resize(pos.len(), 0);
+        crate::par::resize_with_room(&mut self.cell_of, pos.len(), 0);
         let grid = self.grid;
         self.cell_of
             .par_iter_mut()
@@ -175,6 +175,12 @@ impl<const D: usize> CellList<D> {
             .for_each(|(c, x)| *c = grid.linear(&grid.cell_coords(x)));
         // Stable counting sort.
         self.cell_start.clear();
+        // the cells follow the particles' bounding box, which a spreading
+        // fluid widens: room for twice as many (the cells are a few times
+        // fewer than the particles)
+        if self.cell_start.capacity() < total + 1 {
+            self.cell_start.reserve_exact(2 * (total + 1));
+        }
         self.cell_start.resize(total + 1, 0);
         for &c in &self.cell_of {
             self.cell_start[c + 1] += 1;
@@ -183,8 +189,11 @@ impl<const D: usize> CellList<D> {
             self.cell_start[c + 1] += self.cell_start[c];
         }
         self.sorted.clear();
-        self.sorted.resize(pos.len(), 0);
+        crate::par::resize_with_room(&mut self.sorted, pos.len(), 0);
         self.fill.clear();
+        if self.fill.capacity() < total {
+            self.fill.reserve_exact(2 * total);
+        }
         self.fill.extend_from_slice(&self.cell_start[..total]);
         for (i, &c) in self.cell_of.iter().enumerate() {
             self.sorted[self.fill[c]] = i as u32;
@@ -297,6 +306,9 @@ pub struct NeighbourList {
     /// Number of positions the candidates were built on (`None`: no
     /// candidate lists).
     candidates_for: Option<usize>,
+    /// Candidates per row each block has room for (see
+    /// [`NeighbourList::build_candidates`]).
+    room: usize,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -309,6 +321,11 @@ struct Block {
     /// Verlet candidates: `cand_start[l]..cand_start[l + 1]` indexes `cand`.
     cand_start: Vec<u32>,
     cand: Vec<u32>,
+    /// Candidates the block has room for, in `cand` and in the filter's
+    /// arrays (see [`NeighbourList::build_candidates`]).
+    room: usize,
+    /// The most candidates of one row in the last search.
+    longest: usize,
 }
 
 /// `(W_ij, (dW/dr)/r)` of a pair at distance `r` (zero gradient for
@@ -426,7 +443,10 @@ fn filter_block<const D: usize, K: Kernel<D>>(
     fc: &FilterConsts,
 ) {
     let periodic = domain.any_periodic();
-    let cap = blk.cand.len();
+    // as long as the room the search reserved for the candidates
+    // (`build_candidates`), so that a later search's fit without another
+    // allocation
+    let cap = blk.room.max(blk.cand.len());
     if blk.idx.len() < cap {
         blk.idx.resize(cap, 0);
         blk.w.resize(cap, 0.0);
@@ -540,10 +560,35 @@ impl NeighbourList {
             blk.cand_start.push(0);
             blk.start.clear();
             blk.start.push(0);
+            blk.longest = 0;
             for i in b * BLOCK..((b + 1) * BLOCK).min(rows) {
+                let before = blk.cand.len();
                 search_row_into(pos, i, split, r2max, domain, cells, &mut blk.cand);
+                blk.longest = blk.longest.max(blk.cand.len() - before);
                 blk.cand_start.push(blk.cand.len() as u32);
                 blk.start.push(0);
+            }
+        });
+        // Room in every block for each of its rows to hold `room`
+        // candidates, and two rows more for the search's scratch (a run of
+        // cells before it is compacted). `room` is a quarter more than the
+        // longest row of any block so far: a row at the free surface that
+        // later moves into the fluid, or a compression, then finds the room
+        // there, and later searches and filters allocate nothing. A block
+        // reserves again (at the `room` of that time) only when one of its
+        // own rows outgrows the room it has.
+        let most = self.blocks.iter().map(|b| b.longest).max().unwrap_or(0);
+        if most > self.room {
+            self.room = most + most / 4;
+        }
+        let room = self.room;
+        self.blocks.par_iter_mut().enumerate().with_max_len(1).for_each(|(b, blk)| {
+            let rows_here = ((b + 1) * BLOCK).min(rows) - b * BLOCK + 2;
+            if blk.room < rows_here * blk.longest.max(1) {
+                blk.room = rows_here * room;
+                if blk.cand.capacity() < blk.room {
+                    blk.cand.reserve_exact(blk.room - blk.cand.len());
+                }
             }
         });
         self.rows = rows;

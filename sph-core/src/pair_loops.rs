@@ -121,11 +121,11 @@ fn forces<const D: usize, const P: u8, V: ViscosityModel>(
     if (P == P_SYMMETRIC || V::FORM == PairForm::Radial) && P != P_DIFFERENCE && V::FORM != PairForm::Vector {
         // every pair term a scalar times r_ij: the staged row
         let avx2 = crate::simd::use_avx2();
-        out.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each(|(i, out)| {
-            let (nbrs, _, facs) = nl.row(i);
-            // the scratch of each worker thread lives as long as the thread:
-            // no allocation in a time step once it has grown
-            STAGE.with_borrow_mut(|st| {
+        // the scratch lives on the stack of each task
+        out.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each_init(
+            Stage::new,
+            |st, (i, out)| {
+                let (nbrs, _, facs) = nl.row(i);
                 #[cfg(target_arch = "x86_64")]
                 if avx2 {
                     // SAFETY: `use_avx2` checked that this CPU has AVX2; the
@@ -135,8 +135,8 @@ fn forces<const D: usize, const P: u8, V: ViscosityModel>(
                 }
                 let _ = avx2;
                 *out = force_row_staged::<D, P, V>(i, nbrs, facs, data, prm, visc, st);
-            })
-        });
+            },
+        );
         return;
     }
     out.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each(|(i, out)| {
@@ -145,44 +145,32 @@ fn forces<const D: usize, const P: u8, V: ViscosityModel>(
     });
 }
 
-thread_local! {
-    /// Per-thread scratch of [`force_row_staged`].
-    static STAGE: std::cell::RefCell<Stage> = std::cell::RefCell::new(Stage::default());
-}
+/// Pairs per chunk of [`force_row_staged`].
+const STAGE: usize = 64;
 
-/// Scratch of [`force_row_staged`]: one row's pair inputs, one array each.
-#[derive(Default)]
+/// Scratch of [`force_row_staged`]: the pair inputs of one chunk of a row,
+/// one array each, on the stack of the task (no allocation in a step).
 struct Stage {
-    vr: Vec<f64>,
-    r2: Vec<f64>,
-    m: Vec<f64>,
-    pq: Vec<f64>,
-    c: Vec<f64>,
-    rho: Vec<f64>,
-    coef: Vec<f64>,
+    vr: [f64; STAGE],
+    r2: [f64; STAGE],
+    m: [f64; STAGE],
+    pq: [f64; STAGE],
+    c: [f64; STAGE],
+    rho: [f64; STAGE],
+    coef: [f64; STAGE],
 }
 
 impl Stage {
-    fn resize(&mut self, n: usize) {
-        if self.vr.len() < n {
-            for v in [
-                &mut self.vr,
-                &mut self.r2,
-                &mut self.m,
-                &mut self.pq,
-                &mut self.c,
-                &mut self.rho,
-                &mut self.coef,
-            ] {
-                v.resize(n, 0.0);
-            }
-        }
+    fn new() -> Self {
+        let z = [0.0; STAGE];
+        Self { vr: z, r2: z, m: z, pq: z, c: z, rho: z, coef: z }
     }
 }
 
 /// [`force_row`] for the terms that are a scalar times `r_ij` (symmetric
-/// pressure, a [`PairForm::Radial`] viscosity) in three stages: gather each pair's
-/// inputs into arrays, compute every pair's scalar in a loop over those
+/// pressure, a [`PairForm::Radial`] viscosity) in three stages, over chunks
+/// of [`STAGE`] pairs in the list's order: gather each pair's inputs into
+/// arrays, compute every pair's scalar in a loop over those
 /// arrays (no dependence between pairs, so the compiler vectorises it,
 /// division included), then sum `r_ij fac coef` in the list order. The same
 /// arithmetic as [`force_row`] per pair; the stages only let the
@@ -202,57 +190,63 @@ fn force_row_staged<const D: usize, const P: u8, V: ViscosityModel>(
     let h = prm.h;
     let eta2 = 0.01 * h * h;
     let a = &data[i];
-    let n = nbrs.len();
-    st.resize(n);
-    let (vr, r2, m, pq, c, rho, coef) = (
-        &mut st.vr[..n],
-        &mut st.r2[..n],
-        &mut st.m[..n],
-        &mut st.pq[..n],
-        &mut st.c[..n],
-        &mut st.rho[..n],
-        &mut st.coef[..n],
-    );
-    for (k, &j) in nbrs.iter().enumerate() {
-        let b = &data[j as usize];
-        let mut d = a.x - b.x;
-        if periodic {
-            d = prm.domain.min_image(d);
-        }
-        vr[k] = (a.v - b.v).dot(&d);
-        r2[k] = d.norm_squared();
-        m[k] = b.m;
-        pq[k] = b.pq;
-        c[k] = b.c;
-        rho[k] = b.rho;
-    }
-    for k in 0..n {
-        let mut s = 0.0;
-        if P == P_SYMMETRIC {
-            s -= m[k] * (a.pq + pq[k]);
-        }
-        if V::FORM == PairForm::Radial {
-            s += visc.radial(&RadialPair {
-                h,
-                eta2,
-                vr: vr[k],
-                r2: r2[k],
-                m_j: m[k],
-                rho_i: a.rho,
-                rho_j: rho[k],
-                c_i: a.c,
-                c_j: c[k],
-            });
-        }
-        coef[k] = s;
-    }
     let mut acc = prm.gravity;
-    for ((&j, &fac), &s) in nbrs.iter().zip(facs).zip(coef.iter()) {
-        let mut d = a.x - data[j as usize].x;
-        if periodic {
-            d = prm.domain.min_image(d);
+    // chunk by chunk, in the list's order: the sum below adds the pairs
+    // in the same order as one pass over the whole row would
+    let mut first = 0;
+    while first < nbrs.len() {
+        let n = (nbrs.len() - first).min(STAGE);
+        let (nbrs, facs) = (&nbrs[first..first + n], &facs[first..first + n]);
+        first += n;
+        let (vr, r2, m, pq, c, rho, coef) = (
+            &mut st.vr[..n],
+            &mut st.r2[..n],
+            &mut st.m[..n],
+            &mut st.pq[..n],
+            &mut st.c[..n],
+            &mut st.rho[..n],
+            &mut st.coef[..n],
+        );
+        for (k, &j) in nbrs.iter().enumerate() {
+            let b = &data[j as usize];
+            let mut d = a.x - b.x;
+            if periodic {
+                d = prm.domain.min_image(d);
+            }
+            vr[k] = (a.v - b.v).dot(&d);
+            r2[k] = d.norm_squared();
+            m[k] = b.m;
+            pq[k] = b.pq;
+            c[k] = b.c;
+            rho[k] = b.rho;
         }
-        acc += d * (s * fac);
+        for k in 0..n {
+            let mut s = 0.0;
+            if P == P_SYMMETRIC {
+                s -= m[k] * (a.pq + pq[k]);
+            }
+            if V::FORM == PairForm::Radial {
+                s += visc.radial(&RadialPair {
+                    h,
+                    eta2,
+                    vr: vr[k],
+                    r2: r2[k],
+                    m_j: m[k],
+                    rho_i: a.rho,
+                    rho_j: rho[k],
+                    c_i: a.c,
+                    c_j: c[k],
+                });
+            }
+            coef[k] = s;
+        }
+        for ((&j, &fac), &s) in nbrs.iter().zip(facs).zip(coef.iter()) {
+            let mut d = a.x - data[j as usize].x;
+            if periodic {
+                d = prm.domain.min_image(d);
+            }
+            acc += d * (s * fac);
+        }
     }
     acc
 }

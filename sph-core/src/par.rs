@@ -48,13 +48,27 @@ pub fn copy<T: Copy + Send + Sync>(dst: &mut [T], src: &[T]) {
     }
 }
 
+/// `v.resize(n, value)`, but where `n` is past the capacity the capacity
+/// becomes a quarter more than `n`: a buffer whose length varies a little
+/// from step to step (the particles with mirror ghosts, the cells of a
+/// spreading fluid) then stops allocating once it has grown to the run's
+/// needs, where `resize` alone grows it to the exact length each time it
+/// is first exceeded after a doubling.
+pub fn resize_with_room<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
+    if n > v.capacity() {
+        v.reserve_exact(n + n / 4 - v.len());
+    }
+    v.resize(n, value);
+}
+
 /// Make `dst` a copy of `src` (length included), in parallel chunks; only
-/// elements past the old length are written twice.
+/// elements past the old length are written twice. Grows with room, as
+/// [`resize_with_room`].
 pub fn assign<T: Copy + Send + Sync>(dst: &mut Vec<T>, src: &[T]) {
     match src.first() {
         None => dst.clear(),
         Some(&first) => {
-            dst.resize(src.len(), first);
+            resize_with_room(dst, src.len(), first);
             copy(dst, src);
         }
     }

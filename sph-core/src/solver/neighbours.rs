@@ -64,25 +64,29 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let all = &mut self.all;
         let n = nf + b.len();
         let zero = Vector::<D>::zeros();
-        all.pos.resize(n, zero);
+        // with room: the mirror ghosts' count varies from step to step
+        par::resize_with_room(&mut all.pos, n, zero);
         par::copy(&mut all.pos[..nf], &s.pos);
         par::copy(&mut all.pos[nf..], &b.pos);
-        all.vel.resize(n, zero);
+        par::resize_with_room(&mut all.vel, n, zero);
         par::copy(&mut all.vel[..nf], &s.vel);
         par::copy(&mut all.vel[nf..], &b.vel);
-        all.mass.resize(n, 0.0);
+        par::resize_with_room(&mut all.mass, n, 0.0);
         par::copy(&mut all.mass[..nf], &self.fluid_mass);
         par::copy(&mut all.mass[nf..], &b.mass);
         if self.kind_layout != (nf, nw, n) {
             all.kind.clear();
+            if all.kind.capacity() < n {
+                all.kind.reserve_exact(n + n / 4);
+            }
             all.kind.resize(nf, ParticleKind::Fluid);
             all.kind.resize(nf + nw, ParticleKind::Wall);
             all.kind.resize(n, ParticleKind::Ghost);
             self.kind_layout = (nf, nw, n);
         }
-        all.rho.resize(n, 0.0);
+        par::resize_with_room(&mut all.rho, n, 0.0);
         par::fill(&mut all.rho, 0.0);
-        all.p.resize(n, 0.0);
+        par::resize_with_room(&mut all.p, n, 0.0);
         par::fill(&mut all.p, 0.0);
         par::assign(&mut self.source, &b.source);
         let h = self.config.h;
@@ -111,8 +115,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                 self.cells.rebuild(&all.pos, radius + skin, domain)?;
                 self.nlist.build_candidates(&all.pos, nf + nw, radius + skin, domain, &self.cells, split);
                 let v = &mut self.verlet;
-                v.pos.clone_from(&all.pos);
-                v.source.clone_from(&self.source);
+                par::assign(&mut v.pos, &all.pos);
+                par::assign(&mut v.source, &self.source);
                 v.rows = nf + nw;
                 v.split = split;
                 self.stats.neighbour_searches += 1;

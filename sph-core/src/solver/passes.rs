@@ -30,7 +30,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let mirror_no_slip = force.is_some() && self.boundary.mirror_viscous_slip() == Slip::NoSlip;
         let source = &self.source;
         let n = all.len();
-        self.pair_data.resize(n, PairData::default());
+        par::resize_with_room(&mut self.pair_data, n, PairData::default());
         self.pair_data
             .par_iter_mut()
             .enumerate()
