@@ -249,7 +249,7 @@ impl ChannelFlow {
 /// in rows of height `dx`, the shear rate between neighbouring rows is the
 /// difference quotient of their mean speeds, and on each side of the
 /// fastest row the yield surface is where that rate first reaches `g_c`,
-/// the law's shear rate at the yield stress ([`shear_rate_for`]), read
+/// the law's shear rate at the yield stress (from its flow curve), read
 /// linearly between the rows' midpoints. `None` where a side has no
 /// yielded rate (a fluid at rest, or no plug edge before the wall).
 pub fn plug_width(prof: &[(f64, f64)], dx: f64, l: f64, g_c: f64) -> Option<f64> {
