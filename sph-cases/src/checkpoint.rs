@@ -75,6 +75,15 @@ pub struct Header {
     pub inputs: Vec<(String, u64)>,
     /// The particles taken out of the run so far ([`removed_record`]).
     pub removed: Vec<RemovedRecord>,
+    /// The shape of the continuation whose numbers follow the state in
+    /// the file ([`ContinuationShape::of`]).
+    pub continuation: ContinuationShape,
+}
+
+/// What the header records of the [`Continuation`] written with it: the
+/// counts by which its numbers are read back, and the boundary's sources.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ContinuationShape {
     /// The time of the integrator's stored rate, as bits (`None`: it
     /// stores none); the rate follows the state in the file.
     pub rate_time_bits: Option<u64>,
@@ -90,14 +99,16 @@ pub struct Header {
     pub shift_rows: usize,
 }
 
-impl Header {
-    /// The header's record of `c`, the continuation written with it.
-    pub fn set_continuation<const D: usize>(&mut self, c: &Continuation<D>) {
-        self.rate_time_bits = c.rate.as_ref().map(|(t, _)| t.to_bits());
-        self.rate_rho = c.rate.as_ref().map_or(0, |(_, r)| r.rho.len());
-        self.neighbour_rows = c.neighbour_pos.len();
-        self.neighbour_source.clone_from(&c.neighbour_source);
-        self.shift_rows = c.shift.len();
+impl ContinuationShape {
+    /// The record of `c`.
+    pub fn of<const D: usize>(c: &Continuation<D>) -> Self {
+        Self {
+            rate_time_bits: c.rate.as_ref().map(|(t, _)| t.to_bits()),
+            rate_rho: c.rate.as_ref().map_or(0, |(_, r)| r.rho.len()),
+            neighbour_rows: c.neighbour_pos.len(),
+            neighbour_source: c.neighbour_source.clone(),
+            shift_rows: c.shift.len(),
+        }
     }
 }
 
@@ -180,7 +191,8 @@ pub fn same_inputs(dir: &Path, header: &Header, now: &[(String, u64)]) -> Result
 }
 
 /// Write `header`, `state` and the continuation `c` to
-/// `dir/checkpoint.bin` (the header's record of `c` is set here).
+/// `dir/checkpoint.bin`; an error if `header.continuation` is not the
+/// record of `c` ([`ContinuationShape::of`]), by which it is read back.
 pub fn write<const D: usize>(
     dir: &Path,
     header: &Header,
@@ -188,9 +200,14 @@ pub fn write<const D: usize>(
     c: &Continuation<D>,
 ) -> Result<()> {
     let path = dir.join(CHECKPOINT);
-    let mut header = header.clone();
-    header.set_continuation(c);
-    let json = serde_json::to_string(&header).map_err(|e| SphError::io(&path, e))?;
+    if header.continuation != ContinuationShape::of(c) {
+        return Err(SphError::invalid(
+            "checkpoint",
+            path.display(),
+            "the header's record of the continuation is not that of the continuation written with it",
+        ));
+    }
+    let json = serde_json::to_string(header).map_err(|e| SphError::io(&path, e))?;
     let mut bytes = format!("{MAGIC}\n{}\n{json}", json.len()).into_bytes();
     bytes.reserve(
         8 * (4 * D * state.pos.len() + 2 * state.rho.len() + D * (c.neighbour_pos.len() + c.shift.len())),
@@ -270,16 +287,33 @@ pub fn read<const D: usize>(dir: &Path, scene_json: &str) -> Result<(Header, Sph
     }
     let data = &rest[len..];
     let (n, m) = (header.n_fluid, header.n_rho);
-    let rate_words = if header.rate_time_bits.is_some() { 2 * D * n + header.rate_rho } else { 0 };
-    if data.len() != 8 * (2 * D * n + m + rate_words + D * (header.neighbour_rows + header.shift_rows)) {
+    let rate_words = if header.continuation.rate_time_bits.is_some() {
+        2 * D * n + header.continuation.rate_rho
+    } else {
+        0
+    };
+    if data.len()
+        != 8 * (2 * D * n
+            + m
+            + rate_words
+            + D * (header.continuation.neighbour_rows + header.continuation.shift_rows))
+    {
         return Err(bad());
     }
     let mut words = data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")));
     let st = take_state(&mut words, n, m);
-    let rate = header.rate_time_bits.map(|t| (f64::from_bits(t), take_state(&mut words, n, header.rate_rho)));
-    let neighbour_pos = take_vectors(&mut words, header.neighbour_rows);
-    let shift = take_vectors(&mut words, header.shift_rows);
-    let c = Continuation { rate, neighbour_pos, neighbour_source: header.neighbour_source.clone(), shift };
+    let rate = header
+        .continuation
+        .rate_time_bits
+        .map(|t| (f64::from_bits(t), take_state(&mut words, n, header.continuation.rate_rho)));
+    let neighbour_pos = take_vectors(&mut words, header.continuation.neighbour_rows);
+    let shift = take_vectors(&mut words, header.continuation.shift_rows);
+    let c = Continuation {
+        rate,
+        neighbour_pos,
+        neighbour_source: header.continuation.neighbour_source.clone(),
+        shift,
+    };
     Ok((header, st, c))
 }
 

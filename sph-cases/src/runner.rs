@@ -651,6 +651,7 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
             if !files.iter().any(|f| f == checkpoint::CHECKPOINT) {
                 files.push(checkpoint::CHECKPOINT.into());
             }
+            let continuation = sim.continuation();
             let header = checkpoint::Header {
                 format: checkpoint::FORMAT,
                 version: env!("CARGO_PKG_VERSION").into(),
@@ -671,13 +672,9 @@ fn run_with_kernel<const D: usize, K: Kernel<D>>(
                 eos: sim.system.eos.carried().into_iter().map(f64::to_bits).collect(),
                 inputs: inputs.clone(),
                 removed: checkpoint::removed_record(&sim.removed),
-                rate_time_bits: None,
-                rate_rho: 0,
-                neighbour_rows: 0,
-                neighbour_source: Vec::new(),
-                shift_rows: 0,
+                continuation: checkpoint::ContinuationShape::of(&continuation),
             };
-            checkpoint::write(out, &header, &sim.state, &sim.continuation())?;
+            checkpoint::write(out, &header, &sim.state, &continuation)?;
         }
         if snap || checkpoint {
             running_summary(scene, out, &files, step, t, start.elapsed().as_secs_f64())?;
