@@ -816,8 +816,14 @@ pub fn hydrostatic_density<const D: usize>(
     surface: f64,
     x: &Vector<D>,
 ) -> f64 {
-    let depth = (surface - x[D - 1]).max(0.0);
-    let rho = eos.density_from_pressure(rho0 * g * depth + eos.pressure(rho0));
+    density_at_depth(eos, rho0, g, surface - x[D - 1])
+}
+
+/// The density of hydrostatic balance `depth` below a free surface,
+/// `rho = eos^-1(rho0 g max(depth, 0) + p(rho0))`, or `rho0` where the
+/// equation of state has no finite positive inverse there.
+pub fn density_at_depth(eos: &AnyEos, rho0: f64, g: f64, depth: f64) -> f64 {
+    let rho = eos.density_from_pressure(rho0 * g * depth.max(0.0) + eos.pressure(rho0));
     if rho.is_finite() && rho > 0.0 {
         rho
     } else {

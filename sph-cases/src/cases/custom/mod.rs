@@ -113,7 +113,8 @@ use sph_core::{Domain, EquationOfState, Kernel, Particles, Result, SphError, Vec
 use crate::output::Summary;
 use crate::plot::{Figure, Series};
 use crate::runner::{
-    fluid_totals, make_boundary, make_config, make_eos, run_scene, Observer, RunOptions, RunOutput, Setup,
+    density_at_depth, fluid_totals, make_boundary, make_config, make_eos, run_scene, Observer, RunOptions,
+    RunOutput, Setup,
 };
 use crate::scene::Scene;
 
@@ -1362,14 +1363,7 @@ fn build<const D: usize>(
     let up = if g > 0.0 { -pl.gravity / g } else { Vector::<D>::zeros() };
     // the hydrostatic pressure below a region's top, and its density
     let p_hydro = |x: &Vector<D>, top: f64| n.rho0 * g * (top - x.dot(&up)).max(0.0);
-    let hydro = |x: &Vector<D>, top: f64| {
-        let rho = eos.density_from_pressure(p_hydro(x, top) + eos.pressure(n.rho0));
-        if rho.is_finite() && rho > 0.0 {
-            rho
-        } else {
-            n.rho0
-        }
-    };
+    let hydro = |x: &Vector<D>, top: f64| density_at_depth(&eos, n.rho0, g, top - x.dot(&up));
     let pos: Vec<Vector<D>> = pl.fluid.iter().map(|f| f.0).collect();
     let vel: Vec<Vector<D>> = pl.fluid.iter().map(|f| f.1).collect();
     let rho: Vec<f64> = pl.fluid.iter().map(|(x, _, s)| s.map_or(n.rho0, |s| hydro(x, s))).collect();
@@ -1432,11 +1426,7 @@ fn build<const D: usize>(
             // a wall particle beside or below a hydrostatic column takes its pressure
             let beside = (0..D).all(|k| x[k] >= a[k] - band && x[k] <= b[k] + band);
             if beside {
-                let r = eos_w
-                    .density_from_pressure(rho0 * g * (top - x.dot(&up)).max(0.0) + eos_w.pressure(rho0));
-                if r.is_finite() && r > best {
-                    best = r;
-                }
+                best = best.max(density_at_depth(&eos_w, rho0, g, top - x.dot(&up)));
             }
         }
         best
