@@ -28,6 +28,11 @@ fn bytes(dir: &Path, f: &str) -> Vec<u8> {
     std::fs::read(dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"))
 }
 
+/// A column on a floor with open sides (the scene of `custom.rs`'s
+/// particles-out test).
+const SPILL: &str = r#"geometry={"dimension": 2, "fluid": [{"shape": {"box": {"lo": [0, 0], "hi": [0.2, 0.2]}}}],
+    "bodies": [{"name": "floor", "shape": {"box": {"lo": [-0.1, -0.04], "hi": [0.4, 0]}}}]}"#;
+
 #[test]
 fn every_scheme_resumes_to_the_same_bytes() {
     let cases: &[(&str, &[&str])] = &[
@@ -41,6 +46,13 @@ fn every_scheme_resumes_to_the_same_bytes() {
         ("hydrostatic", &["boundary=lennard_jones", "dx=0.05", "t_end=0.2"]),
         ("poiseuille", &["t_end=0.05"]),
         ("swallowing", &["dx=0.0012", "t_end=0.02"]),
+        // fluid that spills off a floor and leaves the bounds from 0.37 s
+        // on, before and after the last checkpoint (0.5 s): the density
+        // references of the particles that stay must survive the removal
+        // (the last removal before it is some steps earlier: one in the
+        // step just before would leave the old code's rebuilt references
+        // equal in both runs)
+        ("custom", &[SPILL, "eos=dfsph", "dx=0.01", "t_end=0.625", "output_every=0.01"]),
     ];
     for (k, (case, sets)) in cases.iter().enumerate() {
         let mut sets = sets.to_vec();
@@ -56,6 +68,14 @@ fn every_scheme_resumes_to_the_same_bytes() {
         run(&s, &b, &RunOptions { resume: true, ..RunOptions::quiet() }).unwrap();
         let label = format!("{case} {sets:?}");
         assert!(bytes(&a, "diagnostics.csv") == bytes(&b, "diagnostics.csv"), "{label}: diagnostics differ");
+        if *case == "custom" {
+            let out = String::from_utf8(bytes(&a, "particles_out.csv")).unwrap();
+            let times: Vec<f64> =
+                out.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+            let last = s.numerics.t_end - s.numerics.snapshot_every;
+            assert!(times.iter().any(|&t| t < last) && times.iter().any(|&t| t > last), "{label}: {times:?}");
+            assert!(bytes(&a, "particles_out.csv") == bytes(&b, "particles_out.csv"), "{label}");
+        }
         assert!(before == bytes(&b, "diagnostics.csv"), "{label}");
         assert!(bytes(&a, "snapshot.pvd") == bytes(&b, "snapshot.pvd"), "{label}: index differs");
         let pvd = String::from_utf8(bytes(&a, "snapshot.pvd")).unwrap();

@@ -485,10 +485,11 @@ impl EquationOfState for Dfsph {
         }
     }
 
-    /// `p^v`'s and the projection's rows of the particles taken out are
-    /// dropped.
+    /// `p^v`'s, the density references' and the projection's rows of the
+    /// particles taken out are dropped.
     fn remove_fluid(&mut self, keep: &[bool]) {
         retain_fluid_rows(&mut self.last_v, keep);
+        self.reference.remove_fluid(keep);
         self.projection.remove_fluid(keep);
     }
 

@@ -408,10 +408,11 @@ impl EquationOfState for Iisph {
         self.projection.restore_carried(projection);
     }
 
-    /// The last pressure's and the projection's rows of the particles
-    /// taken out are dropped.
+    /// The last pressure's, the density references' and the projection's
+    /// rows of the particles taken out are dropped.
     fn remove_fluid(&mut self, keep: &[bool]) {
         retain_fluid_rows(&mut self.last_p, keep);
+        self.reference.remove_fluid(keep);
         self.projection.remove_fluid(keep);
     }
 

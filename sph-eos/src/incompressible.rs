@@ -177,6 +177,17 @@ impl DensityReference {
         (free, measured)
     }
 
+    /// Fluid particles were taken out of the run (`keep[i]` false): their
+    /// references are dropped and the mean is kept, so that the others
+    /// go on measuring against the same references (a run resumed after
+    /// the removal, which sets them from the initial state, then measures
+    /// alike).
+    pub(crate) fn remove_fluid(&mut self, keep: &[bool]) {
+        if self.reference.len() == keep.len() {
+            retain_fluid_rows(&mut self.reference, keep);
+        }
+    }
+
     /// The factor `kappa_i = rho0 / S_i^0` that makes each fluid
     /// particle's kernel sum `S_i` its density: its own reference where it
     /// has one, the first solve's mean before that (after

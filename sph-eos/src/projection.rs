@@ -18,7 +18,8 @@ use sph_core::{
 };
 
 use crate::incompressible::{
-    adami_wall_sums, column, incompressible_eos_methods, predicted_velocity, DensityReference,
+    adami_wall_sums, column, incompressible_eos_methods, predicted_velocity, retain_fluid_rows,
+    DensityReference,
 };
 use crate::{AnyEos, EosContext};
 
@@ -853,6 +854,13 @@ impl EquationOfState for Projection {
 
     fn restore_carried(&mut self, carried: &[f64]) {
         self.last_p = carried.to_vec();
+    }
+
+    /// The last pressure's and the density references' rows of the
+    /// particles taken out are dropped.
+    fn remove_fluid(&mut self, keep: &[bool]) {
+        retain_fluid_rows(&mut self.last_p, keep);
+        self.reference.remove_fluid(keep);
     }
 
     /// The CG iterations of the last solve (`None` under Cholesky).
