@@ -30,7 +30,7 @@ pub const CHECKPOINT: &str = "checkpoint.bin";
 
 const MAGIC: &str = "SPH-CHECKPOINT";
 /// Bumped when the layout changes; a checkpoint of another format is refused.
-pub const FORMAT: u32 = 6;
+pub const FORMAT: u32 = 7;
 
 /// What the runner carries across a checkpoint besides the particles.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -97,6 +97,8 @@ pub struct ContinuationShape {
     /// Fluid particles of the drift's stored shift, whose vectors follow
     /// the neighbour positions (0: none).
     pub shift_rows: usize,
+    /// The time step of the last step taken, as bits.
+    pub step_dt_bits: u64,
 }
 
 impl ContinuationShape {
@@ -108,6 +110,7 @@ impl ContinuationShape {
             neighbour_rows: c.neighbour_pos.len(),
             neighbour_source: c.neighbour_source.clone(),
             shift_rows: c.shift.len(),
+            step_dt_bits: c.step_dt.to_bits(),
         }
     }
 }
@@ -313,6 +316,7 @@ pub fn read<const D: usize>(dir: &Path, scene_json: &str) -> Result<(Header, Sph
         neighbour_pos,
         neighbour_source: header.continuation.neighbour_source.clone(),
         shift,
+        step_dt: f64::from_bits(header.continuation.step_dt_bits),
     };
     Ok((header, st, c))
 }

@@ -45,6 +45,21 @@ fn every_scheme_resumes_to_the_same_bytes() {
         ("dam-break", &["integrator=rk4", "boundary=ghost_no_slip", "t_end=0.06"]),
         ("hydrostatic", &["boundary=lennard_jones", "dx=0.05", "t_end=0.2"]),
         ("poiseuille", &["t_end=0.05"]),
+        // a checkpoint within the last steps, which share the time left
+        // and so are shorter than the run's dt: the resumed run must
+        // redo the last evaluation with the step's own dt (an
+        // incompressible scheme's pressure, and through it the transport
+        // velocity's, depend on it)
+        (
+            "poiseuille",
+            &[
+                "eos=dfsph",
+                "regularisation=[{\"name\": \"transport_velocity\"}]",
+                "t_end=0.04995",
+                "output_every=0.0001",
+                "numerics.checkpoint_every=0.0497",
+            ],
+        ),
         ("swallowing", &["dx=0.0012", "t_end=0.02"]),
         // fluid that spills off a floor and leaves the bounds from 0.37 s
         // on, before and after the last checkpoint (0.5 s): the density

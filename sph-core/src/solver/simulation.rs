@@ -61,6 +61,11 @@ pub struct Continuation<const D: usize> {
     /// The drift's shift the last pressure solve predicted (empty: none)
     /// ([`SphSystem::drift_shift`]).
     pub shift: Vec<Vector<D>>,
+    /// The time step of the last step taken (0: none yet): shorter than
+    /// `Simulation::dt` within the last steps of a run (they share the
+    /// time left), and the step its last evaluation saw (an incompressible
+    /// scheme's pressure depends on it).
+    pub step_dt: f64,
 }
 
 /// A system, its integrator and its state, advanced with a fixed time step.
@@ -87,6 +92,8 @@ pub struct Simulation<const D: usize, K, E, B, I> {
     /// The initial index of each fluid row of the state.
     ids: Vec<usize>,
     last_good: SphState<D>,
+    /// The time step of the last step taken (0: none yet).
+    step_dt: f64,
 }
 
 impl<const D: usize, K, E, B, I> Simulation<D, K, E, B, I>
@@ -150,6 +157,7 @@ where
             removed: Vec::new(),
             ids,
             last_good,
+            step_dt: 0.0,
         })
     }
 
@@ -284,6 +292,7 @@ where
             Ok(()) => {
                 self.step += 1;
                 self.time = t + dt;
+                self.step_dt = dt;
                 Ok(())
             }
             Err(e) => {
@@ -360,6 +369,7 @@ where
             neighbour_pos: pos.to_vec(),
             neighbour_source: source.to_vec(),
             shift: self.system.drift_shift().to_vec(),
+            step_dt: self.step_dt,
         }
     }
 
@@ -376,10 +386,14 @@ where
     /// run's) and the integrator its stored rate. So the next step starts
     /// from what the run left alone had.
     pub fn resume_with(&mut self, continuation: Continuation<D>, carried: &[f64]) -> Result<()> {
-        let Continuation { rate, neighbour_pos, neighbour_source, shift } = continuation;
+        let Continuation { rate, neighbour_pos, neighbour_source, shift, step_dt } = continuation;
         self.system.restore_neighbour_reference(neighbour_pos, neighbour_source)?;
         let mut r = self.state.zeros_like();
-        self.system.kick_rate(self.time, self.dt, &self.state, &mut r)?;
+        // the last step's own dt: a step that shared the time left to the
+        // end was shorter than `dt`
+        self.step_dt = step_dt;
+        let dt = if step_dt > 0.0 { step_dt } else { self.dt };
+        self.system.kick_rate(self.time, dt, &self.state, &mut r)?;
         self.system.refresh(self.time, self.dt, &self.state)?;
         self.system.eos.restore_carried(carried);
         self.system.restore_drift_shift(shift);
