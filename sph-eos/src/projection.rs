@@ -25,8 +25,6 @@ use crate::{AnyEos, EosContext};
 
 /// One assembled row of the pressure equation: diagonal, right-hand side,
 /// off-diagonal entries (unknown column, value).
-type Row = (f64, f64, Vec<(usize, f64)>);
-
 /// How the pressure Poisson equation is solved.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PressureSolver {
@@ -190,7 +188,32 @@ pub struct Projection {
     points: Vec<[f64; 3]>,
     /// Values of the Cholesky factor (reused).
     factor: Vec<f64>,
+    /// The rows of the step's equations before assembly (reused).
+    assembly: RowBuffers,
 }
+
+/// Each unknown's row of the pressure equations as computed, before
+/// [`Equations::push_row`] sorts it: the row of unknown `k` (particle
+/// `of[k]`) has diagonal and right-hand side `db[k]` and its off-diagonal
+/// entries at `entries[slot[k]..slot[k] + count[k]]`, its slot holding one
+/// entry per neighbour and one for the diagonal. Kept between steps, so
+/// that the rows are computed in parallel without a buffer per row.
+#[derive(Debug, Clone, Default)]
+struct RowBuffers {
+    of: Vec<usize>,
+    slot: Vec<usize>,
+    count: Vec<usize>,
+    db: Vec<(f64, f64)>,
+    entries: Vec<(usize, f64)>,
+}
+
+/// A raw pointer to [`RowBuffers::entries`], written at disjoint slots by
+/// the rows' parallel tasks.
+struct EntryOut(*mut (usize, f64));
+// SAFETY: each task writes only its own row's slot `slot[k]..slot[k + 1]`,
+// and the slots of different rows do not overlap.
+unsafe impl Sync for EntryOut {}
+unsafe impl Send for EntryOut {}
 
 /// The projection's parameters (also those of the implicit scheme's
 /// initial guess).
@@ -264,6 +287,7 @@ impl Projection {
             inverse: Vec::new(),
             points: Vec::new(),
             factor: Vec::new(),
+            assembly: RowBuffers::default(),
         })
     }
 
@@ -413,28 +437,52 @@ impl Projection {
         // enclosed fluid (no free surface): the equation fixes p only up to
         // a constant; handled after assembly
         let enclosed = n_free == 0 && n_unknowns > 1;
-        let is_unknown = |i: usize| self.unknown_of[i] != usize::MAX;
         // 2. matrix and right-hand side
         let eta2 = 0.01 * h * h;
         let gamma = self.density_relaxation;
         let rho0 = self.rho0;
         let unknown_of = &self.unknown_of;
         let measured_ref = &measured;
-        let per_row: Vec<Row> = (0..rows)
-            .into_par_iter()
-            .filter(|&i| is_unknown(i))
-            .map(|i| {
-                let (mut diag, mut div) = (0.0, 0.0);
-                let mut off = Vec::new();
+        // each unknown's row into its slot (room for one entry per
+        // neighbour and the diagonal)
+        let asm = &mut self.assembly;
+        asm.of.clear();
+        asm.of.extend((0..rows).filter(|&i| unknown_of[i] != usize::MAX));
+        asm.slot.clear();
+        asm.slot.push(0);
+        let mut room = 0;
+        for &i in &asm.of {
+            room += nl.neighbours(i).len() + 1;
+            asm.slot.push(room);
+        }
+        asm.entries.resize(room, (0, 0.0));
+        asm.count.resize(asm.of.len(), 0);
+        asm.db.resize(asm.of.len(), (0.0, 0.0));
+        let out = EntryOut(asm.entries.as_mut_ptr());
+        let (out, slot) = (&out, &asm.slot);
+        (&mut asm.db[..], &mut asm.count[..]).into_par_iter().zip(&asm.of[..]).enumerate().for_each(
+            |(k, ((db, count), &i))| {
+                let base = slot[k];
+                let mut n = 0;
+                let mut put = |c: usize, v: f64| {
+                    // SAFETY: `base + n` lies in row k's slot (at most one
+                    // entry per neighbour), which only this task writes
+                    // (see `EntryOut`), inside `entries` (sized to the
+                    // slots above)
+                    unsafe { *out.0.add(base + n) = (c, v) };
+                    n += 1;
+                };
                 if extrapolated && i >= nf && ctx.kind[i] == ParticleKind::Wall {
                     // Adami et al. (2012) eq. (27), a row of the system
                     let (sw, b) = adami_wall_sums(ctx, i, |j, w| {
                         if unknown_of[j] != usize::MAX {
-                            off.push((unknown_of[j], -w));
+                            put(unknown_of[j], -w);
                         }
                     });
-                    return (sw, b, off);
+                    (*db, *count) = ((sw, b), n);
+                    return;
                 }
+                let (mut diag, mut div) = (0.0, 0.0);
                 let du = |k: usize| if k < nf && k < shift.len() { shift[k] } else { Vector::<D>::zeros() };
                 let du_i = du(i);
                 for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
@@ -454,7 +502,7 @@ impl Projection {
                     let a = -0.5 * (mass[i] + mass[j]) * 8.0 / (rs * rs) * r2 * fac / (r2 + eta2);
                     diag += a;
                     if unknown_of[col] != usize::MAX {
-                        off.push((unknown_of[col], -a));
+                        put(unknown_of[col], -a);
                     }
                 }
                 let div = -div / rho[i];
@@ -464,10 +512,12 @@ impl Projection {
                 let rs = measured_ref[i];
                 let relax = if rs.is_finite() { gamma * (rho0 - rs) / (rho0 * dt * dt) } else { 0.0 };
                 let source = div / dt + relax;
-                (diag, -source, off)
-            })
-            .collect();
-        let mut per_row = per_row;
+                (*db, *count) = ((diag, -source), n);
+            },
+        );
+        // the first row assembled (1 where the enclosed fluid's first
+        // unknown is pinned)
+        let mut first = 0;
         if enclosed {
             // Pure Neumann problem: the rows sum to zero, so a solution exists
             // only if the sources do. Their sum is the discrete net volume
@@ -480,24 +530,29 @@ impl Projection {
             // share / diagonal, hundreds of MPa), then fix the level at the
             // first unknown (p = 0 there; the fluid's zero-mean level is
             // taken after the solve).
-            let fluid_row: Vec<bool> = (0..rows)
-                .filter(|&i| is_unknown(i))
-                .map(|i| i < nf && ctx.kind[i] == ParticleKind::Fluid)
-                .collect();
-            let total: f64 = per_row.iter().map(|r| r.1).sum();
+            let fluid_row = |k: usize| asm.of[k] < nf && ctx.kind[asm.of[k]] == ParticleKind::Fluid;
+            let total: f64 = asm.db.iter().map(|r| r.1).sum();
             let weight: f64 =
-                per_row.iter().zip(&fluid_row).filter(|(r, &f)| f && r.0 > 0.0).map(|(r, _)| r.0).sum();
+                asm.db.iter().enumerate().filter(|&(k, r)| fluid_row(k) && r.0 > 0.0).map(|(_, r)| r.0).sum();
             if weight > 0.0 {
-                for (r, &f) in per_row.iter_mut().zip(&fluid_row) {
-                    if f && r.0 > 0.0 {
+                for k in 0..asm.db.len() {
+                    let r = &mut asm.db[k];
+                    if fluid_row(k) && r.0 > 0.0 {
                         r.1 -= total * r.0 / weight;
                     }
                 }
             }
-            per_row.remove(0);
-            for row in &mut per_row {
-                row.2.retain(|&(c, _)| c != 0);
-                row.2.iter_mut().for_each(|(c, _)| *c -= 1);
+            first = 1;
+            for k in first..asm.of.len() {
+                let row = &mut asm.entries[asm.slot[k]..asm.slot[k] + asm.count[k]];
+                let mut kept = 0;
+                for e in 0..row.len() {
+                    if row[e].0 != 0 {
+                        row[kept] = (row[e].0 - 1, row[e].1);
+                        kept += 1;
+                    }
+                }
+                asm.count[k] = kept;
             }
             let pinned = self.unknown_of.iter().position(|&k| k == 0);
             self.unknown_of.iter_mut().for_each(|k| {
@@ -513,7 +568,8 @@ impl Projection {
         let unknown_of = &self.unknown_of;
         self.equations.clear();
         self.rhs.clear();
-        for (k, (diag, b, off)) in per_row.iter_mut().enumerate() {
+        for (k, row) in (first..asm.of.len()).enumerate() {
+            let (diag, b) = asm.db[row];
             if !(diag.is_finite() && b.is_finite()) {
                 return Err(SphError::SolverFailed {
                     step: ctx.step,
@@ -522,10 +578,11 @@ impl Projection {
                 });
             }
             // an unknown without neighbours: p = 0
-            let diag = if *diag > 0.0 { *diag } else { 1.0 };
-            off.push((k, diag));
-            self.equations.push_row(off);
-            self.rhs.push(*b);
+            let diag = if diag > 0.0 { diag } else { 1.0 };
+            let (start, n) = (asm.slot[row], asm.count[row]);
+            asm.entries[start + n] = (k, diag);
+            self.equations.push_row(&mut asm.entries[start..start + n + 1]);
+            self.rhs.push(b);
         }
         // 3. solve
         let x = if n_unknowns == 0 {
