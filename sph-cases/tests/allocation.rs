@@ -107,7 +107,9 @@ fn allocating_steps(case: &str, sets: &[&str], threads: usize) -> (Vec<(usize, u
 /// one and two threads, each wall model and the summation density there,
 /// RK4, and the other time-stepping cases' defaults (the still tank, the
 /// periodic Poiseuille and Taylor-Green boxes, the swallowing case's
-/// moving walls). The buffers that vary with the flow (the neighbour
+/// moving walls), and the matrix-free incompressible schemes (DFSPH, and
+/// IISPH from the last pressure: the start from the projection factors a
+/// matrix each step). The buffers that vary with the flow (the neighbour
 /// candidates of a row, the cells of a spreading fluid, the particles
 /// with mirror ghosts) grow with room to spare, so that they stop growing
 /// once the run is under way; a run whose needs keep growing past that
@@ -135,6 +137,8 @@ fn a_step_allocates_nothing_once_the_run_is_under_way() {
         ("poiseuille", &["t_end=0.1"], 2),
         ("taylor-green", &["t_end=0.2"], 2),
         ("swallowing", &["t_end=0.05"], 2),
+        ("dam-break", &["t_end=0.5", "eos=dfsph"], 2),
+        ("dam-break", &["t_end=0.3", "eos={\"name\": \"iisph\", \"initial_guess\": \"last\"}"], 2),
     ];
     for &(case, sets, threads) in runs {
         let (allocating, steps) = allocating_steps(case, sets, threads);

@@ -11,7 +11,7 @@
 use std::time::Instant;
 
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
-use sph_core::{EquationOfState, PressureContext, Result, SphError};
+use sph_core::{EquationOfState, PressureContext, Result, SphError, Vector};
 
 use crate::incompressible::{
     enclosure, incompressible_eos_methods, lifted_start, measured_after_solve, predicted_velocity,
@@ -363,11 +363,28 @@ impl Dfsph {
             ));
         }
         let threshold = self.projection.surface_threshold;
-        let (free, interior) = self.reference.measure(ctx, threshold, self.rho0);
+        let (mut free, interior) = self.reference.measure(ctx, threshold, self.rho0);
+        let solved = self.solve_measured(ctx, p, u, start, &mut free, &interior);
+        self.reference.recycle(free, interior);
+        solved
+    }
+
+    /// [`Self::solve`] with this step's free-surface flags and measured
+    /// densities (`DensityReference::measure`).
+    fn solve_measured<const D: usize>(
+        &mut self,
+        ctx: &PressureContext<'_, D>,
+        p: &mut [f64],
+        u: &[Vector<D>],
+        start: Instant,
+        free: &mut [bool],
+        interior: &[f64],
+    ) -> Result<()> {
+        let threshold = self.projection.surface_threshold;
         let nl = ctx.geom.neighbours;
         let rows = nl.rows();
         let nf = ctx.n_fluid.min(rows);
-        let (enclosed, walled) = enclosure(ctx, threshold, &free);
+        let (enclosed, walled) = enclosure(ctx, threshold, free);
         if enclosed {
             self.projection.project_measured(ctx, p, free, interior, ctx.shift)?;
             let s = self.projection.stats();
@@ -386,7 +403,7 @@ impl Dfsph {
         }
         let rho0 = self.rho0;
         let kappa = self.reference.kappa(rho0);
-        self.op.setup(ctx, u, kappa, &interior, rho0);
+        self.op.setup(ctx, u, kappa, interior, rho0);
         // divergence-free solve from the last p^v
         let mut pv = std::mem::take(&mut self.last_v);
         if pv.len() != nf {
@@ -395,7 +412,7 @@ impl Dfsph {
             // column's hydrostatic field) that Jacobi builds only over
             // many iterations
             let mut pl = vec![0.0; p.len().max(rows)];
-            self.projection.project_measured(ctx, &mut pl, free, interior.clone(), &[])?;
+            self.projection.project_measured(ctx, &mut pl, free, interior, &[])?;
             lifted_start(&pl[..nf], walled, &mut pv);
         }
         let max_iterations = self.settings.max_iterations;
@@ -442,7 +459,7 @@ impl Dfsph {
         // the rows' pressures of the final iterate (walls extrapolated)
         let pall = self.op.pressures();
         p[..rows].copy_from_slice(pall);
-        measured_after_solve(&mut self.measured, &self.op.rho_now, pall, &interior, rho0, rows);
+        measured_after_solve(&mut self.measured, &self.op.rho_now, pall, interior, rho0, rows);
         let d = &mut self.stats.density;
         d.solves += 1;
         d.unknowns = nf;

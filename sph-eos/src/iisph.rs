@@ -8,7 +8,7 @@
 use std::time::Instant;
 
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
-use sph_core::{EquationOfState, PressureContext, Result, SphError};
+use sph_core::{EquationOfState, PressureContext, Result, SphError, Vector};
 
 use crate::incompressible::{
     enclosure, incompressible_eos_methods, lifted_start, measured_after_solve, predicted_velocity,
@@ -297,8 +297,6 @@ impl Iisph {
     /// One IISPH pressure solve (see [`Iisph`]).
     fn solve<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
         let start = Instant::now();
-        let Implicit { omega, mean_tolerance, max_tolerance, max_iterations, initial_guess, .. } =
-            self.settings;
         let u = predicted_velocity(ctx)?;
         if ctx.difference_gradient {
             return Err(SphError::invalid(
@@ -310,8 +308,27 @@ impl Iisph {
         // free surface by div r (the first call also sets the references
         // of the kernel sums)
         let threshold = self.projection.surface_threshold;
-        let (free, interior) = self.reference.measure(ctx, threshold, self.rho0);
-        let (enclosed, walled) = enclosure(ctx, threshold, &free);
+        let (mut free, interior) = self.reference.measure(ctx, threshold, self.rho0);
+        let solved = self.solve_measured(ctx, p, u, start, &mut free, &interior);
+        self.reference.recycle(free, interior);
+        solved
+    }
+
+    /// [`Self::solve`] with this step's free-surface flags and measured
+    /// densities (`DensityReference::measure`).
+    fn solve_measured<const D: usize>(
+        &mut self,
+        ctx: &PressureContext<'_, D>,
+        p: &mut [f64],
+        u: &[Vector<D>],
+        start: Instant,
+        free: &mut [bool],
+        interior: &[f64],
+    ) -> Result<()> {
+        let Implicit { omega, mean_tolerance, max_tolerance, max_iterations, initial_guess, .. } =
+            self.settings;
+        let threshold = self.projection.surface_threshold;
+        let (enclosed, walled) = enclosure(ctx, threshold, free);
         if enclosed {
             // declared enclosed or periodic: the projection alone. There
             // the density target cannot be met (disorder raises the mean
@@ -336,7 +353,7 @@ impl Iisph {
         let rho0 = self.rho0;
         // sums of m W are densities relative to each particle's own at rest
         let kappa = self.reference.kappa(rho0);
-        self.op.setup(ctx, u, kappa, &interior, rho0);
+        self.op.setup(ctx, u, kappa, interior, rho0);
         // the initial iterate: the last step's pressure (or half of it,
         // Ihmsen et al. 2014, sec. 3.2), or the projection's (its smooth,
         // global part, which Jacobi would take many iterations to build);
@@ -350,7 +367,7 @@ impl Iisph {
             InitialGuess::HalfLast => pf.resize(nf, 0.0),
             _ => {
                 let mut pl = vec![0.0; p.len().max(rows)];
-                self.projection.project_measured(ctx, &mut pl, free, interior.clone(), ctx.shift)?;
+                self.projection.project_measured(ctx, &mut pl, free, interior, ctx.shift)?;
                 lifted_start(&pl[..nf], walled, &mut pf);
             }
         }
@@ -379,7 +396,7 @@ impl Iisph {
         p[..rows].copy_from_slice(pall);
         self.last_p.clear();
         self.last_p.extend_from_slice(pall);
-        measured_after_solve(&mut self.measured, &self.op.rho_now, pall, &interior, rho0, rows);
+        measured_after_solve(&mut self.measured, &self.op.rho_now, pall, interior, rho0, rows);
         self.iterate = pf;
         self.stats.solves += 1;
         self.stats.unknowns = nf;

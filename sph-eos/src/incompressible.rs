@@ -95,11 +95,22 @@ pub(crate) struct DensityReference {
     volume: Vec<f64>,
     /// `rho0 / S_i^0` of each fluid particle (see [`Self::kappa`]).
     kappa: Vec<f64>,
+    /// The buffers [`Self::measure`] fills and hands out, once they are
+    /// given back ([`Self::recycle`]).
+    spare_free: Vec<bool>,
+    spare_measured: Vec<f64>,
 }
 
 impl Default for DensityReference {
     fn default() -> Self {
-        Self { reference: Vec::new(), mean: f64::NAN, volume: Vec::new(), kappa: Vec::new() }
+        Self {
+            reference: Vec::new(),
+            mean: f64::NAN,
+            volume: Vec::new(),
+            kappa: Vec::new(),
+            spare_free: Vec::new(),
+            spare_measured: Vec::new(),
+        }
     }
 }
 
@@ -124,40 +135,41 @@ impl DensityReference {
         self.volume.clear();
         self.volume.extend(mass.iter().zip(rho).map(|(&m, &r)| m / r));
         let volume = &self.volume;
-        let free: Vec<bool> = (0..rows)
-            .into_par_iter()
-            .map(|i| {
-                if i >= nf || ctx.kind[i] != ParticleKind::Fluid {
-                    return false;
-                }
-                let mut div_r = 0.0;
-                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
-                    let j = j as usize;
-                    let d = domain.min_image(pos[i] - pos[j]);
-                    div_r -= volume[j] * d.norm_squared() * fac;
-                }
-                div_r < threshold
-            })
-            .collect();
+        let mut free = std::mem::take(&mut self.spare_free);
+        free.resize(rows, false);
+        free.par_iter_mut().enumerate().for_each(|(i, out)| {
+            *out = false;
+            if i >= nf || ctx.kind[i] != ParticleKind::Fluid {
+                return;
+            }
+            let mut div_r = 0.0;
+            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                let j = j as usize;
+                let d = domain.min_image(pos[i] - pos[j]);
+                div_r -= volume[j] * d.norm_squared() * fac;
+            }
+            *out = div_r < threshold;
+        });
         // summation density of interior fluid particles: no free-surface
         // particle in their support, so the kernel sum is not truncated
         let w0 = ctx.self_kernel;
-        let measured: Vec<f64> = (0..rows)
-            .into_par_iter()
-            .map(|i| {
-                if i >= nf
-                    || free[i]
-                    || nl.neighbours(i).iter().any(|&j| (j as usize) < nf && free[j as usize])
-                {
-                    return f64::NAN;
-                }
-                let mut s = mass[i] * w0;
-                for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
-                    s += mass[j as usize] * w;
-                }
-                s
-            })
-            .collect();
+        let mut measured = std::mem::take(&mut self.spare_measured);
+        measured.resize(rows, 0.0);
+        let is_free = &free;
+        measured.par_iter_mut().enumerate().for_each(|(i, out)| {
+            *out = f64::NAN;
+            if i >= nf
+                || is_free[i]
+                || nl.neighbours(i).iter().any(|&j| (j as usize) < nf && is_free[j as usize])
+            {
+                return;
+            }
+            let mut s = mass[i] * w0;
+            for (&j, &w) in nl.neighbours(i).iter().zip(nl.kernel_values(i)) {
+                s += mass[j as usize] * w;
+            }
+            *out = s;
+        });
         // compression relative to the particle's own first summation density
         if self.reference.len() != nf {
             self.reference = measured[..nf.min(rows)].to_vec();
@@ -165,7 +177,6 @@ impl DensityReference {
             let known: Vec<f64> = self.reference.iter().copied().filter(|r| r.is_finite()).collect();
             self.mean = if known.is_empty() { rho0 } else { known.iter().sum::<f64>() / known.len() as f64 };
         }
-        let mut measured = measured;
         for (i, r) in measured.iter_mut().enumerate().take(nf.min(rows)) {
             if r.is_finite() {
                 if !self.reference[i].is_finite() {
@@ -175,6 +186,13 @@ impl DensityReference {
             }
         }
         (free, measured)
+    }
+
+    /// Gives back the buffers of a [`Self::measure`], for the next one to
+    /// fill (a step then allocates none).
+    pub(crate) fn recycle(&mut self, free: Vec<bool>, measured: Vec<f64>) {
+        self.spare_free = free;
+        self.spare_measured = measured;
     }
 
     /// Fluid particles were taken out of the run (`keep[i]` false): their

@@ -35,6 +35,7 @@
 //! whenever the mean error rises on two iterations running.
 
 use rayon::prelude::*;
+use sph_core::par::resize_with_room;
 use sph_core::{ParticleKind, PressureContext, Vector};
 
 use crate::incompressible::{adami_wall_sums, column};
@@ -204,9 +205,11 @@ impl DensityOperator {
             n_pairs += nl.neighbours(i).len();
             self.off.push(n_pairs);
         }
-        self.mg.resize(D * n_pairs, 0.0);
-        self.col.resize(n_pairs, 0);
-        self.fcol.resize(n_pairs, 0);
+        // the pairs vary from step to step: room for more (no allocation
+        // once the run is under way)
+        resize_with_room(&mut self.mg, D * n_pairs, 0.0);
+        resize_with_room(&mut self.col, n_pairs, 0);
+        resize_with_room(&mut self.fcol, n_pairs, 0);
         self.acc.resize(D * (nf + 1), 0.0);
         self.acc[D * nf..].fill(0.0);
         self.wall_inv_sw.resize(nw, 0.0);
@@ -228,8 +231,8 @@ impl DensityOperator {
                 }
             });
         // 2. fluid: summation density, density change from u*, diagonal
-        self.inv_rho2.clear();
-        self.inv_rho2.extend(rho.iter().map(|&r| 1.0 / (r * r)));
+        resize_with_room(&mut self.inv_rho2, rho.len(), 0.0);
+        self.inv_rho2.iter_mut().zip(rho).for_each(|(v, &r)| *v = 1.0 / (r * r));
         let inv_rho2 = &self.inv_rho2;
         let inv_sw = &self.wall_inv_sw;
         let off = &self.off;

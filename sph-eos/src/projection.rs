@@ -382,8 +382,8 @@ impl Projection {
         &mut self,
         ctx: &PressureContext<'_, D>,
         p: &mut [f64],
-        free: Vec<bool>,
-        measured: Vec<f64>,
+        free: &mut [bool],
+        measured: &[f64],
         shift: &[Vector<D>],
     ) -> Result<()> {
         let start = Instant::now();
@@ -395,7 +395,6 @@ impl Projection {
         let dt = ctx.dt;
         let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
         let extrapolated = self.walls == WallPressure::Extrapolated;
-        let mut free = free;
         if extrapolated {
             for i in nf..rows {
                 if ctx.kind[i] != ParticleKind::Wall {
@@ -419,7 +418,7 @@ impl Projection {
         }
         self.unknown_of.clear();
         let mut n_unknowns = 0usize;
-        for &f in &free {
+        for &f in free.iter() {
             self.unknown_of.push(if f { usize::MAX } else { n_unknowns });
             if !f {
                 n_unknowns += 1;
@@ -442,7 +441,7 @@ impl Projection {
         let gamma = self.density_relaxation;
         let rho0 = self.rho0;
         let unknown_of = &self.unknown_of;
-        let measured_ref = &measured;
+        let measured_ref = measured;
         // each unknown's row into its slot (room for one entry per
         // neighbour and the diagonal)
         let asm = &mut self.assembly;
@@ -932,7 +931,9 @@ impl EquationOfState for Projection {
     }
 
     fn update_pressure<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
-        let (free, measured) = self.reference.measure(ctx, self.surface_threshold, self.rho0);
-        self.project_measured(ctx, p, free, measured, ctx.shift)
+        let (mut free, measured) = self.reference.measure(ctx, self.surface_threshold, self.rho0);
+        let solved = self.project_measured(ctx, p, &mut free, &measured, ctx.shift);
+        self.reference.recycle(free, measured);
+        solved
     }
 }
