@@ -666,7 +666,7 @@ impl Projection {
                             }
                         }
                     }
-                    let (x, it, res) = jacobi_cg(a, &self.rhs, x0, tolerance, max_iterations);
+                    let (x, it, res) = jacobi_cg(&self.equations, &self.rhs, x0, tolerance, max_iterations);
                     self.stats.iterations = it;
                     if res.is_nan() || res > tolerance {
                         return Err(SphError::SolverFailed {
@@ -798,12 +798,31 @@ impl Equations {
         self.ptr.push(self.col.len());
     }
 
+    /// Row `k` of the matrix times `x`.
+    #[inline]
+    fn row_times(&self, k: usize, x: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for e in self.ptr[k]..self.ptr[k + 1] {
+            s += self.val[e] * x[self.col[e]];
+        }
+        s
+    }
+
+    /// `A x` into `out`, its rows in parallel.
+    fn times(&self, x: &[f64], out: &mut [f64]) {
+        out.par_iter_mut().enumerate().for_each(|(k, o)| *o = self.row_times(k, x));
+    }
+
+    /// The diagonal entry of row `k` (1 where the row has none).
+    fn diagonal(&self, k: usize) -> f64 {
+        (self.ptr[k]..self.ptr[k + 1]).find(|&e| self.col[e] == k).map_or(1.0, |e| self.val[e])
+    }
+
     /// `||A x - b|| / ||b||`.
     fn relative_residual(&self, b: &[f64], x: &[f64]) -> f64 {
         let mut nr = 0.0;
         for (k, bk) in b.iter().enumerate() {
-            let range = self.ptr[k]..self.ptr[k + 1];
-            let ax: f64 = self.col[range.clone()].iter().zip(&self.val[range]).map(|(&c, v)| v * x[c]).sum();
+            let ax = self.row_times(k, x);
             nr += (ax - bk) * (ax - bk);
         }
         let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -815,31 +834,13 @@ impl Equations {
     }
 }
 
-/// Jacobi-preconditioned conjugate gradients on the (symmetric) faer matrix
-/// `a`, its columns read as rows, parallel mat-vec. Returns the solution,
-/// the iterations and the relative residual.
-fn jacobi_cg(
-    a: SparseColMatRef<'_, usize, f64>,
-    b: &[f64],
-    mut x: Vec<f64>,
-    tol: f64,
-    max_it: usize,
-) -> (Vec<f64>, usize, f64) {
+/// Jacobi-preconditioned conjugate gradients on the (symmetric) assembled
+/// equations `a`, parallel mat-vec. Returns the solution, the iterations
+/// and the relative residual.
+fn jacobi_cg(a: &Equations, b: &[f64], mut x: Vec<f64>, tol: f64, max_it: usize) -> (Vec<f64>, usize, f64) {
     let n = b.len();
-    let sym = a.symbolic();
-    let (col_ptr, row_idx, val) = (sym.col_ptr(), sym.row_idx(), a.val());
-    let matvec = |v: &[f64], out: &mut [f64]| {
-        out.par_iter_mut().enumerate().for_each(|(c, o)| {
-            let mut s = 0.0;
-            for k in col_ptr[c]..col_ptr[c + 1] {
-                s += val[k] * v[row_idx[k]];
-            }
-            *o = s;
-        });
-    };
-    let diag: Vec<f64> = (0..n)
-        .map(|c| (col_ptr[c]..col_ptr[c + 1]).find(|&k| row_idx[k] == c).map(|k| val[k]).unwrap_or(1.0))
-        .collect();
+    let matvec = |v: &[f64], out: &mut [f64]| a.times(v, out);
+    let diag: Vec<f64> = (0..n).map(|k| a.diagonal(k)).collect();
     let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
     if nb == 0.0 {
         return (vec![0.0; n], 0, 0.0);
