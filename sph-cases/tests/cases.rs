@@ -361,7 +361,7 @@ fn particle_shifting_tames_the_taylor_green_breakdown() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The default vortex (transport velocity, Wendland C4 at h = 1.5 dx, a
+/// The default vortex (transport velocity, Wendland C4 at h = 2 dx, a
 /// packed start) over the whole second at 50^2 meets issue #17's targets:
 /// decay-rate error at most 2 %, kinetic-energy error at the end at most
 /// 1 %; the plain formulation misses them by far.

@@ -7,7 +7,7 @@ use sph_core::diffusion::molteni_colagrossi_pair;
 use sph_core::operators::{continuity_pair, pressure_pair};
 use sph_core::viscosity::morris_pair;
 use sph_core::{Kernel, Vector};
-use sph_kernels::{CubicSpline, QuinticSpline};
+use sph_kernels::{CubicSpline, QuinticSpline, WendlandC4};
 
 const DX: f64 = 0.01;
 const RHO0: f64 = 1000.0;
@@ -120,4 +120,36 @@ fn renormalised_delta_sph_leaves_a_linear_density_alone() {
     // delta h c0 |grad rho| / dx = 260 kg/m^3/s there: 1 is well inside
     assert!(max(&mc) > 1.0, "the case does not exercise the surface: {}", max(&mc));
     assert!(max(&an) <= 0.05 * max(&mc), "Antuono {:e} against Molteni-Colagrossi {:e}", max(&an), max(&mc));
+}
+
+/// The laminar term's Laplacian on a lattice fine against the kernel
+/// (h = 4 dx), where the lattice sum is close to the kernel's continuous
+/// integral: `nu laplacian(v)` of a quadratic field, which that integral
+/// gives exactly, to within `tol`. Morris' own guard `0.01 h^2` in the
+/// denominator would make it 1.4 % (cubic) to 2.1 % (Wendland C4) too weak
+/// here (see `sph_core::viscosity::MORRIS_ETA2_OVER_H2`).
+fn check_viscous_laplacian_fine<K: Kernel<2>>(k: K, tol: f64) {
+    let h = 4.0 * DX;
+    let m = RHO0 * DX * DX;
+    let nu = 1e-3;
+    let x_i = Vector::<2>::new(0.3, 0.2);
+    let vel = |x: Vector<2>| Vector::<2>::new(x[1] * x[1], 0.5 * x[0] * x[0]); // laplacian (2, 1)
+    let mut visc = Vector::<2>::zeros();
+    for r_ij in offsets(k.support(h)) {
+        let r = r_ij.norm();
+        let grad = k.grad_w(&r_ij, r, h);
+        visc += morris_pair(m, nu, RHO0, RHO0, &r_ij, r * r, h, &grad, &(vel(x_i) - vel(x_i - r_ij)));
+    }
+    let want = Vector::<2>::new(2.0, 1.0) * nu;
+    let err = (visc - want).norm() / want.norm();
+    println!("{}: h = 4 dx, viscous {visc:?} want {want:?}, relative error {err:.2e}", k.name());
+    assert!(err <= tol, "{}: viscous term {visc:?}, want {want:?} (relative error {err:.3e})", k.name());
+}
+
+#[test]
+fn viscous_laplacian_has_no_bias_on_a_fine_lattice() {
+    // well inside the 1.4-2.1 % of Morris' guard
+    check_viscous_laplacian_fine(CubicSpline, 2e-3);
+    check_viscous_laplacian_fine(QuinticSpline, 2e-3);
+    check_viscous_laplacian_fine(WendlandC4, 2e-3);
 }

@@ -677,6 +677,21 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        // the README's advice for high Reynolds numbers: the default
+        // background pressure rho0 c0^2 lets the particles' disorder
+        // dissipate the weaker vortex
+        label: "taylor-green Re=1000 50^2, background pressure 2 rho0 c0^2, 1 s (issue #17 target)",
+        case: "taylor-green",
+        sets: &[
+            "nu=0.001",
+            r#"regularisation=[{"name":"transport_velocity","background_pressure":200}]"#,
+            "snapshot_every=1",
+        ],
+        metrics: &[("decay_rate_rel_error", Tol::AtMost(0.05)), ("final_energy_rel_error", Tol::Report("the issue's Re = 1000 target is on the decay rate only"))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "taylor-green 50^2, transport velocity from a lattice (quintic, h = dx), 1 s",
         case: "taylor-green",
         sets: &[

@@ -53,16 +53,18 @@ pub struct TaylorGreenGeometry {
 /// Re = 100 (U = L = 1, nu = 0.01), 50 x 50 particles, summation
 /// density, laminar viscosity, Tait with c0 = 10 U, and the formulation
 /// the validation recommends for this vortex: the transport velocity
-/// (Adami, Hu & Adams 2013), Wendland C4 at h = 1.5 dx, from a packed
+/// (Adami, Hu & Adams 2013), Wendland C4 at h = 2 dx, from a packed
 /// start (a lattice displaced by up to dx/2, then 300 packing
-/// iterations).
+/// iterations). At h = 1.5 dx the disorder of the particles adds a
+/// dissipation that costs more accuracy than the 1.8x neighbours of
+/// h = 2 dx cost time (the validation's Taylor-Green rows).
 pub fn default_scene() -> Scene {
     Scene {
         case: "taylor-green".into(),
         geometry: json!({"box_size": 1.0, "u0": 1.0, "perturbation": 1.0, "packing_iterations": 300}),
         numerics: Numerics {
             dx: 0.02,
-            h_over_dx: 1.5,
+            h_over_dx: 2.0,
             rho0: 1.0,
             c0: None,
             gravity: 0.0,

@@ -4,16 +4,16 @@
 //! loop) is, for the fluid rows `i` and their neighbours `j`,
 //!
 //! ```text
-//! (A v)_i = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) (r_ij . grad W_ij) / (r_ij^2 + 0.01 h^2) (v_i - v_j)
+//! (A v)_i = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) (r_ij . grad W_ij) / (r_ij^2 + eta^2) (v_i - v_j)
 //! ```
 //!
-//! with `mu = rho nu` for `laminar` and the particles' generalised
+//! (`eta^2` of [`crate::viscosity::MORRIS_ETA2_OVER_H2`]) with `mu = rho nu` for `laminar` and the particles' generalised
 //! Newtonian viscosities otherwise (walls and mirrors take their fluid
 //! partner's). Backward Euler, `(I - dt A) v' = v`, multiplied by `m_i`:
 //!
 //! ```text
 //! (m_i + sum_j w_ij) v'_i - sum_{j fluid} w_ij v'_j = m_i v_i + sum_{j boundary} w_ij v_j,
-//! w_ij = -dt m_i m_j (mu_i + mu_j) / (rho_i rho_j) (r_ij . grad W_ij) / (r_ij^2 + 0.01 h^2) >= 0,
+//! w_ij = -dt m_i m_j (mu_i + mu_j) / (rho_i rho_j) (r_ij . grad W_ij) / (r_ij^2 + eta^2) >= 0,
 //! ```
 //!
 //! a symmetric, diagonally dominant M-matrix (`w_ij = w_ji`), so
@@ -118,7 +118,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             acc[..nf].par_iter_mut().zip(x).enumerate().for_each(|(i, (a, x))| *a += (x - data[i].v) / dt);
             return Ok(false);
         }
-        let eta2 = 0.01 * self.config.h * self.config.h;
+        let eta2 = crate::viscosity::MORRIS_ETA2_OVER_H2 * self.config.h * self.config.h;
         let nu = self.config.viscosity.kinematic_viscosity();
         let (data, nl, domain) = (&self.pair_data, &self.nlist, &self.config.domain);
         // mu_i + mu_j of fluid row i and neighbour j

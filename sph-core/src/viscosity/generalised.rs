@@ -26,17 +26,19 @@ pub fn shear_rate<const D: usize>(g: &nalgebra::SMatrix<f64, D, D>) -> f64 {
 /// for non-Newtonian SPH):
 ///
 /// ```text
-/// dv_i/dt = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) * (r_ij . grad W_ij) / (|r_ij|^2 + 0.01 h^2) * v_ij
+/// dv_i/dt = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) * (r_ij . grad W_ij) / (|r_ij|^2 + eta^2) * v_ij
 /// ```
 ///
-/// The loop carries `mu` in [`crate::pair::PairData::c`]; a wall or mirror
+/// with the guard `eta^2` of [`super::MORRIS_ETA2_OVER_H2`]. The loop carries
+/// `mu` in [`crate::pair::PairData::c`]; a wall or mirror
 /// particle carries a negative value there and takes its fluid partner's
 /// `mu_i`.
 #[inline(always)]
 fn variable_mu_pair<const D: usize>(p: &ForcePair<'_, D>) -> Vector<D> {
     let (mu_i, mu_j) = (p.a.c, if p.b.c >= 0.0 { p.b.c } else { p.a.c });
     let v_ij = p.a.v - p.b.v;
-    v_ij * (p.b.m * (mu_i + mu_j) / (p.a.rho * p.b.rho) * p.r_ij.dot(&p.grad) / (p.r2 + 0.01 * p.h * p.h))
+    v_ij * (p.b.m * (mu_i + mu_j) / (p.a.rho * p.b.rho) * p.r_ij.dot(&p.grad)
+        / (p.r2 + super::MORRIS_ETA2_OVER_H2 * p.h * p.h))
 }
 
 /// The explicit viscous step limit `0.125 h^2 rho0 / mu_max`.

@@ -9,8 +9,11 @@ use crate::{require_positive, Result, Vector};
 /// 136:214, eq. (8), with dynamic viscosities `mu = rho nu`:
 ///
 /// ```text
-/// dv_i/dt = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) * (r_ij . grad W_ij) / (|r_ij|^2 + 0.01 h^2) * v_ij
+/// dv_i/dt = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) * (r_ij . grad W_ij) / (|r_ij|^2 + eta^2) * v_ij
 /// ```
+///
+/// with the guard `eta^2` of [`super::MORRIS_ETA2_OVER_H2`] (not Morris'
+/// `0.01 h^2`, which weakens the term by 1-2 %).
 /// Walls are no-slip: a wall particle's velocity in this term is
 /// `2 v_w - v~` (Adami, Hu & Adams 2012, J. Comput. Phys. 231:7057,
 /// eqs. 22-23). The explicit step is limited to `0.125 h^2 / nu`.
@@ -35,7 +38,7 @@ pub fn morris_pair<const D: usize>(
     v_ij: &Vector<D>,
 ) -> Vector<D> {
     let mu_sum = nu * (rho_i + rho_j);
-    v_ij * (m_j * mu_sum / (rho_i * rho_j) * r_ij.dot(grad) / (r2 + 0.01 * h * h))
+    v_ij * (m_j * mu_sum / (rho_i * rho_j) * r_ij.dot(grad) / (r2 + super::MORRIS_ETA2_OVER_H2 * h * h))
 }
 
 impl Registered for LaminarViscosity {

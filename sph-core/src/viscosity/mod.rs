@@ -24,6 +24,20 @@ pub use inviscid::Inviscid;
 pub use laminar::{morris_pair, LaminarArtificialViscosity, LaminarViscosity};
 
 use crate::pair::{ForcePair, RadialPair};
+
+/// The guard `eta^2 / h^2` in the denominator `|r_ij|^2 + eta^2` of the
+/// Morris, Fox & Zhu (1997) viscous term (laminar, generalised Newtonian,
+/// explicit and implicit alike). `(r_ij . grad W_ij) / |r_ij|^2 = W'(r) / r`
+/// is finite at `r -> 0` for every registered kernel (each has
+/// `W'(0) = 0`), so the guard only keeps coincident particles from
+/// giving `0 / 0`. Morris et al. took `eta^2 = 0.01 h^2`; that value scales
+/// each pair by `r^2 / (r^2 + 0.01 h^2)` and, over the kernel's continuous
+/// second moment `int W'(r) r^4 / (r^2 + eta^2) dr / int W'(r) r^2 dr`, makes
+/// the viscous Laplacian 1.4 % too weak with the cubic spline and 2.1 %
+/// with Wendland C4 at any resolution: an error that refinement does not
+/// remove. Adami, Hu & Adams (2013), J. Comput. Phys. 241:292, eq. 8, write
+/// the term without it.
+pub const MORRIS_ETA2_OVER_H2: f64 = 1e-6;
 use crate::registry::{find, MethodSpec, ParamSpec, ParamValues, Registered};
 use crate::{Result, SphError, Vector};
 
