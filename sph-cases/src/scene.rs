@@ -434,9 +434,10 @@ impl Default for Methods {
     }
 }
 
-/// What to write besides diagnostics and the summary.
+/// What to write besides diagnostics and the summary; a field left out
+/// takes its default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct OutputOptions {
     /// VTK snapshots with a `.pvd` index.
     pub vtk: bool,
@@ -792,6 +793,12 @@ fn resolve_path(scene: &Value, key: &str) -> Result<Vec<String>> {
     if obj.contains_key(first) {
         return Ok(parts);
     }
+    // a documented field of a section that the scene file leaves out
+    // (`output.vtk` in a file without `output`)
+    let case = obj.get("case").and_then(Value::as_str).unwrap_or_default();
+    if parts.len() > 1 && crate::schema::lookup(case, key).is_some() {
+        return Ok(parts);
+    }
     let sections: Vec<&String> = obj
         .iter()
         .filter(|(_, v)| v.as_object().is_some_and(|o| o.contains_key(first)))
@@ -964,6 +971,10 @@ fn set_path(scene: &mut Value, key: &str, path: &[String], new: Value) -> Result
             }
             obj.insert(part.clone(), new);
             break;
+        }
+        if !obj.contains_key(part) && crate::schema::lookup(&case, key).is_some() {
+            // a section the scene leaves out, holding a documented field
+            obj.insert(part.clone(), Value::Object(Default::default()));
         }
         node = obj
             .get_mut(part)

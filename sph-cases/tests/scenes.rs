@@ -200,6 +200,24 @@ fn set_enters_lists_by_name_or_index() {
     }
 }
 
+/// A scene file may leave a whole section out (the wavemaker example has
+/// no `output`): `--set` still reaches its documented fields, and an
+/// undocumented one in it is still an error.
+#[test]
+fn set_reaches_a_section_the_file_leaves_out() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/wavemaker.json")).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    assert!(v.get("output").is_none(), "the example should leave `output` out for this test");
+    apply_sets(&mut v, &["output.vtk=false".into()]).unwrap();
+    assert_eq!(v["output"]["vtk"], json!(false));
+    let scene = sph_cases::scene::Scene::from_value(v.clone()).unwrap();
+    assert!(!scene.output.vtk);
+    let mut w: Value = serde_json::from_str(&text).unwrap();
+    let e = apply_sets(&mut w, &["output.vtkk=false".into()]).unwrap_err().to_string();
+    assert!(e.contains("no such field"), "{e}");
+}
+
 /// Every leaf of a scene, as a path.
 fn leaves(v: &Value, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
     match v {
