@@ -7,9 +7,10 @@
 //! (A v)_i = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) (r_ij . grad W_ij) / (r_ij^2 + eta^2) (v_i - v_j)
 //! ```
 //!
-//! (`eta^2` of [`crate::viscosity::MORRIS_ETA2_OVER_H2`]) with `mu = rho nu` for `laminar` and the particles' generalised
-//! Newtonian viscosities otherwise (walls and mirrors take their fluid
-//! partner's). Backward Euler, `(I - dt A) v' = v`, multiplied by `m_i`:
+//! with the guard `eta^2` of [`crate::viscosity::MORRIS_ETA2_OVER_H2`],
+//! `mu = rho nu` for `laminar` and the particles' generalised Newtonian
+//! viscosities otherwise (walls and mirrors take their fluid partner's).
+//! Backward Euler, `(I - dt A) v' = v`, multiplied by `m_i`:
 //!
 //! ```text
 //! (m_i + sum_j w_ij) v'_i - sum_{j fluid} w_ij v'_j = m_i v_i + sum_{j boundary} w_ij v_j,

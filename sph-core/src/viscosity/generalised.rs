@@ -29,10 +29,9 @@ pub fn shear_rate<const D: usize>(g: &nalgebra::SMatrix<f64, D, D>) -> f64 {
 /// dv_i/dt = sum_j m_j (mu_i + mu_j) / (rho_i rho_j) * (r_ij . grad W_ij) / (|r_ij|^2 + eta^2) * v_ij
 /// ```
 ///
-/// with the guard `eta^2` of [`super::MORRIS_ETA2_OVER_H2`]. The loop carries
-/// `mu` in [`crate::pair::PairData::c`]; a wall or mirror
-/// particle carries a negative value there and takes its fluid partner's
-/// `mu_i`.
+/// with the guard `eta^2` of [`super::MORRIS_ETA2_OVER_H2`]. The loop
+/// carries `mu` in [`crate::pair::PairData::c`]; a wall or mirror particle
+/// carries a negative value there and takes its fluid partner's `mu_i`.
 #[inline(always)]
 fn variable_mu_pair<const D: usize>(p: &ForcePair<'_, D>) -> Vector<D> {
     let (mu_i, mu_j) = (p.a.c, if p.b.c >= 0.0 { p.b.c } else { p.a.c });
