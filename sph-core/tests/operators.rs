@@ -27,21 +27,34 @@ fn offsets(reach: f64) -> Vec<Vector<2>> {
     out
 }
 
+/// The laminar term at `x_i` on the lattice at smoothing length `h`, for
+/// the quadratic field `v = (y^2, x^2/2)`, and what it should be,
+/// `nu laplacian(v) = nu (2, 1)`.
+fn morris_on_quadratic<K: Kernel<2>>(k: &K, h: f64) -> (Vector<2>, Vector<2>) {
+    let (m, nu) = (RHO0 * DX * DX, 1e-3);
+    let x_i = Vector::<2>::new(0.3, 0.2);
+    let vel = |x: Vector<2>| Vector::<2>::new(x[1] * x[1], 0.5 * x[0] * x[0]);
+    let mut visc = Vector::<2>::zeros();
+    for r_ij in offsets(k.support(h)) {
+        let r = r_ij.norm();
+        let grad = k.grad_w(&r_ij, r, h);
+        visc += morris_pair(m, nu, RHO0, RHO0, &r_ij, r * r, h, &grad, &(vel(x_i) - vel(x_i - r_ij)));
+    }
+    (visc, Vector::<2>::new(2.0, 1.0) * nu)
+}
+
 fn check_laplacians<K: Kernel<2>>(k: K, tol: f64) {
     let h = 1.3 * DX;
     let m = RHO0 * DX * DX;
-    let nu = 1e-3;
     let x_i = Vector::<2>::new(0.3, 0.2);
-    let vel = |x: Vector<2>| Vector::<2>::new(x[1] * x[1], 0.5 * x[0] * x[0]); // laplacian (2, 1)
-    let (mut visc, mut diff, mut cont, mut press) = (Vector::<2>::zeros(), 0.0, 0.0, Vector::<2>::zeros());
+    let (visc, want) = morris_on_quadratic(&k, h);
+    let (mut diff, mut cont, mut press) = (0.0, 0.0, Vector::<2>::zeros());
     let rho = |x: Vector<2>| RHO0 * (1.0 + 0.1 * x[1] * x[1]); // laplacian 0.2 rho0
     let (delta, c0) = (0.1, 20.0);
     for r_ij in offsets(k.support(h)) {
         let x_j = x_i - r_ij;
         let r = r_ij.norm();
         let grad = k.grad_w(&r_ij, r, h);
-        let v_ij = vel(x_i) - vel(x_j);
-        visc += morris_pair(m, nu, RHO0, RHO0, &r_ij, r * r, h, &grad, &v_ij);
         diff += molteni_colagrossi_pair(delta, h, c0, m, rho(x_i), rho(x_j), &r_ij, r * r, &grad);
         // linear field v = (2x + y, -x + 3y): div v = 5
         let lin = |x: Vector<2>| Vector::<2>::new(2.0 * x[0] + x[1], -x[0] + 3.0 * x[1]);
@@ -49,7 +62,6 @@ fn check_laplacians<K: Kernel<2>>(k: K, tol: f64) {
         // uniform pressure: the symmetric force vanishes in the interior
         press += pressure_pair(m, 1e5 / (RHO0 * RHO0), 1e5 / (RHO0 * RHO0), &grad);
     }
-    let want = Vector::<2>::new(2.0, 1.0) * nu;
     println!(
         "{}: viscous {visc:?} want {want:?}; diffusion {diff} want {}",
         k.name(),
@@ -129,18 +141,7 @@ fn renormalised_delta_sph_leaves_a_linear_density_alone() {
 /// denominator would make it 1.4 % (cubic) to 2.1 % (Wendland C4) too weak
 /// here (see `sph_core::viscosity::MORRIS_ETA2_OVER_H2`).
 fn check_viscous_laplacian_fine<K: Kernel<2>>(k: K, tol: f64) {
-    let h = 4.0 * DX;
-    let m = RHO0 * DX * DX;
-    let nu = 1e-3;
-    let x_i = Vector::<2>::new(0.3, 0.2);
-    let vel = |x: Vector<2>| Vector::<2>::new(x[1] * x[1], 0.5 * x[0] * x[0]); // laplacian (2, 1)
-    let mut visc = Vector::<2>::zeros();
-    for r_ij in offsets(k.support(h)) {
-        let r = r_ij.norm();
-        let grad = k.grad_w(&r_ij, r, h);
-        visc += morris_pair(m, nu, RHO0, RHO0, &r_ij, r * r, h, &grad, &(vel(x_i) - vel(x_i - r_ij)));
-    }
-    let want = Vector::<2>::new(2.0, 1.0) * nu;
+    let (visc, want) = morris_on_quadratic(&k, 4.0 * DX);
     let err = (visc - want).norm() / want.norm();
     println!("{}: h = 4 dx, viscous {visc:?} want {want:?}, relative error {err:.2e}", k.name());
     assert!(err <= tol, "{}: viscous term {visc:?}, want {want:?} (relative error {err:.3e})", k.name());
