@@ -677,9 +677,9 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
-        // the README's advice for high Reynolds numbers: the default
-        // background pressure rho0 c0^2 lets the particles' disorder
-        // dissipate the weaker vortex
+        // the README's advice for high Reynolds numbers: with the default
+        // background pressure rho0 c0^2 the vortex decays too fast here
+        // (the row above)
         label: "taylor-green Re=1000 50^2, background pressure 2 rho0 c0^2, 1 s (issue #17 target)",
         case: "taylor-green",
         sets: &[

@@ -13,9 +13,9 @@ use crate::{require_positive, Result, Vector};
 /// ```
 ///
 /// with the guard `eta^2` of [`super::MORRIS_ETA2_OVER_H2`] (not Morris'
-/// `0.01 h^2`, which weakens the term by 1-2 %). Walls are no-slip: a wall particle's velocity in this term is
-/// `2 v_w - v~` (Adami, Hu & Adams 2012, J. Comput. Phys. 231:7057,
-/// eqs. 22-23). The explicit step is limited to `0.125 h^2 / nu`.
+/// `0.01 h^2`, which weakens the term by 1-2 %). Walls are no-slip: a
+/// wall particle's velocity in this term is `2 v_w - v~` (Adami, Hu &
+/// Adams 2012, J. Comput. Phys. 231:7057, eqs. 22-23). The explicit step is limited to `0.125 h^2 / nu`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LaminarViscosity {
     /// Kinematic viscosity (m^2/s).

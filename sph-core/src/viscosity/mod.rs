@@ -24,6 +24,8 @@ pub use inviscid::Inviscid;
 pub use laminar::{morris_pair, LaminarArtificialViscosity, LaminarViscosity};
 
 use crate::pair::{ForcePair, RadialPair};
+use crate::registry::{find, MethodSpec, ParamSpec, ParamValues, Registered};
+use crate::{Result, SphError, Vector};
 
 /// The guard `eta^2 / h^2` in the denominator `|r_ij|^2 + eta^2` of the
 /// Morris, Fox & Zhu (1997) viscous term (laminar, generalised Newtonian,
@@ -38,8 +40,6 @@ use crate::pair::{ForcePair, RadialPair};
 /// remove. Adami, Hu & Adams (2013), J. Comput. Phys. 241:292, eq. 8, write
 /// the term without it.
 pub const MORRIS_ETA2_OVER_H2: f64 = 1e-6;
-use crate::registry::{find, MethodSpec, ParamSpec, ParamValues, Registered};
-use crate::{Result, SphError, Vector};
 
 /// The `solve` parameter of the Morris-form models (`laminar` and the
 /// generalised Newtonian laws): `explicit` or `implicit` ([`ViscousSolve`]).
