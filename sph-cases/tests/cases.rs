@@ -164,7 +164,8 @@ fn dfsph_keeps_the_shifted_dam_break_within_one_percent_density() {
 /// whose lattice sums are within 0.1 % of the continuum's (the cubic
 /// spline's at h = 1.3 dx are 1 % off, and the discrete balance with them
 /// sits 1.03 % below rho g (H - y)). From the projection's cold start the
-/// first output reads 1.9 %.
+/// first output reads 1.9 % with its default `p = 0` at the surface
+/// particles (see the next test for its extrapolated surface value).
 #[test]
 fn dfsph_from_the_hydrostatic_start_holds_the_still_tank() {
     let dir = tempdir("still-dfsph");
@@ -187,6 +188,43 @@ fn dfsph_from_the_hydrostatic_start_holds_the_still_tank() {
     let v = metric(&sum, "max_speed_over_run_over_sqrt_gH");
     assert!(v <= 0.005, "max speed {v} sqrt(g H)");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The projection's free-surface value (`surface_pressure`): with `p = 0`
+/// at the outermost particles, half a spacing inside the surface, the
+/// still tank's pressure reads low by that half layer, and the first
+/// output of `iisph` and of `dfsph` (both started from the projection)
+/// misses issue #19's still-tank bound of a 1 % pressure L2 error; with
+/// `p = 0` extrapolated half a spacing outside them, both hold it over the
+/// run, and their speed stays within 0.5 % of sqrt(g H). The quintic
+/// spline at h = dx, whose discrete balance is exact to 0.1 %, so that
+/// the half layer is what is measured.
+#[test]
+fn the_extrapolated_surface_pressure_removes_the_half_layer_offset() {
+    for eos in ["iisph", "dfsph"] {
+        let l2 = |surface: &str| {
+            let dir = tempdir(&format!("still-{eos}-{surface}"));
+            let sets = [
+                &format!("eos={eos}")[..],
+                &format!("eos.surface_pressure={surface}"),
+                "kernel=quintic_spline",
+                "h_over_dx=1.0",
+                "t_end=0.1",
+                "snapshot_every=1",
+                "output.vtk=false",
+            ];
+            let sum = run_in(&scene("hydrostatic", &sets), &dir);
+            assert!(sum.error.is_none(), "{eos}, {surface}: stopped: {:?}", sum.error);
+            let v = metric(&sum, "max_speed_over_run_over_sqrt_gH");
+            std::fs::remove_dir_all(&dir).unwrap();
+            (metric(&sum, "max_pressure_l2_rel_error"), v)
+        };
+        let (zero, _) = l2("zero");
+        assert!(zero > 0.01, "{eos}: with p = 0 at the surface particles the L2 error is only {zero}");
+        let (extrapolated, v) = l2("extrapolated");
+        assert!(extrapolated <= 0.01, "{eos}: extrapolated surface value: L2 error {extrapolated}");
+        assert!(v <= 0.005, "{eos}: max speed {v} sqrt(g H)");
+    }
 }
 
 /// The Poiseuille conformance test of the viscosity registry: every

@@ -264,6 +264,7 @@ impl Registered for Dfsph {
             PROJECTION_PARAMS[1],
             PROJECTION_PARAMS[2],
             PROJECTION_PARAMS[3],
+            PROJECTION_PARAMS[4],
         ],
     };
 }

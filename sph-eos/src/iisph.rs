@@ -69,7 +69,15 @@ pub enum InitialGuess {
     /// solved directly): the smooth, global
     /// part of the field (a hydrostatic column), which Jacobi builds only
     /// over many steps; the iteration then adds the clamp and the exact
-    /// operator. Costs a direct solve per step. The default.
+    /// operator. The free-surface particles start at the clamp's `p = 0`
+    /// (this scheme's surface condition), also where the projection
+    /// extrapolates a surface value
+    /// ([`crate::SurfacePressure::Extrapolated`]), which then sets only
+    /// the level of the rows below: started from those values, the still
+    /// tank's surface rows drifted (quintic spline at h = dx: a pressure
+    /// error growing from 0.1 % to 1.8 % over 10 s), started at 0 they held
+    /// 0.3-0.4 %.
+    /// Costs a direct solve per step. The default.
     Projection,
     /// Half the last step's pressure (Ihmsen et al. 2014, sec. 3.2): no
     /// direct solve, so cheaper per step, but a still column's pressure is
@@ -206,6 +214,7 @@ impl Registered for Iisph {
             PROJECTION_PARAMS[1],
             PROJECTION_PARAMS[2],
             PROJECTION_PARAMS[3],
+            PROJECTION_PARAMS[4],
         ],
     };
 }
@@ -368,6 +377,7 @@ impl Iisph {
             _ => {
                 let mut pl = vec![0.0; p.len().max(rows)];
                 self.projection.project_measured(ctx, &mut pl, free, interior, ctx.shift)?;
+                pl[..nf].iter_mut().zip(&free[..nf]).filter(|(_, &f)| f).for_each(|(q, _)| *q = 0.0);
                 lifted_start(&pl[..nf], walled, &mut pf);
             }
         }

@@ -36,7 +36,7 @@ mod tait;
 pub use desbrun::Desbrun;
 pub use dfsph::{ColdStart, Dfsph, DfsphSettings, DfsphStats};
 pub use iisph::{Iisph, Implicit, InitialGuess};
-pub use projection::{PressureSolver, Projection, ProjectionStats, WallPressure};
+pub use projection::{PressureSolver, Projection, ProjectionStats, SurfacePressure, WallPressure};
 pub use tait::Tait;
 
 use sph_core::registry::{MethodSpec, ParamValues, Registered};

@@ -10,6 +10,7 @@ use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymmetricOrdering};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, Side};
+use nalgebra::SMatrix;
 use rayon::prelude::*;
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{
@@ -77,6 +78,47 @@ pub enum WallPressure {
     Extrapolated,
 }
 
+/// The Dirichlet value of the projection's free-surface particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SurfacePressure {
+    /// `p = 0` at every free-surface particle (Lee et al. 2008). The
+    /// outermost particles sit about half a spacing inside the surface, so
+    /// the whole column reads low by the pressure of that half layer,
+    /// `rho g dx / 2` in still water. The default.
+    Zero,
+    /// `p = 0` half a particle spacing outside each free-surface particle,
+    /// along its outward normal: the particle takes
+    ///
+    /// ```text
+    /// p_s,i = -(dx_i / 2) n_i . <grad p>_i,   n_i = -sum_j V_j grad W_ij / |...|
+    /// ```
+    ///
+    /// with `dx_i = (m_i / rho0)^(1/D)` and `<grad p>_i = L_i sum_j V_j
+    /// (p_j - p_i) grad W_ij` the gradient with the Bonet & Lok (1999)
+    /// correction `L_i = (sum_j V_j (r_j - r_i) (x) grad W_ij)^-1`, exact
+    /// for a linear field also where the support is cut. The gradient is
+    /// that of a first solve with `p = 0` at the surface; the values
+    /// `p_s` then enter the right-hand side of a second solve of the same
+    /// system (the Cholesky factor is reused). In a column at rest the
+    /// first solve's field is the hydrostatic one shifted by the half
+    /// layer, whose gradient is exact, so the second is hydrostatic.
+    /// `p_s` is clamped to `[0, max_j p_j]` over the particle's
+    /// neighbours, and is 0 where `L_i` is near singular (fewer neighbours
+    /// than span the dimensions) or the support is not cut (no normal).
+    ///
+    /// Not the default: it removes the half layer's offset where the
+    /// kernel's discrete balance is itself exact (the quintic spline at
+    /// h = dx: the still tank's first-output error, 1.9 % with `Zero`,
+    /// falls to 0.5 % under `iisph` and `dfsph`), but with the cubic
+    /// spline at h = 1.3 dx, whose discrete balance sits 1 % below the
+    /// hydrostatic pressure, a column started at the exact level
+    /// rearranges sooner (the validation report's still-tank rows give the
+    /// numbers and commands). With `isph_projection` the particles apply
+    /// `p_s` themselves; `iisph` starts its surface particles at its
+    /// clamp's 0 and `dfsph` takes it in its cold start only.
+    Extrapolated,
+}
+
 /// Counters of the projections so far.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ProjectionStats {
@@ -141,7 +183,8 @@ pub struct ProjectionStats {
 /// Free surface: a fluid particle whose divergence of position
 /// `div(r)_i = -sum_j (m_j/rho_j) r_ij . grad W_ij` is below
 /// `surface_threshold * D` (default 0.75 D: 1.5 in 2D, as Lee et al. 2008,
-/// J. Comput. Phys. 227:8417) gets `p = 0` (Dirichlet). Walls (see
+/// J. Comput. Phys. 227:8417) gets `p = 0` (Dirichlet), or the value
+/// that puts `p = 0` half a spacing outside it ([`SurfacePressure`]). Walls (see
 /// [`WallPressure`]): by default fixed wall layers are unknowns of the same
 /// equation (their own velocity in the divergence), so they push the fluid
 /// back through the pressure force; or they take the fluid pressure
@@ -168,6 +211,8 @@ pub struct Projection {
     pub solver: PressureSolver,
     /// Wall pressure treatment.
     pub walls: WallPressure,
+    /// The free-surface particles' pressure.
+    pub surface: SurfacePressure,
     /// Velocity CFL number `C` of the time step `C h / |v|max` when it is
     /// the scheme itself (`isph_projection`'s `cfl`); 0, the default: the
     /// reference-speed rule `0.25 h / (v_ref + |v|max)` (at 0.3 the
@@ -190,6 +235,10 @@ pub struct Projection {
     factor: Vec<f64>,
     /// The rows of the step's equations before assembly (reused).
     assembly: RowBuffers,
+    /// Each row's free-surface value of [`SurfacePressure::Extrapolated`]
+    /// (0 off the surface), and the second solve's right-hand side.
+    surface_p: Vec<f64>,
+    surface_rhs: Vec<f64>,
 }
 
 /// Each unknown's row of the pressure equations as computed, before
@@ -217,7 +266,7 @@ unsafe impl Send for EntryOut {}
 
 /// The projection's parameters (also those of the implicit scheme's
 /// initial guess).
-pub(crate) const PROJECTION_PARAMS: [ParamSpec; 4] = [
+pub(crate) const PROJECTION_PARAMS: [ParamSpec; 5] = [
     ParamSpec::number(
         "surface_threshold",
         "1",
@@ -239,6 +288,12 @@ pub(crate) const PROJECTION_PARAMS: [ParamSpec; 4] = [
         &["unknowns", "extrapolated"],
     ),
     ParamSpec::number("density_relaxation", "1", "density-invariant weight gamma", 0.05, 0.0, 10.0),
+    ParamSpec::choice(
+        "surface_pressure",
+        "free-surface particles' pressure: 0, or 0 extrapolated half a spacing outside them (a second solve)",
+        "zero",
+        &["zero", "extrapolated"],
+    ),
 ];
 
 /// The velocity CFL number of `iisph` and `isph_projection` (0: the
@@ -257,14 +312,21 @@ impl Registered for Projection {
         name: "isph_projection",
         description:
             "ISPH pressure projection, Cummins & Rudman (1999) / Shao & Lo (2003): SPH Laplacian solved with faer",
-        params: &[PROJECTION_PARAMS[0], PROJECTION_PARAMS[1], PROJECTION_PARAMS[2], PROJECTION_PARAMS[3], CFL_PARAM],
+        params: &[
+            PROJECTION_PARAMS[0],
+            PROJECTION_PARAMS[1],
+            PROJECTION_PARAMS[2],
+            PROJECTION_PARAMS[3],
+            PROJECTION_PARAMS[4],
+            CFL_PARAM,
+        ],
     };
 }
 
 impl Projection {
     /// The projection for rest density `rho0` and reference speed `v_ref`,
     /// with its defaults: Cholesky, wall unknowns, `gamma = 0.05`, surface
-    /// threshold 0.75.
+    /// threshold 0.75, `p = 0` at the free surface.
     pub fn new(rho0: f64, v_ref: f64) -> Result<Self> {
         require_positive("rho0", rho0)?;
         require_positive("v_ref", v_ref)?;
@@ -275,6 +337,7 @@ impl Projection {
             surface_threshold: 0.75,
             solver: PressureSolver::Cholesky,
             walls: WallPressure::Unknowns,
+            surface: SurfacePressure::Zero,
             cfl: 0.0,
             stats: ProjectionStats::default(),
             last_p: Vec::new(),
@@ -288,6 +351,8 @@ impl Projection {
             points: Vec::new(),
             factor: Vec::new(),
             assembly: RowBuffers::default(),
+            surface_p: Vec::new(),
+            surface_rhs: Vec::new(),
         })
     }
 
@@ -306,6 +371,9 @@ impl Projection {
         }
         proj = proj.with_density_relaxation(p.number("density_relaxation"))?;
         proj.surface_threshold = p.number("surface_threshold");
+        if p.name("surface_pressure") == "extrapolated" {
+            proj.surface = SurfacePressure::Extrapolated;
+        }
         Ok(proj)
     }
 
@@ -337,6 +405,12 @@ impl Projection {
         check_solver_walls(self.solver, walls)?;
         self.walls = walls;
         Ok(self)
+    }
+
+    /// The same projection with another free-surface value.
+    pub fn with_surface(mut self, surface: SurfacePressure) -> Self {
+        self.surface = surface;
+        self
     }
 
     /// The same projection with density-relaxation weight `gamma` (>= 0).
@@ -497,8 +571,7 @@ impl Projection {
                     if col == i {
                         continue; // a particle's own mirror: no pressure difference
                     }
-                    let rs = rho[i] + rho[j];
-                    let a = -0.5 * (mass[i] + mass[j]) * 8.0 / (rs * rs) * r2 * fac / (r2 + eta2);
+                    let a = laplacian_weight(mass[i] + mass[j], rho[i] + rho[j], r2, fac, eta2);
                     diag += a;
                     if unknown_of[col] != usize::MAX {
                         put(unknown_of[col], -a);
@@ -583,7 +656,16 @@ impl Projection {
             self.equations.push_row(&mut asm.entries[start..start + n + 1]);
             self.rhs.push(b);
         }
-        // 3. solve
+        // 3. solve (twice with extrapolated surface values: the second
+        // with the first's surface values in its right-hand side)
+        let surface = SurfaceSolve {
+            on: self.surface == SurfacePressure::Extrapolated && n_free > 0 && !enclosed,
+            extrapolated,
+            of: &self.assembly.of,
+            eta2,
+            rho0,
+        };
+        let mut resolved = false;
         let x = if n_unknowns == 0 {
             Vec::new()
         } else {
@@ -601,11 +683,28 @@ impl Projection {
                         reason: format!("LU factorisation failed: {e:?} (singular pressure system)"),
                         residual: f64::NAN,
                     })?;
-                    let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| self.rhs[i]);
                     // `a` is the transpose of the unsymmetric system
-                    lu.solve_transpose_in_place(b.as_mut());
+                    let solve = |rhs: &[f64]| {
+                        let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| rhs[i]);
+                        lu.solve_transpose_in_place(b.as_mut());
+                        (0..n_unknowns).map(|i| b[(i, 0)]).collect::<Vec<f64>>()
+                    };
                     self.stats.iterations = 0;
-                    (0..n_unknowns).map(|i| b[(i, 0)]).collect()
+                    let x = solve(&self.rhs);
+                    if surface.prepare(
+                        ctx,
+                        &self.unknown_of,
+                        free,
+                        &x,
+                        &self.rhs,
+                        &mut self.surface_p,
+                        &mut self.surface_rhs,
+                    ) {
+                        resolved = true;
+                        solve(&self.surface_rhs)
+                    } else {
+                        x
+                    }
                 }
                 PressureSolver::Cholesky => {
                     let failed = |e: String| SphError::SolverFailed {
@@ -652,10 +751,27 @@ impl Projection {
                             Default::default(),
                         )
                         .map_err(|e| failed(format!("{e:?}")))?;
-                    let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| self.rhs[i]);
-                    llt.solve_in_place_with_conj(Conj::No, b.as_mut(), par, MemStack::new(&mut stack));
+                    let mut solve = |rhs: &[f64]| {
+                        let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| rhs[i]);
+                        llt.solve_in_place_with_conj(Conj::No, b.as_mut(), par, MemStack::new(&mut stack));
+                        (0..n_unknowns).map(|i| b[(i, 0)]).collect::<Vec<f64>>()
+                    };
                     self.stats.iterations = 0;
-                    (0..n_unknowns).map(|i| b[(i, 0)]).collect()
+                    let x = solve(&self.rhs);
+                    if surface.prepare(
+                        ctx,
+                        &self.unknown_of,
+                        free,
+                        &x,
+                        &self.rhs,
+                        &mut self.surface_p,
+                        &mut self.surface_rhs,
+                    ) {
+                        resolved = true;
+                        solve(&self.surface_rhs)
+                    } else {
+                        x
+                    }
                 }
                 PressureSolver::ConjugateGradient { tolerance, max_iterations } => {
                     let mut x0 = vec![0.0; n_unknowns];
@@ -666,7 +782,25 @@ impl Projection {
                             }
                         }
                     }
-                    let (x, it, res) = jacobi_cg(&self.equations, &self.rhs, x0, tolerance, max_iterations);
+                    let (mut x, mut it, mut res) =
+                        jacobi_cg(&self.equations, &self.rhs, x0, tolerance, max_iterations);
+                    if res <= tolerance
+                        && surface.prepare(
+                            ctx,
+                            &self.unknown_of,
+                            free,
+                            &x,
+                            &self.rhs,
+                            &mut self.surface_p,
+                            &mut self.surface_rhs,
+                        )
+                    {
+                        resolved = true;
+                        let first = it;
+                        (x, it, res) =
+                            jacobi_cg(&self.equations, &self.surface_rhs, x, tolerance, max_iterations);
+                        it += first;
+                    }
                     self.stats.iterations = it;
                     if res.is_nan() || res > tolerance {
                         return Err(SphError::SolverFailed {
@@ -679,6 +813,9 @@ impl Projection {
                 }
             }
         };
+        if resolved {
+            std::mem::swap(&mut self.rhs, &mut self.surface_rhs);
+        }
         let residual = self.equations.relative_residual(&self.rhs, &x);
         if !residual.is_finite() || residual > 1e-4 {
             return Err(SphError::SolverFailed {
@@ -688,7 +825,11 @@ impl Projection {
             });
         }
         for i in 0..rows {
-            p[i] = if unknown_of[i] == usize::MAX { 0.0 } else { x[unknown_of[i]] };
+            p[i] = match unknown_of[i] {
+                usize::MAX if resolved => self.surface_p[i],
+                usize::MAX => 0.0,
+                k => x[k],
+            };
         }
         if n_free == 0 && nf.min(rows) > 0 {
             // enclosed: the level is arbitrary; take the one with a zero
@@ -709,6 +850,117 @@ impl Projection {
         self.stats.residual = residual;
         self.stats.seconds += start.elapsed().as_secs_f64();
         Ok(())
+    }
+}
+
+/// The pair weight `a_ij` of the projection's Laplacian (the matrix entry
+/// is `-a_ij`, the diagonal `sum_j a_ij`), from the pair's summed masses
+/// and densities, `|r_ij|^2` and the kernel's `grad W_ij = fac r_ij`.
+#[inline]
+fn laplacian_weight(mass_sum: f64, rho_sum: f64, r2: f64, fac: f64, eta2: f64) -> f64 {
+    -0.5 * mass_sum * 8.0 / (rho_sum * rho_sum) * r2 * fac / (r2 + eta2)
+}
+
+/// What the second solve of [`SurfacePressure::Extrapolated`] needs from
+/// the assembly: whether it runs, the wall treatment, the assembled rows'
+/// particles, the Laplacian's `eta^2` and `rho0`.
+struct SurfaceSolve<'a> {
+    on: bool,
+    extrapolated: bool,
+    of: &'a [usize],
+    eta2: f64,
+    rho0: f64,
+}
+
+impl SurfaceSolve<'_> {
+    /// From the first solution `x` (unknowns; `p = 0` at the surface), each
+    /// free-surface fluid particle's value `p_s` (see
+    /// [`SurfacePressure::Extrapolated`]) into `surface_p` (one per row, 0
+    /// elsewhere), and `rhs` with the known `p_s` moved to it into
+    /// `second`. False (nothing to solve again) when off or when every
+    /// `p_s` is 0.
+    #[allow(clippy::too_many_arguments)]
+    fn prepare<const D: usize>(
+        &self,
+        ctx: &PressureContext<'_, D>,
+        unknown_of: &[usize],
+        free: &[bool],
+        x: &[f64],
+        rhs: &[f64],
+        surface_p: &mut Vec<f64>,
+        second: &mut Vec<f64>,
+    ) -> bool {
+        if !self.on {
+            return false;
+        }
+        let nl = ctx.geom.neighbours;
+        let rows = nl.rows();
+        let nf = ctx.n_fluid.min(rows);
+        let (pos, mass, rho, domain) = (ctx.geom.pos, ctx.mass, ctx.rho, ctx.geom.domain);
+        let value = |c: usize| if unknown_of[c] == usize::MAX { 0.0 } else { x[unknown_of[c]] };
+        surface_p.clear();
+        surface_p.resize(rows, 0.0);
+        surface_p[..nf].par_iter_mut().enumerate().for_each(|(i, ps)| {
+            if !free[i] || ctx.kind[i] != ParticleKind::Fluid {
+                return;
+            }
+            let (mut moment, mut sum, mut outward) =
+                (SMatrix::<f64, D, D>::zeros(), Vector::<D>::zeros(), Vector::<D>::zeros());
+            let mut highest = 0.0f64;
+            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                let j = j as usize;
+                let Some(c) = column(ctx, j) else { continue };
+                let d = domain.min_image(pos[i] - pos[j]);
+                let v = mass[j] / rho[j];
+                let pj = value(c);
+                highest = highest.max(pj);
+                // grad W_ij = fac d; (r_j - r_i) (x) grad W_ij = -fac d d^T
+                moment -= (v * fac) * d * d.transpose();
+                sum += (v * (pj - value(i)) * fac) * d;
+                outward -= (v * fac) * d;
+            }
+            // near singular: the inverse's size against the mean moment's
+            let scale = moment.trace() / D as f64;
+            let Some(l) = moment.try_inverse() else { return };
+            let dx = (mass[i] / self.rho0).powf(1.0 / D as f64);
+            let conditioned = (l.norm() * scale).is_finite() && l.norm() * scale < 1e3;
+            if !conditioned || outward.norm().is_nan() || outward.norm() <= 1e-3 * scale / dx {
+                return;
+            }
+            let gradient = l * sum;
+            let n = outward / outward.norm();
+            let extrapolated = -0.5 * dx * n.dot(&gradient);
+            *ps = if extrapolated.is_finite() { extrapolated.clamp(0.0, highest) } else { 0.0 };
+        });
+        if surface_p.iter().all(|&v| v == 0.0) {
+            return false;
+        }
+        second.clear();
+        second.extend_from_slice(rhs);
+        // right-hand side k is assembled row k (a free surface is present,
+        // so no enclosed fluid's row is pinned and left out)
+        let surface_p = &surface_p[..];
+        second.par_iter_mut().zip(self.of).for_each(|(b, &i)| {
+            if self.extrapolated && i >= ctx.n_fluid && ctx.kind[i] == ParticleKind::Wall {
+                // the wall row's `- sum_f W_wf p_f`
+                adami_wall_sums(ctx, i, |j, w| {
+                    if unknown_of[j] == usize::MAX {
+                        *b += w * surface_p[j];
+                    }
+                });
+                return;
+            }
+            for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                let j = j as usize;
+                let Some(c) = column(ctx, j) else { continue };
+                if c == i || unknown_of[c] != usize::MAX || surface_p[c] == 0.0 {
+                    continue;
+                }
+                let r2 = domain.min_image(pos[i] - pos[j]).norm_squared();
+                *b += laplacian_weight(mass[i] + mass[j], rho[i] + rho[j], r2, fac, self.eta2) * surface_p[c];
+            }
+        });
+        true
     }
 }
 

@@ -1066,8 +1066,10 @@ const CHECKS: &[Check] = &[
         // the cubic spline's lattice sums at h = 1.3 dx are 1 % off (the
         // discrete balance of the row above sits 1.03 % below rho g (H -
         // y)); the quintic's at h = dx within 0.1 %. The projection's cold
-        // start is off by 1.9 % at the first output, which the warm start
-        // carries on: this row starts from the scene's hydrostatic pressure
+        // start (p = 0 at the surface particles) is off by 1.9 % at the
+        // first output, which the warm start carries on: this row starts
+        // from the scene's hydrostatic pressure, the one after the next
+        // from the projection with its extrapolated surface value
         label: "dfsph: hydrostatic, 10 s, quintic spline h = dx, hydrostatic start (issue #19 target)",
         case: "hydrostatic",
         sets: &[
@@ -1082,6 +1084,66 @@ const CHECKS: &[Check] = &[
             ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
             ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
             ("max_density_error", Tol::Report(WHY_ISPH)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        // the projection's free-surface value put half a spacing outside
+        // the surface (`surface_pressure = extrapolated`): the first solve
+        // no longer reads the column low by that half layer, so each
+        // scheme starts from its projection, not from the scene's pressure
+        label: "iisph: hydrostatic, 10 s, quintic spline h = dx, extrapolated surface pressure (issue #19 target)",
+        case: "hydrostatic",
+        sets: &[
+            "eos=iisph",
+            "eos.surface_pressure=extrapolated",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=10",
+            "snapshot_every=5",
+        ],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+            ("max_density_error", Tol::Report(WHY_ISPH)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dfsph: hydrostatic, 10 s, quintic spline h = dx, extrapolated surface pressure, projection start (issue #19 target)",
+        case: "hydrostatic",
+        sets: &[
+            "eos=dfsph",
+            "eos.surface_pressure=extrapolated",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=10",
+            "snapshot_every=5",
+        ],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+            ("max_density_error", Tol::Report(WHY_ISPH)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "isph projection: hydrostatic, 10 s, quintic spline h = dx, extrapolated surface pressure (issue #19 target)",
+        case: "hydrostatic",
+        sets: &[
+            "eos=isph_projection",
+            "eos.surface_pressure=extrapolated",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=10",
+            "snapshot_every=5",
+        ],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
         ],
         quick: false,
         expect: Expect::Finish,
