@@ -690,21 +690,17 @@ impl Projection {
                         (0..n_unknowns).map(|i| b[(i, 0)]).collect::<Vec<f64>>()
                     };
                     self.stats.iterations = 0;
-                    let x = solve(&self.rhs);
-                    if surface.prepare(
+                    let (x, twice) = surface.solve(
                         ctx,
+                        solve,
                         &self.unknown_of,
                         free,
-                        &x,
                         &self.rhs,
                         &mut self.surface_p,
                         &mut self.surface_rhs,
-                    ) {
-                        resolved = true;
-                        solve(&self.surface_rhs)
-                    } else {
-                        x
-                    }
+                    );
+                    resolved = twice;
+                    x
                 }
                 PressureSolver::Cholesky => {
                     let failed = |e: String| SphError::SolverFailed {
@@ -751,27 +747,23 @@ impl Projection {
                             Default::default(),
                         )
                         .map_err(|e| failed(format!("{e:?}")))?;
-                    let mut solve = |rhs: &[f64]| {
+                    let solve = |rhs: &[f64]| {
                         let mut b = Mat::<f64>::from_fn(n_unknowns, 1, |i, _| rhs[i]);
                         llt.solve_in_place_with_conj(Conj::No, b.as_mut(), par, MemStack::new(&mut stack));
                         (0..n_unknowns).map(|i| b[(i, 0)]).collect::<Vec<f64>>()
                     };
                     self.stats.iterations = 0;
-                    let x = solve(&self.rhs);
-                    if surface.prepare(
+                    let (x, twice) = surface.solve(
                         ctx,
+                        solve,
                         &self.unknown_of,
                         free,
-                        &x,
                         &self.rhs,
                         &mut self.surface_p,
                         &mut self.surface_rhs,
-                    ) {
-                        resolved = true;
-                        solve(&self.surface_rhs)
-                    } else {
-                        x
-                    }
+                    );
+                    resolved = twice;
+                    x
                 }
                 PressureSolver::ConjugateGradient { tolerance, max_iterations } => {
                     let mut x0 = vec![0.0; n_unknowns];
@@ -873,6 +865,28 @@ struct SurfaceSolve<'a> {
 }
 
 impl SurfaceSolve<'_> {
+    /// `solve(rhs)`, then, where [`Self::prepare`] gives the free-surface
+    /// particles values, `solve` again on the right-hand side with them
+    /// (`surface_rhs`); true when it solved twice.
+    #[allow(clippy::too_many_arguments)]
+    fn solve<const D: usize>(
+        &self,
+        ctx: &PressureContext<'_, D>,
+        mut solve: impl FnMut(&[f64]) -> Vec<f64>,
+        unknown_of: &[usize],
+        free: &[bool],
+        rhs: &[f64],
+        surface_p: &mut Vec<f64>,
+        surface_rhs: &mut Vec<f64>,
+    ) -> (Vec<f64>, bool) {
+        let x = solve(rhs);
+        if self.prepare(ctx, unknown_of, free, &x, rhs, surface_p, surface_rhs) {
+            (solve(surface_rhs), true)
+        } else {
+            (x, false)
+        }
+    }
+
     /// From the first solution `x` (unknowns; `p = 0` at the surface), each
     /// free-surface fluid particle's value `p_s` (see
     /// [`SurfacePressure::Extrapolated`]) into `surface_p` (one per row, 0
