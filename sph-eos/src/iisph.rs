@@ -73,10 +73,9 @@ pub enum InitialGuess {
     /// (this scheme's surface condition), also where the projection
     /// extrapolates a surface value
     /// ([`crate::SurfacePressure::Extrapolated`]), which then sets only
-    /// the level of the rows below: started from those values, the still
-    /// tank's surface rows drifted (quintic spline at h = dx: a pressure
-    /// error growing from 0.1 % to 1.8 % over 10 s), started at 0 they held
-    /// 0.3-0.4 %.
+    /// the level of the rows below: one iteration from those values leaves
+    /// them on the surface particles, and a still tank's surface rows then
+    /// rose and drifted off over seconds.
     /// Costs a direct solve per step. The default.
     Projection,
     /// Half the last step's pressure (Ihmsen et al. 2014, sec. 3.2): no

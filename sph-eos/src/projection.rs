@@ -99,7 +99,8 @@ pub enum SurfacePressure {
     /// for a linear field also where the support is cut. The gradient is
     /// that of a first solve with `p = 0` at the surface; the values
     /// `p_s` then enter the right-hand side of a second solve of the same
-    /// system (the Cholesky factor is reused). In a column at rest the
+    /// system (the Cholesky or LU factor is reused; CG starts from the
+    /// first solution). In a column at rest the
     /// first solve's field is the hydrostatic one shifted by the half
     /// layer, whose gradient is exact, so the second is hydrostatic.
     /// `p_s` is clamped to `[0, max_j p_j]` over the particle's
@@ -108,14 +109,13 @@ pub enum SurfacePressure {
     ///
     /// Not the default: it removes the half layer's offset where the
     /// kernel's discrete balance is itself exact (the quintic spline at
-    /// h = dx: the still tank's first-output error, 1.9 % with `Zero`,
-    /// falls to 0.5 % under `iisph` and `dfsph`), but with the cubic
-    /// spline at h = 1.3 dx, whose discrete balance sits 1 % below the
-    /// hydrostatic pressure, a column started at the exact level
-    /// rearranges sooner (the validation report's still-tank rows give the
-    /// numbers and commands). With `isph_projection` the particles apply
-    /// `p_s` themselves; `iisph` starts its surface particles at its
-    /// clamp's 0 and `dfsph` takes it in its cold start only.
+    /// h = dx, as in the validation report's still-tank rows for each
+    /// scheme), but with the cubic spline at h = 1.3 dx, whose discrete
+    /// balance sits about 1 % below the hydrostatic pressure, a column
+    /// started at the exact level is not in that balance and rearranges
+    /// sooner. With `isph_projection` the particles apply `p_s`
+    /// themselves; `iisph` starts its surface particles at its clamp's 0
+    /// and `dfsph` takes it in its cold start only.
     Extrapolated,
 }
 
