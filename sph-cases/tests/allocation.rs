@@ -137,6 +137,7 @@ fn a_step_allocates_nothing_once_the_run_is_under_way() {
         ("poiseuille", &["t_end=0.1"], 2),
         ("taylor-green", &["t_end=0.2"], 2),
         ("swallowing", &["t_end=0.05"], 2),
+        ("dam-break", &["t_end=0.3", "eos={\"name\": \"isph_projection\", \"solver\": \"cg\"}"], 2),
         ("dam-break", &["t_end=0.5", "eos=dfsph"], 2),
         ("dam-break", &["t_end=0.3", "eos={\"name\": \"iisph\", \"initial_guess\": \"last\"}"], 2),
     ];

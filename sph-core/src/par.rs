@@ -55,10 +55,17 @@ pub fn copy<T: Copy + Send + Sync>(dst: &mut [T], src: &[T]) {
 /// needs, where `resize` alone grows it to the exact length each time it
 /// is first exceeded after a doubling.
 pub fn resize_with_room<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
+    reserve_with_room(v, n);
+    v.resize(n, value);
+}
+
+/// Room for `n` elements in `v` (its length unchanged): where `n` is past
+/// the capacity, the capacity becomes a quarter more than `n`, as
+/// [`resize_with_room`] does, for a buffer filled by pushes.
+pub fn reserve_with_room<T>(v: &mut Vec<T>, n: usize) {
     if n > v.capacity() {
         v.reserve_exact(n + n / 4 - v.len());
     }
-    v.resize(n, value);
 }
 
 /// Make `dst` a copy of `src` (length included), in parallel chunks; only

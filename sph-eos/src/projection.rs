@@ -12,6 +12,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, Side};
 use nalgebra::SMatrix;
 use rayon::prelude::*;
+use sph_core::par::{reserve_with_room, resize_with_room};
 use sph_core::registry::{MethodSpec, ParamSpec, ParamValues, Registered};
 use sph_core::{
     require_non_negative, require_positive, EquationOfState, ParticleKind, PressureContext, Result, SphError,
@@ -239,6 +240,9 @@ pub struct Projection {
     /// (0 off the surface), and the second solve's right-hand side.
     surface_p: Vec<f64>,
     surface_rhs: Vec<f64>,
+    /// CG's solution and work vectors (reused).
+    cg_x: Vec<f64>,
+    cg_scratch: CgScratch,
 }
 
 /// Each unknown's row of the pressure equations as computed, before
@@ -353,6 +357,8 @@ impl Projection {
             assembly: RowBuffers::default(),
             surface_p: Vec::new(),
             surface_rhs: Vec::new(),
+            cg_x: Vec::new(),
+            cg_scratch: CgScratch::default(),
         })
     }
 
@@ -519,17 +525,23 @@ impl Projection {
         // each unknown's row into its slot (room for one entry per
         // neighbour and the diagonal)
         let asm = &mut self.assembly;
+        // every per-unknown buffer has room for all rows, and the entries
+        // a quarter more than the step needs: none grows from step to step
         asm.of.clear();
+        reserve_with_room(&mut asm.of, rows);
         asm.of.extend((0..rows).filter(|&i| unknown_of[i] != usize::MAX));
         asm.slot.clear();
+        reserve_with_room(&mut asm.slot, rows + 1);
         asm.slot.push(0);
         let mut room = 0;
         for &i in &asm.of {
             room += nl.neighbours(i).len() + 1;
             asm.slot.push(room);
         }
-        asm.entries.resize(room, (0, 0.0));
+        resize_with_room(&mut asm.entries, room, (0, 0.0));
+        reserve_with_room(&mut asm.count, rows);
         asm.count.resize(asm.of.len(), 0);
+        reserve_with_room(&mut asm.db, rows);
         asm.db.resize(asm.of.len(), (0.0, 0.0));
         let out = EntryOut(asm.entries.as_mut_ptr());
         let (out, slot) = (&out, &asm.slot);
@@ -639,7 +651,9 @@ impl Projection {
         }
         let unknown_of = &self.unknown_of;
         self.equations.clear();
+        self.equations.reserve(rows, room);
         self.rhs.clear();
+        reserve_with_room(&mut self.rhs, rows);
         for (k, row) in (first..asm.of.len()).enumerate() {
             let (diag, b) = asm.db[row];
             if !(diag.is_finite() && b.is_finite()) {
@@ -766,16 +780,21 @@ impl Projection {
                     x
                 }
                 PressureSolver::ConjugateGradient { tolerance, max_iterations } => {
-                    let mut x0 = vec![0.0; n_unknowns];
+                    // the solution vector is kept between solves
+                    let mut x = std::mem::take(&mut self.cg_x);
+                    x.clear();
+                    reserve_with_room(&mut x, rows);
+                    x.resize(n_unknowns, 0.0);
                     if self.last_p.len() == rows {
                         for i in 0..rows {
                             if unknown_of[i] != usize::MAX {
-                                x0[unknown_of[i]] = self.last_p[i];
+                                x[unknown_of[i]] = self.last_p[i];
                             }
                         }
                     }
-                    let (mut x, mut it, mut res) =
-                        jacobi_cg(&self.equations, &self.rhs, x0, tolerance, max_iterations);
+                    let scratch = &mut self.cg_scratch;
+                    let (mut it, mut res) =
+                        jacobi_cg(&self.equations, &self.rhs, &mut x, tolerance, max_iterations, scratch);
                     if res <= tolerance
                         && surface.prepare(
                             ctx,
@@ -789,8 +808,14 @@ impl Projection {
                     {
                         resolved = true;
                         let first = it;
-                        (x, it, res) =
-                            jacobi_cg(&self.equations, &self.surface_rhs, x, tolerance, max_iterations);
+                        (it, res) = jacobi_cg(
+                            &self.equations,
+                            &self.surface_rhs,
+                            &mut x,
+                            tolerance,
+                            max_iterations,
+                            &mut self.cg_scratch,
+                        );
                         it += first;
                     }
                     self.stats.iterations = it;
@@ -823,6 +848,8 @@ impl Projection {
                 k => x[k],
             };
         }
+        // CG's next solution vector (a factorisation's is its own each step)
+        self.cg_x = x;
         if n_free == 0 && nf.min(rows) > 0 {
             // enclosed: the level is arbitrary; take the one with a zero
             // fluid mean (the walls' unknowns left out: their few weakly
@@ -950,6 +977,7 @@ impl SurfaceSolve<'_> {
             return false;
         }
         second.clear();
+        reserve_with_room(second, rows);
         second.extend_from_slice(rhs);
         // right-hand side k is assembled row k (a free surface is present,
         // so no enclosed fluid's row is pinned and left out)
@@ -1048,6 +1076,14 @@ impl Equations {
         self.val.clear();
     }
 
+    /// Room for `rows` rows and `entries` entries (see
+    /// [`reserve_with_room`]).
+    fn reserve(&mut self, rows: usize, entries: usize) {
+        reserve_with_room(&mut self.ptr, rows + 1);
+        reserve_with_room(&mut self.col, entries);
+        reserve_with_room(&mut self.val, entries);
+    }
+
     /// Appends a row of entries (column, value), sorting them and summing
     /// those of one column (a mirror ghost and its source).
     fn push_row(&mut self, entries: &mut [(usize, f64)]) {
@@ -1100,33 +1136,61 @@ impl Equations {
     }
 }
 
+/// The vectors of [`jacobi_cg`], kept between solves (no allocation once
+/// they have their size).
+#[derive(Debug, Clone, Default)]
+struct CgScratch {
+    diag: Vec<f64>,
+    ax: Vec<f64>,
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    ap: Vec<f64>,
+}
+
 /// Jacobi-preconditioned conjugate gradients on the (symmetric) assembled
-/// equations `a`, parallel mat-vec. Returns the solution, the iterations
-/// and the relative residual.
-fn jacobi_cg(a: &Equations, b: &[f64], mut x: Vec<f64>, tol: f64, max_it: usize) -> (Vec<f64>, usize, f64) {
+/// equations `a`, parallel mat-vec, from `x` (the solution on return).
+/// Returns the iterations and the relative residual.
+fn jacobi_cg(
+    a: &Equations,
+    b: &[f64],
+    x: &mut [f64],
+    tol: f64,
+    max_it: usize,
+    s: &mut CgScratch,
+) -> (usize, f64) {
     let n = b.len();
     let matvec = |v: &[f64], out: &mut [f64]| a.times(v, out);
-    let diag: Vec<f64> = (0..n).map(|k| a.diagonal(k)).collect();
     let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
     if nb == 0.0 {
-        return (vec![0.0; n], 0, 0.0);
+        x.fill(0.0);
+        return (0, 0.0);
     }
-    let mut ax = vec![0.0; n];
-    matvec(&x, &mut ax);
-    let mut r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
-    let mut z: Vec<f64> = r.iter().zip(&diag).map(|(r, d)| r / d).collect();
-    let mut p = z.clone();
-    let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
-    let mut ap = vec![0.0; n];
+    let CgScratch { diag, ax, r, z, p, ap } = s;
+    for v in [&mut *diag, &mut *ax, &mut *r, &mut *z, &mut *p, &mut *ap] {
+        reserve_with_room(v, n);
+    }
+    diag.clear();
+    diag.extend((0..n).map(|k| a.diagonal(k)));
+    ax.resize(n, 0.0);
+    matvec(x, ax);
+    r.clear();
+    r.extend(b.iter().zip(ax.iter()).map(|(b, a)| b - a));
+    z.clear();
+    z.extend(r.iter().zip(diag.iter()).map(|(r, d)| r / d));
+    p.clear();
+    p.extend_from_slice(z);
+    let mut rz: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+    ap.resize(n, 0.0);
     for it in 0..max_it {
         let res = r.iter().map(|v| v * v).sum::<f64>().sqrt() / nb;
         if res <= tol {
-            return (x, it, res);
+            return (it, res);
         }
-        matvec(&p, &mut ap);
-        let pap: f64 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
+        matvec(p, ap);
+        let pap: f64 = p.iter().zip(ap.iter()).map(|(a, b)| a * b).sum();
         if pap.is_nan() || pap <= 0.0 {
-            return (x, it, f64::NAN);
+            return (it, f64::NAN);
         }
         let alpha = rz / pap;
         for i in 0..n {
@@ -1134,7 +1198,7 @@ fn jacobi_cg(a: &Equations, b: &[f64], mut x: Vec<f64>, tol: f64, max_it: usize)
             r[i] -= alpha * ap[i];
             z[i] = r[i] / diag[i];
         }
-        let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let rz_new: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
         let beta = rz_new / rz;
         rz = rz_new;
         for i in 0..n {
@@ -1142,7 +1206,7 @@ fn jacobi_cg(a: &Equations, b: &[f64], mut x: Vec<f64>, tol: f64, max_it: usize)
         }
     }
     let res = r.iter().map(|v| v * v).sum::<f64>().sqrt() / nb;
-    (x, max_it, res)
+    (max_it, res)
 }
 
 /// The scheme's own values and its projection's, from what
