@@ -40,6 +40,10 @@ pub struct MirrorGhosts<const D: usize> {
     slip: Slip,
     pressure: MirrorPressure,
     near: Vec<usize>,
+    /// The walls each image of the last [`Boundary::particles`] was
+    /// mirrored across, one bit per plane (index order, the order the
+    /// reflections are applied in).
+    walls_of: Vec<u32>,
 }
 
 impl<const D: usize> MirrorGhosts<D> {
@@ -59,7 +63,14 @@ impl<const D: usize> MirrorGhosts<D> {
         if planes.len() > 16 {
             return Err(SphError::invalid("planes", planes.len(), "at most 16 walls"));
         }
-        Ok(Self { planes, radius, slip, pressure: MirrorPressure::Hydrostatic, near: Vec::new() })
+        Ok(Self {
+            planes,
+            radius,
+            slip,
+            pressure: MirrorPressure::Hydrostatic,
+            near: Vec::new(),
+            walls_of: Vec::new(),
+        })
     }
 
     /// The walls of a tank (floor, sides, lid unless open).
@@ -94,6 +105,16 @@ impl<const D: usize> Boundary<D> for MirrorGhosts<D> {
         self.pressure
     }
 
+    /// `v - 2 (v . n) n` across each wall image `k` was mirrored across.
+    fn mirror_vector(&self, k: usize, v: Vector<D>) -> Vector<D> {
+        let Some(&walls) = self.walls_of.get(k) else { return v };
+        self.planes
+            .iter()
+            .enumerate()
+            .filter(|&(b, _)| walls & (1 << b) != 0)
+            .fold(v, |v, (_, p)| Self::mirror_velocity(v, &p.normal))
+    }
+
     fn particles(
         &mut self,
         _t: f64,
@@ -103,6 +124,7 @@ impl<const D: usize> Boundary<D> for MirrorGhosts<D> {
         out: &mut BoundaryParticles<D>,
     ) -> Result<()> {
         out.clear();
+        self.walls_of.clear();
         for (i, x) in fluid_pos.iter().enumerate() {
             self.near.clear();
             for (k, p) in self.planes.iter().enumerate() {
@@ -113,16 +135,18 @@ impl<const D: usize> Boundary<D> for MirrorGhosts<D> {
             }
             // every non-empty subset of the near walls
             for mask in 1u32..(1u32 << self.near.len()) {
-                let (mut xg, mut vg) = (*x, fluid_vel[i]);
+                let (mut xg, mut vg, mut walls) = (*x, fluid_vel[i], 0u32);
                 for (b, &k) in self.near.iter().enumerate() {
                     if mask & (1 << b) != 0 {
                         let p = &self.planes[k];
                         let d = (xg - p.point).dot(&p.normal);
                         xg -= p.normal * (2.0 * d);
                         vg = Self::mirror_velocity(vg, &p.normal);
+                        walls |= 1 << k;
                     }
                 }
                 out.push(xg, vg, fluid_mass[i], i as u32);
+                self.walls_of.push(walls);
             }
         }
         Ok(())

@@ -37,6 +37,12 @@ fn ghosts_near_a_corner_mirror_position_and_velocity() {
         assert_eq!(out.vel[left], Vector::<2>::new(-0.3, -0.7));
         assert_eq!(out.vel[floor], Vector::<2>::new(0.3, 0.7));
         assert_eq!(out.vel[corner], Vector::<2>::new(-0.3, 0.7));
+        // each image maps any vector of its source as it did the velocity
+        // (what a projection's predicted velocity and accelerations take)
+        let a = Vector::<2>::new(2.0, 5.0);
+        assert_eq!(g.mirror_vector(left, a), Vector::<2>::new(-2.0, 5.0));
+        assert_eq!(g.mirror_vector(floor, a), Vector::<2>::new(2.0, -5.0));
+        assert_eq!(g.mirror_vector(corner, a), Vector::<2>::new(-2.0, -5.0));
         assert_eq!(g.mirror_viscous_slip(), slip);
         assert_eq!(g.mirror_pressure(), MirrorPressure::Hydrostatic);
     }

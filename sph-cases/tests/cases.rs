@@ -227,6 +227,38 @@ fn the_extrapolated_surface_pressure_removes_the_half_layer_offset() {
     }
 }
 
+/// Mirror ghosts under every incompressible scheme hold the still tank:
+/// the pressure L2 error within 1 % at every output and the speed within
+/// 0.5 % of sqrt(g H) (the #19 still-tank bounds), on the quintic spline
+/// at h = dx with the free-surface value extrapolated (as the test above,
+/// so that the walls are what is measured). Images that copy their
+/// source's pressure and keep their own velocity in `u*` (the code before
+/// they were made hydrostatic and moving with their sources) miss both
+/// bounds under every scheme.
+#[test]
+fn mirror_ghosts_hold_the_still_tank_under_the_incompressible_schemes() {
+    for eos in ["isph_projection", "iisph", "dfsph"] {
+        let dir = tempdir(&format!("still-ghost-{eos}"));
+        let sets = [
+            &format!("eos={eos}")[..],
+            "eos.surface_pressure=extrapolated",
+            "boundary=ghost_free_slip",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=0.2",
+            "snapshot_every=1",
+            "output.vtk=false",
+        ];
+        let sum = run_in(&scene("hydrostatic", &sets), &dir);
+        assert!(sum.error.is_none(), "{eos}: stopped: {:?}", sum.error);
+        let (l2, v) =
+            (metric(&sum, "max_pressure_l2_rel_error"), metric(&sum, "max_speed_over_run_over_sqrt_gH"));
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(l2 <= 0.01, "{eos}: pressure L2 error {l2} with mirror ghosts");
+        assert!(v <= 0.005, "{eos}: max speed {v} sqrt(g H) with mirror ghosts");
+    }
+}
+
 /// The Poiseuille conformance test of the viscosity registry: every
 /// registered model runs the start-up Poiseuille flow (20 particles
 /// across, to t = 0.225 s) against its reference, with the L2 error of the

@@ -175,6 +175,14 @@ pub trait Boundary<const D: usize>: Send + Sync {
         MirrorPressure::Mirrored
     }
 
+    /// The vector boundary particle `k` of the last [`Boundary::particles`]
+    /// sees where its source fluid particle sees `v`: for a mirror image,
+    /// `v` reflected across the walls it was mirrored across (what the
+    /// image's own velocity is of its source's). Default: `v` (no mirrors).
+    fn mirror_vector(&self, _k: usize, v: Vector<D>) -> Vector<D> {
+        v
+    }
+
     /// Acceleration of wall particle `k` at time `t` (the generalized
     /// wall condition needs it); default at rest.
     fn wall_acceleration(&self, _k: usize, _t: f64) -> Vector<D> {
@@ -253,5 +261,8 @@ impl<const D: usize> Boundary<D> for Box<dyn Boundary<D>> {
     }
     fn mirror_pressure(&self) -> MirrorPressure {
         (**self).mirror_pressure()
+    }
+    fn mirror_vector(&self, k: usize, v: Vector<D>) -> Vector<D> {
+        (**self).mirror_vector(k, v)
     }
 }

@@ -8,6 +8,8 @@
 //! when [`EquationOfState::incompressible`] says so, so pointwise
 //! models pay nothing for the other kind.
 
+use nalgebra::SMatrix;
+
 use crate::{PairGeometry, ParticleKind, Result, Vector};
 
 /// What a non-pointwise pressure model may use (the pointwise ones read
@@ -30,6 +32,23 @@ pub struct PressureContext<'a, const D: usize> {
     /// it mirrors, or [`crate::NO_SOURCE`] for a wall particle. The solver
     /// copies a mirror's pressure from its source after `update_pressure`.
     pub source: &'a [u32],
+    /// For each boundary particle (index `n_fluid + k`), what a mirror
+    /// ghost's pressure adds to its source's, `p_g - p_i` (0 for a wall
+    /// particle): the hydrostatic image `rho_i g . (x_g - x_i)` of
+    /// [`crate::MirrorPressure::Hydrostatic`]. Empty where mirrors take
+    /// their source's pressure. A pressure model that couples the fluid
+    /// to mirrors (a projection) moves it to the known side; the solver
+    /// adds it after `update_pressure`. See [`PressureContext::mirror_offset`].
+    pub mirror_offset: &'a [f64],
+    /// For each boundary particle, the linear map `R` from its source's
+    /// vectors to its own (a mirror image's reflection across its walls,
+    /// the identity for a wall particle); empty unless `incompressible()`
+    /// and mirrors are present. The image's velocity is `R v_i`; its
+    /// pressure acceleration is `R (a_i + g_h) - g_h`, with `g_h` the
+    /// gravity under hydrostatic image pressures (non-empty
+    /// `mirror_offset`) and 0 otherwise: the hydrostatic part of the
+    /// image's pressure is continued across the wall, not mirrored.
+    pub mirror_reflection: &'a [SMatrix<f64, D, D>],
     /// Velocity predicted without the pressure force, `u* = v + dt a*`
     /// (all particles; boundary particles carry their own velocity). `None`
     /// unless `incompressible()`.
@@ -51,6 +70,29 @@ pub struct PressureContext<'a, const D: usize> {
     pub dt: f64,
     /// Current step number.
     pub step: u64,
+}
+
+impl<const D: usize> PressureContext<'_, D> {
+    /// The pressure particle `j` adds to its source's: a mirror ghost's
+    /// entry of [`Self::mirror_offset`], 0 for every other particle.
+    #[inline]
+    pub fn mirror_offset(&self, j: usize) -> f64 {
+        match j.checked_sub(self.n_fluid) {
+            Some(k) => self.mirror_offset.get(k).copied().unwrap_or(0.0),
+            None => 0.0,
+        }
+    }
+
+    /// The gravity `g_h` that a mirror image's acceleration keeps
+    /// unmirrored (see [`Self::mirror_reflection`]).
+    #[inline]
+    pub fn mirror_gravity(&self) -> Vector<D> {
+        if self.mirror_offset.is_empty() {
+            Vector::<D>::zeros()
+        } else {
+            self.gravity
+        }
+    }
 }
 
 /// An equation of state (or pressure model) for the fluid.

@@ -5,7 +5,9 @@
 //!
 //! With `u*` the predicted velocity and
 //! `a_i(p) = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij` the pressure
-//! acceleration (`a_j = 0` off the fluid), the density of fluid particle
+//! acceleration (`a_j = 0` at walls; at a mirror image of fluid particle
+//! `s`, `R (a_s + g_h) - g_h`, see [`PressureContext::mirror_reflection`]:
+//! the image moves as its source's mirror), the density of fluid particle
 //! `i` after the step is predicted as (Ihmsen et al. 2014, eq. 4)
 //!
 //! ```text
@@ -15,7 +17,9 @@
 //!
 //! Wall rows take the fluid pressure extrapolated to them (Adami, Hu &
 //! Adams 2012, eq. 27, clamped at 0) inside every evaluation of `a`, and
-//! mirror ghosts their source's. A relaxed Jacobi update with weight
+//! mirror ghosts their source's plus their offset
+//! ([`PressureContext::mirror_offset`], the hydrostatic image), whose
+//! part of `a` is a constant of the step. A relaxed Jacobi update with weight
 //! `omega`, `p_i <- max(0, p_i + omega (target_i - base_i - D^p_i(p)) /
 //! A_ii)`, drives the prediction to its target where `p_i > 0` and below
 //! it where `p_i = 0` (the clamp is the free-surface condition), with the
@@ -131,6 +135,24 @@ pub(crate) struct DensityOperator {
     p: Vec<f64>,
     /// `p / rho^2` of the rows, and 0 after them (the column of none).
     q: Vec<f64>,
+    /// The part of the fluid's pressure accelerations that the mirrors'
+    /// offsets make, `-sum_g m_g offset_g / rho_g^2 grad W_ig`, `D` per
+    /// particle, and whether any is not 0.
+    acc_offset: Vec<f64>,
+    offsets: bool,
+    /// The mirror-image pairs of fluid row `i`,
+    /// `mirror_off[i]..mirror_off[i + 1]` (empty without mirrors): the
+    /// image's source, and `R^T m_g grad W_ig` (`D` per pair), so that the image's pressure acceleration
+    /// `R (a_src + g_h) - g_h` ([`PressureContext::mirror_reflection`])
+    /// enters `D_i` as `-(R^T m_g grad W_ig) . a_src` plus a constant.
+    mirror_off: Vec<usize>,
+    mirror_src: Vec<u32>,
+    mirror_mg: Vec<f64>,
+    /// Each fluid row's constant of its images' accelerations,
+    /// `sum_g (m_g grad W_ig - R^T m_g grad W_ig) . g_h`, and whether
+    /// there are images.
+    mirror_const: Vec<f64>,
+    mirrors: bool,
     /// Pressure accelerations of the fluid, `D` per particle, and `D`
     /// zeros after them (the acceleration of [`Self::fcol`]'s none).
     acc: Vec<f64>,
@@ -156,6 +178,13 @@ struct PairOut(*mut f64, *mut u32, *mut u32);
 // and the ranges of different rows do not overlap.
 unsafe impl Sync for PairOut {}
 unsafe impl Send for PairOut {}
+
+/// Raw pointers to the mirror-pair buffers, written as [`PairOut`] is, at
+/// the ranges `mirror_off[i]..mirror_off[i + 1]`.
+struct MirrorOut(*mut u32, *mut f64);
+// SAFETY: as for `PairOut`, with the mirror ranges.
+unsafe impl Sync for MirrorOut {}
+unsafe impl Send for MirrorOut {}
 
 impl DensityOperator {
     /// Build the step's operator from the neighbour list of `ctx` and the
@@ -205,6 +234,23 @@ impl DensityOperator {
             n_pairs += nl.neighbours(i).len();
             self.off.push(n_pairs);
         }
+        // the mirror pairs, where the images move with their sources
+        let mirrors = !ctx.mirror_reflection.is_empty();
+        let is_mirror = |j: u32| j as usize >= rows && column(ctx, j as usize).is_some();
+        self.mirror_off.clear();
+        self.mirror_off.push(0);
+        let mut n_mirror = 0;
+        if mirrors {
+            for i in 0..nf {
+                n_mirror += nl.neighbours(i).iter().filter(|&&j| is_mirror(j)).count();
+                self.mirror_off.push(n_mirror);
+            }
+        }
+        resize_with_room(&mut self.mirror_src, n_mirror, 0);
+        resize_with_room(&mut self.mirror_mg, D * n_mirror, 0.0);
+        self.mirrors = mirrors;
+        self.mirror_const.resize(nf, 0.0);
+        let g_h = ctx.mirror_gravity();
         // the pairs vary from step to step: room for more (no allocation
         // once the run is under way)
         resize_with_room(&mut self.mg, D * n_pairs, 0.0);
@@ -214,6 +260,8 @@ impl DensityOperator {
         self.acc[D * nf..].fill(0.0);
         self.wall_inv_sw.resize(nw, 0.0);
         self.wall_g.resize(nw, 0.0);
+        self.offsets = ctx.mirror_offset.iter().any(|&o| o != 0.0);
+        self.acc_offset.resize(D * nf, 0.0);
         // 1. walls: the weights and gravity part of eq. (27)
         self.wall_inv_sw
             .par_iter_mut()
@@ -238,6 +286,9 @@ impl DensityOperator {
         let off = &self.off;
         let out = PairOut(self.mg.as_mut_ptr(), self.col.as_mut_ptr(), self.fcol.as_mut_ptr());
         let out = &out;
+        let mirror_out = MirrorOut(self.mirror_src.as_mut_ptr(), self.mirror_mg.as_mut_ptr());
+        let mirror_out = &mirror_out;
+        let mirror_off = &self.mirror_off;
         let shift = ctx.shift;
         let with_shift = shift.len() >= nf && nf > 0;
         (
@@ -246,11 +297,13 @@ impl DensityOperator {
             &mut self.d_shift[..],
             &mut self.diag[..],
             &mut self.scale[..],
+            &mut self.mirror_const[..],
         )
             .into_par_iter()
+            .zip(self.acc_offset.par_chunks_mut(D))
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, (r, d, ds, a, sc))| {
+            .for_each(|(i, ((r, d, ds, a, sc, mc), a0))| {
                 let kappa = kappa[i];
                 let scale = kappa * dt * dt;
                 *sc = scale;
@@ -258,7 +311,13 @@ impl DensityOperator {
                 let mut s = mass[i] * w0;
                 let (mut div, mut div_shift) = (0.0, 0.0);
                 let (mut g, mut g_own) = (Vector::<D>::zeros(), Vector::<D>::zeros());
-                let mut sq = 0.0;
+                let (mut sq, mut from_offsets) = (0.0, Vector::<D>::zeros());
+                // the images' part: their sum of R^T m grad W, the own
+                // images' (d a_g / d p_i through a_i), and the constant
+                let (mut mk, mut g_mirror_own, mut constant) = (0, Vector::<D>::zeros(), 0.0);
+                if mirrors {
+                    mk = mirror_off[i];
+                }
                 let inv_i = inv_rho2[i];
                 for (k, ((&j, &wj), &f)) in (off[i]..off[i + 1]).zip(idx.iter().zip(wv).zip(fac)) {
                     let j = j as usize;
@@ -290,14 +349,38 @@ impl DensityOperator {
                         sq += mass[j] * grad.norm_squared();
                     } else if j < rows {
                         g_own += mg * (inv_j * wj * inv_sw[j - nf]);
-                    } else if column(ctx, j) == Some(i) {
-                        g_own += mg * inv_j;
+                    } else {
+                        let c = column(ctx, j);
+                        if c == Some(i) {
+                            g_own += mg * inv_j;
+                        }
+                        from_offsets -= mg * (ctx.mirror_offset(j) * inv_j);
+                        if let (true, Some(c)) = (mirrors, c) {
+                            let mgr = ctx.mirror_reflection[j - nf].transpose() * mg;
+                            constant += (mg - mgr).dot(&g_h);
+                            if c == i {
+                                g_mirror_own += mgr;
+                            }
+                            // SAFETY: `mk` lies in row i's mirror range,
+                            // which only this task writes (see
+                            // `MirrorOut`), inside the buffers (sized to
+                            // `mirror_off[nf]` pairs above)
+                            unsafe {
+                                *mirror_out.0.add(mk) = c as u32;
+                                for d in 0..D {
+                                    *mirror_out.1.add(mk * D + d) = mgr[d];
+                                }
+                            }
+                            mk += 1;
+                        }
                     }
                 }
+                *mc = constant;
+                a0.copy_from_slice(from_offsets.as_slice());
                 *r = kappa * s;
                 *d = kappa * dt * div;
                 *ds = kappa * dt * div_shift;
-                *a = -scale * (g_own.dot(&g) + mass[i] * inv_i * sq);
+                *a = -scale * (g_own.dot(&(g - g_mirror_own)) + mass[i] * inv_i * sq);
             });
         // target: rho0 in the interior; where the free surface cuts the
         // support only a density above rho0 is undone
@@ -345,12 +428,16 @@ impl DensityOperator {
         let rho = ctx.rho;
         self.q.iter_mut().zip(&self.p).enumerate().for_each(|(i, (q, &p))| *q = p / (rho[i] * rho[i]));
         let (off, mg, col, fcol, q) = (&self.off, &self.mg, &self.col, &self.fcol, &self.q);
+        let acc_offset = if self.offsets { &self.acc_offset[..] } else { &[] };
         // the rows' pair ranges as slices (no bounds checks in the loops)
         let pairs = |i: usize| (&mg[off[i] * D..off[i + 1] * D], off[i]..off[i + 1]);
         self.acc[..D * nf].par_chunks_mut(D).enumerate().with_min_len(256).for_each(|(i, a)| {
             let qi = q[i];
             let (mg, r) = pairs(i);
             let mut s = [0.0; D];
+            if !acc_offset.is_empty() {
+                s.copy_from_slice(&acc_offset[i * D..i * D + D]);
+            }
             for (g, &c) in mg.chunks_exact(D).zip(&col[r]) {
                 let f = qi + q[c as usize];
                 for c in 0..D {
@@ -360,6 +447,8 @@ impl DensityOperator {
             a.copy_from_slice(&s);
         });
         let acc = &self.acc;
+        let (mirror_off, mirror_src, mirror_mg) = (&self.mirror_off[..], &self.mirror_src, &self.mirror_mg);
+        let mirror_const = if self.mirrors { &self.mirror_const[..] } else { &[] };
         self.drho.par_iter_mut().enumerate().with_min_len(256).for_each(|(i, out)| {
             let ai = &acc[i * D..i * D + D];
             let (mg, r) = pairs(i);
@@ -369,6 +458,17 @@ impl DensityOperator {
                 for c in 0..D {
                     s += g[c] * (ai[c] - aj[c]);
                 }
+            }
+            // the images, `-(R^T m grad W) . a_src` and the constant
+            if !mirror_const.is_empty() {
+                let r = mirror_off[i]..mirror_off[i + 1];
+                for (g, &j) in mirror_mg[r.start * D..r.end * D].chunks_exact(D).zip(&mirror_src[r]) {
+                    let aj = &acc[j as usize * D..j as usize * D + D];
+                    for c in 0..D {
+                        s -= g[c] * aj[c];
+                    }
+                }
+                s += mirror_const[i];
             }
             *out = s;
         });

@@ -191,7 +191,9 @@ pub struct ProjectionStats {
 /// back through the pressure force; or they take the fluid pressure
 /// extrapolated to them (Adami et al. 2012), solved together with it;
 /// mirror ghosts take their source particle's pressure (the column of the
-/// source); Lennard-Jones walls add no unknowns and push by their force.
+/// source) plus their offset ([`PressureContext::mirror_offset`]: the
+/// hydrostatic image, so that the wall's normal pressure gradient is
+/// `rho g . n`, not 0), which the right-hand side carries; Lennard-Jones walls add no unknowns and push by their force.
 /// A fluid region without any free surface (enclosed) has a pure Neumann
 /// problem: the mean of its sources is removed (they must sum to zero for a
 /// solution to exist; wall motion and discretisation leave a remainder),
@@ -567,7 +569,7 @@ impl Projection {
                     (*db, *count) = ((sw, b), n);
                     return;
                 }
-                let (mut diag, mut div) = (0.0, 0.0);
+                let (mut diag, mut div, mut lift) = (0.0, 0.0, 0.0);
                 let du = |k: usize| if k < nf && k < shift.len() { shift[k] } else { Vector::<D>::zeros() };
                 let du_i = du(i);
                 for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
@@ -580,10 +582,17 @@ impl Projection {
                         div += mass[j] * (u[i] + du_i - u[j] - du(j)).dot(&d) * fac;
                     }
                     let Some(col) = column(ctx, j) else { continue };
-                    if col == i {
+                    // a mirror's pressure `p_col + offset`: the offset's
+                    // part of `a (p_i - p_j)` is known
+                    let offset = ctx.mirror_offset(j);
+                    if col == i && offset == 0.0 {
                         continue; // a particle's own mirror: no pressure difference
                     }
                     let a = laplacian_weight(mass[i] + mass[j], rho[i] + rho[j], r2, fac, eta2);
+                    lift += a * offset;
+                    if col == i {
+                        continue;
+                    }
                     diag += a;
                     if unknown_of[col] != usize::MAX {
                         put(unknown_of[col], -a);
@@ -596,7 +605,8 @@ impl Projection {
                 let rs = measured_ref[i];
                 let relax = if rs.is_finite() { gamma * (rho0 - rs) / (rho0 * dt * dt) } else { 0.0 };
                 let source = div / dt + relax;
-                (*db, *count) = ((diag, -source), n);
+                let b = if lift != 0.0 { lift - source } else { -source };
+                (*db, *count) = ((diag, b), n);
             },
         );
         // the first row assembled (1 where the enclosed fluid's first
@@ -953,7 +963,7 @@ impl SurfaceSolve<'_> {
                 let Some(c) = column(ctx, j) else { continue };
                 let d = domain.min_image(pos[i] - pos[j]);
                 let v = mass[j] / rho[j];
-                let pj = value(c);
+                let pj = value(c) + ctx.mirror_offset(j);
                 highest = highest.max(pj);
                 // grad W_ij = fac d; (r_j - r_i) (x) grad W_ij = -fac d d^T
                 moment -= (v * fac) * d * d.transpose();

@@ -1149,6 +1149,69 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
+        // the same still tank walled by mirror ghosts (issue #19: every
+        // scheme with the same wall options): hydrostatic images that move
+        // with their sources in the predicted velocity and the pressure
+        // acceleration
+        label: "iisph: hydrostatic, 10 s, mirror ghosts (free slip), quintic spline h = dx, extrapolated surface pressure (issue #19 target)",
+        case: "hydrostatic",
+        sets: &[
+            "eos=iisph",
+            "eos.surface_pressure=extrapolated",
+            "boundary=ghost_free_slip",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=10",
+            "snapshot_every=5",
+        ],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+            ("max_density_error", Tol::Report(WHY_ISPH)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "dfsph: hydrostatic, 10 s, mirror ghosts (free slip), quintic spline h = dx, extrapolated surface pressure (issue #19 target)",
+        case: "hydrostatic",
+        sets: &[
+            "eos=dfsph",
+            "eos.surface_pressure=extrapolated",
+            "boundary=ghost_free_slip",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=10",
+            "snapshot_every=5",
+        ],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+            ("max_density_error", Tol::Report(WHY_ISPH)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "isph projection: hydrostatic, 10 s, mirror ghosts (free slip), quintic spline h = dx, extrapolated surface pressure (issue #19 target)",
+        case: "hydrostatic",
+        sets: &[
+            "eos=isph_projection",
+            "eos.surface_pressure=extrapolated",
+            "boundary=ghost_free_slip",
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=10",
+            "snapshot_every=5",
+        ],
+        metrics: &[
+            ("max_pressure_l2_rel_error", Tol::AtMost(0.01)),
+            ("max_speed_over_run_over_sqrt_gH", Tol::AtMost(0.005)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
         label: "stability: dfsph dam-break dx=0.03, to 3 s",
         case: "dam-break",
         sets: &["eos=dfsph", "t_end=3", "snapshot_every=1"],

@@ -49,6 +49,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         if let Some(slip) = self.wall_viscous_slip() {
             self.extrapolate_wall_velocities(slip);
         }
+        self.mirror_offsets();
         if self.eos.incompressible() {
             self.predict_velocity(s, dt)?;
             if self.shift_in_prediction() {
@@ -68,6 +69,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             kind: &self.all.kind,
             n_fluid: nf,
             source: &self.source,
+            mirror_offset: &self.mirror_dp,
+            mirror_reflection: &self.mirror_r,
             predicted_velocity: if self.eos.incompressible() { Some(&self.predicted) } else { None },
             shift: if self.shift_valid { &self.shift } else { &[] },
             self_kernel: self.kernel.w(0.0, self.config.h),
@@ -92,25 +95,48 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         Ok(())
     }
 
+    /// Each mirror image `g` of fluid particle `i` its pressure offset
+    /// `p_g - p_i` into `mirror_dp`, as the boundary's [`MirrorPressure`]
+    /// says: `rho_i g . (x_g - x_i)` for the hydrostatic image (the
+    /// pressure of a column under gravity at the mirrored point), none
+    /// (empty) for mirrors that copy their source's pressure.
+    fn mirror_offsets(&mut self) {
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        self.mirror_dp.clear();
+        if self.boundary.mirror_pressure() != MirrorPressure::Hydrostatic || self.source.len() <= nw {
+            return;
+        }
+        let g = self.config.gravity;
+        let (pos, rho) = (&self.all.pos, &self.all.rho);
+        par::reserve_with_room(&mut self.mirror_dp, self.source.len());
+        self.mirror_dp.resize(nw, 0.0);
+        self.mirror_dp.extend(self.source.iter().enumerate().skip(nw).map(|(k, &src)| {
+            let (i, m) = (src as usize, nf + k);
+            rho[i] * g.dot(&(pos[m] - pos[i]))
+        }));
+    }
+
     /// Pressure and density of each mirror image `g` of fluid particle
-    /// `i`, as the boundary's [`MirrorPressure`] says: `p_g = p_i`, or
-    /// `p_g = p_i + rho_i g . (x_g - x_i)` with `rho_g = rho(p_g)` (where
-    /// that pressure is a tension beyond the EOS's range, the image keeps
-    /// the source's density). Under a projection the pressure model treats
-    /// the mirrors itself, and they keep the source's pressure.
+    /// `i`: `p_g = p_i + mirror_dp` (see [`Self::mirror_offsets`]). A
+    /// weakly compressible image takes `rho_g = rho(p_g)` (where that
+    /// pressure is a tension beyond the EOS's range, the image keeps the
+    /// source's density); under a projection every density stays `rho0`,
+    /// and the pressure model solved with the offsets on its known side.
     fn mirror_pressures(&mut self, projection: bool) {
         let nf = self.n_fluid();
         let nw = self.boundary.n_wall_particles();
-        let g = self.config.gravity;
-        let hydrostatic = self.boundary.mirror_pressure() == MirrorPressure::Hydrostatic;
         for (k, &src) in self.source.iter().enumerate().skip(nw) {
             let (i, m) = (src as usize, nf + k);
-            if projection || !hydrostatic {
+            let Some(&dp) = self.mirror_dp.get(k) else {
                 self.all.p[m] = self.all.p[i];
                 continue;
-            }
-            let p = self.all.p[i] + self.all.rho[i] * g.dot(&(self.all.pos[m] - self.all.pos[i]));
+            };
+            let p = self.all.p[i] + dp;
             self.all.p[m] = p;
+            if projection {
+                continue;
+            }
             // a tension beyond the EOS's range keeps the source's density
             let rho = self.eos.density_from_pressure(p);
             if rho.is_finite() && rho > 0.0 {
@@ -250,6 +276,17 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     }
 
     /// `u* = v + dt a*` with every term but pressure (for projections).
+    ///
+    /// Wall particles keep their own velocity. A mirror image `g` of fluid
+    /// particle `i` takes its own (mirrored) velocity plus its share of
+    /// `dt a*_i`: the image's acceleration is its source's, mirrored, the
+    /// same relation its velocity and position have. Under hydrostatic
+    /// image pressures ([`MirrorPressure::Hydrostatic`]) gravity is not
+    /// mirrored, `u*_g = v_g + dt (R (a*_i - g) + g)` with `R` the
+    /// reflection (kept for the pressure model,
+    /// [`crate::PressureContext::mirror_reflection`]): the image's pressure gradient, continued across the
+    /// wall, is not mirrored either, so that in still water `u*_g = u*_i`
+    /// and the mirror pairs ask for no more than the hydrostatic pressure.
     pub(super) fn predict_velocity(&mut self, s: &SphState<D>, dt: f64) -> Result<()> {
         let mut r = std::mem::take(&mut self.scratch);
         if r.vel.len() != s.vel.len() {
@@ -260,6 +297,31 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.predicted.extend_from_slice(&self.all.vel);
         for (u, a) in self.predicted.iter_mut().zip(&r.vel) {
             *u += a * dt;
+        }
+        let nf = self.n_fluid();
+        let nw = self.boundary.n_wall_particles();
+        let g = if self.boundary.mirror_pressure() == MirrorPressure::Hydrostatic {
+            self.config.gravity
+        } else {
+            Vector::<D>::zeros()
+        };
+        self.mirror_r.clear();
+        if self.source.len() > nw {
+            par::reserve_with_room(&mut self.mirror_r, self.source.len());
+            let boundary = &self.boundary;
+            self.mirror_r.extend((0..self.source.len()).map(|k| {
+                let mut r = nalgebra::SMatrix::<f64, D, D>::zeros();
+                for c in 0..D {
+                    let mut e = Vector::<D>::zeros();
+                    e[c] = 1.0;
+                    r.set_column(c, &boundary.mirror_vector(k, e));
+                }
+                r
+            }));
+        }
+        for (k, &src) in self.source.iter().enumerate().skip(nw) {
+            let a = r.vel[src as usize];
+            self.predicted[nf + k] += (self.mirror_r[k] * (a - g) + g) * dt;
         }
         self.scratch = r;
         Ok(())

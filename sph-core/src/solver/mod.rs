@@ -102,6 +102,14 @@ pub struct SphSystem<const D: usize, K, E, B> {
     all: Particles<D>,
     bparts: BoundaryParticles<D>,
     source: Vec<u32>,
+    /// Each boundary particle's pressure offset from its source,
+    /// `p_g - p_i` (see [`crate::PressureContext::mirror_offset`]; 0 for
+    /// wall particles, empty without hydrostatic mirrors).
+    mirror_dp: Vec<f64>,
+    /// Each boundary particle's reflection (see
+    /// [`crate::PressureContext::mirror_reflection`]; under incompressible
+    /// models with mirrors only).
+    mirror_r: Vec<nalgebra::SMatrix<f64, D, D>>,
     /// `(fluid, wall, all)` counts `all.kind` was laid out for.
     kind_layout: (usize, usize, usize),
     cells: CellList<D>,
@@ -151,6 +159,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             all: Particles::new(),
             bparts: BoundaryParticles::default(),
             source: Vec::new(),
+            mirror_dp: Vec::new(),
+            mirror_r: Vec::new(),
             kind_layout: (0, 0, 0),
             cells: CellList::default(),
             nlist: NeighbourList::new(),
