@@ -15,7 +15,7 @@ use sph_core::{EquationOfState, PressureContext, Result, SphError, Vector};
 
 use crate::incompressible::{
     enclosure, incompressible_eos_methods, lifted_start, measured_after_solve, predicted_velocity,
-    retain_fluid_rows, DensityReference,
+    require_symmetric_gradient, retain_fluid_rows, DensityReference,
 };
 use crate::matrix_free::{DensityOperator, Solve, Stop};
 use crate::projection::{split_carried, Projection, ProjectionStats, PROJECTION_PARAMS};
@@ -356,13 +356,7 @@ impl Dfsph {
     fn solve<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
         let start = Instant::now();
         let u = predicted_velocity(ctx)?;
-        if ctx.difference_gradient {
-            return Err(SphError::invalid(
-                "pressure_gradient",
-                "difference",
-                "DFSPH solves for the symmetric pressure force: use the symmetric gradient",
-            ));
-        }
+        require_symmetric_gradient(ctx, "DFSPH")?;
         let threshold = self.projection.surface_threshold;
         let (mut free, interior) = self.reference.measure(ctx, threshold, self.rho0);
         let solved = self.solve_measured(ctx, p, u, start, &mut free, &interior);

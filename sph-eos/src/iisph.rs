@@ -12,7 +12,7 @@ use sph_core::{EquationOfState, PressureContext, Result, SphError, Vector};
 
 use crate::incompressible::{
     enclosure, incompressible_eos_methods, lifted_start, measured_after_solve, predicted_velocity,
-    retain_fluid_rows, DensityReference,
+    require_symmetric_gradient, retain_fluid_rows, DensityReference,
 };
 use crate::matrix_free::{DensityOperator, Solve, Stop};
 use crate::projection::{split_carried, Projection, ProjectionStats, CFL_PARAM, PROJECTION_PARAMS};
@@ -306,13 +306,7 @@ impl Iisph {
     fn solve<const D: usize>(&mut self, ctx: &PressureContext<'_, D>, p: &mut [f64]) -> Result<()> {
         let start = Instant::now();
         let u = predicted_velocity(ctx)?;
-        if ctx.difference_gradient {
-            return Err(SphError::invalid(
-                "pressure_gradient",
-                "difference",
-                "the implicit ISPH scheme solves for the symmetric pressure force: use the symmetric gradient",
-            ));
-        }
+        require_symmetric_gradient(ctx, "the implicit ISPH scheme")?;
         // free surface by div r (the first call also sets the references
         // of the kernel sums)
         let threshold = self.projection.surface_threshold;

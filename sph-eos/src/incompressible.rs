@@ -33,6 +33,22 @@ pub(crate) fn predicted_velocity<'a, const D: usize>(
     Ok(u)
 }
 
+/// An error unless the solver applies the symmetric pressure force, the
+/// one that `scheme` (a matrix-free scheme: "DFSPH", ...) solves for.
+pub(crate) fn require_symmetric_gradient<const D: usize>(
+    ctx: &PressureContext<'_, D>,
+    scheme: &str,
+) -> Result<()> {
+    if ctx.difference_gradient {
+        return Err(SphError::invalid(
+            "pressure_gradient",
+            "difference",
+            format!("{scheme} solves for the symmetric pressure force: use the symmetric gradient"),
+        ));
+    }
+    Ok(())
+}
+
 /// The column of neighbour `j` in a pressure vector over the neighbour
 /// list's rows (fluid, then walls): itself for a row, its source for a
 /// mirror ghost, `None` for a boundary particle with no source.

@@ -76,9 +76,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         par::copy(&mut all.mass[nf..], &b.mass);
         if self.kind_layout != (nf, nw, n) {
             all.kind.clear();
-            if all.kind.capacity() < n {
-                all.kind.reserve_exact(n + n / 4);
-            }
+            par::reserve_with_room(&mut all.kind, n);
             all.kind.resize(nf, ParticleKind::Fluid);
             all.kind.resize(nf + nw, ParticleKind::Wall);
             all.kind.resize(n, ParticleKind::Ghost);
