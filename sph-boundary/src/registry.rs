@@ -149,7 +149,7 @@ pub const GHOST_NO_SLIP: MethodSpec = MethodSpec {
 /// Lennard-Jones repulsion (Monaghan 1994).
 pub const LENNARD_JONES: MethodSpec = MethodSpec {
     name: "lennard_jones",
-    description: "repulsive Lennard-Jones force (12, 4) from wall points at dx/2, Monaghan (1994)",
+    description: "repulsive Lennard-Jones force (12, 4) from wall points at dx/2, Monaghan (1994); weakly compressible schemes only",
     params: &[ParamSpec::derived(
         "strength",
         "m^2/s^2",

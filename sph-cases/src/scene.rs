@@ -367,13 +367,34 @@ impl Methods {
                 "diffuses the continuity equation; methods.density is summation: use \"none\"",
             ));
         }
-        if r.eos.spec.name == sph_eos::Iisph::SPEC.name
-            && r.pressure_gradient.as_ref().is_some_and(|g| g.spec.name == methods::GRADIENT_DIFFERENCE.name)
-        {
+        let scheme = match r.eos.spec.name {
+            n if n == sph_eos::Iisph::SPEC.name => Some("the implicit ISPH scheme"),
+            n if n == sph_eos::Dfsph::SPEC.name => Some("DFSPH"),
+            _ => None,
+        };
+        if let Some(scheme) = scheme {
+            if r.pressure_gradient.as_ref().is_some_and(|g| g.spec.name == methods::GRADIENT_DIFFERENCE.name)
+            {
+                return Err(SphError::invalid(
+                    "methods.pressure_gradient",
+                    "\"difference\"",
+                    format!("{scheme} solves for the symmetric pressure force: use \"symmetric\" or null"),
+                ));
+            }
+        }
+        let incompressible =
+            [sph_eos::Iisph::SPEC.name, sph_eos::Dfsph::SPEC.name, sph_eos::Projection::SPEC.name]
+                .contains(&r.eos.spec.name);
+        if incompressible && r.boundary.spec.name == sph_boundary::LENNARD_JONES.name {
             return Err(SphError::invalid(
-                "methods.pressure_gradient",
-                "\"difference\"",
-                "the implicit ISPH scheme solves for the symmetric pressure force: use \"symmetric\" or null",
+                "methods.boundary",
+                "\"lennard_jones\"",
+                format!(
+                    "Lennard-Jones walls take no part in the pressure solve of an incompressible scheme \
+                     (methods.eos is \"{}\"): the fluid along them reads as a free surface (p = 0) and \
+                     falls into the walls; use fixed_layers, generalized_walls, ghost_free_slip or ghost_no_slip",
+                    r.eos.spec.name
+                ),
             ));
         }
         Ok(r)

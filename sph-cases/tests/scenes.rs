@@ -358,6 +358,37 @@ fn the_implicit_isph_scheme_refuses_the_difference_gradient() {
     Scene::from_value(v).unwrap().validate().unwrap();
 }
 
+/// DFSPH solves for the symmetric pressure force too: the difference
+/// gradient is refused with it when the scene is read.
+#[test]
+fn dfsph_refuses_the_difference_gradient() {
+    let mut v = scene_value("dam-break");
+    v["methods"]["eos"] = json!("dfsph");
+    v["methods"]["pressure_gradient"] = json!("difference");
+    let e = error_of(v);
+    assert!(e.contains("methods.pressure_gradient") && e.contains("DFSPH") && e.contains("symmetric"), "{e}");
+}
+
+/// Lennard-Jones walls add no unknowns and no pressure support, so the
+/// incompressible schemes read the fluid along them as free surface: each
+/// scheme refuses them by name, and WCSPH keeps them.
+#[test]
+fn the_incompressible_schemes_refuse_lennard_jones_walls() {
+    for eos in ["iisph", "dfsph", "isph_projection"] {
+        let mut v = scene_value("hydrostatic");
+        v["methods"]["eos"] = json!(eos);
+        v["methods"]["boundary"] = json!("lennard_jones");
+        let e = error_of(v);
+        assert!(
+            e.contains("methods.boundary") && e.contains("lennard_jones") && e.contains(eos),
+            "{eos}: {e}"
+        );
+    }
+    let mut v = scene_value("hydrostatic");
+    v["methods"]["boundary"] = json!("lennard_jones");
+    Scene::from_value(v).unwrap().validate().unwrap();
+}
+
 #[test]
 fn extrapolated_isph_walls_refuse_the_cg_solver() {
     let mut v = scene_value("dam-break");
