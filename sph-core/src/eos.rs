@@ -50,7 +50,9 @@ pub struct PressureContext<'a, const D: usize> {
     /// image's pressure is continued across the wall, not mirrored.
     pub mirror_reflection: &'a [SMatrix<f64, D, D>],
     /// Velocity predicted without the pressure force, `u* = v + dt a*`
-    /// (all particles; boundary particles carry their own velocity). `None`
+    /// (all particles; wall particles carry their own velocity, mirror
+    /// images their own plus their share of `dt a*`, see
+    /// [`Self::mirror_reflection`]). `None`
     /// unless `incompressible()`.
     pub predicted_velocity: Option<&'a [Vector<D>]>,
     /// The drift correction `du` of the fluid rows (XSPH, shifting) that

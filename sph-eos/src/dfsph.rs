@@ -175,7 +175,7 @@ impl DfsphSettings {
 /// An enclosed fluid (a free-surface threshold of 0, periodic along every
 /// axis, or no free-surface particle) is solved by the projection, its
 /// field `projection`, as in IISPH. The measured density is that of
-/// [`crate::incompressible`] (`measured_after_solve`), the same for every
+/// `incompressible::measured_after_solve`, the same for every
 /// incompressible scheme. The time step is the velocity CFL
 /// `cfl h / |v|max` ([`EquationOfState::velocity_cfl`]).
 #[derive(Debug, Clone)]

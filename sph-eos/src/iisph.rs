@@ -128,7 +128,9 @@ pub enum InitialGuess {
 /// Adams (2012) eq. (27) with the wall acceleration left out, clamped at
 /// 0, inside each iteration (as Band et al. 2018, Comput. Graph. 76:37),
 /// so walls push exactly as hard as the fluid next to them needs;
-/// mirror ghosts take their source's pressure. The iteration stops once
+/// mirror ghosts take their source's pressure plus their offset
+/// ([`PressureContext::mirror_offset`]) and move as their source's mirror
+/// ([`PressureContext::mirror_reflection`]). The iteration stops once
 /// the density error (compression, or any deviation where `p > 0`) is
 /// below both tolerances, mean and max over the fluid, after at least one
 /// update, from the initial iterate of [`InitialGuess`]; or when it

@@ -95,8 +95,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         Ok(())
     }
 
-    /// Each mirror image `g` of fluid particle `i` its pressure offset
-    /// `p_g - p_i` into `mirror_dp`, as the boundary's [`MirrorPressure`]
+    /// The pressure offset `p_g - p_i` of each mirror image `g` of fluid
+    /// particle `i` into `mirror_dp`, as the boundary's [`MirrorPressure`]
     /// says: `rho_i g . (x_g - x_i)` for the hydrostatic image (the
     /// pressure of a column under gravity at the mirrored point), none
     /// (empty) for mirrors that copy their source's pressure.
@@ -121,8 +121,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// `i`: `p_g = p_i + mirror_dp` (see [`Self::mirror_offsets`]). A
     /// weakly compressible image takes `rho_g = rho(p_g)` (where that
     /// pressure is a tension beyond the EOS's range, the image keeps the
-    /// source's density); under a projection every density stays `rho0`,
-    /// and the pressure model solved with the offsets on its known side.
+    /// source's density). Under a projection every density stays `rho0`:
+    /// the pressure model has solved with the offsets on its known side.
     fn mirror_pressures(&mut self, projection: bool) {
         let nf = self.n_fluid();
         let nw = self.boundary.n_wall_particles();
@@ -284,9 +284,10 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// image pressures ([`MirrorPressure::Hydrostatic`]) gravity is not
     /// mirrored, `u*_g = v_g + dt (R (a*_i - g) + g)` with `R` the
     /// reflection (kept for the pressure model,
-    /// [`crate::PressureContext::mirror_reflection`]): the image's pressure gradient, continued across the
-    /// wall, is not mirrored either, so that in still water `u*_g = u*_i`
-    /// and the mirror pairs ask for no more than the hydrostatic pressure.
+    /// [`crate::PressureContext::mirror_reflection`]): the image's
+    /// pressure gradient, continued across the wall, is not mirrored
+    /// either, so that in still water `u*_g = u*_i` and the mirror pairs
+    /// ask for no more than the hydrostatic pressure.
     pub(super) fn predict_velocity(&mut self, s: &SphState<D>, dt: f64) -> Result<()> {
         let mut r = std::mem::take(&mut self.scratch);
         if r.vel.len() != s.vel.len() {
