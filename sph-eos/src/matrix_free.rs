@@ -142,9 +142,10 @@ pub(crate) struct DensityOperator {
     offsets: bool,
     /// The mirror-image pairs of fluid row `i`,
     /// `mirror_off[i]..mirror_off[i + 1]` (empty without mirrors): the
-    /// image's source, and `R^T m_g grad W_ig` (`D` per pair), so that the image's pressure acceleration
-    /// `R (a_src + g_h) - g_h` ([`PressureContext::mirror_reflection`])
-    /// enters `D_i` as `-(R^T m_g grad W_ig) . a_src` plus a constant.
+    /// image's source, and `R^T m_g grad W_ig` (`D` per pair), so that the
+    /// image's pressure acceleration `R (a_src + g_h) - g_h`
+    /// ([`PressureContext::mirror_reflection`]) enters `D_i` as
+    /// `-(R^T m_g grad W_ig) . a_src` plus a constant.
     mirror_off: Vec<usize>,
     mirror_src: Vec<u32>,
     mirror_mg: Vec<f64>,
