@@ -259,6 +259,41 @@ fn mirror_ghosts_hold_the_still_tank_under_the_incompressible_schemes() {
     }
 }
 
+/// issue #19, the still tank under `isph_projection`: with the free-surface
+/// band's density-invariant term (`surface_band`, on by default) the top
+/// rows stay on the column, and the pressure L2 error stays within the
+/// issue's 1 % over the run; with the term off they rise, and the error
+/// passes 1 % (the failure the term removes). The default tank with the
+/// quintic spline at h = dx and extrapolated surface pressure, for 2 s.
+#[test]
+fn the_surface_band_term_holds_the_still_tank_under_the_projection() {
+    let mut errors = Vec::new();
+    for band in ["0.01", "0"] {
+        let dir = tempdir(&format!("still-band-{band}"));
+        let band_set = format!("eos.surface_band={band}");
+        let sets = [
+            "eos=isph_projection",
+            "eos.surface_pressure=extrapolated",
+            &band_set[..],
+            "kernel=quintic_spline",
+            "h_over_dx=1.0",
+            "t_end=2",
+            "snapshot_every=1",
+            "output.vtk=false",
+        ];
+        let sum = run_in(&scene("hydrostatic", &sets), &dir);
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(sum.error.is_none(), "surface_band = {band}: stopped: {:?}", sum.error);
+        errors.push(metric(&sum, "max_pressure_l2_rel_error"));
+    }
+    assert!(errors[0] <= 0.01, "with the band term: pressure L2 error {} over the run", errors[0]);
+    assert!(
+        errors[1] > 0.01,
+        "without it the error {} should pass 1 % (the drift the term removes)",
+        errors[1]
+    );
+}
+
 /// The Poiseuille conformance test of the viscosity registry: every
 /// registered model runs the start-up Poiseuille flow (20 particles
 /// across, to t = 0.225 s) against its reference, with the L2 error of the

@@ -55,6 +55,10 @@ pub struct PressureContext<'a, const D: usize> {
     /// [`Self::mirror_reflection`]). `None`
     /// unless `incompressible()`.
     pub predicted_velocity: Option<&'a [Vector<D>]>,
+    /// The velocity `v` of every row at the step's state, before the
+    /// prediction (wall particles their own, mirror images their mirrored
+    /// source's): the velocity that moved the particles to where they are.
+    pub velocity: &'a [Vector<D>],
     /// The drift correction `du` of the fluid rows (XSPH, shifting) that
     /// the step's drift adds to the velocity, `dx/dt = v + du`: a model
     /// that predicts the density at the step's new positions adds its

@@ -176,7 +176,34 @@ pub struct ProjectionStats {
 /// walls read as compression. The source combines the divergence-free condition
 /// (Cummins & Rudman) with a weak density-invariant term on interior
 /// particles (Shao & Lo; `gamma`, default 0.05), which pulls a compressed or
-/// dilated particle arrangement back over long runs. `rho*` (or `rho0`
+/// dilated particle arrangement back over long runs.
+///
+/// Within a kernel support of the free surface (the *band*: not free, yet
+/// a free-surface particle in the support) the kernel sum is cut by the
+/// surface and measures nothing, so the divergence-free condition alone
+/// would leave the band's spacing free to drift: in a still tank the top
+/// rows rise off the column, a fraction of a spacing in a few seconds.
+/// With `surface_band = c > 0` (the registered scheme's default 0.01) a
+/// band particle carries instead a continuity ratio `r_i = rho_i / rho0`,
+///
+/// ```text
+/// r_i <- clamp( r_i (1 - dt tr(G_i L_i)), 1 - c, 1 + c ),
+/// G_i = sum_j V_j (v_j - v_i) (x) grad W_ij,   L_i = ( sum_j V_j (x_j - x_i) (x) grad W_ij )^-1
+/// ```
+///
+/// over its fluid neighbours, `v` the velocity that moves the particles
+/// (the step's state plus the drift's shift): the velocity divergence
+/// with the Bonet & Lok (1999) correction, exact for a linear field also
+/// where the surface or a wall cuts the support (without it, the strain
+/// of a collapsing column reads as dilation; with the walls' pairs in
+/// it, fluid sliding down a wall at rest does). The ratio starts at the
+/// particle's measured one where it leaves the interior, and at 1 where
+/// it leaves the surface; it is not advanced where `L_i` is near singular
+/// (its Frobenius norm above 10). It enters the source as the interior's
+/// does, `gamma (1 - r_i) / dt^2`. The bound `c` keeps the accumulated
+/// error of the discrete divergence in a violent flow (a dam break's
+/// front) from turning into large tensile pressures. The band's ratios are
+/// carried across a checkpoint. `rho*` (or `rho0`
 /// where it is not measured) is what [`EquationOfState::measured_density`]
 /// returns and the solver reports and guards. The solver then applies the
 /// pressure force, which makes the velocity (nearly) divergence free.
@@ -216,6 +243,9 @@ pub struct Projection {
     pub walls: WallPressure,
     /// The free-surface particles' pressure.
     pub surface: SurfacePressure,
+    /// Bound `c` of the free-surface band's density-invariant term (0:
+    /// off, the divergence alone there): see [`Projection`].
+    pub surface_band: f64,
     /// Velocity CFL number `C` of the time step `C h / |v|max` when it is
     /// the scheme itself (`isph_projection`'s `cfl`); 0, the default: the
     /// reference-speed rule `0.25 h / (v_ref + |v|max)` (at 0.3 the
@@ -245,6 +275,10 @@ pub struct Projection {
     /// CG's solution and work vectors (reused).
     cg_x: Vec<f64>,
     cg_scratch: CgScratch,
+    /// Each fluid particle's continuity ratio `rho / rho0` in the
+    /// free-surface band ([`Self::surface_band`]; its measured ratio
+    /// elsewhere, 1 on the surface). Empty while the band term is off.
+    band: Vec<f64>,
 }
 
 /// Each unknown's row of the pressure equations as computed, before
@@ -260,6 +294,7 @@ struct RowBuffers {
     count: Vec<usize>,
     db: Vec<(f64, f64)>,
     entries: Vec<(usize, f64)>,
+    band_new: Vec<f64>,
 }
 
 /// A raw pointer to [`RowBuffers::entries`], written at disjoint slots by
@@ -302,6 +337,16 @@ pub(crate) const PROJECTION_PARAMS: [ParamSpec; 5] = [
     ),
 ];
 
+/// The bound of `isph_projection`'s band term (see [`Projection`]).
+const SURFACE_BAND_PARAM: ParamSpec = ParamSpec::number(
+    "surface_band",
+    "1",
+    "density-invariant term within a support of the free surface: bound c of its continuity ratio, 1 +- c (0: off)",
+    0.01,
+    0.0,
+    0.1,
+);
+
 /// The velocity CFL number of `iisph` and `isph_projection` (0: the
 /// reference-speed step).
 pub(crate) const CFL_PARAM: ParamSpec = ParamSpec::number(
@@ -324,6 +369,7 @@ impl Registered for Projection {
             PROJECTION_PARAMS[2],
             PROJECTION_PARAMS[3],
             PROJECTION_PARAMS[4],
+            SURFACE_BAND_PARAM,
             CFL_PARAM,
         ],
     };
@@ -361,6 +407,8 @@ impl Projection {
             surface_rhs: Vec::new(),
             cg_x: Vec::new(),
             cg_scratch: CgScratch::default(),
+            band: Vec::new(),
+            surface_band: 0.0,
         })
     }
 
@@ -388,7 +436,7 @@ impl Projection {
     /// Registry constructor (the reference speed is `c0 / 10`, the case's
     /// flow-speed scale).
     pub(crate) fn build(p: &ParamValues, ctx: &EosContext) -> Result<AnyEos> {
-        let mut proj = Self::from_params(p, ctx)?;
+        let mut proj = Self::from_params(p, ctx)?.with_surface_band(p.number("surface_band"))?;
         proj.cfl = p.number("cfl");
         Ok(AnyEos::Projection(Box::new(proj)))
     }
@@ -419,6 +467,17 @@ impl Projection {
     pub fn with_surface(mut self, surface: SurfacePressure) -> Self {
         self.surface = surface;
         self
+    }
+
+    /// The same projection with the free-surface band's term bounded by
+    /// `c` (0 to 1; 0: off), see [`Projection`].
+    pub fn with_surface_band(mut self, c: f64) -> Result<Self> {
+        require_non_negative("surface_band", c)?;
+        if c >= 1.0 {
+            return Err(SphError::invalid("surface_band", c, "must be below 1 (a ratio bound 1 +- c)"));
+        }
+        self.surface_band = c;
+        Ok(self)
     }
 
     /// The same projection with density-relaxation weight `gamma` (>= 0).
@@ -470,6 +529,7 @@ impl Projection {
     ) -> Result<()> {
         let start = Instant::now();
         let u = predicted_velocity(ctx)?;
+        let v = ctx.velocity;
         let nl = ctx.geom.neighbours;
         let rows = nl.rows();
         let nf = ctx.n_fluid;
@@ -545,10 +605,23 @@ impl Projection {
         asm.count.resize(asm.of.len(), 0);
         reserve_with_room(&mut asm.db, rows);
         asm.db.resize(asm.of.len(), (0.0, 0.0));
+        asm.band_new.clear();
+        reserve_with_room(&mut asm.band_new, rows);
+        asm.band_new.resize(asm.of.len(), f64::NAN);
+        let band_bound = self.surface_band;
+        let band_on = band_bound > 0.0;
+        if band_on && self.band.len() != nf {
+            self.band.clear();
+            self.band.resize(nf, 1.0);
+        }
+        let band = &self.band;
         let out = EntryOut(asm.entries.as_mut_ptr());
         let (out, slot) = (&out, &asm.slot);
-        (&mut asm.db[..], &mut asm.count[..]).into_par_iter().zip(&asm.of[..]).enumerate().for_each(
-            |(k, ((db, count), &i))| {
+        (&mut asm.db[..], &mut asm.count[..], &mut asm.band_new[..])
+            .into_par_iter()
+            .zip(&asm.of[..])
+            .enumerate()
+            .for_each(|(k, ((db, count, band_new), &i))| {
                 let base = slot[k];
                 let mut n = 0;
                 let mut put = |c: usize, v: f64| {
@@ -570,6 +643,8 @@ impl Projection {
                     return;
                 }
                 let (mut diag, mut div, mut lift) = (0.0, 0.0, 0.0);
+                let in_band = band_on && i < nf && !measured_ref[i].is_finite();
+                let (mut m_band, mut g_band) = (SMatrix::<f64, D, D>::zeros(), SMatrix::<f64, D, D>::zeros());
                 let du = |k: usize| if k < nf && k < shift.len() { shift[k] } else { Vector::<D>::zeros() };
                 let du_i = du(i);
                 for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
@@ -580,6 +655,11 @@ impl Projection {
                         div += mass[j] * (u[i] + du_i - ctx.gravity * dt - u[j]).dot(&d) * fac;
                     } else {
                         div += mass[j] * (u[i] + du_i - u[j] - du(j)).dot(&d) * fac;
+                    }
+                    if in_band && j < nf {
+                        let vol = mass[j] / rho[j];
+                        m_band -= (vol * fac) * d * d.transpose();
+                        g_band += (vol * fac) * (v[j] + du(j) - v[i] - du_i) * d.transpose();
                     }
                     let Some(col) = column(ctx, j) else { continue };
                     // a mirror's pressure `p_col + offset`: the offset's
@@ -603,12 +683,40 @@ impl Projection {
                 // measure of compression (interior fluid); elsewhere the
                 // divergence alone
                 let rs = measured_ref[i];
-                let relax = if rs.is_finite() { gamma * (rho0 - rs) / (rho0 * dt * dt) } else { 0.0 };
+                let relax = if rs.is_finite() {
+                    gamma * (rho0 - rs) / (rho0 * dt * dt)
+                } else if in_band {
+                    // near-surface band: the continuity ratio, advanced by
+                    // the divergence of the velocity that moves the particles
+                    match corrected_divergence(&m_band, &g_band) {
+                        Some(div_v) => {
+                            let r = (band[i] * (1.0 - dt * div_v)).clamp(1.0 - band_bound, 1.0 + band_bound);
+                            *band_new = r;
+                            gamma * (1.0 - r) / (dt * dt)
+                        }
+                        None => 0.0,
+                    }
+                } else {
+                    0.0
+                };
                 let source = div / dt + relax;
                 let b = if lift != 0.0 { lift - source } else { -source };
                 (*db, *count) = ((diag, b), n);
-            },
-        );
+            });
+        if band_on {
+            for (k, &i) in asm.of.iter().enumerate() {
+                if i < nf && asm.band_new[k].is_finite() {
+                    self.band[i] = asm.band_new[k];
+                }
+            }
+            for i in 0..nf.min(rows) {
+                if free[i] {
+                    self.band[i] = 1.0;
+                } else if measured[i].is_finite() {
+                    self.band[i] = measured[i] / rho0;
+                }
+            }
+        }
         // the first row assembled (1 where the enclosed fluid's first
         // unknown is pinned)
         let mut first = 0;
@@ -1243,13 +1351,31 @@ impl EquationOfState for Projection {
     /// next step (so that a resumed run iterates from the same start);
     /// nothing under Cholesky, which needs none.
     fn carried(&self) -> Vec<f64> {
-        match self.solver {
+        let mut c = match self.solver {
             PressureSolver::ConjugateGradient { .. } => self.last_p.clone(),
             PressureSolver::Cholesky => Vec::new(),
+        };
+        if self.surface_band > 0.0 {
+            // the band's ratios, then their count
+            c.extend_from_slice(&self.band);
+            c.push(self.band.len() as f64);
         }
+        c
     }
 
     fn restore_carried(&mut self, carried: &[f64]) {
+        let mut carried = carried;
+        self.band.clear();
+        if self.surface_band > 0.0 {
+            if let Some((&count, rest)) = carried.split_last() {
+                let n = count as usize;
+                if count >= 0.0 && count.fract() == 0.0 && n <= rest.len() {
+                    let (p, band) = rest.split_at(rest.len() - n);
+                    self.band.extend_from_slice(band);
+                    carried = p;
+                }
+            }
+        }
         self.last_p = carried.to_vec();
     }
 
@@ -1257,6 +1383,7 @@ impl EquationOfState for Projection {
     /// particles taken out are dropped.
     fn remove_fluid(&mut self, keep: &[bool]) {
         retain_fluid_rows(&mut self.last_p, keep);
+        retain_fluid_rows(&mut self.band, keep);
         self.reference.remove_fluid(keep);
     }
 
@@ -1276,5 +1403,66 @@ impl EquationOfState for Projection {
         let solved = self.project_measured(ctx, p, &mut free, &measured, ctx.shift);
         self.reference.recycle(free, measured);
         solved
+    }
+}
+
+/// The divergence `tr(G M^-1)` of a velocity field from its first
+/// moments over a particle's neighbours, `M = sum_j V_j (x_j - x_i) (x)
+/// grad W_ij` and `G = sum_j V_j (v_j - v_i) (x) grad W_ij`: exact for a
+/// linear field also where the support is cut (Bonet & Lok 1999). `None`
+/// where `M` is near singular (the inverse's Frobenius norm above 10,
+/// against the full support's sqrt(D)).
+fn corrected_divergence<const D: usize>(m: &SMatrix<f64, D, D>, g: &SMatrix<f64, D, D>) -> Option<f64> {
+    let l = m.try_inverse()?;
+    (l.norm() <= 10.0).then(|| (g * l).trace()).filter(|d| d.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The band's divergence is exact for a linear velocity field on a
+    /// lattice whose support the free surface cuts (the plain SPH
+    /// divergence is not there), and `None` for a support too thin to
+    /// span the plane.
+    #[test]
+    fn corrected_divergence_is_exact_for_a_linear_field_in_a_cut_support() {
+        // the cubic spline on a half lattice: rows below the particle only
+        let (dx, h) = (0.1, 0.13);
+        let grad = |d: Vector<2>| {
+            let q = d.norm() / h;
+            let dw = if q < 1.0 {
+                -3.0 * q + 2.25 * q * q
+            } else if q < 2.0 {
+                -0.75 * (2.0 - q).powi(2)
+            } else {
+                0.0
+            };
+            10.0 / (7.0 * std::f64::consts::PI * h * h) * dw / (h * d.norm().max(1e-300))
+        };
+        let a = nalgebra::Matrix2::new(0.3, -1.2, 0.7, 0.5); // divergence 0.8
+        let vel = |x: Vector<2>| a * x;
+        let vol = dx * dx;
+        let (mut m, mut g, mut plain) = (SMatrix::<f64, 2, 2>::zeros(), SMatrix::<f64, 2, 2>::zeros(), 0.0);
+        for ix in -3i32..=3 {
+            for iy in -3i32..=0 {
+                if ix == 0 && iy == 0 {
+                    continue;
+                }
+                let xj = Vector::<2>::new(ix as f64 * dx, iy as f64 * dx);
+                let d = -xj; // x_i - x_j with x_i = 0
+                let fac = grad(d);
+                m -= (vol * fac) * d * d.transpose();
+                g += (vol * fac) * (vel(xj) - vel(Vector::<2>::zeros())) * d.transpose();
+                plain -= vol * (vel(Vector::<2>::zeros()) - vel(xj)).dot(&d) * fac;
+            }
+        }
+        let div = corrected_divergence(&m, &g).expect("a half support spans the plane");
+        assert!((div - 0.8).abs() < 1e-12, "corrected divergence {div}, exact 0.8");
+        assert!((plain - 0.8).abs() > 0.05, "the plain divergence {plain} should miss in a cut support");
+        // one row only: the moment has no extent across it
+        let d = Vector::<2>::new(dx, 0.0);
+        let thin = -(vol * grad(d)) * d * d.transpose();
+        assert!(corrected_divergence(&thin, &SMatrix::<f64, 2, 2>::zeros()).is_none());
     }
 }

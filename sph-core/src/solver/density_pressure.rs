@@ -72,6 +72,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             mirror_offset: &self.mirror_dp,
             mirror_reflection: &self.mirror_r,
             predicted_velocity: if self.eos.incompressible() { Some(&self.predicted) } else { None },
+            velocity: &self.all.vel,
             shift: if self.shift_valid { &self.shift } else { &[] },
             self_kernel: self.kernel.w(0.0, self.config.h),
             gravity: self.config.gravity,
