@@ -22,6 +22,9 @@ pub struct PairData<const D: usize> {
     pub m: f64,
     /// Density.
     pub rho: f64,
+    /// Volume `m / rho`, divided once per particle rather than in each
+    /// pair term that weighs a neighbour by its volume.
+    pub vol: f64,
     /// Pressure term: `p / rho^2` for the symmetric gradient, `p` for the
     /// difference form (0 in loops without pressure).
     pub pq: f64,
@@ -30,9 +33,18 @@ pub struct PairData<const D: usize> {
     pub c: f64,
 }
 
+impl<const D: usize> PairData<D> {
+    /// The record of a particle, its volume `m / rho` from its mass and
+    /// density.
+    #[inline]
+    pub fn new(x: Vector<D>, v: Vector<D>, m: f64, rho: f64, pq: f64, c: f64) -> Self {
+        Self { x, v, m, rho, vol: m / rho, pq, c }
+    }
+}
+
 impl<const D: usize> Default for PairData<D> {
     fn default() -> Self {
-        Self { x: Vector::<D>::zeros(), v: Vector::<D>::zeros(), m: 0.0, rho: 0.0, pq: 0.0, c: 0.0 }
+        Self { x: Vector::<D>::zeros(), v: Vector::<D>::zeros(), m: 0.0, rho: 0.0, vol: 0.0, pq: 0.0, c: 0.0 }
     }
 }
 

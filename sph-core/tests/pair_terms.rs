@@ -134,13 +134,15 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
             cfg.viscosity.dynamic_viscosity(sph_core::viscosity::shear_rate(&g))
         })
         .collect();
-    let record = |i: usize| PairData::<D> {
-        x: pos[i],
-        v: vel[i],
-        m,
-        rho: rho[i],
-        pq: if difference { p[i] } else { p[i] / (rho[i] * rho[i]) },
-        c: if cfg.viscosity.needs_shear_rate() { mu[i] } else { eos.viscosity_speed(rho[i]) },
+    let record = |i: usize| {
+        PairData::<D>::new(
+            pos[i],
+            vel[i],
+            m,
+            rho[i],
+            if difference { p[i] } else { p[i] / (rho[i] * rho[i]) },
+            if cfg.viscosity.needs_shear_rate() { mu[i] } else { eos.viscosity_speed(rho[i]) },
+        )
     };
     let zero = || Rates::<D> {
         acc: vec![Vector::<D>::zeros(); n],

@@ -181,7 +181,7 @@ impl RegularisationTerm for DeltaPlusShifting {
 
     #[inline(always)]
     fn pair<const D: usize>(&self, acc: &mut Self::Acc<D>, _: &mut Vector<D>, p: &DriftPair<'_, D>) {
-        let v_j = p.b.m / p.b.rho;
+        let v_j = p.b.vol;
         let grad = p.grad();
         // (x_j - x_i) (x) grad W_ij = -r_ij r_ij^T fac
         acc.0 -= p.r_ij * p.r_ij.transpose() * (p.fac * v_j);

@@ -58,7 +58,7 @@ impl RegularisationTerm for Shifting {
 
     #[inline(always)]
     fn pair<const D: usize>(&self, acc: &mut (Vector<D>, f64), _: &mut Vector<D>, p: &DriftPair<'_, D>) {
-        let v_j = p.b.m / p.b.rho;
+        let v_j = p.b.vol;
         acc.0 += p.grad() * v_j;
         acc.1 -= v_j * p.r2() * p.fac;
     }

@@ -258,19 +258,38 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     }
 
     /// The renormalised density gradient of every fluid row (Antuono et
-    /// al. 2010, eq. 7), from the densities in `all`:
+    /// al. 2010, eq. 7), from the drift loop's records (`pair_data`, which
+    /// [`Self::gather`] has filled from `all`):
     /// `<grad rho>^L_i = L_i sum_j V_j (rho_j - rho_i) grad W_ij` with the
     /// Bonet & Lok matrix `L_i = (sum_j V_j grad W_ij (x_j - x_i)^T)^-1`
     /// (the identity where it cannot be inverted), over all neighbours.
+    /// The records hold each particle's position, density and volume in
+    /// one place, which this loop over the neighbours reads at random.
     pub(super) fn renormalised_density_gradient(&mut self) {
         let nf = self.n_fluid();
-        let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
+        let (data, nl, domain) = (&self.pair_data, &self.nlist, &self.config.domain);
+        let periodic = domain.any_periodic();
         self.density_gradient.resize(nf, Vector::<D>::zeros());
         self.density_gradient.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(
             |(i, out)| {
+                let a = &data[i];
                 let mut g = Vector::<D>::zeros();
-                let l =
-                    bonet_lok(all, nl, domain, i, |j, grad, vj| g += grad * (vj * (all.rho[j] - all.rho[i])));
+                let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
+                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
+                    let b = &data[j as usize];
+                    let mut d = a.x - b.x;
+                    if periodic {
+                        d = domain.min_image(d);
+                    }
+                    let grad = d * fac;
+                    // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
+                    m -= grad * d.transpose() * b.vol;
+                    g += grad * (b.vol * (b.rho - a.rho));
+                }
+                let l = m
+                    .try_inverse()
+                    .filter(|l| l.iter().all(|x| x.is_finite()))
+                    .unwrap_or_else(nalgebra::SMatrix::identity);
                 *out = l * g;
             },
         );

@@ -51,7 +51,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
                     _ => 0.0,
                 };
                 let c = if sound_speed { eos.viscosity_speed(rho) } else { 0.0 };
-                *g = PairData { x: all.pos[i], v, m: all.mass[i], rho, pq, c };
+                *g = PairData::new(all.pos[i], v, all.mass[i], rho, pq, c);
             });
     }
 
@@ -115,7 +115,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
                 let b = &data[j as usize];
                 let grad = domain.min_image(a.x - b.x) * fac;
-                g += (b.v - a.v) * (grad.transpose() * (b.m / b.rho));
+                g += (b.v - a.v) * (grad.transpose() * b.vol);
             }
             *mu = visc.dynamic_viscosity(crate::viscosity::shear_rate(&g));
         });

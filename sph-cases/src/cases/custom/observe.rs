@@ -324,21 +324,17 @@ impl<const D: usize> Observer<D> for CustomObserver<D> {
                 }
             }
         }
-        let data = |i: usize| PairData {
-            x: p.pos[i],
-            v: p.vel[i],
-            m: p.mass[i],
-            rho: p.rho[i],
-            pq: p.p[i] / (p.rho[i] * p.rho[i]),
+        let data = |i: usize| {
             // a generalised Newtonian model reads the fluid particle's own
             // viscosity there (walls: -1, the partner's)
-            c: if !self.viscosity.needs_shear_rate() {
+            let c = if !self.viscosity.needs_shear_rate() {
                 self.eos.viscosity_speed(p.rho[i])
             } else if i < p.mu.len() {
                 p.mu[i]
             } else {
                 -1.0
-            },
+            };
+            PairData::new(p.pos[i], p.vel[i], p.mass[i], p.rho[i], p.p[i] / (p.rho[i] * p.rho[i]), c)
         };
         for (_, range, c0, motion) in &self.bodies {
             let centre = self.centre(c0, motion, t);
