@@ -606,11 +606,7 @@ impl Scene {
     /// Parse a JSON value.
     pub fn from_value(value: Value) -> Result<Self> {
         check_not_flat(&value)?;
-        let scene: Scene = serde_json::from_value(value).map_err(|e| SphError::InvalidParameter {
-            field: "scene".into(),
-            value: "(JSON)".into(),
-            reason: e.to_string(),
-        })?;
+        let scene: Scene = deserialize_at("", &value)?;
         scene.validate()?;
         Ok(scene)
     }
@@ -701,12 +697,44 @@ impl Scene {
 
     /// Case geometry as its own type (unknown fields are errors).
     pub fn geometry<G: for<'de> Deserialize<'de>>(&self) -> Result<G> {
-        serde_json::from_value(self.geometry.clone()).map_err(|e| SphError::InvalidParameter {
-            field: "geometry".into(),
-            value: self.geometry.to_string(),
-            reason: e.to_string(),
-        })
+        deserialize_at("geometry", &self.geometry)
     }
+}
+
+/// Deserialise `value`, the scene's section at `prefix` (`""`: the whole
+/// scene), into `T`; an error names the field that failed by its dotted
+/// path from the scene's root (`numerics.dx`, `geometry.fluid.0.velocity`,
+/// the form `--set` takes), with its value, as serde alone does not
+/// (serde_path_to_error tracks the path).
+fn deserialize_at<T: for<'de> Deserialize<'de>>(prefix: &str, value: &Value) -> Result<T> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let mut at = Some(value);
+        let mut field = prefix.to_string();
+        for segment in e.path().iter() {
+            use serde_path_to_error::Segment;
+            let name = match segment {
+                Segment::Map { key } => {
+                    at = at.and_then(|v| v.get(key.as_str()));
+                    key.clone()
+                }
+                Segment::Seq { index } => {
+                    at = at.and_then(|v| v.get(*index));
+                    index.to_string()
+                }
+                Segment::Enum { variant } => variant.clone(),
+                Segment::Unknown => continue,
+            };
+            if !field.is_empty() {
+                field.push('.');
+            }
+            field.push_str(&name);
+        }
+        SphError::InvalidParameter {
+            field: if field.is_empty() { "scene".into() } else { field },
+            value: at.map_or_else(|| "(JSON)".into(), short),
+            reason: e.into_inner().to_string(),
+        }
+    })
 }
 
 const DUPLICATE: &str = "duplicate key";

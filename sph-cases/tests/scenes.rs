@@ -53,6 +53,24 @@ fn wrong_types_are_refused() {
     v["numerics"]["dx"] = json!("small");
     let e = error_of(v);
     assert!(e.contains("invalid type") && e.contains("string \"small\""), "{e}");
+    // the error names the field by the path `--set` takes, with its value
+    assert!(e.contains("`numerics.dx` = \"small\""), "{e}");
+    let e = Scene::from_json(&default_scene("dam-break").unwrap().to_json(), &["max_steps=1.5".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`numerics.max_steps` = 1.5") && e.contains("expected u64"), "{e}");
+    // a case's own geometry, and an entry of a list in it
+    let mut v = scene_value("dam-break");
+    v["geometry"]["column_height"] = json!(true);
+    let e = error_of(v);
+    assert!(e.contains("`geometry.column_height` = true"), "{e}");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/submerged-wedge.json"))
+            .unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    apply_sets(&mut v, &["geometry.fluid.0.velocity=[1, \"a\"]".into()]).unwrap();
+    let e = error_of(v);
+    assert!(e.contains("`geometry.fluid.0.velocity.1` = \"a\""), "{e}");
     let e = Scene::from_json("{not json", &[]).unwrap_err().to_string();
     assert!(e.contains("scene"), "{e}");
 }
