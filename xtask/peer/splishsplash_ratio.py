@@ -13,6 +13,12 @@ step) and the ratio of the medians.
     cargo build --release
     python3 xtask/peer/splishsplash_ratio.py [--dx 0.01] [--t-end 0.1] [--threads 1] [--rounds 2]
     python3 xtask/peer/splishsplash_ratio.py --dfsph [--dx 0.03] [--t-end 0.5] [--threads 1] [--rounds 3]
+    python3 xtask/peer/splishsplash_ratio.py --set density_diffusion=none --set 'regularisation=[]'
+
+`--set KEY=VALUE` (repeatable) edits this code's scene as `sph run --set`
+does, for example to leave out the default's density diffusion and
+particle shifting, which SPlisHSPlasH's WCSPH does not have, and compare
+the same kind of step.
 
 With `--dfsph` it compares time to solution instead: this code's
 `eos=dfsph` (its default scene otherwise, ten output rows, VTK off: the
@@ -138,7 +144,7 @@ def run_peer_timed(scene_path, out_dir, threads, preload):
     }
 
 
-def run_ours_timed(dx, t_end, threads, out_dir):
+def run_ours_timed(dx, t_end, threads, out_dir, extra=()):
     """Wall time of the whole `sph run` process under DFSPH, and its summary."""
     import time
     sph = os.path.join(ROOT, "target", "release", "sph")
@@ -147,7 +153,7 @@ def run_ours_timed(dx, t_end, threads, out_dir):
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     # ten output rows (the peer writes none; each row re-evaluates the state)
     sets = [f"dx={dx}", f"t_end={t_end}", "output.vtk=false", "eos=dfsph", f"output_every={t_end / 10}",
-            f"snapshot_every={t_end}"]
+            f"snapshot_every={t_end}", *extra]
     cmd = [sph, "run", "dam-break", "--quiet", "--overwrite", "--out", out_dir]
     for s in sets:
         cmd += ["--set", s]
@@ -166,7 +172,7 @@ def dfsph_main(a, preload, tmp):
         json.dump(peer_scene(a.dx, a.t_end, method=4, max_error=a.max_error), f, indent=1)
     ours, peer = [], []
     for r in range(a.rounds):
-        secs, m = run_ours_timed(a.dx, a.t_end, a.threads, os.path.join(tmp, "ours"))
+        secs, m = run_ours_timed(a.dx, a.t_end, a.threads, os.path.join(tmp, "ours"), a.set)
         ours.append(secs)
         psecs, pm = run_peer_timed(scene_path, os.path.join(tmp, "peer"), a.threads, preload)
         peer.append(psecs)
@@ -180,12 +186,12 @@ def dfsph_main(a, preload, tmp):
           f"SPlisHSPlasH (medians): {ratio:.2f}x (above 1: this code is slower)")
 
 
-def run_ours(dx, t_end, threads, out_dir):
+def run_ours(dx, t_end, threads, out_dir, extra=()):
     sph = os.path.join(ROOT, "target", "release", "sph")
     if not os.path.exists(sph):
         sys.exit(f"{sph} not found: cargo build --release first")
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    sets = [f"dx={dx}", f"t_end={t_end}", "output.vtk=false", f"snapshot_every={t_end}"]
+    sets = [f"dx={dx}", f"t_end={t_end}", "output.vtk=false", f"snapshot_every={t_end}", *extra]
     cmd = [sph, "run", "dam-break", "--quiet", "--overwrite", "--out", out_dir]
     for s in sets:
         cmd += ["--set", s]
@@ -206,6 +212,8 @@ def main():
     ap.add_argument("--dfsph", action="store_true", help="time to solution, DFSPH against DFSPH")
     ap.add_argument("--max-error", type=float, default=0.05,
                     help="the peer's DFSPH mean density error tolerance in percent (this code's dfsph default, 5e-4, is 0.05)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="an edit of this code's scene, as `sph run --set` (repeatable)")
     a = ap.parse_args()
     preload = gl_dispatch()
     tmp = tempfile.mkdtemp(prefix="sph-peer-")
@@ -218,14 +226,15 @@ def main():
         json.dump(peer_scene(a.dx, a.t_end), f, indent=1)
     ours, peer = [], []
     for r in range(a.rounds):
-        n_ours, rate = run_ours(a.dx, a.t_end, a.threads, os.path.join(tmp, "ours"))
+        n_ours, rate = run_ours(a.dx, a.t_end, a.threads, os.path.join(tmp, "ours"), a.set)
         ours.append(rate)
         n_peer, prate = run_peer(scene_path, os.path.join(tmp, "peer"), a.threads, preload)
         peer.append(prate)
         print(f"round {r + 1}: this code {rate:.3e} ({n_ours} particles), "
               f"SPlisHSPlasH WCSPH {prate:.3e} ({n_peer} particles) particle-steps/s")
     ratio = statistics.median(ours) / statistics.median(peer)
-    print(f"dx {a.dx}, t_end {a.t_end} s, {a.threads} thread(s): ratio of medians {ratio:.2f}x")
+    edits = "".join(f" --set {e}" for e in a.set)
+    print(f"dx {a.dx}, t_end {a.t_end} s, {a.threads} thread(s){edits}: ratio of medians {ratio:.2f}x")
     shutil.rmtree(tmp, ignore_errors=True)
 
 

@@ -2117,48 +2117,43 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
             pct(r.other_s)
         );
     }
-    // Targets of issue 7: >= 4.5 M particle-steps/s on one thread at about
-    // 25 k particles, >= 1.8x that on two, cost per particle-step at 1 M
-    // within 1.5x of that at 25 k.
+    // Targets of issue 21: at least 3x SPlisHSPlasH's WCSPH particle-steps/s
+    // at about 25 k particles on one thread and on two (the peer runs in its
+    // own script), a two-thread speed-up of at least 0.9 of the machine's
+    // own ceiling measured in this run, and the cost per particle-step at
+    // 1 M within 1.3x of that at 25 k.
     let find =
         |pred: &dyn Fn(&BenchRecord) -> bool| records.iter().filter(|r| r.eos == "tait").find(|r| pred(r));
     let _ = writeln!(
         md,
         "\nWCSPH rows: the round with the median rate of {BENCH_ROUNDS} rounds (a one-thread run, then a two-thread \
-         run); the fastest stretch between outputs over all rounds beside it.\n\nTargets (issue 7):\n"
+         run); the fastest stretch between outputs over all rounds beside it.\n\nTargets (issue 21):\n\n\
+         - 3x SPlisHSPlasH's WCSPH on one and on two threads: not measured here; \
+         `python3 xtask/peer/splishsplash_ratio.py --dx 0.01 --threads N` runs both codes interleaved \
+         (`--set density_diffusion=none --set 'regularisation=[]'` compares the same kind of step: \
+         the peer's WCSPH has neither term)"
     );
     if let Some(small) = find(&|r| r.threads == 1 && (15_000..40_000).contains(&r.particles)) {
-        let t = 4.5e6;
-        let against = |x: f64| if x >= t { "met".to_string() } else { format!("missed by {:.2}x", t / x) };
         let _ = writeln!(
             md,
-            "- one thread at {} particles: {:.3e} particle-steps/s (median round) against 4.5e6: {}",
+            "- one thread at {} particles: {:.3e} particle-steps/s (median round){}",
             small.particles,
             small.particle_steps_per_s,
-            against(small.particle_steps_per_s)
+            small.best_particle_steps_per_s.map_or(String::new(), |b| format!(", fastest stretch {b:.3e}"))
         );
-        if let Some(b) = small.best_particle_steps_per_s {
-            let _ = writeln!(md, "- one thread, fastest stretch: {b:.3e} against 4.5e6: {}", against(b));
-        }
         if let Some(two) = find(&|r| r.threads == 2 && r.particles == small.particles) {
-            let verdict = |x: f64| if x >= 1.8 { "met" } else { "missed" };
-            if let Some(sp) = two.speedup_rounds_median {
+            if let (Some(sp), Some(c), Some(st)) =
+                (two.speedup_rounds_median, two.ceiling_compute, two.ceiling_stream)
+            {
+                // the ceiling: the better of the two loops with no serial part
+                let ceiling = c.max(st);
                 let _ = writeln!(
                     md,
-                    "- two threads: {sp:.2}x (median over rounds) against 1.8x: {}",
-                    verdict(sp)
-                );
-            }
-            if let (Some(b1), Some(b2)) = (small.best_particle_steps_per_s, two.best_particle_steps_per_s) {
-                let b = b2 / b1;
-                let _ =
-                    writeln!(md, "- two threads, fastest stretches: {b:.2}x against 1.8x: {}", verdict(b));
-            }
-            if let (Some(c), Some(st)) = (two.ceiling_compute, two.ceiling_stream) {
-                let _ = writeln!(
-                    md,
-                    "- just after, this machine's two threads gave a loop with no serial part {c:.2}x (registers) \
-                     and {st:.2}x (memory stream)"
+                    "- two threads: {sp:.2}x (median over rounds); just after, a loop with no serial part gave \
+                     {c:.2}x (registers) and {st:.2}x (memory stream): {:.2} of the ceiling {ceiling:.2}x \
+                     against 0.9: {}",
+                    sp / ceiling,
+                    if sp >= 0.9 * ceiling { "met" } else { "missed" }
                 );
             }
         }
@@ -2166,10 +2161,10 @@ fn bench(sizes: &[f64], only: &[String], out: &Path) -> ExitCode {
             let c = small.particle_steps_per_s / big.particle_steps_per_s;
             let _ = writeln!(
                 md,
-                "- cost per particle-step at {} particles: {c:.2}x that at {} against 1.5x: {}",
+                "- cost per particle-step at {} particles: {c:.2}x that at {} against 1.3x: {}",
                 big.particles,
                 small.particles,
-                if c <= 1.5 { "met" } else { "missed" }
+                if c <= 1.3 { "met" } else { "missed" }
             );
         }
     }
