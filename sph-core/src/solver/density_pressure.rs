@@ -8,8 +8,8 @@ use super::{DensityMode, PressureGradient, SphState, SphSystem};
 use crate::eos::PressureContext;
 use crate::integrate::OdeState;
 use crate::{
-    par, Boundary, Domain, EquationOfState, Kernel, MirrorPressure, NeighbourList, PairGeometry, Particles,
-    Result, Slip, Vector, WallPressure,
+    par, Boundary, Domain, EquationOfState, Kernel, MirrorPressure, NeighbourList, PairGeometry, Result,
+    Slip, Vector, WallPressure,
 };
 
 impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem<D, K, E, B> {
@@ -253,7 +253,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
         self.grad_correction.resize(nf, nalgebra::SMatrix::<f64, D, D>::identity());
         self.grad_correction.par_iter_mut().enumerate().for_each(|(i, out)| {
-            *out = bonet_lok(all, nl, domain, i, |_, _, _| {});
+            *out = bonet_lok(nl, domain, i, |j| (all.pos[j], all.mass[j] / all.rho[j]), |_, _, _| {});
         });
     }
 
@@ -268,28 +268,18 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     pub(super) fn renormalised_density_gradient(&mut self) {
         let nf = self.n_fluid();
         let (data, nl, domain) = (&self.pair_data, &self.nlist, &self.config.domain);
-        let periodic = domain.any_periodic();
         self.density_gradient.resize(nf, Vector::<D>::zeros());
         self.density_gradient.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(
             |(i, out)| {
-                let a = &data[i];
+                let rho_i = data[i].rho;
                 let mut g = Vector::<D>::zeros();
-                let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
-                for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
-                    let b = &data[j as usize];
-                    let mut d = a.x - b.x;
-                    if periodic {
-                        d = domain.min_image(d);
-                    }
-                    let grad = d * fac;
-                    // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
-                    m -= grad * d.transpose() * b.vol;
-                    g += grad * (b.vol * (b.rho - a.rho));
-                }
-                let l = m
-                    .try_inverse()
-                    .filter(|l| l.iter().all(|x| x.is_finite()))
-                    .unwrap_or_else(nalgebra::SMatrix::identity);
+                let l = bonet_lok(
+                    nl,
+                    domain,
+                    i,
+                    |j| (data[j].x, data[j].vol),
+                    |j, grad, vj| g += grad * (vj * (data[j].rho - rho_i)),
+                );
                 *out = l * g;
             },
         );
@@ -394,20 +384,26 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
 
 /// The Bonet & Lok (1999) matrix of row `i`,
 /// `L_i = (sum_j V_j grad W_ij (x_j - x_i)^T)^-1` (the identity where it
-/// cannot be inverted), calling `each(j, grad W_ij, V_j)` for every
+/// cannot be inverted), from each particle's position and volume
+/// `at(j) = (x_j, V_j)`, calling `each(j, grad W_ij, V_j)` for every
 /// neighbour on the way.
 fn bonet_lok<const D: usize>(
-    all: &Particles<D>,
     nl: &NeighbourList,
     domain: &Domain<D>,
     i: usize,
+    at: impl Fn(usize) -> (Vector<D>, f64),
     mut each: impl FnMut(usize, Vector<D>, f64),
 ) -> nalgebra::SMatrix<f64, D, D> {
+    let periodic = domain.any_periodic();
+    let x_i = at(i).0;
     let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
     for (&j, &fac) in nl.neighbours(i).iter().zip(nl.grad_factors(i)) {
         let j = j as usize;
-        let d = domain.min_image(all.pos[i] - all.pos[j]);
-        let vj = all.mass[j] / all.rho[j];
+        let (x_j, vj) = at(j);
+        let mut d = x_i - x_j;
+        if periodic {
+            d = domain.min_image(d);
+        }
         let grad = d * fac;
         // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
         m -= grad * d.transpose() * vj;
