@@ -8,7 +8,9 @@
 
 use crate::Vector;
 
-/// What a pair loop reads of a particle (one cache line in 2D).
+/// What a pair loop reads of a particle, aligned to a cache line (in 2D
+/// the first line holds every field but `c`, which only the force loop's
+/// viscosity reads).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]
 pub struct PairData<const D: usize> {
@@ -118,9 +120,11 @@ pub struct DriftPair<'a, const D: usize> {
     pub fac: f64,
     /// Smoothing length.
     pub h: f64,
-    /// `W` at the particle spacing `dx` (the anti-clumping reference of
-    /// [`crate::regularisation::DeltaPlusShifting`]).
-    pub w_dx: f64,
+    /// `1 / W(dx)`, the inverse of the kernel at the particle spacing `dx`
+    /// (the anti-clumping reference of
+    /// [`crate::regularisation::DeltaPlusShifting`]), inverted once per
+    /// pass rather than dividing by `W(dx)` in each pair.
+    pub inv_w_dx: f64,
     /// The renormalised density gradient `<grad rho>^L` of `i`, and of `j`
     /// where `j` is fluid: zero unless the density-diffusion model asks for
     /// it ([`crate::diffusion::DiffusionModel::NEEDS_DENSITY_GRADIENT`]).

@@ -307,8 +307,8 @@ pub(crate) struct DriftParams<'a, const D: usize> {
     pub n_wall: usize,
     /// Reference sound speed of density diffusion.
     pub c0: f64,
-    /// `W` at the particle spacing ([`DriftPair::w_dx`]).
-    pub w_dx: f64,
+    /// `1 / W(dx)` at the particle spacing ([`DriftPair::inv_w_dx`]).
+    pub inv_w_dx: f64,
     pub continuity: bool,
     /// The wall particles carry their own density by continuity
     /// ([`DriftPair::wall_density_evolves`]).
@@ -398,7 +398,7 @@ fn drift_row<const D: usize, const CONT: bool, M: DiffusionModel, R: Regulariser
             w,
             fac,
             h,
-            w_dx: prm.w_dx,
+            inv_w_dx: prm.inv_w_dx,
             grad_rho_i,
             grad_rho_j,
         };
@@ -517,7 +517,7 @@ fn wall_rates<const D: usize, M: DiffusionModel>(
                         w,
                         fac,
                         h: prm.h,
-                        w_dx: prm.w_dx,
+                        inv_w_dx: prm.inv_w_dx,
                         grad_rho_i: zero,
                         grad_rho_j,
                     };

@@ -208,7 +208,7 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
                 w: *w,
                 fac: *fac,
                 h,
-                w_dx: Kernel::<D>::w(&k, DX, h),
+                inv_w_dx: 1.0 / Kernel::<D>::w(&k, DX, h),
                 grad_rho_i: grad_rho[i],
                 grad_rho_j: *g,
             })

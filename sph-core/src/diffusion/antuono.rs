@@ -84,13 +84,14 @@ impl DiffusionModel for Antuono {
 }
 
 impl Antuono {
-    /// `delta h c0 (psi_ij . grad W_ij) m_j / rho_j` with the renormalised
+    /// `delta h c0 (psi_ij . grad W_ij) V_j` (the volume `V_j = m_j / rho_j`
+    /// of [`crate::pair::PairData::vol`]) with the renormalised
     /// gradient part of `psi_ij` given (`<grad rho>^L_i + <grad rho>^L_j`).
     #[inline(always)]
     fn term<const D: usize>(&self, p: &DriftPair<'_, D>, gradients: crate::Vector<D>, c0: f64) -> f64 {
         let grad = p.grad();
         let psi_dot_grad =
             molteni_colagrossi_psi(p.h, p.a.rho, p.b.rho, &p.r_ij, p.r2(), &grad) - gradients.dot(&grad);
-        self.delta * p.h * c0 * psi_dot_grad * p.b.m / p.b.rho
+        self.delta * p.h * c0 * psi_dot_grad * p.b.vol
     }
 }

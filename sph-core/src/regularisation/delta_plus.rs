@@ -186,7 +186,7 @@ impl RegularisationTerm for DeltaPlusShifting {
         // (x_j - x_i) (x) grad W_ij = -r_ij r_ij^T fac
         acc.0 -= p.r_ij * p.r_ij.transpose() * (p.fac * v_j);
         acc.1 += grad * v_j;
-        acc.2 += grad * (v_j * (1.0 + self.r * int_pow(p.w / p.w_dx, self.n)));
+        acc.2 += grad * (v_j * (1.0 + self.r * int_pow(p.w * p.inv_w_dx, self.n)));
         if p.b_is_wall {
             acc.3 += grad * v_j;
         }

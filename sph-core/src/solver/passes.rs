@@ -145,7 +145,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             n_fluid: nf,
             n_wall: self.boundary.n_wall_particles(),
             c0: self.eos.sound_speed(rho0),
-            w_dx: self.kernel.w(dx, cfg.h),
+            inv_w_dx: 1.0 / self.kernel.w(dx, cfg.h),
             continuity,
             wall_density_evolves: continuity && self.boundary.wall_pressure() == WallPressure::OwnDensity,
             diffusion: cfg.density_diffusion,
