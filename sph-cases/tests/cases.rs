@@ -468,24 +468,29 @@ fn particle_shifting_tames_the_taylor_green_breakdown() {
 
 /// The default vortex (transport velocity, Wendland C4 at h = 2 dx, a
 /// packed start) over the whole second at 50^2 meets issue #17's targets:
-/// decay-rate error at most 2 %, kinetic-energy error at the end at most
-/// 1 %; the plain formulation misses them by far.
+/// at Re = 100 a decay-rate error of at most 2 % and a kinetic-energy
+/// error at the end of at most 1 %, at Re = 1000 a decay-rate error of at
+/// most 5 %; the plain formulation misses them by far.
 #[test]
 fn the_default_taylor_green_meets_the_decay_targets() {
     let dir = tempdir("tg-default");
     let sum = run_in(&scene("taylor-green", &["snapshot_every=1", "output.vtk=false"]), &dir);
     let (rate, energy) = (metric(&sum, "decay_rate_rel_error"), metric(&sum, "final_energy_rel_error"));
     assert!(rate <= 0.02 && energy <= 0.01, "decay-rate error {rate}, final energy error {energy}");
+    let re1000 = run_in(&scene("taylor-green", &["nu=0.001", "snapshot_every=1", "output.vtk=false"]), &dir);
+    let rate = metric(&re1000, "decay_rate_rel_error");
+    assert!(rate <= 0.05, "Re = 1000: decay-rate error {rate}");
     let plain = run_in(&scene("taylor-green", &[TG_PLAIN, &["t_end=0.3"]].concat()), &dir);
     let e = metric(&plain, "final_energy_rel_error");
     assert!(e > 0.1, "plain formulation at t = 0.3 s: energy error {e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Packing leaves the start uniform: from a lattice displaced by up to
-/// dx/2 the summation density would stop the run at its first step (a
-/// 20 % density error); after packing the run goes on, and a lattice is
-/// left where it is (a fixed point of the packing).
+/// Packing leaves the start uniform: a lattice displaced by up to dx/2
+/// reads a summation density error above the guard's 20 % (the run stops
+/// at its first step, or the start holds that error); after packing the
+/// error is under 2 %, and a lattice is left where it is (a fixed point
+/// of the packing).
 #[test]
 fn packing_makes_a_disordered_start_runnable() {
     let dir = tempdir("tg-packing");
@@ -495,7 +500,13 @@ fn packing_makes_a_disordered_start_runnable() {
         &dir,
         &RunOptions::quiet(),
     );
-    assert!(raw.unwrap_err().to_string().contains("density error"));
+    // the disordered start reads a density error above the 20 % guard: the
+    // run stops on it, or (where the first step's transport velocity has
+    // already evened it out) its start holds the run's max
+    match raw {
+        Err(e) => assert!(e.to_string().contains("density error"), "{e}"),
+        Ok(sum) => assert!(metric(&sum, "max_density_error") > 0.2, "{}", metric(&sum, "max_density_error")),
+    }
     let packed = run_in(&scene("taylor-green", &base), &dir);
     assert!(metric(&packed, "max_density_error") < 0.02, "{}", metric(&packed, "max_density_error"));
     std::fs::remove_dir_all(&dir).unwrap();

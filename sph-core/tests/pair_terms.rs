@@ -226,7 +226,7 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
         // Adami, Hu & Adams (2013): dv~_i = -(dt/2) (p_b/m) sum_j (V_i^2 + V_j^2) grad W_ij
         // in dx/dt, and (1/m) sum_j (V_i^2 + V_j^2) (A_i + A_j)/2 . grad W_ij in the
         // acceleration, A = rho v dv~^T
-        let pb = tv.background_pressure.unwrap_or(RHO0 * C0 * C0);
+        let pb = tv.background_pressure.unwrap_or(2.0 * RHO0 * C0 * C0);
         let vol = |i: usize| m / rho[i];
         let pos = &pos;
         let pairs = |i: usize| (0..n).filter(move |&j| j != i && (pos[i] - pos[j]).norm() < support);

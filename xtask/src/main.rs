@@ -677,17 +677,40 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
-        // the README's advice for high Reynolds numbers: with the default
-        // background pressure rho0 c0^2 the vortex decays too fast here
-        // (the row above)
-        label: "taylor-green Re=1000 50^2, background pressure 2 rho0 c0^2, 1 s (issue #17 target)",
+        label: "taylor-green Re=1000 100^2, default, 1 s",
+        case: "taylor-green",
+        sets: &["dx=0.01", "nu=0.001", "snapshot_every=1"],
+        metrics: &[
+            ("decay_rate_rel_error", Tol::Report(WHY_RESOLUTION)),
+            ("final_energy_rel_error", Tol::Report("the issue's Re = 1000 target is on the decay rate only")),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    // Adami et al.'s background pressure rho0 c0^2 (100 Pa at the case's
+    // rho0 = 1, c0 = 10), the default before the validation chose twice
+    // that (TransportVelocity::pressure): the two Reynolds numbers it
+    // was chosen on
+    Check {
+        label: "taylor-green Re=1000 50^2, background pressure rho0 c0^2 (Adami et al.), 1 s",
         case: "taylor-green",
         sets: &[
             "nu=0.001",
-            r#"regularisation=[{"name":"transport_velocity","background_pressure":200}]"#,
+            r#"regularisation=[{"name":"transport_velocity","background_pressure":100}]"#,
             "snapshot_every=1",
         ],
-        metrics: &[("decay_rate_rel_error", Tol::AtMost(0.05)), ("final_energy_rel_error", Tol::Report("the issue's Re = 1000 target is on the decay rate only"))],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_COMPARISON)), ("final_energy_rel_error", Tol::Report(WHY_COMPARISON))],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        label: "taylor-green 50^2, background pressure rho0 c0^2 (Adami et al.), 1 s",
+        case: "taylor-green",
+        sets: &[
+            r#"regularisation=[{"name":"transport_velocity","background_pressure":100}]"#,
+            "snapshot_every=1",
+        ],
+        metrics: &[("decay_rate_rel_error", Tol::Report(WHY_COMPARISON)), ("final_energy_rel_error", Tol::Report(WHY_COMPARISON))],
         quick: false,
         expect: Expect::Finish,
     },

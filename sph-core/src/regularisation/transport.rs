@@ -36,8 +36,8 @@ use crate::{require_positive, Result};
 /// `dx/dt` need it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TransportVelocity {
-    /// The background pressure `p_b` (Pa); `None`: `rho0 c0^2`, as Adami
-    /// et al. take it.
+    /// The background pressure `p_b` (Pa); `None`: twice the `rho0 c0^2`
+    /// of Adami et al. (see [`TransportVelocity::pressure`]).
     pub background_pressure: Option<f64>,
 }
 
@@ -49,7 +49,7 @@ impl Registered for TransportVelocity {
             "background_pressure",
             "Pa",
             "background pressure p_b",
-            "rho0 c0^2",
+            "2 rho0 c0^2",
             1e-6,
             1e12,
         )],
@@ -57,6 +57,20 @@ impl Registered for TransportVelocity {
 }
 
 impl TransportVelocity {
+    /// The background pressure in use: the scene's, else `2 rho0 c0^2`.
+    ///
+    /// Adami et al. take `rho0 c0^2`. The choice is the validation's
+    /// (the Taylor-Green rows of the report, at `c0 = 10 U`): at
+    /// Re = 1000 the vortex under `rho0 c0^2` decays too fast, outside
+    /// issue #17's 5 % at 50^2, and under `2 rho0 c0^2` within it; at
+    /// Re = 100 the larger `p_b` slows the decay, and the errors, larger
+    /// than under `rho0 c0^2`, still meet that issue's targets and fall
+    /// with refinement. Larger still, `p_b` slows the Re = 100 decay past
+    /// those targets.
+    pub fn pressure(&self, rho0: f64, c0: f64) -> f64 {
+        self.background_pressure.unwrap_or(2.0 * rho0 * c0 * c0)
+    }
+
     /// The term from its checked scene parameters.
     pub fn from_params(p: &ParamValues) -> Result<Self> {
         Ok(Self { background_pressure: p.optional("background_pressure") })

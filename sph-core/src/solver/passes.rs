@@ -165,10 +165,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// (Adami, Hu & Adams 2013, eq. 13; see [`TransportVelocity`]).
     fn transport_velocity(&mut self, tv: TransportVelocity, dt: f64) {
         let nf = self.n_fluid();
-        let pb = tv.background_pressure.unwrap_or_else(|| {
-            let rho0 = self.eos.rest_density();
-            rho0 * self.eos.sound_speed(rho0).powi(2)
-        });
+        let rho0 = self.eos.rest_density();
+        let pb = tv.pressure(rho0, self.eos.sound_speed(rho0));
         let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
         self.transport.resize(nf, Vector::<D>::zeros());
         self.transport.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(|(i, out)| {
