@@ -668,3 +668,43 @@ fn fluid_leaving_the_bounds_is_taken_out_listed_and_resumed_alike() {
         std::fs::remove_dir_all(d).unwrap();
     }
 }
+
+/// The confined-flow formulations (here the transport velocity) run where
+/// the walls hold the fluid in on every side at the start, also when the
+/// lid is a body of its own over an open tank (the lid-driven cavity), and
+/// are refused where the fluid has a free surface: the same tank without
+/// its lid, and with the lid lifted a particle spacing clear of the fluid.
+#[test]
+fn confined_formulations_run_in_a_walled_in_fluid_only() {
+    let geometry = |lid: Option<f64>| {
+        let mut bodies =
+            vec![json!({"name": "tank", "shape": {"tank": {"lo": [0.0, 0.0], "hi": [0.2, 0.2]}}})];
+        if let Some(y) = lid {
+            bodies.push(json!({"name": "lid", "shape": {"box": {"lo": [-0.1, y], "hi": [0.3, y + 0.1]}}}));
+        }
+        json!({"dimension": 2, "bodies": bodies,
+               "fluid": [{"shape": {"box": {"lo": [0.0, 0.0], "hi": [0.2, 0.2]}}}]})
+    };
+    let run_with = |lid: Option<f64>| {
+        let mut v = serde_json::to_value(with_geometry(geometry(lid))).unwrap();
+        v["numerics"]["dx"] = json!(0.02);
+        v["numerics"]["gravity"] = json!(0.0);
+        v["numerics"]["c0"] = json!(10.0);
+        v["numerics"]["t_end"] = json!(0.002);
+        v["methods"]["regularisation"] = json!([{"name": "transport_velocity"}]);
+        v["methods"]["density"] = json!("summation");
+        v["methods"]["density_diffusion"] = json!("none");
+        v["methods"]["viscosity"] = json!({"name": "laminar", "nu": 0.01});
+        v["output"]["vtk"] = json!(false);
+        let dir = tmp(&format!("confined-{lid:?}"));
+        let out = run(&scene(v), &dir, &RunOptions::quiet());
+        let _ = std::fs::remove_dir_all(&dir);
+        out
+    };
+    let walled = run_with(Some(0.2));
+    assert!(walled.is_ok(), "lid on the fluid: {:?}", walled.err());
+    for lid in [None, Some(0.22)] {
+        let e = run_with(lid).expect_err("a free surface").to_string();
+        assert!(e.contains("transport_velocity") && e.contains("free surface"), "lid {lid:?}: {e}");
+    }
+}

@@ -215,12 +215,29 @@ const CHECKS: &[Check] = &[
         expect: Expect::Finish,
     },
     Check {
-        label: "lid-driven cavity Re = 100, 50^2, t = 15 s (examples/lid-driven-cavity.json): u on the vertical centreline against Ghia et al. (1982)",
+        label: "lid-driven cavity Re = 100, 50^2, t = 15 s (examples/lid-driven-cavity.json: transport velocity, summation density): u on the vertical centreline against Ghia et al. (1982)",
         case: "examples/lid-driven-cavity.json",
         sets: &[],
         metrics: &[
             ("vertical_centreline_ref_max_abs_error", Tol::Report(WHY_CAVITY)),
             ("vertical_centreline_ref_rms_error", Tol::Report(WHY_CAVITY)),
+        ],
+        quick: false,
+        expect: Expect::Finish,
+    },
+    Check {
+        // the example's formulation before the transport velocity ran in
+        // walled-in custom scenes: the free-surface flows' default terms
+        label: "the same cavity under continuity density, Antuono's delta-SPH and delta-plus shifting",
+        case: "examples/lid-driven-cavity.json",
+        sets: &[
+            "density=continuity",
+            r#"density_diffusion={"name":"antuono","delta":0.1}"#,
+            r#"regularisation=[{"name":"delta_plus_shifting"}]"#,
+        ],
+        metrics: &[
+            ("vertical_centreline_ref_max_abs_error", Tol::Report(WHY_COMPARISON)),
+            ("vertical_centreline_ref_rms_error", Tol::Report(WHY_COMPARISON)),
         ],
         quick: false,
         expect: Expect::Finish,

@@ -1304,6 +1304,44 @@ fn pack_along_outlines<const D: usize>(
     Ok(movable.len())
 }
 
+/// Below this kernel sum `sum_j V_j W_ij` over the fluid and the wall
+/// particles a fluid particle's support is cut ([`walled_in`]). On a
+/// lattice the sum is 1 to within about 1 % inside the fluid, and 0.69 to
+/// 0.80 in the top row under a flat free surface or one particle row
+/// short of a wall (the quintic spline at h = dx and 1.2 dx, Wendland C2
+/// at 1.3 dx and 2 dx).
+const CUT_SUPPORT: f64 = 0.9;
+
+/// Whether the walls hold the fluid in on every side at the start, with no
+/// free surface: every fluid particle's kernel sum `sum_j V_j W_ij` over
+/// the fluid and the wall particles at t = 0 (`V_j = m / rho0`, the
+/// fluid's volume) is at least [`CUT_SUPPORT`]. A lid-driven cavity, whose
+/// lid is a body of its own over an open tank, is walled in; a tank
+/// filled to below its rim is not. Walls that move apart later are not
+/// foreseen. Lennard-Jones walls have no particles, so their fluid reads
+/// as cut.
+fn walled_in<const D: usize>(
+    scene: &Scene,
+    pos: &[Vector<D>],
+    vel: &[Vector<D>],
+    mut boundary: Box<dyn sph_core::Boundary<D>>,
+    mass: f64,
+) -> Result<bool> {
+    let (kernel, support) = kernel_fn::<D>(scene)?;
+    let mut walls = sph_core::BoundaryParticles::<D>::default();
+    // the wall particles at t = 0 (mirror images of this fluid for ghosts),
+    // of a boundary built for this check only
+    boundary.particles(0.0, pos, vel, &vec![mass; pos.len()], &mut walls)?;
+    let all: Vec<Vector<D>> = pos.iter().chain(&walls.pos).copied().collect();
+    let grid = PointGrid::new(&all, support);
+    let volume = mass / scene.numerics.rho0;
+    let mut near = Vec::new();
+    Ok(pos.iter().all(|x| {
+        grid.within(x, support, &mut near);
+        near.iter().map(|&j| volume * kernel((all[j] - x).norm()).0).sum::<f64>() >= CUT_SUPPORT
+    }))
+}
+
 /// A uniform grid of points for "is any point within `r`" queries.
 pub(crate) struct PointGrid<const D: usize> {
     cell: f64,
@@ -1375,21 +1413,30 @@ fn build<const D: usize>(
         eos.start_pressure(&p);
     }
     let mass = k.mass();
-    let boundary: Box<dyn sph_core::Boundary<D>> = if pl.bodies.bodies().is_empty() {
-        Box::new(sph_core::NoBoundary)
-    } else {
-        // the deepest column, from its top to the lower face of its lowest
-        // lattice row
-        let depth = pl.columns.iter().fold(0.0f64, |m, c| m.max(c.2 - (c.0.dot(&up) - 0.5 * n.dx)));
-        let lj = pl.lj_strength.unwrap_or((5.0 * g * depth).max(pl.c0 * pl.c0 / 100.0));
-        make_boundary(scene, &pl.bodies, mass, k.support(), lj)?
+    // the deepest column, from its top to the lower face of its lowest
+    // lattice row
+    let depth = pl.columns.iter().fold(0.0f64, |m, c| m.max(c.2 - (c.0.dot(&up) - 0.5 * n.dx)));
+    let lj = pl.lj_strength.unwrap_or((5.0 * g * depth).max(pl.c0 * pl.c0 / 100.0));
+    let walls = || -> Result<Box<dyn sph_core::Boundary<D>>> {
+        if pl.bodies.bodies().is_empty() {
+            Ok(Box::new(sph_core::NoBoundary))
+        } else {
+            make_boundary(scene, &pl.bodies, mass, k.support(), lj)
+        }
     };
+    let boundary = walls()?;
     let mut config = make_config::<D>(scene)?;
     config.gravity = pl.gravity;
     let open = pl.bodies.bodies().iter().all(|b| {
         !matches!(b.shape, BodyShape::Tank(TankBox { open_top: false, .. }) | BodyShape::Channel(_))
     });
-    if open && !pl.domain.as_ref().is_some_and(|d| d.periodic.iter().all(|&q| q)) {
+    let confined_only = config.regularisation.transport_velocity.is_some()
+        || config.pressure_gradient == Some(sph_core::PressureGradient::CorrectedDifference);
+    if confined_only
+        && open
+        && !pl.domain.as_ref().is_some_and(|d| d.periodic.iter().all(|&q| q))
+        && !walled_in(scene, &pos, &vel, walls()?, mass)?
+    {
         crate::runner::refuse_confined_only_at_free_surface(&config, &scene.case)?;
     }
     if let Some(d) = &pl.domain {
