@@ -131,6 +131,11 @@ pub struct DriftPair<'a, const D: usize> {
     pub grad_rho_i: Vector<D>,
     /// See [`Self::grad_rho_i`] (zero for a boundary particle `j`).
     pub grad_rho_j: Vector<D>,
+    /// The row's moment matrix was computed before the loop and comes to
+    /// [`crate::regularisation::RegularisationTerm::finish`] in
+    /// [`crate::regularisation::RowScales::moment`], so a term need not
+    /// sum it pair by pair.
+    pub moment_given: bool,
 }
 
 impl<const D: usize> DriftPair<'_, D> {

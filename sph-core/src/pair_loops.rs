@@ -319,6 +319,10 @@ pub(crate) struct DriftParams<'a, const D: usize> {
     /// Renormalised density gradients of the fluid rows (empty unless the
     /// diffusion model needs them).
     pub density_gradient: &'a [Vector<D>],
+    /// The moment matrices of the fluid rows from the density-gradient
+    /// pass ([`RowScales::moment`]; empty where that pass did not keep
+    /// them).
+    pub moments: &'a [nalgebra::SMatrix<f64, D, D>],
 }
 
 /// Drift rates of the fluid rows: `dx/dt` (velocity and the regularisation
@@ -372,6 +376,8 @@ fn drift_row<const D: usize, const CONT: bool, M: DiffusionModel, R: Regulariser
     let mut rate = 0.0;
     let mut corr = Vector::<D>::zeros();
     let mut acc = R::start::<D>();
+    let moment = prm.moments.get(i).copied();
+    let moment_given = moment.is_some();
     for ((&j, &w), &fac) in nbrs.iter().zip(ws).zip(facs) {
         let b = &data[j as usize];
         let mut d = a.x - b.x;
@@ -401,13 +407,14 @@ fn drift_row<const D: usize, const CONT: bool, M: DiffusionModel, R: Regulariser
             inv_w_dx: prm.inv_w_dx,
             grad_rho_i,
             grad_rho_j,
+            moment_given,
         };
         reg.pair(&mut acc, &mut corr, &pair);
         if CONT && M::ACTIVE {
             rate += diffusion.pair(&pair, c0);
         }
     }
-    reg.finish(acc, &mut corr, a, &RowScales { h, c0 });
+    reg.finish(acc, &mut corr, a, &RowScales { h, c0, moment });
     (rate, a.v + corr)
 }
 
@@ -520,6 +527,7 @@ fn wall_rates<const D: usize, M: DiffusionModel>(
                         inv_w_dx: prm.inv_w_dx,
                         grad_rho_i: zero,
                         grad_rho_j,
+                        moment_given: false,
                     };
                     rate += diffusion.wall_row_pair(&pair, prm.c0);
                 }

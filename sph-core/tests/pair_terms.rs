@@ -211,6 +211,7 @@ fn reference<const D: usize>(cfg: &SphConfig<D>, seed: u64, side: usize, p: &[f6
                 inv_w_dx: 1.0 / Kernel::<D>::w(&k, DX, h),
                 grad_rho_i: grad_rho[i],
                 grad_rho_j: *g,
+                moment_given: false,
             })
             .collect();
         for pair in &drift_pairs {
@@ -310,7 +311,7 @@ impl<const D: usize> RegularisationVisitor for RegularisationRow<'_, '_, D> {
         for p in self.pairs {
             r.pair(&mut acc, &mut corr, p);
         }
-        r.finish(acc, &mut corr, self.a, &RowScales { h: self.h, c0: C0 });
+        r.finish(acc, &mut corr, self.a, &RowScales { h: self.h, c0: C0, moment: None });
         corr
     }
 }
@@ -404,6 +405,20 @@ fn configs<const D: usize>() -> Vec<(String, SphConfig<D>)> {
         let mut c = g.clone();
         c.regularisation = Regularisation::from_params(&all).unwrap();
         out.push((format!("{gradient:?} + every regularisation"), c));
+        // delta-plus shifting with a diffusion model whose density-gradient
+        // pass builds the moment matrix that the shifting then reads (the
+        // reference sums it pair by pair)
+        for spec in DENSITY_DIFFUSIONS {
+            let mut c = g.clone();
+            c.density_diffusion =
+                DensityDiffusion::from_params(&example("methods.density_diffusion", spec)).unwrap();
+            c.regularisation = Regularisation::from_params(&[example(
+                "methods.regularisation",
+                &<sph_core::regularisation::DeltaPlusShifting as sph_core::Registered>::SPEC,
+            )])
+            .unwrap();
+            out.push((format!("{gradient:?} + density diffusion {} + delta-plus shifting", spec.name), c));
+        }
     }
     out
 }

@@ -33,7 +33,7 @@ pub const DELTA_PLUS_NEAR_SURFACE: f64 = 0.75;
 /// so a particle by a wall keeps a full support.
 ///
 /// Free surface: `lambda_i`, the smallest eigenvalue of
-/// `B_i = sum_j (x_j - x_i) (x) grad W_ij V_j` (1 inside the fluid, about
+/// `B_i = sum_j grad W_ij (x_j - x_i)^T V_j` (1 inside the fluid, about
 /// 0.5 on a free surface; Marrone et al. 2010, Comput. Methods Appl.
 /// Mech. Engrg. 199:2047), sorts the particles:
 /// - `lambda_i < 0.4`: on the surface, no shift;
@@ -41,6 +41,11 @@ pub const DELTA_PLUS_NEAR_SURFACE: f64 = 0.75;
 ///   surface, `(I - n_i n_i^T) du_i`, with the normal `n_i` along
 ///   `B_i^-1 sum_j grad W_ij V_j` (Marrone et al. 2010);
 /// - above 0.75: the full shift.
+///
+/// `B_i` is the matrix of the Bonet & Lok (1999) correction: where
+/// Antuono's delta-SPH runs, the drift loop takes it from the pass that
+/// renormalises the density gradient ([`RowScales::moment`]) rather than
+/// summing it a second time.
 ///
 /// Walls: wall particles (and mirror ghosts) count in every sum, so a
 /// particle by a wall keeps a full support. With `into_walls = blocked`
@@ -183,8 +188,13 @@ impl RegularisationTerm for DeltaPlusShifting {
     fn pair<const D: usize>(&self, acc: &mut Self::Acc<D>, _: &mut Vector<D>, p: &DriftPair<'_, D>) {
         let v_j = p.b.vol;
         let grad = p.grad();
-        // (x_j - x_i) (x) grad W_ij = -r_ij r_ij^T fac
-        acc.0 -= p.r_ij * p.r_ij.transpose() * (p.fac * v_j);
+        if !p.moment_given {
+            // grad W_ij (x_j - x_i)^T V_j = -(r_ij fac) r_ij^T V_j, in the
+            // order of operations of the density-gradient pass, whose
+            // matrix `finish` reads instead where that pass ran: the two
+            // give the same bits
+            acc.0 -= grad * p.r_ij.transpose() * v_j;
+        }
         acc.1 += grad * v_j;
         acc.2 += grad * (v_j * (1.0 + self.r * int_pow(p.w * p.inv_w_dx, self.n)));
         if p.b_is_wall {
@@ -198,9 +208,10 @@ impl RegularisationTerm for DeltaPlusShifting {
         acc: Self::Acc<D>,
         corr: &mut Vector<D>,
         _: &PairData<D>,
-        s: &RowScales,
+        s: &RowScales<D>,
     ) {
         let (b, g, sum, toward_wall) = acc;
+        let b = s.moment.unwrap_or(b);
         let lambda = min_eigenvalue(&b);
         // an empty support gives lambda = 0; a NaN one is not shifted either
         if lambda.is_nan() || lambda < DELTA_PLUS_SURFACE {

@@ -31,13 +31,18 @@ use crate::pair::{DriftPair, PairData};
 use crate::registry::{find, MethodSpec, ParamValues, Registered};
 use crate::{Result, SphError, Vector};
 
-/// The scales a row's correction reads at its end.
+/// What a row's correction reads at its end besides its accumulator.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RowScales {
+pub struct RowScales<const D: usize> {
     /// Smoothing length.
     pub h: f64,
     /// Reference sound speed `c0` of the equation of state.
     pub c0: f64,
+    /// The row's moment matrix `B_i = sum_j V_j grad W_ij (x_j - x_i)^T`
+    /// over all its neighbours, where a pass before the drift loop built it
+    /// (the renormalised density gradient of Antuono's delta-SPH); then
+    /// every pair of the row has [`DriftPair::moment_given`] set.
+    pub moment: Option<nalgebra::SMatrix<f64, D, D>>,
 }
 
 /// A regularisation term: per pair it accumulates into its own
@@ -62,7 +67,13 @@ pub trait RegularisationTerm: Registered + Copy + Send + Sync + std::fmt::Debug 
 
     /// Add the row's correction from `acc` to `corr`; `a` is the row
     /// particle.
-    fn finish<const D: usize>(&self, acc: Self::Acc<D>, corr: &mut Vector<D>, a: &PairData<D>, s: &RowScales);
+    fn finish<const D: usize>(
+        &self,
+        acc: Self::Acc<D>,
+        corr: &mut Vector<D>,
+        a: &PairData<D>,
+        s: &RowScales<D>,
+    );
 }
 
 /// A set of regularisation terms, as the drift loop runs them.
@@ -74,7 +85,13 @@ pub trait Regulariser: Copy + Send + Sync + 'static {
     /// See [`RegularisationTerm::pair`].
     fn pair<const D: usize>(&self, acc: &mut Self::Acc<D>, corr: &mut Vector<D>, p: &DriftPair<'_, D>);
     /// See [`RegularisationTerm::finish`].
-    fn finish<const D: usize>(&self, acc: Self::Acc<D>, corr: &mut Vector<D>, a: &PairData<D>, s: &RowScales);
+    fn finish<const D: usize>(
+        &self,
+        acc: Self::Acc<D>,
+        corr: &mut Vector<D>,
+        a: &PairData<D>,
+        s: &RowScales<D>,
+    );
 }
 
 impl<T: RegularisationTerm> Regulariser for T {
@@ -93,7 +110,7 @@ impl<T: RegularisationTerm> Regulariser for T {
         acc: Self::Acc<D>,
         corr: &mut Vector<D>,
         a: &PairData<D>,
-        s: &RowScales,
+        s: &RowScales<D>,
     ) {
         RegularisationTerm::finish(self, acc, corr, a, s)
     }
@@ -110,7 +127,7 @@ impl Regulariser for NoRegularisation {
     #[inline(always)]
     fn pair<const D: usize>(&self, _: &mut (), _: &mut Vector<D>, _: &DriftPair<'_, D>) {}
     #[inline(always)]
-    fn finish<const D: usize>(&self, _: (), _: &mut Vector<D>, _: &PairData<D>, _: &RowScales) {}
+    fn finish<const D: usize>(&self, _: (), _: &mut Vector<D>, _: &PairData<D>, _: &RowScales<D>) {}
 }
 
 /// Two sets run one after the other (first `A`, then `B`, per pair and at
@@ -132,7 +149,7 @@ impl<A: Regulariser, B: Regulariser> Regulariser for (A, B) {
         acc: Self::Acc<D>,
         corr: &mut Vector<D>,
         a: &PairData<D>,
-        s: &RowScales,
+        s: &RowScales<D>,
     ) {
         self.0.finish(acc.0, corr, a, s);
         self.1.finish(acc.1, corr, a, s);

@@ -69,7 +69,7 @@ impl RegularisationTerm for Shifting {
         acc: (Vector<D>, f64),
         corr: &mut Vector<D>,
         a: &PairData<D>,
-        s: &RowScales,
+        s: &RowScales<D>,
     ) {
         // none in the free-surface zone, where grad C is the surface's
         // and would push particles out of the fluid

@@ -52,5 +52,5 @@ impl RegularisationTerm for Xsph {
     }
 
     #[inline(always)]
-    fn finish<const D: usize>(&self, _: (), _: &mut Vector<D>, _: &PairData<D>, _: &RowScales) {}
+    fn finish<const D: usize>(&self, _: (), _: &mut Vector<D>, _: &PairData<D>, _: &RowScales<D>) {}
 }

@@ -253,7 +253,8 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         let (all, nl, domain) = (&self.all, &self.nlist, &self.config.domain);
         self.grad_correction.resize(nf, nalgebra::SMatrix::<f64, D, D>::identity());
         self.grad_correction.par_iter_mut().enumerate().for_each(|(i, out)| {
-            *out = bonet_lok(nl, domain, i, |j| (all.pos[j], all.mass[j] / all.rho[j]), |_, _, _| {});
+            let m = moment_matrix(nl, domain, i, |j| (all.pos[j], all.mass[j] / all.rho[j]), |_, _, _| {});
+            *out = bonet_lok(&m);
         });
     }
 
@@ -265,24 +266,44 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     /// (the identity where it cannot be inverted), over all neighbours.
     /// The records hold each particle's position, density and volume in
     /// one place, which this loop over the neighbours reads at random.
-    pub(super) fn renormalised_density_gradient(&mut self) {
+    ///
+    /// With `keep_moments` the matrices before inversion are kept in
+    /// `moments` for the drift loop, whose delta-plus shifting reads the
+    /// same matrix (its `B_i`, [`crate::regularisation::DeltaPlusShifting`])
+    /// instead of summing it again pair by pair.
+    pub(super) fn renormalised_density_gradient(&mut self, keep_moments: bool) {
         let nf = self.n_fluid();
         let (data, nl, domain) = (&self.pair_data, &self.nlist, &self.config.domain);
         self.density_gradient.resize(nf, Vector::<D>::zeros());
-        self.density_gradient.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(
-            |(i, out)| {
-                let rho_i = data[i].rho;
-                let mut g = Vector::<D>::zeros();
-                let l = bonet_lok(
-                    nl,
-                    domain,
-                    i,
-                    |j| (data[j].x, data[j].vol),
-                    |j, grad, vj| g += grad * (vj * (data[j].rho - rho_i)),
-                );
-                *out = l * g;
-            },
-        );
+        let row = |i: usize, out: &mut Vector<D>| {
+            let rho_i = data[i].rho;
+            let mut g = Vector::<D>::zeros();
+            let m = moment_matrix(
+                nl,
+                domain,
+                i,
+                |j| (data[j].x, data[j].vol),
+                |j, grad, vj| g += grad * (vj * (data[j].rho - rho_i)),
+            );
+            *out = bonet_lok(&m) * g;
+            m
+        };
+        if keep_moments {
+            self.moments.resize(nf, nalgebra::SMatrix::<f64, D, D>::zeros());
+            self.density_gradient
+                .par_iter_mut()
+                .zip(self.moments.par_iter_mut())
+                .enumerate()
+                .with_max_len(par::ROWS_PER_TASK)
+                .for_each(|(i, (out, m))| *m = row(i, out));
+        } else {
+            self.moments.clear();
+            self.density_gradient.par_iter_mut().enumerate().with_max_len(par::ROWS_PER_TASK).for_each(
+                |(i, out)| {
+                    row(i, out);
+                },
+            );
+        }
     }
 
     /// `u* = v + dt a*` with every term but pressure (for projections).
@@ -382,12 +403,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
     }
 }
 
-/// The Bonet & Lok (1999) matrix of row `i`,
-/// `L_i = (sum_j V_j grad W_ij (x_j - x_i)^T)^-1` (the identity where it
-/// cannot be inverted), from each particle's position and volume
+/// The moment matrix of row `i`, `B_i = sum_j V_j grad W_ij (x_j - x_i)^T`
+/// (Bonet & Lok 1999), from each particle's position and volume
 /// `at(j) = (x_j, V_j)`, calling `each(j, grad W_ij, V_j)` for every
 /// neighbour on the way.
-fn bonet_lok<const D: usize>(
+fn moment_matrix<const D: usize>(
     nl: &NeighbourList,
     domain: &Domain<D>,
     i: usize,
@@ -405,9 +425,17 @@ fn bonet_lok<const D: usize>(
             d = domain.min_image(d);
         }
         let grad = d * fac;
-        // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T
+        // grad W_ij (x_j - x_i)^T = (d fac)(-d)^T, the order of operations
+        // of `DeltaPlusShifting::pair`, which sums the same matrix where
+        // this pass does not run
         m -= grad * d.transpose() * vj;
         each(j, grad, vj);
     }
+    m
+}
+
+/// The Bonet & Lok (1999) correction `L_i = B_i^-1` of a moment matrix
+/// ([`moment_matrix`]), the identity where it cannot be inverted.
+fn bonet_lok<const D: usize>(m: &nalgebra::SMatrix<f64, D, D>) -> nalgebra::SMatrix<f64, D, D> {
     m.try_inverse().filter(|l| l.iter().all(|x| x.is_finite())).unwrap_or_else(nalgebra::SMatrix::identity)
 }

@@ -120,6 +120,10 @@ pub struct SphSystem<const D: usize, K, E, B> {
     grad_correction: Vec<nalgebra::SMatrix<f64, D, D>>,
     /// Renormalised density gradients of the fluid (density diffusion).
     density_gradient: Vec<Vector<D>>,
+    /// The moment matrices `B_i = sum_j V_j grad W_ij (x_j - x_i)^T` of the
+    /// fluid rows that the density-gradient pass built, kept for the drift
+    /// loop's delta-plus shifting (empty unless both are on).
+    moments: Vec<nalgebra::SMatrix<f64, D, D>>,
     predicted: Vec<Vector<D>>,
     /// Transport-velocity corrections `dv~` of the fluid (last evaluation).
     transport: Vec<Vector<D>>,
@@ -169,6 +173,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             wall_visc_vel: Vec::new(),
             grad_correction: Vec::new(),
             density_gradient: Vec::new(),
+            moments: Vec::new(),
             predicted: Vec::new(),
             transport: Vec::new(),
             shift: Vec::new(),

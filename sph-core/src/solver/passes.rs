@@ -133,8 +133,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         // an incompressible model keeps every density at rho0: no
         // continuity rate (nor its diffusion) to compute
         let continuity = self.config.density == DensityMode::Continuity && !self.eos.incompressible();
-        if continuity && self.config.density_diffusion.needs_density_gradient() {
-            self.renormalised_density_gradient();
+        let gradient_pass = continuity && self.config.density_diffusion.needs_density_gradient();
+        // delta-plus shifting reads the pass's moment matrices
+        let share_moments = gradient_pass && self.config.regularisation.delta_plus.is_some();
+        if gradient_pass {
+            self.renormalised_density_gradient(share_moments);
         }
         let cfg = &self.config;
         let rho0 = self.eos.rest_density();
@@ -152,6 +155,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             regularisation: cfg.regularisation,
             domain: &cfg.domain,
             density_gradient: &self.density_gradient,
+            moments: if share_moments { &self.moments } else { &[] },
         };
         let (rho_fluid, rho_wall) = r.rho.split_at_mut(nf);
         drift_dispatch(&self.nlist, &self.pair_data, &prm, &mut r.pos, rho_fluid, rho_wall);
