@@ -101,6 +101,32 @@ fn density_error_above_the_limit_stops_the_run() {
     assert!(err.to_string().contains("limit 0.002"), "{err}");
 }
 
+/// Under summation density the guard's densities come from an evaluation:
+/// the start is evaluated before the first step, so a start whose sums are
+/// already over the limit (the truncated sums at the edges of a free
+/// block, unclamped) is refused at step 0, and the same start with the
+/// clamp at rho0 is not.
+#[test]
+fn a_summed_start_over_the_density_limit_is_refused_at_step_0() {
+    let dx = 0.02;
+    let start = |clamp: bool| {
+        let pos = block(8, dx);
+        let n = pos.len();
+        let mut cfg = SphConfig::new(1.3 * dx);
+        cfg.density = DensityMode::Summation { clamp };
+        cfg.max_density_error = 0.2;
+        let eos = Tait::new(1000.0, 15.0).unwrap();
+        let sys = SphSystem::new(CubicSpline, eos, NoBoundary, cfg, vec![0.4; n]).unwrap();
+        let state = sys.initial_state(pos, vec![Vector::<2>::zeros(); n]).unwrap();
+        Simulation::new(sys, Leapfrog::default(), state, None)
+    };
+    let err = start(false).err().expect("a corner's sum is about half of rho0");
+    let SphError::Unstable { step, time, quantity, value, .. } = &err else { panic!("wrong error {err}") };
+    assert_eq!((*step, *time), (0, 0.0), "{err}");
+    assert!(quantity.contains("density error") && value.contains("dilated"), "{err}");
+    assert!(start(true).is_ok(), "clamped, the sums are at least rho0");
+}
+
 #[test]
 fn bad_configuration_names_the_field() {
     let mut cfg = SphConfig::<2>::new(-1.0);

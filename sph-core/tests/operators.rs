@@ -55,7 +55,7 @@ fn check_laplacians<K: Kernel<2>>(k: K, tol: f64) {
         let x_j = x_i - r_ij;
         let r = r_ij.norm();
         let grad = k.grad_w(&r_ij, r, h);
-        diff += molteni_colagrossi_pair(delta, h, c0, m, rho(x_i), rho(x_j), &r_ij, r * r, &grad);
+        diff += molteni_colagrossi_pair(delta, h, c0, m / rho(x_j), rho(x_i), rho(x_j), &r_ij, r * r, &grad);
         // linear field v = (2x + y, -x + 3y): div v = 5
         let lin = |x: Vector<2>| Vector::<2>::new(2.0 * x[0] + x[1], -x[0] + 3.0 * x[1]);
         cont += continuity_pair(m, &(lin(x_i) - lin(x_j)), &grad);

@@ -34,14 +34,16 @@ pub fn molteni_colagrossi_psi<const D: usize>(
     -2.0 * (rho_j - rho_i) * r_ij.dot(grad) / (r2 + 0.01 * h * h)
 }
 
-/// The pair term of [`MolteniColagrossi`].
+/// The pair term of [`MolteniColagrossi`], `delta h c0 (psi_ij . grad W_ij) V_j`
+/// with the neighbour's volume `V_j = m_j / rho_j` given (the drift loop's
+/// [`crate::pair::PairData::vol`], so that no pair divides by `rho_j`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn molteni_colagrossi_pair<const D: usize>(
     delta: f64,
     h: f64,
     c0: f64,
-    m_j: f64,
+    v_j: f64,
     rho_i: f64,
     rho_j: f64,
     r_ij: &Vector<D>,
@@ -49,7 +51,7 @@ pub fn molteni_colagrossi_pair<const D: usize>(
     grad: &Vector<D>,
 ) -> f64 {
     let psi_dot_grad = molteni_colagrossi_psi(h, rho_i, rho_j, r_ij, r2, grad);
-    delta * h * c0 * psi_dot_grad * m_j / rho_j
+    delta * h * c0 * psi_dot_grad * v_j
 }
 
 impl Registered for MolteniColagrossi {
@@ -72,6 +74,6 @@ impl DiffusionModel for MolteniColagrossi {
 
     #[inline(always)]
     fn pair<const D: usize>(&self, p: &DriftPair<'_, D>, c0: f64) -> f64 {
-        molteni_colagrossi_pair(self.delta, p.h, c0, p.b.m, p.a.rho, p.b.rho, &p.r_ij, p.r2(), &p.grad())
+        molteni_colagrossi_pair(self.delta, p.h, c0, p.b.vol, p.a.rho, p.b.rho, &p.r_ij, p.r2(), &p.grad())
     }
 }

@@ -23,6 +23,14 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         }
     }
 
+    /// Whether the guard's densities are the summed ones of the last
+    /// evaluation (summation density under a weakly compressible model),
+    /// not a part of the state: then a state that has not been evaluated
+    /// is checked without them.
+    pub(super) fn guard_reads_summed_density(&self) -> bool {
+        !self.eos.incompressible() && matches!(self.config.density, DensityMode::Summation { .. })
+    }
+
     /// Check state `s` after step `step` at time `t`: finite values, inside
     /// the bounds, density error and speed under their limits.
     pub fn check(&self, t: f64, step: u64, s: &SphState<D>) -> Result<()> {

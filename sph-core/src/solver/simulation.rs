@@ -111,8 +111,12 @@ where
     /// exceeded twice over once the dam-break surge runs at 2 sqrt(g H).
     /// The step then depends on the state only (a maximum over particles),
     /// so runs stay the same for any thread count.
+    ///
+    /// The start goes through the guard ([`SphSystem::check`]); under
+    /// summation density it is evaluated first, so that its summed
+    /// densities are checked too.
     pub fn new(
-        system: SphSystem<D, K, E, B>,
+        mut system: SphSystem<D, K, E, B>,
         integrator: I,
         state: SphState<D>,
         dt: Option<f64>,
@@ -143,6 +147,14 @@ where
                 format!("{:?}", state.pos[i].as_slice()),
                 "starts outside the bounds",
             ));
+        }
+        if system.guard_reads_summed_density() {
+            // the guard reads summed densities from the last evaluation,
+            // and the start has had none: evaluate it, so that a start
+            // whose sums are already over the limit stops here rather than
+            // running on if the first step happens to even them out
+            system.refresh(0.0, dt, &state)?;
+            system.check(0.0, 0, &state)?;
         }
         let last_good = state.clone();
         let ids = (0..state.pos.len()).collect();
