@@ -109,40 +109,77 @@ fn force_row<const D: usize, const P: u8, V: ViscosityModel>(
     acc
 }
 
+/// Where the force loop also builds, in the same sweep over the pairs, the
+/// renormalised density gradient of each fluid row and its moment matrix
+/// (see [`force_row_staged`]).
+pub(crate) struct GradientOut<'a, const D: usize> {
+    /// `<grad rho>^L_i`.
+    pub gradient: &'a mut [Vector<D>],
+    /// `B_i = sum_j V_j grad W_ij (x_j - x_i)^T`, before inversion.
+    pub moments: &'a mut [nalgebra::SMatrix<f64, D, D>],
+}
+
 /// Accelerations of the fluid rows `0..out.len()` into `out` (see
-/// [`force_row`]).
+/// [`force_row`]); with `grad`, where the row is the staged one, also the
+/// renormalised density gradients. Returns whether it built them.
 fn forces<const D: usize, const P: u8, V: ViscosityModel>(
     nl: &NeighbourList,
     data: &[PairData<D>],
     prm: &ForceParams<'_, D>,
     visc: &V,
     out: &mut [Vector<D>],
-) {
+    grad: Option<GradientOut<'_, D>>,
+) -> bool {
     if (P == P_SYMMETRIC || V::FORM == PairForm::Radial) && P != P_DIFFERENCE && V::FORM != PairForm::Vector {
         // every pair term a scalar times r_ij: the staged row
         let avx2 = crate::simd::use_avx2();
         // the scratch lives on the stack of each task
-        out.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each_init(
-            Stage::new,
-            |st, (i, out)| {
+        let Some(g) = grad else {
+            out.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each_init(
+                Stage::new,
+                |st, (i, out)| {
+                    let (nbrs, _, facs) = nl.row(i);
+                    #[cfg(target_arch = "x86_64")]
+                    if avx2 {
+                        // SAFETY: `use_avx2` checked that this CPU has AVX2; the
+                        // twin is the same function compiled with it enabled.
+                        *out = unsafe {
+                            force_row_staged_avx2::<D, P, V, false>(i, nbrs, facs, data, prm, visc, st).0
+                        };
+                        return;
+                    }
+                    let _ = avx2;
+                    *out = force_row_staged::<D, P, V, false>(i, nbrs, facs, data, prm, visc, st).0;
+                },
+            );
+            return false;
+        };
+        out.par_iter_mut()
+            .zip(g.gradient.par_iter_mut())
+            .zip(g.moments.par_iter_mut())
+            .enumerate()
+            .with_min_len(64)
+            .with_max_len(ROWS_PER_TASK)
+            .for_each_init(Stage::new, |st, (i, ((out, grad), moment))| {
                 let (nbrs, _, facs) = nl.row(i);
                 #[cfg(target_arch = "x86_64")]
                 if avx2 {
-                    // SAFETY: `use_avx2` checked that this CPU has AVX2; the
-                    // twin is the same function compiled with it enabled.
-                    *out = unsafe { force_row_staged_avx2::<D, P, V>(i, nbrs, facs, data, prm, visc, st) };
+                    // SAFETY: as above
+                    (*out, *grad, *moment) =
+                        unsafe { force_row_staged_avx2::<D, P, V, true>(i, nbrs, facs, data, prm, visc, st) };
                     return;
                 }
                 let _ = avx2;
-                *out = force_row_staged::<D, P, V>(i, nbrs, facs, data, prm, visc, st);
-            },
-        );
-        return;
+                (*out, *grad, *moment) =
+                    force_row_staged::<D, P, V, true>(i, nbrs, facs, data, prm, visc, st);
+            });
+        return true;
     }
     out.par_iter_mut().enumerate().with_min_len(64).with_max_len(ROWS_PER_TASK).for_each(|(i, out)| {
         let (nbrs, _, facs) = nl.row(i);
         *out = force_row::<D, P, V>(i, nbrs, facs, data, prm, visc);
     });
+    false
 }
 
 /// Pairs per chunk of [`force_row_staged`].
@@ -157,13 +194,14 @@ struct Stage {
     pq: [f64; STAGE],
     c: [f64; STAGE],
     rho: [f64; STAGE],
+    vol: [f64; STAGE],
     coef: [f64; STAGE],
 }
 
 impl Stage {
     fn new() -> Self {
         let z = [0.0; STAGE];
-        Self { vr: z, r2: z, m: z, pq: z, c: z, rho: z, coef: z }
+        Self { vr: z, r2: z, m: z, pq: z, c: z, rho: z, vol: z, coef: z }
     }
 }
 
@@ -176,8 +214,20 @@ impl Stage {
 /// arithmetic as [`force_row`] per pair; the stages only let the
 /// long chain of one pair (a division in the middle) overlap with the
 /// next ones.
+///
+/// With `G` the last stage also sums the row's moment matrix and density
+/// gradient, `B_i = sum_j V_j grad W_ij (x_j - x_i)^T` and
+/// `sum_j V_j (rho_j - rho_i) grad W_ij`, and returns
+/// `(acceleration, B_i^-1 sum_j V_j (rho_j - rho_i) grad W_ij, B_i)`, the
+/// renormalised density gradient of Antuono's delta-SPH (the Bonet & Lok
+/// inverse, the identity where `B_i` cannot be inverted), with the
+/// operations, in the order, of
+/// [`crate::solver::SphSystem`]'s own pass for it, so the bits are the
+/// same: the drift loop that follows at the same positions and densities
+/// then needs no pass of its own over the pairs. Without `G` the two are
+/// zero.
 #[inline(always)]
-fn force_row_staged<const D: usize, const P: u8, V: ViscosityModel>(
+fn force_row_staged<const D: usize, const P: u8, V: ViscosityModel, const G: bool>(
     i: usize,
     nbrs: &[u32],
     facs: &[f64],
@@ -185,12 +235,14 @@ fn force_row_staged<const D: usize, const P: u8, V: ViscosityModel>(
     prm: &ForceParams<'_, D>,
     visc: &V,
     st: &mut Stage,
-) -> Vector<D> {
+) -> (Vector<D>, Vector<D>, nalgebra::SMatrix<f64, D, D>) {
     let periodic = prm.domain.any_periodic();
     let h = prm.h;
     let eta2 = 0.01 * h * h;
     let a = &data[i];
     let mut acc = prm.gravity;
+    let mut moment = nalgebra::SMatrix::<f64, D, D>::zeros();
+    let mut grad_rho = Vector::<D>::zeros();
     // chunk by chunk, in the list's order: the sum below adds the pairs
     // in the same order as one pass over the whole row would
     let mut first = 0;
@@ -198,13 +250,14 @@ fn force_row_staged<const D: usize, const P: u8, V: ViscosityModel>(
         let n = (nbrs.len() - first).min(STAGE);
         let (nbrs, facs) = (&nbrs[first..first + n], &facs[first..first + n]);
         first += n;
-        let (vr, r2, m, pq, c, rho, coef) = (
+        let (vr, r2, m, pq, c, rho, vol, coef) = (
             &mut st.vr[..n],
             &mut st.r2[..n],
             &mut st.m[..n],
             &mut st.pq[..n],
             &mut st.c[..n],
             &mut st.rho[..n],
+            &mut st.vol[..n],
             &mut st.coef[..n],
         );
         for (k, &j) in nbrs.iter().enumerate() {
@@ -219,6 +272,9 @@ fn force_row_staged<const D: usize, const P: u8, V: ViscosityModel>(
             pq[k] = b.pq;
             c[k] = b.c;
             rho[k] = b.rho;
+            if G {
+                vol[k] = b.vol;
+            }
         }
         for k in 0..n {
             let mut s = 0.0;
@@ -240,21 +296,34 @@ fn force_row_staged<const D: usize, const P: u8, V: ViscosityModel>(
             }
             coef[k] = s;
         }
-        for ((&j, &fac), &s) in nbrs.iter().zip(facs).zip(coef.iter()) {
+        for (k, ((&j, &fac), &s)) in nbrs.iter().zip(facs).zip(coef.iter()).enumerate() {
             let mut d = a.x - data[j as usize].x;
             if periodic {
                 d = prm.domain.min_image(d);
             }
             acc += d * (s * fac);
+            if G {
+                let grad = d * fac;
+                // the order of operations of `moment_matrix`
+                moment -= grad * d.transpose() * vol[k];
+                grad_rho += grad * (vol[k] * (rho[k] - a.rho));
+            }
         }
     }
-    acc
+    if G {
+        let l = moment
+            .try_inverse()
+            .filter(|l| l.iter().all(|x| x.is_finite()))
+            .unwrap_or_else(nalgebra::SMatrix::identity);
+        grad_rho = l * grad_rho;
+    }
+    (acc, grad_rho, moment)
 }
 
 /// [`force_row_staged`] compiled with AVX2 (see [`crate::simd`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn force_row_staged_avx2<const D: usize, const P: u8, V: ViscosityModel>(
+unsafe fn force_row_staged_avx2<const D: usize, const P: u8, V: ViscosityModel, const G: bool>(
     i: usize,
     nbrs: &[u32],
     facs: &[f64],
@@ -262,12 +331,13 @@ unsafe fn force_row_staged_avx2<const D: usize, const P: u8, V: ViscosityModel>(
     prm: &ForceParams<'_, D>,
     visc: &V,
     st: &mut Stage,
-) -> Vector<D> {
-    force_row_staged::<D, P, V>(i, nbrs, facs, data, prm, visc, st)
+) -> (Vector<D>, Vector<D>, nalgebra::SMatrix<f64, D, D>) {
+    force_row_staged::<D, P, V, G>(i, nbrs, facs, data, prm, visc, st)
 }
 
 /// Pick the [`forces`] instance for run-time choices: the pressure term
-/// (`P_*`) and the viscosity model.
+/// (`P_*`) and the viscosity model. With `grad`, returns whether the loop
+/// also built the density gradients (see [`forces`]).
 pub(crate) fn forces_dispatch<const D: usize>(
     pressure: u8,
     viscosity: &Viscosity,
@@ -275,26 +345,28 @@ pub(crate) fn forces_dispatch<const D: usize>(
     data: &[PairData<D>],
     prm: &ForceParams<'_, D>,
     out: &mut [Vector<D>],
-) {
-    struct Call<'a, 'p, const D: usize> {
+    grad: Option<GradientOut<'_, D>>,
+) -> bool {
+    struct Call<'a, 'p, 'g, const D: usize> {
         pressure: u8,
         nl: &'a NeighbourList,
         data: &'a [PairData<D>],
         prm: &'a ForceParams<'p, D>,
         out: &'a mut [Vector<D>],
+        grad: Option<GradientOut<'g, D>>,
     }
-    impl<const D: usize> ViscosityVisitor for Call<'_, '_, D> {
-        type Output = ();
-        fn visit<V: ViscosityModel>(self, v: V) {
-            let Call { pressure, nl, data, prm, out } = self;
+    impl<const D: usize> ViscosityVisitor for Call<'_, '_, '_, D> {
+        type Output = bool;
+        fn visit<V: ViscosityModel>(self, v: V) -> bool {
+            let Call { pressure, nl, data, prm, out, grad } = self;
             match pressure {
-                P_NONE => forces::<D, P_NONE, V>(nl, data, prm, &v, out),
-                P_SYMMETRIC => forces::<D, P_SYMMETRIC, V>(nl, data, prm, &v, out),
-                _ => forces::<D, P_DIFFERENCE, V>(nl, data, prm, &v, out),
+                P_NONE => forces::<D, P_NONE, V>(nl, data, prm, &v, out, grad),
+                P_SYMMETRIC => forces::<D, P_SYMMETRIC, V>(nl, data, prm, &v, out, grad),
+                _ => forces::<D, P_DIFFERENCE, V>(nl, data, prm, &v, out, grad),
             }
         }
     }
-    viscosity.visit(Call { pressure, nl, data, prm, out });
+    viscosity.visit(Call { pressure, nl, data, prm, out, grad })
 }
 
 /// Parameters of the drift loop.

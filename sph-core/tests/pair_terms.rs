@@ -436,3 +436,52 @@ fn production_loops_match_a_plain_evaluation_3d() {
         check(&label, &cfg, 7);
     }
 }
+
+/// The drift rates at a state reuse the density gradient of the force pass
+/// before them only where they are at its densities: a drift at other
+/// densities (the same positions) gives what a system that never saw the
+/// first densities gives, bit for bit. Antuono's delta-SPH with delta-plus
+/// shifting (the dam break's default), in 2D.
+#[test]
+fn a_drift_at_new_densities_does_not_reuse_the_force_pass_gradient() {
+    let mut cfg = SphConfig::<2>::new(1.3 * DX);
+    cfg.density = DensityMode::Continuity;
+    cfg.max_density_error = 0.5;
+    cfg.density_diffusion = DensityDiffusion::from_params(&example(
+        "methods.density_diffusion",
+        &<sph_core::diffusion::Antuono as sph_core::Registered>::SPEC,
+    ))
+    .unwrap();
+    cfg.regularisation = Regularisation::from_params(&[example(
+        "methods.regularisation",
+        &<sph_core::regularisation::DeltaPlusShifting as sph_core::Registered>::SPEC,
+    )])
+    .unwrap();
+    let (pos, vel, rho) = cloud::<2>(11, 12);
+    let n = pos.len();
+    let system = || {
+        SphSystem::new(
+            CubicSpline,
+            Tait::new(RHO0, C0).unwrap(),
+            NoBoundary,
+            cfg.clone(),
+            vec![RHO0 * DX * DX; n],
+        )
+        .unwrap()
+    };
+    let mut first = system().initial_state(pos, vel).unwrap();
+    first.rho = rho;
+    let mut second = first.clone();
+    second.rho.iter_mut().enumerate().for_each(|(i, r)| *r *= 1.0 + 0.01 * ((i % 7) as f64 - 3.0) / 3.0);
+    let drift_after_kick = |kicked: &SphState<2>| {
+        let mut sys = system();
+        let mut r = kicked.zeros_like();
+        sys.kick_rate(0.0, DT, kicked, &mut r).unwrap();
+        sys.drift_rate(0.5 * DT, DT, &second, &mut r).unwrap();
+        r
+    };
+    let reused = drift_after_kick(&first);
+    let fresh = drift_after_kick(&second);
+    assert_eq!(reused.rho, fresh.rho, "continuity rates");
+    assert_eq!(reused.pos, fresh.pos, "drift velocities");
+}

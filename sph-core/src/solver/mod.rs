@@ -134,6 +134,10 @@ pub struct SphSystem<const D: usize, K, E, B> {
     /// while `shift_valid`.
     shift: Vec<Vector<D>>,
     shift_valid: bool,
+    /// `density_gradient` and `moments` hold what the last force pass built
+    /// at the positions and densities in `all` (see
+    /// [`SphSystem::force_pass`]), so the drift pass need not build them.
+    gradient_ready: bool,
     scratch: SphState<D>,
     implicit: implicit_viscosity::ImplicitBuffers<D>,
     step: u64,
@@ -178,6 +182,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             transport: Vec::new(),
             shift: Vec::new(),
             shift_valid: false,
+            gradient_ready: false,
             scratch: SphState::default(),
             implicit: Default::default(),
             step: 0,
@@ -229,6 +234,7 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         self.verlet.forget();
         self.evaluated_at = None;
         self.shift_valid = false;
+        self.gradient_ready = false;
     }
 
     /// Zero the counters and phase timings (e.g. after the set-up

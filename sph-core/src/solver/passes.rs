@@ -9,7 +9,7 @@ use super::{DensityMode, SphState, SphSystem};
 use crate::integrate::{DynamicalSystem, OdeState};
 use crate::pair::PairData;
 use crate::pair_loops::{
-    drift_dispatch, forces_dispatch, DriftParams, ForceParams, P_DIFFERENCE, P_NONE, P_SYMMETRIC,
+    drift_dispatch, forces_dispatch, DriftParams, ForceParams, GradientOut, P_DIFFERENCE, P_NONE, P_SYMMETRIC,
 };
 use crate::regularisation::TransportVelocity;
 use crate::viscosity::ViscousSolve;
@@ -55,8 +55,25 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
             });
     }
 
+    /// Whether the drift pass needs the renormalised density gradient
+    /// (continuity density under a weakly compressible model, with a
+    /// diffusion model that takes it).
+    fn needs_density_gradient(&self) -> bool {
+        self.config.density == DensityMode::Continuity
+            && !self.eos.incompressible()
+            && self.config.density_diffusion.needs_density_gradient()
+    }
+
     /// Accelerations of the fluid into `out`, with the pressure term if
     /// `pressure` (the projection's prediction leaves it out).
+    ///
+    /// Where the drift pass needs the renormalised density gradient, the
+    /// force loop builds it in the same sweep over the pairs (when its row
+    /// is the staged one): the drift pass runs at these positions and
+    /// densities, whether in the same evaluation or in the leapfrog's
+    /// drift that follows (which checks that the densities are the same,
+    /// [`DynamicalSystem::drift_rate`]), and it reads the records the
+    /// gradient needs (positions, densities, volumes) as they are here.
     pub(super) fn force_pass(&mut self, out: &mut [Vector<D>], pressure: bool, dt: f64) -> Result<()> {
         let p = match (pressure, self.difference_gradient()) {
             (false, _) => P_NONE,
@@ -67,20 +84,31 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         if self.config.viscosity.needs_shear_rate() {
             self.generalised_viscosities();
         }
+        self.gradient_ready = false;
+        let want_gradient = pressure && self.needs_density_gradient();
+        if want_gradient {
+            let nf = out.len();
+            self.density_gradient.resize(nf, Vector::<D>::zeros());
+            self.moments.resize(nf, nalgebra::SMatrix::<f64, D, D>::zeros());
+        }
         let prm = ForceParams {
             gravity: self.config.gravity,
             h: self.config.h,
             domain: &self.config.domain,
             correction: &self.grad_correction,
         };
+        let grad = want_gradient
+            .then(|| GradientOut { gradient: &mut self.density_gradient, moments: &mut self.moments });
         match self.config.viscous_solve {
             ViscousSolve::Explicit => {
-                forces_dispatch(p, &self.config.viscosity, &self.nlist, &self.pair_data, &prm, out)
+                self.gradient_ready =
+                    forces_dispatch(p, &self.config.viscosity, &self.nlist, &self.pair_data, &prm, out, grad);
             }
             ViscousSolve::Implicit { tolerance } => {
                 // the loop without the viscous term, then the solve
                 let inviscid = crate::viscosity::Viscosity::None(crate::viscosity::Inviscid);
-                forces_dispatch(p, &inviscid, &self.nlist, &self.pair_data, &prm, out);
+                self.gradient_ready =
+                    forces_dispatch(p, &inviscid, &self.nlist, &self.pair_data, &prm, out, grad);
                 if self.implicit_viscosity(dt, tolerance, out)? {
                     self.stats.viscous_iterations += self.implicit.iterations as u64;
                     self.stats.viscous_solves += 1;
@@ -133,10 +161,10 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> SphSystem
         // an incompressible model keeps every density at rho0: no
         // continuity rate (nor its diffusion) to compute
         let continuity = self.config.density == DensityMode::Continuity && !self.eos.incompressible();
-        let gradient_pass = continuity && self.config.density_diffusion.needs_density_gradient();
-        // delta-plus shifting reads the pass's moment matrices
-        let share_moments = gradient_pass && self.config.regularisation.delta_plus.is_some();
-        if gradient_pass {
+        let gradient = continuity && self.config.density_diffusion.needs_density_gradient();
+        // delta-plus shifting reads the moment matrices of the gradient
+        let share_moments = gradient && self.config.regularisation.delta_plus.is_some();
+        if gradient && !(self.gradient_ready && self.density_gradient.len() == nf) {
             self.renormalised_density_gradient(share_moments);
         }
         let cfg = &self.config;
@@ -381,6 +409,11 @@ impl<const D: usize, K: Kernel<D>, E: EquationOfState, B: Boundary<D>> Dynamical
                 WallPressure::OwnDensity => self.boundary.n_wall_particles(),
                 WallPressure::Extrapolated(_) => 0,
             };
+            // the force pass's density gradient holds if the densities are
+            // those it saw (the leapfrog's kick leaves them)
+            if self.gradient_ready && self.all.rho[..nf + nw] != s.rho[..nf + nw] {
+                self.gradient_ready = false;
+            }
             par::copy(&mut self.all.rho[..nf + nw], &s.rho[..nf + nw]);
         }
         let t0 = Instant::now();
