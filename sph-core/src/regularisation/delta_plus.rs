@@ -252,6 +252,11 @@ impl RegularisationTerm for DeltaPlusShifting {
 /// time, which calls the compiler runtime's `__powidf2` once per pair.
 #[inline(always)]
 fn int_pow(mut x: f64, n: i32) -> f64 {
+    if n == 4 {
+        // the paper's exponent, without the loop: the same two squarings
+        let x2 = x * x;
+        return x2 * x2;
+    }
     let mut n = n.unsigned_abs();
     let mut r = 1.0;
     loop {
@@ -272,13 +277,20 @@ mod tests {
     use super::min_eigenvalue;
     use nalgebra::{Matrix2, Matrix3};
 
-    /// The inline power gives `powi`'s bits for every allowed exponent.
+    /// The inline power gives the bits of `powi` with an exponent known only
+    /// at run time (as in the drift loop) for every allowed exponent. The
+    /// arguments pass through `black_box`: with both known at compile time
+    /// the compiler folds `powi` to a correctly rounded constant, which the
+    /// run-time `powi` (repeated squaring) does not give either (0.001^4 is
+    /// one ulp off it).
     #[test]
     fn int_pow_is_powi() {
+        use std::hint::black_box;
         for n in 1..=16 {
             for k in 0..200 {
                 let x = 1e-3 + 0.0137 * k as f64;
-                assert_eq!(super::int_pow(x, n).to_bits(), x.powi(n).to_bits(), "{x}^{n}");
+                let want = black_box(x).powi(black_box(n));
+                assert_eq!(super::int_pow(black_box(x), black_box(n)).to_bits(), want.to_bits(), "{x}^{n}");
             }
         }
     }
