@@ -37,6 +37,14 @@ pub(crate) const P_SYMMETRIC: u8 = 1;
 /// Corrected difference gradient (Bonet & Lok 1999).
 pub(crate) const P_DIFFERENCE: u8 = 2;
 
+/// The Bonet & Lok (1999) correction `L_i = B_i^-1` of a moment matrix
+/// `B_i = sum_j V_j grad W_ij (x_j - x_i)^T`, the identity where it cannot
+/// be inverted (or its inverse is not finite).
+#[inline(always)]
+pub(crate) fn bonet_lok<const D: usize>(m: &nalgebra::SMatrix<f64, D, D>) -> nalgebra::SMatrix<f64, D, D> {
+    m.try_inverse().filter(|l| l.iter().all(|x| x.is_finite())).unwrap_or_else(nalgebra::SMatrix::identity)
+}
+
 /// Parameters of the force loop.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ForceParams<'a, const D: usize> {
@@ -311,11 +319,7 @@ fn force_row_staged<const D: usize, const P: u8, V: ViscosityModel, const G: boo
         }
     }
     if G {
-        let l = moment
-            .try_inverse()
-            .filter(|l| l.iter().all(|x| x.is_finite()))
-            .unwrap_or_else(nalgebra::SMatrix::identity);
-        grad_rho = l * grad_rho;
+        grad_rho = bonet_lok(&moment) * grad_rho;
     }
     (acc, grad_rho, moment)
 }

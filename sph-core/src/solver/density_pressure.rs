@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use super::{DensityMode, PressureGradient, SphState, SphSystem};
 use crate::eos::PressureContext;
 use crate::integrate::OdeState;
+use crate::pair_loops::bonet_lok;
 use crate::{
     par, Boundary, Domain, EquationOfState, Kernel, MirrorPressure, NeighbourList, PairGeometry, Result,
     Slip, Vector, WallPressure,
@@ -432,10 +433,4 @@ fn moment_matrix<const D: usize>(
         each(j, grad, vj);
     }
     m
-}
-
-/// The Bonet & Lok (1999) correction `L_i = B_i^-1` of a moment matrix
-/// ([`moment_matrix`]), the identity where it cannot be inverted.
-fn bonet_lok<const D: usize>(m: &nalgebra::SMatrix<f64, D, D>) -> nalgebra::SMatrix<f64, D, D> {
-    m.try_inverse().filter(|l| l.iter().all(|x| x.is_finite())).unwrap_or_else(nalgebra::SMatrix::identity)
 }
